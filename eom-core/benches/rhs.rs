@@ -1,0 +1,2 @@
+//! Right-hand-side benchmarks (filled in with the model issue).
+fn main() {}

@@ -1,0 +1,402 @@
+//! The coupled vehicle-plus-slosh dynamics: state layout, right-hand side and derived quantities.
+//!
+//! The state is `[p_N (3), v_N (3), q = (w, x, y, z) (4), ω (3)]` followed by `[y, z, ẏ, ż]` per mode.
+//! Each call assembles the generated mass-matrix blocks (see [`crate::eom`]) and solves `M u̇ = f`
+//! in O(N): every mode's 2×2 block is eliminated into the vehicle's 6×6 block (Schur complement),
+//!
+//! ```text
+//! (M_vv − Σ M_vq M_qq⁻¹ M_qv) u̇_v = f_v − Σ M_vq M_qq⁻¹ f_q,      q̈_j = M_qq⁻¹ (f_q − M_qv u̇_v)
+//! ```
+//!
+//! then the 6×6 system is solved by LU and each mode is back-substituted. Nothing is allocated per
+//! call: the per-mode elimination results live in a scratch buffer sized once.
+
+use crate::eom::slosh::{self, Analogy, ModeInputs, TermSource, VehicleInputs};
+use crate::integrate::{OdeSystem, SolveError};
+use crate::scenario::{Mode, System};
+use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3, convert};
+use std::cmp::Ordering;
+
+/// State entries of the vehicle.
+pub const VEHICLE_STATE: usize = 13;
+/// State entries of one mode.
+pub const MODE_STATE: usize = 4;
+
+/// Index of the first state entry of mode `j`.
+pub const fn mode_offset(j: usize) -> usize {
+    VEHICLE_STATE + MODE_STATE * j
+}
+
+/// The initial state of a system.
+pub fn initial_state(system: &System) -> Vec<f64> {
+    let q = system.attitude.quaternion();
+    let mut x = Vec::with_capacity(VEHICLE_STATE + MODE_STATE * system.modes.len());
+    x.extend_from_slice(system.position.as_slice());
+    x.extend_from_slice(system.velocity.as_slice());
+    x.extend_from_slice(&[q.w, q.i, q.j, q.k]);
+    x.extend_from_slice(system.rates.as_slice());
+    for m in &system.modes {
+        x.extend_from_slice(&[
+            m.displacement[0],
+            m.displacement[1],
+            m.velocity[0],
+            m.velocity[1],
+        ]);
+    }
+    x
+}
+
+/// Rotation matrix `R(q)` (body → inertial) of a possibly unnormalised quaternion `[w, x, y, z]`.
+pub fn rotation<T: RealField + Copy>(q: &[T]) -> Matrix3<T> {
+    let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    let (w, x, y, z) = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm);
+    let one = T::one();
+    let two: T = convert(2.0);
+    Matrix3::new(
+        one - two * (y * y + z * z),
+        two * (x * y - w * z),
+        two * (x * z + w * y),
+        two * (x * y + w * z),
+        one - two * (x * x + z * z),
+        two * (y * z - w * x),
+        two * (x * z - w * y),
+        two * (y * z + w * x),
+        one - two * (x * x + y * y),
+    )
+}
+
+/// Per-mode results of the elimination, kept for back-substitution.
+#[derive(Clone, Copy, Debug)]
+pub struct ModeScratch<T: nalgebra::Scalar> {
+    /// `M_qq⁻¹ M_qv`.
+    gain: SMatrix<T, 2, 6>,
+    /// `M_qq⁻¹ f_q`.
+    free: SVector<T, 2>,
+}
+
+impl<T: RealField + Copy> Default for ModeScratch<T> {
+    fn default() -> Self {
+        ModeScratch {
+            gain: SMatrix::zeros(),
+            free: SVector::zeros(),
+        }
+    }
+}
+
+/// Why the right-hand side could not be evaluated.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DynamicsError {
+    /// A pendulum rod reached the horizontal: the lateral parametrisation is singular there.
+    #[error(
+        "the rod of pendulum mode {mode} reached the horizontal (lateral displacement ≥ length)"
+    )]
+    RodHorizontal {
+        /// Mode index.
+        mode: usize,
+    },
+    /// The assembled mass matrix is singular (a model variant that removes too much).
+    #[error("the mass matrix is singular")]
+    Singular,
+}
+
+/// The generated inputs of mode `j` at state `x`.
+pub fn mode_inputs<T: RealField + Copy>(mode: &Mode, x: &[T], j: usize) -> ModeInputs<T> {
+    let o = mode_offset(j);
+    ModeInputs {
+        m: convert(mode.mass),
+        k: convert(mode.stiffness),
+        c: convert(mode.damping),
+        anchor: mode.anchor.map(convert),
+        length: convert(mode.length),
+        y: x[o],
+        z: x[o + 1],
+        y_dot: x[o + 2],
+        z_dot: x[o + 3],
+    }
+}
+
+/// The generated vehicle inputs at time `t` and state `x`.
+pub fn vehicle_inputs<T: RealField + Copy>(system: &System, t: f64, x: &[T]) -> VehicleInputs<T> {
+    let r = rotation(&x[6..10]);
+    let g_b = r.transpose() * system.gravity.map(convert::<f64, T>);
+    let thrust = system.thrust_direction * system.thrust.at(t);
+    VehicleInputs {
+        omega: Vector3::new(x[10], x[11], x[12]),
+        g: g_b,
+        m0: convert(system.mass),
+        c0: system.cg.map(convert),
+        j0: system.inertia.map(convert),
+        thrust: thrust.map(convert),
+        thrust_point: system.thrust_point.map(convert),
+        torque: Vector3::from(system.torque.at(t)).map(convert),
+    }
+}
+
+/// Solves `m u = b` in place by LU without pivoting (the mass matrix is positive-definite in the
+/// full model and close to it in every reduced one). Returns false on a vanishing pivot.
+fn solve6<T: RealField + Copy>(m: &mut SMatrix<T, 6, 6>, b: &mut SVector<T, 6>) -> bool {
+    let tiny: T = convert(1e-300);
+    for k in 0..6 {
+        let pivot = m[(k, k)];
+        if pivot.abs().partial_cmp(&tiny) != Some(Ordering::Greater) {
+            return false;
+        }
+        let inv = T::one() / pivot;
+        for i in k + 1..6 {
+            let l = m[(i, k)] * inv;
+            for j in k + 1..6 {
+                let mkj = m[(k, j)];
+                m[(i, j)] -= l * mkj;
+            }
+            let bk = b[k];
+            b[i] -= l * bk;
+        }
+    }
+    for k in (0..6).rev() {
+        let mut acc = b[k];
+        for j in k + 1..6 {
+            acc -= m[(k, j)] * b[j];
+        }
+        b[k] = acc / m[(k, k)];
+    }
+    true
+}
+
+/// Solves the coupled equations at `(t, x)`: returns `u̇_v = (a_O, ω̇)` (B) and leaves each mode's
+/// `q̈` in `qdd` (`[ÿ, z̈]` per mode).
+pub fn accelerations<T: RealField + Copy, S: TermSource>(
+    system: &System,
+    terms: S,
+    t: f64,
+    x: &[T],
+    scratch: &mut [ModeScratch<T>],
+    qdd: &mut [T],
+) -> Result<SVector<T, 6>, DynamicsError> {
+    let v = vehicle_inputs(system, t, x);
+    let mut m_vv = SMatrix::<T, 6, 6>::zeros();
+    let mut f_v = SVector::<T, 6>::zeros();
+    slosh::vehicle(terms, &v, &mut m_vv, &mut f_v);
+    for (j, (mode, s)) in system.modes.iter().zip(scratch.iter_mut()).enumerate() {
+        let md = mode_inputs(mode, x, j);
+        let lateral = md.y * md.y + md.z * md.z;
+        if mode.analogy == Analogy::Pendulum
+            && lateral.partial_cmp(&(md.length * md.length)) != Some(Ordering::Less)
+        {
+            return Err(DynamicsError::RodHorizontal { mode: j });
+        }
+        let cpl = slosh::mode(mode.analogy, terms, &v, &md, &mut m_vv, &mut f_v);
+        let (a, b, c, d) = (
+            cpl.m_qq[(0, 0)],
+            cpl.m_qq[(0, 1)],
+            cpl.m_qq[(1, 0)],
+            cpl.m_qq[(1, 1)],
+        );
+        let det = a * d - b * c;
+        if det.abs().partial_cmp(&convert(1e-300)) != Some(Ordering::Greater) {
+            return Err(DynamicsError::Singular);
+        }
+        let inv_det = T::one() / det;
+        let inv = SMatrix::<T, 2, 2>::new(d * inv_det, -b * inv_det, -c * inv_det, a * inv_det);
+        s.gain = inv * cpl.m_qv;
+        s.free = inv * cpl.f_q;
+        m_vv -= cpl.m_vq * s.gain;
+        f_v -= cpl.m_vq * s.free;
+    }
+    if !solve6(&mut m_vv, &mut f_v) {
+        return Err(DynamicsError::Singular);
+    }
+    for (j, s) in scratch.iter().enumerate().take(system.modes.len()) {
+        let q = s.free - s.gain * f_v;
+        qdd[2 * j] = q[0];
+        qdd[2 * j + 1] = q[1];
+    }
+    Ok(f_v)
+}
+
+/// Writes `ẋ = f(t, x)`.
+pub fn derivative<T: RealField + Copy, S: TermSource>(
+    system: &System,
+    terms: S,
+    t: f64,
+    x: &[T],
+    dx: &mut [T],
+    scratch: &mut [ModeScratch<T>],
+) -> Result<(), DynamicsError> {
+    let n = system.modes.len();
+    // q̈ of every mode is written straight into its slot of dx (entries o+2, o+3), via a
+    // temporary view: the mode rates go first.
+    let mut qdd_buf = [T::zero(); 2 * crate::scenario::MAX_MODES];
+    let u = accelerations(system, terms, t, x, scratch, &mut qdd_buf[..2 * n])?;
+    let r = rotation(&x[6..10]);
+    let a_n = r * Vector3::new(u[0], u[1], u[2]);
+    let half: T = convert(0.5);
+    let (w, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
+    let (p, q, rr) = (x[10], x[11], x[12]);
+    dx[0] = x[3];
+    dx[1] = x[4];
+    dx[2] = x[5];
+    dx[3] = a_n[0];
+    dx[4] = a_n[1];
+    dx[5] = a_n[2];
+    // q̇ = ½ q ⊗ (0, ω)
+    dx[6] = -half * (qx * p + qy * q + qz * rr);
+    dx[7] = half * (w * p + qy * rr - qz * q);
+    dx[8] = half * (w * q + qz * p - qx * rr);
+    dx[9] = half * (w * rr + qx * q - qy * p);
+    dx[10] = u[3];
+    dx[11] = u[4];
+    dx[12] = u[5];
+    for j in 0..n {
+        let o = mode_offset(j);
+        dx[o] = x[o + 2];
+        dx[o + 1] = x[o + 3];
+        dx[o + 2] = qdd_buf[2 * j];
+        dx[o + 3] = qdd_buf[2 * j + 1];
+    }
+    Ok(())
+}
+
+/// What one slosh mode does to the vehicle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SloshLoad {
+    /// Force on the vehicle, B (N).
+    pub force: Vector3<f64>,
+    /// Moment on the vehicle about O, B (N·m).
+    pub moment: Vector3<f64>,
+}
+
+/// A [`System`] with a term source, as an [`OdeSystem`] on `f64`.
+pub struct Dynamics<'a, S: TermSource> {
+    system: &'a System,
+    terms: S,
+    scratch: Vec<ModeScratch<f64>>,
+}
+
+impl<'a, S: TermSource> Dynamics<'a, S> {
+    /// Prepares the right-hand side (allocates the scratch once).
+    pub fn new(system: &'a System, terms: S) -> Self {
+        Dynamics {
+            system,
+            terms,
+            scratch: vec![ModeScratch::default(); system.modes.len()],
+        }
+    }
+
+    /// The system.
+    pub fn system(&self) -> &System {
+        self.system
+    }
+
+    /// `ẋ = f(t, x)`.
+    pub fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), DynamicsError> {
+        derivative(self.system, self.terms, t, x, dx, &mut self.scratch)
+    }
+
+    /// The per-mode loads on the vehicle at `(t, x)`: force (B, N) and moment about O (B, N·m).
+    pub fn loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
+        let n = self.system.modes.len();
+        let mut qdd = vec![0.0; 2 * n];
+        let u = accelerations(self.system, self.terms, t, x, &mut self.scratch, &mut qdd)?;
+        let v = vehicle_inputs(self.system, t, x);
+        let mut out = Vec::with_capacity(n);
+        for (j, mode) in self.system.modes.iter().enumerate() {
+            let md = mode_inputs(mode, x, j);
+            let mut m_vv = SMatrix::<f64, 6, 6>::zeros();
+            let mut f_v = SVector::<f64, 6>::zeros();
+            let cpl = slosh::mode(mode.analogy, self.terms, &v, &md, &mut m_vv, &mut f_v);
+            // The mode's share of the vehicle residual is m(a_j − g) and m ρ×(a_j − g): what the
+            // vehicle does to the mass. The mass does the opposite to the vehicle.
+            let share =
+                m_vv * u + cpl.m_vq * SVector::<f64, 2>::new(qdd[2 * j], qdd[2 * j + 1]) - f_v;
+            out.push(SloshLoad {
+                force: -Vector3::new(share[0], share[1], share[2]),
+                moment: -Vector3::new(share[3], share[4], share[5]),
+            });
+        }
+        Ok(out)
+    }
+}
+
+impl<S: TermSource> OdeSystem for Dynamics<'_, S> {
+    fn dim(&self) -> usize {
+        VEHICLE_STATE + MODE_STATE * self.system.modes.len()
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
+        self.eval(t, x, dx)
+            .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))
+    }
+
+    fn project(&self, x: &mut [f64]) {
+        let norm = (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]).sqrt();
+        for q in &mut x[6..10] {
+            *q /= norm;
+        }
+    }
+}
+
+/// Mechanical invariants of one state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Invariants {
+    /// Kinetic energy about the system centre of mass plus spring energy (J).
+    pub energy: f64,
+    /// Angular momentum about the system centre of mass, N components (N·m·s).
+    pub angular_momentum: Vector3<f64>,
+    /// Linear momentum, N components (N·s).
+    pub linear_momentum: Vector3<f64>,
+    /// Power of the slosh dampers (≤ 0) (W).
+    pub damping_power: f64,
+    /// System centre of mass, N (m).
+    pub centre_of_mass: Vector3<f64>,
+}
+
+/// Energy, momenta and damping power of a state.
+pub fn invariants(system: &System, x: &[f64]) -> Invariants {
+    let r = rotation(&x[6..10]);
+    let p_o = Vector3::new(x[0], x[1], x[2]);
+    let v_o = Vector3::new(x[3], x[4], x[5]);
+    let omega = Vector3::new(x[10], x[11], x[12]);
+    let mut points = Vec::with_capacity(system.modes.len() + 1);
+    points.push((
+        system.mass,
+        p_o + r * system.cg,
+        v_o + r * omega.cross(&system.cg),
+    ));
+    let mut spring = 0.0;
+    let mut damping_power = 0.0;
+    for (j, mode) in system.modes.iter().enumerate() {
+        let md = mode_inputs::<f64>(mode, x, j);
+        let kin = slosh::kinematics(mode.analogy, &md);
+        points.push((
+            mode.mass,
+            p_o + r * kin.position,
+            v_o + r * (omega.cross(&kin.position) + kin.velocity),
+        ));
+        let rel2 = kin.velocity.norm_squared();
+        match mode.analogy {
+            Analogy::Msd => {
+                spring += 0.5 * mode.stiffness * (md.y * md.y + md.z * md.z);
+                damping_power -= mode.damping * rel2;
+            }
+            Analogy::Pendulum => damping_power -= mode.damping / (mode.length * mode.length) * rel2,
+        }
+    }
+    let total: f64 = points.iter().map(|p| p.0).sum();
+    let cm = points.iter().map(|p| p.1 * p.0).sum::<Vector3<f64>>() / total;
+    let vcm = points.iter().map(|p| p.2 * p.0).sum::<Vector3<f64>>() / total;
+    let spin = system.inertia * omega;
+    let mut kinetic = 0.5 * omega.dot(&spin);
+    let mut h = r * spin;
+    for (m, p, v) in &points {
+        let (dp, dv) = (p - cm, v - vcm);
+        kinetic += 0.5 * m * dv.norm_squared();
+        h += (dp * *m).cross(&dv);
+    }
+    Invariants {
+        energy: kinetic + spring,
+        angular_momentum: h,
+        linear_momentum: vcm * total,
+        damping_power,
+        centre_of_mass: cm,
+    }
+}

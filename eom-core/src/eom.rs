@@ -1,0 +1,119 @@
+//! # The equations of motion, written once
+//!
+//! One rigid vehicle (mass `m0`, centre of mass `c0` from the body origin O, inertia `J0` about
+//! its own centre of mass) carries N slosh modes, each a point mass `m` at `ρ(q)` in the body frame
+//! B with two generalized coordinates `q = (y, z)`. Everything is in B components; the unknown
+//! accelerations are the inertial acceleration of O, `a_O`, the angular acceleration `ω̇` and each
+//! mode's `q̈`. The inertial acceleration of a slosh mass is a sum of named terms:
+//!
+//! ```text
+//! a_j = a_O + ω̇×ρ + ω×(ω×ρ) + 2ω×ρ̇ + ρ̈,     ρ̇ = J q̇,  ρ̈ = J q̈ + J̇ q̇,  J = ∂ρ/∂q
+//!             euler  centrifugal  coriolis  relative
+//! ```
+//!
+//! and the equations (Kane / virtual power, moments about O, gravity `g` rotated into B) are
+//!
+//! ```text
+//! translation:  m0 (a_c0 − g) + Σ m_j (a_j − g)                       = F
+//! rotation:     J0 ω̇ + ω×J0ω + m0 c0×(a_c0 − g) + Σ m_j ρ_j×(a_j − g) = r_T×F + τ
+//! mode j:       J_jᵀ [ m_j (a_j − g) − F_spring − F_damping ]          = 0
+//! ```
+//!
+//! with `a_c0 = a_O + ω̇×c0 + ω×(ω×c0)`. Internal loads (spring, damper, the tank's axial reaction,
+//! rod tension) appear only in the mode equations: the `m_j a_j` terms of the vehicle equations
+//! already carry them, and the constraint forces drop out of `Jᵀ(…)` because they do no virtual work.
+//!
+//! The mass position is written `ρ = r + δ`: `r` is the mode's neutral point (the MSD's `position`;
+//! `h − L x_b` for a pendulum) and `δ` its displacement from it. That split is what lets the
+//! *displaced arm* and the *offset moment* (the "k3" effect) be switched off on their own.
+//!
+//! Every term is defined precisely on [`slosh::Term`]; all on is the full model of MODEL.md.
+
+eom_macros::eom! {
+    /// The generated slosh dynamics: one rigid vehicle and one slosh mode (MSD or pendulum).
+    ///
+    /// The vehicle unknowns are `u̇_v = (a_O, ω̇)` in B; a mode's unknowns are `(ÿ, z̈)`.
+    pub mod slosh;
+
+    terms {
+        /// Euler acceleration of the slosh mass, ω̇ × ρ: the tank point swings with the vehicle's angular acceleration.
+        euler "ω̇ × ρ",
+        /// Centrifugal acceleration of the slosh mass, ω × (ω × ρ).
+        centrifugal "ω × (ω × ρ)",
+        /// Coriolis acceleration of the slosh mass moving relative to the rotating body, 2 ω × ρ̇.
+        coriolis "2 ω × ρ̇",
+        /// Acceleration of the slosh mass relative to the body, ρ̈ = J q̈ + J̇ q̇ (its own inertia; cannot be switched off alone).
+        relative "ρ̈ = J q̈ + J̇ q̇",
+        /// Gyroscopic moment of the rigid vehicle, ω × J₀ ω.
+        gyroscopic "ω × J₀ ω",
+        /// Moment about O of the proper acceleration acting on the displaced slosh mass, m δ × (a_O − g): the "k3" effect.
+        offset_moment "m δ × (a_O − g)",
+        /// Displaced moment arm: ρ = r + δ instead of the neutral point r in the rotating-frame terms and in the moment of the relative acceleration.
+        displaced_arm "ρ = r + δ",
+        /// Slosh reaction on the vehicle: every slosh term in the vehicle's translation and rotation equations (off: the vehicle ignores its slosh).
+        slosh_reaction "Σ m_j (a_j − g),  Σ m_j ρ_j × (a_j − g)",
+        /// Restoring force of the MSD spring, −k δ (the pendulum's restoring force comes from the proper acceleration).
+        spring "−k δ",
+        /// Viscous damping of the slosh motion: −c ρ̇ (MSD) or −(c/L²) ρ̇ (pendulum hinge, equivalent to −c ω_rel).
+        damping "−c ρ̇,  −(c/L²) ρ̇",
+    }
+
+    variants {
+        /// The full nonlinear model of MODEL.md: every term on.
+        full = all;
+        /// The slides' launch-vehicle simplification: no Coriolis, no centrifugal, no Euler terms on the slosh mass.
+        launch_vehicle = all - [coriolis, centrifugal, euler];
+        /// Slosh driven by the vehicle but not acting back on it (one-way coupling).
+        one_way = all - [slosh_reaction];
+        /// The full model without the offset moment (k3) and the displaced arm: moments taken at the neutral points.
+        neutral_arms = all - [offset_moment, displaced_arm];
+    }
+
+    vehicle {
+        known omega: vec3, g: vec3, m0: scalar, c0: vec3, j0: mat3,
+              thrust: vec3, thrust_point: vec3, torque: vec3;
+        unknown a_o: vec3, omega_dot: vec3;
+
+        let a_c0 = a_o + omega_dot.cross(c0) + omega.cross(omega.cross(c0));
+        equation translation = m0 * (a_c0 - g) - thrust;
+        equation rotation = j0 * omega_dot + gyroscopic(omega.cross(j0 * omega))
+            + m0 * c0.cross(a_c0 - g) - thrust_point.cross(thrust) - torque;
+    }
+
+    mode {
+        known m: scalar, k: scalar, c: scalar, anchor: vec3, length: scalar;
+        coordinates y, z;
+
+        /// Lateral mass–spring–damper: the mass slides in the tank's lateral plane at `anchor + (0, y, z)`.
+        analogy msd {
+            let position = anchor + vec3(0, y, z);
+            let neutral = anchor;
+            let spring_force = -k * (position - neutral);
+            let damping_force = -c * dt(position);
+        }
+        /// Spherical pendulum hanging from the hinge `anchor` (rod length L, lower hemisphere), parametrised by the lateral (y, z).
+        analogy pendulum {
+            let position = anchor + vec3(-sqrt(length * length - y * y - z * z), y, z);
+            let neutral = anchor - vec3(length, 0, 0);
+            let spring_force = vec3(0, 0, 0);
+            let damping_force = -(c / (length * length)) * dt(position);
+        }
+
+        let delta = position - neutral;
+        let arm = neutral + displaced_arm(delta);
+        let rho_dot = dt(position);
+        let a_rel = euler(omega_dot.cross(arm))
+            + centrifugal(omega.cross(omega.cross(arm)))
+            + coriolis(2 * omega.cross(rho_dot))
+            + relative(dt(rho_dot));
+        let proper = a_o - g;
+
+        equation translation += slosh_reaction(m * (proper + a_rel));
+        equation rotation += slosh_reaction(
+            m * (neutral.cross(proper + a_rel) + displaced_arm(delta).cross(a_rel))
+                + offset_moment(m * delta.cross(proper))
+        );
+        equation generalized = jacobian(position).transpose()
+            * (m * (proper + a_rel) - spring(spring_force) - damping(damping_force));
+    }
+}

@@ -1,0 +1,30 @@
+//! Metadata the generator emits for every term and compile-time variant.
+
+use serde::Serialize;
+
+/// One toggleable term of a generated model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct TermInfo {
+    /// Name used in scenario documents (`"model": {"terms": {NAME: false}}`).
+    pub name: &'static str,
+    /// The term as an equation, in the paper's notation.
+    pub equation: &'static str,
+    /// The equations it enters (`translation`, `rotation`, `generalized`).
+    pub enters: &'static [&'static str],
+    /// One-line description.
+    pub description: &'static str,
+}
+
+/// One named compile-time model variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct VariantInfo {
+    /// Name used in scenario documents (`"model": {"variant": NAME}`).
+    pub name: &'static str,
+    /// What the variant is.
+    pub description: &'static str,
+    /// The terms it switches off.
+    pub disabled: &'static [&'static str],
+    /// Its term set's bits.
+    #[serde(skip)]
+    pub bits: u64,
+}

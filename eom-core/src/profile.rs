@@ -1,0 +1,83 @@
+//! Time profiles: a value held constant, or piecewise linear between knots and held outside them.
+
+use serde::{Deserialize, Serialize};
+
+/// A scalar or 3-vector input over time (thrust magnitude, torque).
+///
+/// JSON: a number (or `[x, y, z]`) held constant, or `{"t": [t0, t1, …], "value": [v0, v1, …]}`,
+/// linear between strictly increasing knots and held at the end values outside them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Profile<V> {
+    /// A constant value.
+    Constant(V),
+    /// Piecewise-linear knots.
+    Table(Table<V>),
+}
+
+/// The knots of a piecewise-linear profile.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table<V> {
+    /// Knot times, strictly increasing (s).
+    pub t: Vec<f64>,
+    /// Values at the knots, one per time.
+    pub value: Vec<V>,
+}
+
+/// Values a profile can interpolate.
+pub trait Lerp: Copy {
+    /// `a + s (b − a)`.
+    fn lerp(a: Self, b: Self, s: f64) -> Self;
+}
+
+impl Lerp for f64 {
+    fn lerp(a: f64, b: f64, s: f64) -> f64 {
+        a + s * (b - a)
+    }
+}
+
+impl Lerp for [f64; 3] {
+    fn lerp(a: [f64; 3], b: [f64; 3], s: f64) -> [f64; 3] {
+        [0, 1, 2].map(|i| a[i] + s * (b[i] - a[i]))
+    }
+}
+
+impl<V: Lerp> Profile<V> {
+    /// The value at time `t`.
+    ///
+    /// ```
+    /// use eom_core::profile::{Profile, Table};
+    /// let p = Profile::Table(Table { t: vec![0.0, 2.0], value: vec![10.0, 20.0] });
+    /// assert_eq!(p.at(1.0), 15.0);
+    /// assert_eq!(p.at(-1.0), 10.0); // held before the first knot
+    /// assert_eq!(p.at(5.0), 20.0);  // and after the last
+    /// ```
+    pub fn at(&self, t: f64) -> V {
+        match self {
+            Profile::Constant(v) => *v,
+            Profile::Table(table) => {
+                let (ts, vs) = (&table.t, &table.value);
+                if t <= ts[0] {
+                    return vs[0];
+                }
+                let last = ts.len() - 1;
+                if t >= ts[last] {
+                    return vs[last];
+                }
+                // Index of the segment [ts[i], ts[i+1]] holding t.
+                let i = ts.partition_point(|&k| k <= t) - 1;
+                let s = (t - ts[i]) / (ts[i + 1] - ts[i]);
+                V::lerp(vs[i], vs[i + 1], s)
+            }
+        }
+    }
+
+    /// The knot times (empty for a constant): integration breakpoints.
+    pub fn knots(&self) -> &[f64] {
+        match self {
+            Profile::Constant(_) => &[],
+            Profile::Table(table) => &table.t,
+        }
+    }
+}

@@ -1,0 +1,749 @@
+//! The scenario document of MODEL.md, its validation, and the [`System`] it describes.
+//!
+//! Parsing is strict: an unknown field is an error naming it (a misspelt `"torqeu"` must not
+//! silently mean "no torque"). Validation then collects *every* problem, each named by a JSON
+//! pointer (`/slosh/1/length`) with its reason, and only a fully valid document becomes a
+//! [`System`] in SI units and body-frame components.
+
+use crate::eom::slosh::{Analogy, Term, TermSet, VARIANTS};
+use crate::integrate::{Method, Settings};
+use crate::profile::Profile;
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// Largest number of samples one result may hold.
+pub const MAX_SAMPLES: usize = 2_000_000;
+/// Longest simulated duration (s).
+pub const MAX_DURATION: f64 = 3_600.0;
+/// Most slosh modes in one scenario.
+pub const MAX_MODES: usize = 64;
+/// Largest pendulum deflection the model accepts at the start, as a fraction of the rod length
+/// (sin 80°): beyond it the lateral parametrisation nears its singularity at the horizontal.
+pub const MAX_PENDULUM_DEFLECTION: f64 = 0.984_807_753_012_208;
+
+/// A scenario: one run of the lander with its slosh modes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Free-form name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Gravity in N components (m/s²).
+    pub gravity: [f64; 3],
+    /// The rigid part.
+    pub vehicle: Vehicle,
+    /// Thrust (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thrust: Option<Thrust>,
+    /// Body-frame torque profile (N·m; absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque: Option<Profile<[f64; 3]>>,
+    /// The slosh modes, in output order.
+    #[serde(default)]
+    pub slosh: Vec<SloshMode>,
+    /// Initial state of the vehicle.
+    pub initial: Initial,
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Sample spacing of the result (s).
+    pub output_interval: f64,
+    /// Which terms are on (absent: the full model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelOptions>,
+    /// Integration method and tolerances (absent: DOP853 at the defaults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<IntegratorOptions>,
+}
+
+/// The rigid part: dry structure plus all non-sloshing propellant.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vehicle {
+    /// `m0` (kg).
+    pub mass: f64,
+    /// `c0`: centre of mass relative to O, in B (m).
+    pub cg: [f64; 3],
+    /// `J0`: inertia about its own centre of mass, B axes (kg·m²).
+    pub inertia: [[f64; 3]; 3],
+}
+
+/// Thrust along a body-fixed direction from a body-fixed point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Thrust {
+    /// Application point (the gimbal) in B (m); default the origin.
+    #[serde(default = "zero3")]
+    pub point: [f64; 3],
+    /// Direction in B, normalised on use; default `x_b`.
+    #[serde(default = "x_axis")]
+    pub direction: [f64; 3],
+    /// Magnitude `F(t) ≥ 0` (N).
+    pub magnitude: Profile<f64>,
+}
+
+fn zero3() -> [f64; 3] {
+    [0.0; 3]
+}
+
+fn x_axis() -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}
+
+/// One slosh mode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum SloshMode {
+    /// Lateral mass–spring–damper.
+    Msd {
+        /// `m` (kg).
+        mass: f64,
+        /// `r`: the mass's neutral position in B (m).
+        position: [f64; 3],
+        /// `k` (N/m).
+        stiffness: f64,
+        /// `c` (N·s/m).
+        damping: f64,
+        /// Initial lateral offset and rate (absent: at rest, centred).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        initial: Option<ModeInitial>,
+    },
+    /// Spherical pendulum.
+    Pendulum {
+        /// `m` (kg).
+        mass: f64,
+        /// `h`: the hinge in B (m).
+        hinge: [f64; 3],
+        /// `L` (m).
+        length: f64,
+        /// Hinge coefficient `c` (N·m·s/rad).
+        damping: f64,
+        /// Initial lateral offset of the bob from the hinge and its rate.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        initial: Option<ModeInitial>,
+    },
+}
+
+/// Initial lateral displacement `(y, z)` and velocity `(ẏ, ż)` of a mode, relative to B.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeInitial {
+    /// `(y, z)` (m).
+    #[serde(default)]
+    pub displacement: [f64; 2],
+    /// `(ẏ, ż)` (m/s).
+    #[serde(default)]
+    pub velocity: [f64; 2],
+}
+
+/// Initial state of the vehicle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Initial {
+    /// Position of O, N components (m).
+    pub position: [f64; 3],
+    /// Velocity of O, N components (m/s).
+    pub velocity: [f64; 3],
+    /// Attitude quaternion `[w, x, y, z]`, body to inertial; normalised on use.
+    pub attitude: [f64; 4],
+    /// Angular velocity in B (rad/s).
+    pub rates: [f64; 3],
+}
+
+/// The `model` section: a compile-time variant and/or run-time term switches.
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelOptions {
+    /// A named variant (`full`, `launch-vehicle`, …); default `full`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<String>,
+    /// Per-term switches applied on top of the variant.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub terms: BTreeMap<String, bool>,
+}
+
+/// The `integrator` section.
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorOptions {
+    /// `dop853` (default), `dopri5` or `rk4`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<Method>,
+    /// Relative tolerance of the adaptive methods.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance of the adaptive methods.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    /// Step of RK4 (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<f64>,
+    /// Step budget: more steps than this is an error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<u64>,
+}
+
+/// One problem with a document: where (a JSON pointer) and why.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct FieldError {
+    /// JSON pointer to the offending field, e.g. `/slosh/1/length` (`""` for the whole document).
+    pub pointer: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+/// Every problem found in a document.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub struct InvalidDocument {
+    /// The problems, in document order.
+    pub errors: Vec<FieldError>,
+}
+
+impl fmt::Display for InvalidDocument {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, e) in self.errors.iter().enumerate() {
+            if i > 0 {
+                write!(f, "; ")?;
+            }
+            let at = if e.pointer.is_empty() {
+                "(document)"
+            } else {
+                e.pointer.as_str()
+            };
+            write!(f, "{at}: {}", e.message)?;
+        }
+        Ok(())
+    }
+}
+
+impl InvalidDocument {
+    /// A document with one problem.
+    pub fn single(pointer: impl Into<String>, message: impl Into<String>) -> Self {
+        InvalidDocument {
+            errors: vec![FieldError {
+                pointer: pointer.into(),
+                message: message.into(),
+            }],
+        }
+    }
+}
+
+/// Converts serde_path_to_error's path (`slosh[1].length`) to a JSON pointer (`/slosh/1/length`).
+fn pointer_of(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut out = String::new();
+    for segment in path.iter() {
+        out.push('/');
+        match segment {
+            Segment::Seq { index } => out.push_str(&index.to_string()),
+            Segment::Map { key } => out.push_str(&key.replace('~', "~0").replace('/', "~1")),
+            Segment::Enum { variant } => out.push_str(variant),
+            Segment::Unknown => out.push('?'),
+        }
+    }
+    out
+}
+
+/// Parses a JSON document strictly into `T`, naming the offending field on failure.
+pub fn parse_document<T: serde::de::DeserializeOwned>(json: &str) -> Result<T, InvalidDocument> {
+    let mut de = serde_json::Deserializer::from_str(json);
+    let value: T = match serde_path_to_error::deserialize(&mut de) {
+        Ok(v) => v,
+        Err(e) => {
+            let mut pointer = pointer_of(e.path());
+            let inner = e.into_inner();
+            let mut message = inner.to_string();
+            // serde's "unknown field `x`" points at the parent; name the field itself.
+            if let Some(rest) = message.strip_prefix("unknown field `")
+                && let Some(end) = rest.find('`')
+            {
+                let field = &rest[..end];
+                if !pointer.ends_with(&format!("/{field}")) {
+                    pointer = format!("{pointer}/{field}");
+                }
+            }
+            if message.contains("did not match any variant of untagged enum Profile") {
+                message = "expected a number (or 3-vector) held constant, or {\"t\": [...], \"value\": [...]}".into();
+            }
+            // Strip serde_json's " at line L column C": the pointer says where.
+            if let Some(i) = message.find(" at line ") {
+                message.truncate(i);
+            }
+            return Err(InvalidDocument::single(pointer, message));
+        }
+    };
+    de.end()
+        .map_err(|e| InvalidDocument::single("", e.to_string()))?;
+    Ok(value)
+}
+
+/// Accumulates field errors during validation.
+#[derive(Default)]
+pub struct Problems(pub Vec<FieldError>);
+
+impl Problems {
+    /// Records a problem at `pointer`.
+    pub fn push(&mut self, pointer: impl Into<String>, message: impl Into<String>) {
+        self.0.push(FieldError {
+            pointer: pointer.into(),
+            message: message.into(),
+        });
+    }
+
+    /// Every component finite.
+    pub fn finite(&mut self, pointer: &str, values: &[f64]) -> bool {
+        if values.iter().all(|v| v.is_finite()) {
+            true
+        } else {
+            self.push(pointer, "must be finite");
+            false
+        }
+    }
+
+    /// Finite and > 0.
+    pub fn positive(&mut self, pointer: &str, v: f64) -> bool {
+        if v.is_finite() && v > 0.0 {
+            true
+        } else {
+            self.push(pointer, format!("must be a finite number > 0, found {v}"));
+            false
+        }
+    }
+
+    /// Finite and ≥ 0.
+    pub fn non_negative(&mut self, pointer: &str, v: f64) -> bool {
+        if v.is_finite() && v >= 0.0 {
+            true
+        } else {
+            self.push(pointer, format!("must be a finite number ≥ 0, found {v}"));
+            false
+        }
+    }
+
+    /// Ok when no problem was recorded.
+    pub fn into_result(self) -> Result<(), InvalidDocument> {
+        if self.0.is_empty() {
+            Ok(())
+        } else {
+            Err(InvalidDocument { errors: self.0 })
+        }
+    }
+}
+
+fn check_profile<V: Copy>(
+    p: &mut Problems,
+    pointer: &str,
+    profile: &Profile<V>,
+    flatten: impl Fn(&V) -> Vec<f64>,
+    non_negative: bool,
+) {
+    let check_value = |p: &mut Problems, at: String, v: &V| {
+        let values = flatten(v);
+        if !values.iter().all(|x| x.is_finite()) {
+            p.push(at, "must be finite");
+        } else if non_negative && values.iter().any(|&x| x < 0.0) {
+            p.push(at, "must be ≥ 0");
+        }
+    };
+    match profile {
+        Profile::Constant(v) => check_value(p, pointer.to_string(), v),
+        Profile::Table(table) => {
+            if table.t.is_empty() {
+                p.push(format!("{pointer}/t"), "needs at least one knot");
+            }
+            if table.t.len() != table.value.len() {
+                p.push(
+                    format!("{pointer}/value"),
+                    format!(
+                        "has {} values for {} knots",
+                        table.value.len(),
+                        table.t.len()
+                    ),
+                );
+            }
+            for (i, &t) in table.t.iter().enumerate() {
+                if !t.is_finite() {
+                    p.push(format!("{pointer}/t/{i}"), "must be finite");
+                } else if i > 0 && t <= table.t[i - 1] {
+                    p.push(
+                        format!("{pointer}/t/{i}"),
+                        "knot times must be strictly increasing",
+                    );
+                }
+            }
+            for (i, v) in table.value.iter().enumerate() {
+                check_value(p, format!("{pointer}/value/{i}"), v);
+            }
+        }
+    }
+}
+
+/// One slosh mode in SI units, body frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mode {
+    /// MSD or pendulum.
+    pub analogy: Analogy,
+    /// `m` (kg).
+    pub mass: f64,
+    /// `k` (N/m); 0 for a pendulum.
+    pub stiffness: f64,
+    /// `c`: N·s/m for the MSD, the hinge's N·m·s/rad for a pendulum.
+    pub damping: f64,
+    /// MSD: `r`; pendulum: the hinge `h` (m, B).
+    pub anchor: Vector3<f64>,
+    /// Pendulum rod length `L` (m); 0 for an MSD.
+    pub length: f64,
+    /// Initial `(y, z)`.
+    pub displacement: [f64; 2],
+    /// Initial `(ẏ, ż)`.
+    pub velocity: [f64; 2],
+}
+
+/// A validated scenario, ready to simulate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct System {
+    /// Gravity in N (m/s²).
+    pub gravity: Vector3<f64>,
+    /// `m0` (kg).
+    pub mass: f64,
+    /// `c0` (m, B).
+    pub cg: Vector3<f64>,
+    /// `J0` (kg·m², about c0, B axes).
+    pub inertia: Matrix3<f64>,
+    /// Gimbal point (m, B).
+    pub thrust_point: Vector3<f64>,
+    /// Unit thrust direction in B.
+    pub thrust_direction: Vector3<f64>,
+    /// Thrust magnitude (N).
+    pub thrust: Profile<f64>,
+    /// Torque in B (N·m).
+    pub torque: Profile<[f64; 3]>,
+    /// The slosh modes.
+    pub modes: Vec<Mode>,
+    /// Initial position of O (N).
+    pub position: Vector3<f64>,
+    /// Initial velocity of O (N).
+    pub velocity: Vector3<f64>,
+    /// Initial attitude (normalised).
+    pub attitude: UnitQuaternion<f64>,
+    /// Initial rates (B).
+    pub rates: Vector3<f64>,
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Sample spacing (s).
+    pub output_interval: f64,
+    /// The enabled terms.
+    pub terms: TermSet,
+    /// The named variant the term set started from.
+    pub variant: &'static str,
+    /// Integration settings.
+    pub settings: Settings,
+}
+
+impl System {
+    /// Total mass `m0 + Σ m` (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.mass + self.modes.iter().map(|m| m.mass).sum::<f64>()
+    }
+
+    /// Every profile knot strictly inside `(0, duration)`, sorted: integration breakpoints.
+    pub fn breakpoints(&self) -> Vec<f64> {
+        let mut knots: Vec<f64> = self
+            .thrust
+            .knots()
+            .iter()
+            .chain(self.torque.knots())
+            .copied()
+            .filter(|&t| t > 0.0 && t < self.duration)
+            .collect();
+        knots.sort_by(f64::total_cmp);
+        knots.dedup();
+        knots
+    }
+
+    /// Number of samples in the result: `k · output_interval ≤ duration` (to 1e-9 s).
+    pub fn sample_count(&self) -> usize {
+        sample_count(self.duration, self.output_interval)
+    }
+}
+
+/// Number of samples `t_k = k·dt ≤ duration + 1e-9`.
+pub fn sample_count(duration: f64, dt: f64) -> usize {
+    ((duration + 1e-9) / dt).floor() as usize + 1
+}
+
+/// Resolves a `model` section into a term set: the variant's, then the switches. Errors name the
+/// field under `prefix` (e.g. `/model`).
+pub fn resolve_terms(
+    model: Option<&ModelOptions>,
+    prefix: &str,
+    p: &mut Problems,
+) -> (TermSet, &'static str) {
+    let Some(model) = model else {
+        return (TermSet::ALL, "full");
+    };
+    let mut terms = TermSet::ALL;
+    let mut variant = "full";
+    if let Some(name) = &model.variant {
+        match VARIANTS.iter().find(|v| v.name == name) {
+            Some(v) => {
+                terms = TermSet::from_bits(v.bits);
+                variant = v.name;
+            }
+            None => p.push(
+                format!("{prefix}/variant"),
+                format!(
+                    "unknown variant `{name}`; the variants are: {}",
+                    VARIANTS
+                        .iter()
+                        .map(|v| v.name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ),
+        }
+    }
+    for (name, &on) in &model.terms {
+        match Term::from_name(name) {
+            Some(term) => {
+                terms = if on {
+                    terms.with(term)
+                } else {
+                    terms.without(term)
+                }
+            }
+            None => p.push(
+                format!("{prefix}/terms/{name}"),
+                format!(
+                    "unknown term `{name}`; the terms are: {}",
+                    Term::ALL
+                        .iter()
+                        .map(|t| t.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ),
+        }
+    }
+    if !terms.contains(Term::Relative) {
+        p.push(
+            format!("{prefix}/terms/relative"),
+            "the relative acceleration ρ̈ carries the slosh mass's own inertia; without it the mode equations are singular",
+        );
+    }
+    (terms, variant)
+}
+
+fn check_inertia(p: &mut Problems, pointer: &str, j: &[[f64; 3]; 3]) -> bool {
+    if !p.finite(pointer, &j.concat()) {
+        return false;
+    }
+    let m = Matrix3::from_fn(|r, c| j[r][c]);
+    let scale = m.abs().max().max(f64::MIN_POSITIVE);
+    if (m - m.transpose()).abs().max() > 1e-9 * scale {
+        p.push(pointer, "must be symmetric");
+        return false;
+    }
+    let eig = m.symmetric_eigen().eigenvalues;
+    if eig.iter().any(|&e| e <= 0.0) || m.cholesky().is_none() {
+        p.push(
+            pointer,
+            format!(
+                "must be positive-definite; principal moments {:.6e}, {:.6e}, {:.6e}",
+                eig[0], eig[1], eig[2]
+            ),
+        );
+        return false;
+    }
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    let tol = 1e-9 * scale;
+    if a + b < c - tol || a + c < b - tol || b + c < a - tol {
+        p.push(pointer, format!("is not physically realisable: principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality"));
+        return false;
+    }
+    true
+}
+
+impl Scenario {
+    /// Parses a scenario document strictly (unknown fields are errors).
+    pub fn from_json(json: &str) -> Result<Scenario, InvalidDocument> {
+        parse_document(json)
+    }
+
+    /// Validates the scenario and builds its [`System`]; every problem is reported.
+    pub fn validate(&self) -> Result<System, InvalidDocument> {
+        self.validate_at("")
+    }
+
+    /// As [`Scenario::validate`], with every pointer under `prefix` (e.g. `/scenario`).
+    pub fn validate_at(&self, prefix: &str) -> Result<System, InvalidDocument> {
+        let mut p = Problems::default();
+        let at = |s: &str| format!("{prefix}{s}");
+        p.finite(&at("/gravity"), &self.gravity);
+        p.positive(&at("/vehicle/mass"), self.vehicle.mass);
+        p.finite(&at("/vehicle/cg"), &self.vehicle.cg);
+        check_inertia(&mut p, &at("/vehicle/inertia"), &self.vehicle.inertia);
+
+        let mut direction = Vector3::x();
+        if let Some(thrust) = &self.thrust {
+            p.finite(&at("/thrust/point"), &thrust.point);
+            let d = Vector3::from(thrust.direction);
+            if p.finite(&at("/thrust/direction"), &thrust.direction) {
+                if d.norm() > 1e-12 {
+                    direction = d.normalize();
+                } else {
+                    p.push(at("/thrust/direction"), "must be a non-zero vector");
+                }
+            }
+            check_profile(
+                &mut p,
+                &at("/thrust/magnitude"),
+                &thrust.magnitude,
+                |v| vec![*v],
+                true,
+            );
+        }
+        if let Some(torque) = &self.torque {
+            check_profile(&mut p, &at("/torque"), torque, |v| v.to_vec(), false);
+        }
+        if self.slosh.len() > MAX_MODES {
+            p.push(
+                at("/slosh"),
+                format!("at most {MAX_MODES} modes, found {}", self.slosh.len()),
+            );
+        }
+        let mut modes = Vec::new();
+        for (i, mode) in self.slosh.iter().enumerate() {
+            let base = at(&format!("/slosh/{i}"));
+            let (analogy, mass, anchor, stiffness, damping, length, initial) = match mode {
+                SloshMode::Msd {
+                    mass,
+                    position,
+                    stiffness,
+                    damping,
+                    initial,
+                } => {
+                    p.finite(&format!("{base}/position"), position);
+                    p.non_negative(&format!("{base}/stiffness"), *stiffness);
+                    (
+                        Analogy::Msd,
+                        *mass,
+                        *position,
+                        *stiffness,
+                        *damping,
+                        0.0,
+                        initial,
+                    )
+                }
+                SloshMode::Pendulum {
+                    mass,
+                    hinge,
+                    length,
+                    damping,
+                    initial,
+                } => {
+                    p.finite(&format!("{base}/hinge"), hinge);
+                    p.positive(&format!("{base}/length"), *length);
+                    (
+                        Analogy::Pendulum,
+                        *mass,
+                        *hinge,
+                        0.0,
+                        *damping,
+                        *length,
+                        initial,
+                    )
+                }
+            };
+            p.positive(&format!("{base}/mass"), mass);
+            p.non_negative(&format!("{base}/damping"), damping);
+            let (displacement, velocity) = initial
+                .as_ref()
+                .map(|i| (i.displacement, i.velocity))
+                .unwrap_or(([0.0; 2], [0.0; 2]));
+            let d_ok = p.finite(&format!("{base}/initial/displacement"), &displacement);
+            p.finite(&format!("{base}/initial/velocity"), &velocity);
+            if analogy == Analogy::Pendulum && d_ok && length.is_finite() && length > 0.0 {
+                let r = displacement[0].hypot(displacement[1]);
+                if r >= length {
+                    p.push(
+                        format!("{base}/initial/displacement"),
+                        format!("lateral displacement {r} m must be smaller than the rod length {length} m"),
+                    );
+                } else if r > MAX_PENDULUM_DEFLECTION * length {
+                    p.push(
+                        format!("{base}/initial/displacement"),
+                        format!("lateral displacement {r} m is beyond 80° of deflection of the {length} m rod"),
+                    );
+                }
+            }
+            modes.push(Mode {
+                analogy,
+                mass,
+                stiffness,
+                damping,
+                anchor: Vector3::from(anchor),
+                length,
+                displacement,
+                velocity,
+            });
+        }
+
+        p.finite(&at("/initial/position"), &self.initial.position);
+        p.finite(&at("/initial/velocity"), &self.initial.velocity);
+        p.finite(&at("/initial/rates"), &self.initial.rates);
+        let mut attitude = UnitQuaternion::identity();
+        if p.finite(&at("/initial/attitude"), &self.initial.attitude) {
+            let [w, x, y, z] = self.initial.attitude;
+            let q = Quaternion::new(w, x, y, z);
+            if q.norm() > 1e-12 {
+                attitude = UnitQuaternion::from_quaternion(q);
+            } else {
+                p.push(at("/initial/attitude"), "must be a non-zero quaternion");
+            }
+        }
+        let duration_ok = p.positive(&at("/duration"), self.duration);
+        let interval_ok = p.positive(&at("/output_interval"), self.output_interval);
+        if duration_ok && self.duration > MAX_DURATION {
+            p.push(at("/duration"), format!("must be at most {MAX_DURATION} s"));
+        }
+        if duration_ok && interval_ok {
+            if self.output_interval > self.duration {
+                p.push(at("/output_interval"), "must not exceed the duration");
+            } else if (self.duration / self.output_interval) > MAX_SAMPLES as f64 {
+                p.push(
+                    at("/output_interval"),
+                    format!("gives more than {MAX_SAMPLES} samples over the duration"),
+                );
+            }
+        }
+        let (terms, variant) = resolve_terms(self.model.as_ref(), &at("/model"), &mut p);
+        let settings = Settings::from_options(self.integrator.as_ref(), &at("/integrator"), &mut p);
+        p.into_result()?;
+
+        let thrust = self.thrust.as_ref();
+        Ok(System {
+            gravity: Vector3::from(self.gravity),
+            mass: self.vehicle.mass,
+            cg: Vector3::from(self.vehicle.cg),
+            inertia: Matrix3::from_fn(|r, c| self.vehicle.inertia[r][c]),
+            thrust_point: Vector3::from(thrust.map(|t| t.point).unwrap_or([0.0; 3])),
+            thrust_direction: direction,
+            thrust: thrust
+                .map(|t| t.magnitude.clone())
+                .unwrap_or(Profile::Constant(0.0)),
+            torque: self.torque.clone().unwrap_or(Profile::Constant([0.0; 3])),
+            modes,
+            position: Vector3::from(self.initial.position),
+            velocity: Vector3::from(self.initial.velocity),
+            attitude,
+            rates: Vector3::from(self.initial.rates),
+            duration: self.duration,
+            output_interval: self.output_interval,
+            terms,
+            variant,
+            settings,
+        })
+    }
+}

@@ -1,0 +1,228 @@
+//! Running a scenario: integrate the coupled system and sample the result document.
+
+use crate::dynamics::{Dynamics, initial_state, invariants, mode_offset};
+use crate::eom::slosh::{self, TermSource};
+use crate::integrate::{Control, Sampling, SolveError, Stats, solve};
+use crate::scenario::{InvalidDocument, Scenario, System};
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
+
+/// The result document of MODEL.md, with the extra outputs this project adds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimulationResult {
+    /// The scenario's name, if it had one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Sample times `k · output_interval`, rounded to 12 decimals (s).
+    pub t: Vec<f64>,
+    /// Position of O, N (m).
+    pub position: Vec<[f64; 3]>,
+    /// Velocity of O, N (m/s).
+    pub velocity: Vec<[f64; 3]>,
+    /// Attitude `[w, x, y, z]`, body → inertial, unit and continuous in time.
+    pub attitude: Vec<[f64; 4]>,
+    /// Angular velocity, B (rad/s).
+    pub rates: Vec<[f64; 3]>,
+    /// One track per slosh mode, in scenario order.
+    pub slosh: Vec<SloshTrack>,
+    /// Kinetic energy about the system CG plus spring energy (J).
+    #[serde(default)]
+    pub energy: Vec<f64>,
+    /// Angular momentum about the system CG, N (N·m·s).
+    #[serde(default)]
+    pub angular_momentum: Vec<[f64; 3]>,
+    /// Linear momentum, N (N·s).
+    #[serde(default)]
+    pub linear_momentum: Vec<[f64; 3]>,
+    /// Power of the slosh dampers, ≤ 0 (W).
+    #[serde(default)]
+    pub damping_power: Vec<f64>,
+    /// Peaks, drift and cost of the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub summary: Option<Summary>,
+}
+
+/// The samples of one slosh mode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SloshTrack {
+    /// `(y, z)` relative to B (m): MSD offset from `position`, pendulum bob minus hinge.
+    pub displacement: Vec<[f64; 2]>,
+    /// `(ẏ, ż)` (m/s).
+    pub velocity: Vec<[f64; 2]>,
+    /// Force of the slosh mass on the vehicle, B (N).
+    #[serde(default)]
+    pub force: Vec<[f64; 3]>,
+    /// Moment of the slosh mass on the vehicle about O, B (N·m).
+    #[serde(default)]
+    pub moment: Vec<[f64; 3]>,
+}
+
+/// Summary of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The model variant the term set started from.
+    pub variant: String,
+    /// The enabled terms.
+    pub terms: Vec<String>,
+    /// Integration method.
+    pub method: String,
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub evaluations: u64,
+    /// Largest `|(y, z)|` per mode (m).
+    pub peak_displacement: Vec<f64>,
+    /// Largest `|ω|` (rad/s).
+    pub peak_rate: f64,
+    /// Energy at the end minus at the start (J).
+    pub energy_change: f64,
+}
+
+/// Why a run failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimulationError {
+    /// The document is not a valid scenario.
+    #[error("{0}")]
+    Invalid(#[from] InvalidDocument),
+    /// The integration stopped.
+    #[error("{0}")]
+    Solve(#[from] SolveError),
+}
+
+/// Parses, validates and simulates a scenario JSON document.
+pub fn simulate_json(
+    json: &str,
+    cancel: Option<&AtomicBool>,
+) -> Result<SimulationResult, SimulationError> {
+    let scenario = Scenario::from_json(json)?;
+    let system = scenario.validate()?;
+    let mut result = simulate(&system, cancel)?;
+    result.name = scenario.name;
+    Ok(result)
+}
+
+/// Simulates a validated system. The term set runs as a compile-time variant when it is one
+/// (its disabled terms compiled out), as a run-time set otherwise; both give identical numbers.
+pub fn simulate(
+    system: &System,
+    cancel: Option<&AtomicBool>,
+) -> Result<SimulationResult, SimulationError> {
+    let bits = system.terms.bits();
+    if bits == slosh::TermSet::ALL.bits() {
+        run(system, slosh::Full::default(), cancel)
+    } else if bits == <slosh::LaunchVehicle as TermSource>::bits(slosh::LaunchVehicle::default()) {
+        run(system, slosh::LaunchVehicle::default(), cancel)
+    } else {
+        run(system, system.terms, cancel)
+    }
+}
+
+/// Simulates with an explicit term source.
+pub fn run<S: TermSource>(
+    system: &System,
+    terms: S,
+    cancel: Option<&AtomicBool>,
+) -> Result<SimulationResult, SimulationError> {
+    let samples = system.sample_count();
+    let n = system.modes.len();
+    let mut dynamics = Dynamics::new(system, terms);
+    let mut out = SimulationResult {
+        name: None,
+        t: Vec::with_capacity(samples),
+        position: Vec::with_capacity(samples),
+        velocity: Vec::with_capacity(samples),
+        attitude: Vec::with_capacity(samples),
+        rates: Vec::with_capacity(samples),
+        slosh: (0..n)
+            .map(|_| SloshTrack {
+                displacement: Vec::with_capacity(samples),
+                velocity: Vec::with_capacity(samples),
+                force: Vec::with_capacity(samples),
+                moment: Vec::with_capacity(samples),
+            })
+            .collect(),
+        energy: Vec::with_capacity(samples),
+        angular_momentum: Vec::with_capacity(samples),
+        linear_momentum: Vec::with_capacity(samples),
+        damping_power: Vec::with_capacity(samples),
+        summary: None,
+    };
+    let mut states: Vec<(f64, Vec<f64>)> = Vec::with_capacity(samples);
+    let x0 = initial_state(system);
+    let breakpoints = system.breakpoints();
+    let stats: Stats = {
+        let control = Control {
+            max_steps: system.settings.max_steps,
+            cancel,
+        };
+        let grid = Sampling {
+            interval: system.output_interval,
+            samples,
+            breakpoints: &breakpoints,
+        };
+        solve(
+            &mut dynamics,
+            &x0,
+            &grid,
+            &system.settings,
+            control,
+            |_, t, x| {
+                states.push((t, x.to_vec()));
+            },
+        )?
+    };
+    for (t, x) in &states {
+        out.t.push((t * 1e12).round() / 1e12);
+        out.position.push([x[0], x[1], x[2]]);
+        out.velocity.push([x[3], x[4], x[5]]);
+        out.attitude.push([x[6], x[7], x[8], x[9]]);
+        out.rates.push([x[10], x[11], x[12]]);
+        for j in 0..n {
+            let o = mode_offset(j);
+            out.slosh[j].displacement.push([x[o], x[o + 1]]);
+            out.slosh[j].velocity.push([x[o + 2], x[o + 3]]);
+        }
+        let loads = dynamics
+            .loads(*t, x)
+            .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
+        for (track, load) in out.slosh.iter_mut().zip(&loads) {
+            track.force.push(load.force.into());
+            track.moment.push(load.moment.into());
+        }
+        let inv = invariants(system, x);
+        out.energy.push(inv.energy);
+        out.angular_momentum.push(inv.angular_momentum.into());
+        out.linear_momentum.push(inv.linear_momentum.into());
+        out.damping_power.push(inv.damping_power);
+    }
+    let peak_rate = out
+        .rates
+        .iter()
+        .map(|r| (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt())
+        .fold(0.0, f64::max);
+    let peak_displacement = out
+        .slosh
+        .iter()
+        .map(|s| {
+            s.displacement
+                .iter()
+                .map(|d| d[0].hypot(d[1]))
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    out.summary = Some(Summary {
+        variant: system.variant.to_string(),
+        terms: system.terms.iter().map(|t| t.name().to_string()).collect(),
+        method: system.settings.method.name().to_string(),
+        steps: stats.steps,
+        rejected: stats.rejected,
+        evaluations: stats.evaluations,
+        peak_displacement,
+        peak_rate,
+        energy_change: out.energy.last().copied().unwrap_or(0.0)
+            - out.energy.first().copied().unwrap_or(0.0),
+    });
+    Ok(out)
+}

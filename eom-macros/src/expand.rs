@@ -1,0 +1,733 @@
+//! The whole expansion: check the declarations, lower both blocks (once per analogy for the
+//! mode), extract mass-matrix blocks and forcing, and emit the model module.
+
+use crate::ast::{Model, ShapeKw};
+use crate::codegen::{body, camel};
+use crate::ctxt::Ctxt;
+use crate::graph::Graph;
+use crate::lower::{Equation, Lowerer, Output, Target, build_tables, extract};
+use proc_macro2::{Span, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::{BTreeMap, BTreeSet};
+use syn::Ident;
+
+/// The expansion of the mode block for one analogy.
+struct AnalogyExpansion {
+    name: Ident,
+    doc: String,
+    outputs: Vec<Output>,
+    position: Vec<crate::graph::Id>,
+    velocity: Vec<crate::graph::Id>,
+    jacobian: Vec<crate::graph::Id>,
+}
+
+/// Expands one `eom!` invocation.
+pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
+    let model: Model = syn::parse2(input)?;
+    let cx = Ctxt::default();
+
+    // Terms: unique names, at most 64 (one bit each).
+    let mut term_names: Vec<String> = Vec::new();
+    for term in &model.terms {
+        let name = term.name.to_string();
+        if term_names.contains(&name) {
+            cx.error_spanned(&term.name, format!("duplicate term name `{name}`"));
+        }
+        term_names.push(name);
+    }
+    if term_names.len() > 64 {
+        cx.error_spanned(&model.name, "a model can have at most 64 terms");
+    }
+    // Variants: unique names, known terms.
+    let mut variant_names = Vec::new();
+    for variant in &model.variants {
+        let name = variant.name.to_string();
+        if variant_names.contains(&name) {
+            cx.error_spanned(&variant.name, format!("duplicate variant name `{name}`"));
+        }
+        variant_names.push(name);
+        for t in &variant.without {
+            if !term_names.contains(&t.to_string()) {
+                cx.error_spanned(
+                    t,
+                    format!(
+                        "unknown term `{t}` in variant `{}`; the terms are: {}",
+                        variant.name,
+                        term_names.join(", ")
+                    ),
+                );
+            }
+        }
+    }
+
+    let mut graph = Graph::default();
+    let (tables, vehicle_scope, mode_scope) = build_tables(
+        &mut graph,
+        &cx,
+        &model.vehicle,
+        &model.mode,
+        term_names.clone(),
+    );
+    let nv = tables.vehicle_unknowns;
+    let nq = tables.coordinates.len();
+
+    // Vehicle block.
+    let mut vehicle_rows: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    let mut vehicle_outputs = Vec::new();
+    let mut enters: BTreeMap<usize, BTreeSet<String>> = BTreeMap::new();
+    {
+        let mut lowerer = Lowerer::new(&mut graph, &cx, &tables, &[&vehicle_scope], false);
+        let equations = lowerer.run(&model.vehicle.stmts);
+        let mut offset = 0;
+        let mut kept: Vec<Equation> = Vec::new();
+        for (eq, accumulate, name) in equations {
+            if accumulate {
+                cx.error_spanned(&name, "`+=` adds a mode's contribution to a vehicle equation; use `=` in the vehicle block");
+            }
+            if vehicle_rows.contains_key(&eq.name) {
+                cx.error_spanned(&name, format!("equation `{}` is defined twice", eq.name));
+                continue;
+            }
+            vehicle_rows.insert(eq.name.clone(), (offset, eq.value.rows));
+            offset += eq.value.rows;
+            kept.push(eq);
+        }
+        if offset != nv && cx.is_clean() {
+            cx.error_spanned(
+                &model.name,
+                format!(
+                    "the vehicle has {nv} unknown scalars but its equations have {offset} rows"
+                ),
+            );
+        }
+        for eq in &kept {
+            let (row_offset, _) = vehicle_rows[&eq.name];
+            note_enters(&eq.value.pieces, &eq.name, &mut enters);
+            extract(
+                &mut graph,
+                &cx,
+                &tables,
+                eq,
+                &Target {
+                    row_offset,
+                    mass_blocks: &|u| (u < nv).then_some(("m_vv", u)),
+                    force_block: "f_v",
+                },
+                &mut vehicle_outputs,
+            );
+        }
+    }
+
+    // Mode block, once per analogy.
+    let mut analogy_outputs: Vec<AnalogyExpansion> = Vec::new();
+    let first_names: Vec<String> = model.mode.analogies[0]
+        .lets
+        .iter()
+        .map(|(n, _)| n.to_string())
+        .collect();
+    for analogy in &model.mode.analogies {
+        let names: Vec<String> = analogy.lets.iter().map(|(n, _)| n.to_string()).collect();
+        for n in &first_names {
+            if !names.contains(n) {
+                cx.error_spanned(
+                    &analogy.name,
+                    format!(
+                        "analogy `{}` does not define `{n}`, which `{}` defines",
+                        analogy.name, model.mode.analogies[0].name
+                    ),
+                );
+            }
+        }
+        for (n, ident) in names.iter().zip(analogy.lets.iter().map(|(i, _)| i)) {
+            if !first_names.contains(n) {
+                cx.error_spanned(ident, format!("`{n}` is not defined by analogy `{}`; every analogy must define the same names", model.mode.analogies[0].name));
+            }
+        }
+        if !names.iter().any(|n| n == "position") {
+            cx.error_spanned(
+                &analogy.name,
+                "every analogy must define `position`, the mass location ρ(q) in B",
+            );
+        }
+        if !cx.is_clean() {
+            break;
+        }
+        let mut lowerer = Lowerer::new(
+            &mut graph,
+            &cx,
+            &tables,
+            &[&vehicle_scope, &mode_scope],
+            true,
+        );
+        for (name, expr) in &analogy.lets {
+            lowerer.bind(name, expr);
+        }
+        let position = lowerer.lookup("position");
+        let equations = lowerer.run(&model.mode.stmts);
+        drop(lowerer);
+        if !cx.is_clean() {
+            break;
+        }
+        let Some(position) = position else { break };
+        if (position.rows, position.cols) != (3, 1) {
+            cx.error_spanned(&analogy.name, "`position` must be a 3-vector");
+            break;
+        }
+        // Kinematics: the true position, whatever terms are on.
+        let zero = graph.zero();
+        let mut rho = vec![zero; 3];
+        for ids in position.pieces.values() {
+            for (r, &i) in rho.iter_mut().zip(ids) {
+                *r = graph.add(*r, i);
+            }
+        }
+        let mut rho_dot = Vec::new();
+        let mut jac = Vec::new();
+        for &e in &rho {
+            let mut terms = Vec::new();
+            for (&q, &qd) in tables.coordinate_ids.iter().zip(&tables.rate_ids) {
+                let d = graph.derivative(e, q);
+                jac.push(d);
+                terms.push(graph.mul(d, qd));
+            }
+            rho_dot.push(graph.add_all(&terms));
+        }
+        let mut outputs = Vec::new();
+        let mut own = 0;
+        for (eq, accumulate, name) in &equations {
+            if *accumulate {
+                let Some(&(row_offset, rows)) = vehicle_rows.get(&eq.name) else {
+                    cx.error_spanned(
+                        name,
+                        format!(
+                            "`+=` needs a vehicle equation; the vehicle has: {}",
+                            vehicle_rows.keys().cloned().collect::<Vec<_>>().join(", ")
+                        ),
+                    );
+                    continue;
+                };
+                if rows != eq.value.rows {
+                    cx.error_spanned(
+                        name,
+                        format!(
+                            "vehicle equation `{}` has {rows} rows, this contribution has {}",
+                            eq.name, eq.value.rows
+                        ),
+                    );
+                    continue;
+                }
+                note_enters(&eq.value.pieces, &eq.name, &mut enters);
+                extract(
+                    &mut graph,
+                    &cx,
+                    &tables,
+                    eq,
+                    &Target {
+                        row_offset,
+                        mass_blocks: &|u| {
+                            Some(if u < nv {
+                                ("m_vv", u)
+                            } else {
+                                ("m_vq", u - nv)
+                            })
+                        },
+                        force_block: "f_v",
+                    },
+                    &mut outputs,
+                );
+            } else {
+                own += 1;
+                if own > 1 {
+                    cx.error_spanned(
+                        name,
+                        "a mode has exactly one equation of its own (`equation NAME = ...`)",
+                    );
+                    continue;
+                }
+                if eq.value.rows != nq {
+                    cx.error_spanned(name, format!("the mode's own equation must have one row per coordinate ({nq}), found {}", eq.value.rows));
+                    continue;
+                }
+                note_enters(&eq.value.pieces, &eq.name, &mut enters);
+                extract(
+                    &mut graph,
+                    &cx,
+                    &tables,
+                    eq,
+                    &Target {
+                        row_offset: 0,
+                        mass_blocks: &|u| {
+                            Some(if u < nv {
+                                ("m_qv", u)
+                            } else {
+                                ("m_qq", u - nv)
+                            })
+                        },
+                        force_block: "f_q",
+                    },
+                    &mut outputs,
+                );
+            }
+        }
+        if own == 0 {
+            cx.error_spanned(
+                &analogy.name,
+                "the mode block needs its own equation (`equation NAME = ...;`)",
+            );
+        }
+        analogy_outputs.push(AnalogyExpansion {
+            name: analogy.name.clone(),
+            doc: analogy.doc.clone(),
+            outputs,
+            position: rho,
+            velocity: rho_dot,
+            jacobian: jac,
+        });
+    }
+    cx.check()?;
+    Ok(emit(
+        &model,
+        &graph,
+        &tables,
+        &term_names,
+        &enters,
+        &vehicle_outputs,
+        &analogy_outputs,
+        nv,
+        nq,
+    ))
+}
+
+fn note_enters(
+    pieces: &BTreeMap<u64, Vec<crate::graph::Id>>,
+    equation: &str,
+    enters: &mut BTreeMap<usize, BTreeSet<String>>,
+) {
+    for mask in pieces.keys() {
+        for bit in 0..64 {
+            if mask & (1u64 << bit) != 0 {
+                enters.entry(bit).or_default().insert(equation.to_string());
+            }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn emit(
+    model: &Model,
+    graph: &Graph,
+    tables: &crate::lower::Tables,
+    term_names: &[String],
+    enters: &BTreeMap<usize, BTreeSet<String>>,
+    vehicle_outputs: &[Output],
+    analogies: &[AnalogyExpansion],
+    nv: usize,
+    nq: usize,
+) -> TokenStream {
+    let na = quote!(::eom_core::__private::nalgebra);
+    let meta = quote!(::eom_core::__private);
+    let attrs = &model.attrs;
+    let vis = &model.vis;
+    let name = &model.name;
+
+    // Terms.
+    let all_bits: u64 = if term_names.len() == 64 {
+        u64::MAX
+    } else {
+        (1u64 << term_names.len()) - 1
+    };
+    let term_idents: Vec<Ident> = term_names
+        .iter()
+        .map(|n| format_ident!("{}", camel(n)))
+        .collect();
+    let term_docs: Vec<String> = model.terms.iter().map(|t| t.doc.clone()).collect();
+    let term_eqs: Vec<String> = model.terms.iter().map(|t| t.equation.value()).collect();
+    let term_bits: Vec<u64> = (0..term_names.len()).map(|b| 1u64 << b).collect();
+    let term_enters: Vec<TokenStream> = (0..term_names.len())
+        .map(|b| {
+            let list: Vec<String> = enters
+                .get(&b)
+                .map(|s| s.iter().cloned().collect())
+                .unwrap_or_default();
+            quote!(&[#(#list),*])
+        })
+        .collect();
+    let term_count = term_names.len();
+    let term_indices: Vec<usize> = (0..term_count).collect();
+
+    // Variants.
+    let variant_types: Vec<Ident> = model
+        .variants
+        .iter()
+        .map(|v| format_ident!("{}", camel(&v.name.to_string())))
+        .collect();
+    let variant_json: Vec<String> = model
+        .variants
+        .iter()
+        .map(|v| v.name.to_string().replace('_', "-"))
+        .collect();
+    let variant_docs: Vec<String> = model.variants.iter().map(|v| v.doc.clone()).collect();
+    let variant_bits: Vec<u64> = model
+        .variants
+        .iter()
+        .map(|v| {
+            let mut bits = all_bits;
+            for t in &v.without {
+                if let Some(i) = term_names.iter().position(|n| t == n) {
+                    bits &= !(1u64 << i);
+                }
+            }
+            bits
+        })
+        .collect();
+    let variant_disabled: Vec<TokenStream> = model
+        .variants
+        .iter()
+        .map(|v| {
+            let names: Vec<String> = v.without.iter().map(|t| t.to_string()).collect();
+            quote!(&[#(#names),*])
+        })
+        .collect();
+    let variant_count = model.variants.len();
+
+    // Input structs.
+    let fields = |owner: crate::lower::Owner| -> Vec<TokenStream> {
+        let mut seen = BTreeSet::new();
+        let mut out = Vec::new();
+        for input in &tables.inputs {
+            if input.owner != owner || !seen.insert(input.field.clone()) {
+                continue;
+            }
+            let field = format_ident!("{}", input.field);
+            let (ty, what) = match input.shape {
+                ShapeKw::Scalar => (quote!(T), "scalar"),
+                ShapeKw::Vec3 => (quote!(#na::Vector3<T>), "3-vector"),
+                ShapeKw::Mat3 => (quote!(#na::Matrix3<T>), "3×3 matrix"),
+            };
+            let doc = format!(
+                "Known `{}` ({what}), as declared in the model.",
+                input.field
+            );
+            out.push(quote!(#[doc = #doc] pub #field: #ty,));
+        }
+        out
+    };
+    let vehicle_fields = fields(crate::lower::Owner::Vehicle);
+    let mode_fields = fields(crate::lower::Owner::Mode);
+
+    let vehicle_body = body(
+        graph,
+        &tables.inputs,
+        vehicle_outputs,
+        &|block| match block {
+            "m_vv" => quote!(m_vv),
+            _ => quote!(f_v),
+        },
+    );
+
+    let mut analogy_fns = Vec::new();
+    let mut analogy_idents = Vec::new();
+    let mut analogy_strs = Vec::new();
+    let mut analogy_fn_names = Vec::new();
+    let mut kin_fn_names = Vec::new();
+    let mut analogy_docs = Vec::new();
+    for AnalogyExpansion {
+        name: ident,
+        doc,
+        outputs,
+        position: rho,
+        velocity: rho_dot,
+        jacobian: jac,
+    } in analogies
+    {
+        let fn_name = format_ident!("mode_{}", ident);
+        let kin_name = format_ident!("kinematics_{}", ident);
+        let mode_body = body(graph, &tables.inputs, outputs, &|block| match block {
+            "m_vv" => quote!(m_vv),
+            "f_v" => quote!(f_v),
+            "m_vq" => quote!(out.m_vq),
+            "m_qv" => quote!(out.m_qv),
+            "m_qq" => quote!(out.m_qq),
+            _ => quote!(out.f_q),
+        });
+        let mut kin_outputs = Vec::new();
+        for (r, &id) in rho.iter().enumerate() {
+            kin_outputs.push(Output {
+                block: "position",
+                row: r,
+                col: None,
+                mask: 0,
+                node: id,
+            });
+        }
+        for (r, &id) in rho_dot.iter().enumerate() {
+            kin_outputs.push(Output {
+                block: "velocity",
+                row: r,
+                col: None,
+                mask: 0,
+                node: id,
+            });
+        }
+        for (k, &id) in jac.iter().enumerate() {
+            kin_outputs.push(Output {
+                block: "jacobian",
+                row: k / nq,
+                col: Some(k % nq),
+                mask: 0,
+                node: id,
+            });
+        }
+        let kin_body = body(graph, &tables.inputs, &kin_outputs, &|block| match block {
+            "position" => quote!(out.position),
+            "velocity" => quote!(out.velocity),
+            _ => quote!(out.jacobian),
+        });
+        let fn_doc = format!(
+            "Mass-matrix blocks and forcing of one `{ident}` mode: adds its share of the vehicle rows to `m_vv`/`f_v` and returns its coupling blocks. {doc}"
+        );
+        let kin_doc = format!(
+            "Kinematics of one `{ident}` mode: position ρ(q), velocity ρ̇ relative to B and ∂ρ/∂q."
+        );
+        analogy_fns.push(quote! {
+            #[doc = #fn_doc]
+            #[inline]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn #fn_name<T: #na::RealField + Copy, S: TermSource>(
+                terms: S,
+                v: &VehicleInputs<T>,
+                md: &ModeInputs<T>,
+                m_vv: &mut #na::SMatrix<T, #nv, #nv>,
+                f_v: &mut #na::SVector<T, #nv>,
+            ) -> ModeCoupling<T> {
+                let mut out = ModeCoupling::<T>::zeros();
+                #mode_body
+                out
+            }
+
+            #[doc = #kin_doc]
+            #[inline]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn #kin_name<T: #na::RealField + Copy>(md: &ModeInputs<T>) -> ModeKinematics<T> {
+                let terms = TermSet::ALL;
+                let mut out = ModeKinematics::<T> {
+                    position: #na::Vector3::zeros(),
+                    velocity: #na::Vector3::zeros(),
+                    jacobian: #na::SMatrix::zeros(),
+                };
+                #kin_body
+                out
+            }
+        });
+        analogy_idents.push(format_ident!("{}", camel(&ident.to_string())));
+        analogy_strs.push(ident.to_string());
+        analogy_fn_names.push(fn_name);
+        kin_fn_names.push(kin_name);
+        analogy_docs.push(if doc.is_empty() {
+            format!("The `{ident}` analogy.")
+        } else {
+            doc.clone()
+        });
+    }
+    let coordinate_names: Vec<String> = tables.coordinates.iter().map(|c| c.to_string()).collect();
+    let span = Span::call_site();
+    let _ = span;
+    let model_name = name.to_string();
+    let term_list_doc = format!(
+        "The toggleable terms of this model, in bit order: {}.",
+        term_names
+            .iter()
+            .map(|n| format!("`{n}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+
+    quote! {
+        #(#attrs)*
+        #[allow(clippy::all)]
+        #vis mod #name {
+            #[doc = #term_list_doc]
+            #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+            pub enum Term {
+                #( #[doc = #term_docs] #term_idents, )*
+            }
+
+            impl Term {
+                /// Every term, in bit order.
+                pub const ALL: [Term; #term_count] = [#(Term::#term_idents),*];
+
+                /// The term's bit in a [`TermSet`].
+                #[inline]
+                pub const fn bit(self) -> u64 {
+                    match self { #(Term::#term_idents => #term_bits,)* }
+                }
+
+                /// The term's name as used in scenario documents.
+                pub const fn name(self) -> &'static str {
+                    match self { #(Term::#term_idents => #term_names,)* }
+                }
+
+                /// Looks a term up by its name.
+                pub fn from_name(name: &str) -> Option<Term> {
+                    match name { #(#term_names => Some(Term::#term_idents),)* _ => None }
+                }
+
+                /// The term's metadata.
+                pub const fn info(self) -> &'static #meta::TermInfo {
+                    match self { #(Term::#term_idents => &TERMS[#term_indices],)* }
+                }
+            }
+
+            /// Metadata of every term: name, equation, the equations it enters, description.
+            pub const TERMS: [#meta::TermInfo; #term_count] = [
+                #( #meta::TermInfo { name: #term_names, equation: #term_eqs, enters: #term_enters, description: #term_docs }, )*
+            ];
+
+            /// A run-time set of enabled terms (one bit per [`Term`]).
+            #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+            pub struct TermSet(u64);
+
+            impl TermSet {
+                /// Every term on: the full model.
+                pub const ALL: TermSet = TermSet(#all_bits);
+                /// Every term off.
+                pub const NONE: TermSet = TermSet(0);
+
+                /// The set with exactly these bits (bits beyond the last term are dropped).
+                pub const fn from_bits(bits: u64) -> TermSet { TermSet(bits & #all_bits) }
+                /// The set's bits.
+                pub const fn bits(self) -> u64 { self.0 }
+                /// True when `term` is on.
+                pub const fn contains(self, term: Term) -> bool { self.0 & term.bit() != 0 }
+                /// This set with `term` on.
+                pub const fn with(self, term: Term) -> TermSet { TermSet(self.0 | term.bit()) }
+                /// This set with `term` off.
+                pub const fn without(self, term: Term) -> TermSet { TermSet(self.0 & !term.bit()) }
+                /// The enabled terms, in bit order.
+                pub fn iter(self) -> impl Iterator<Item = Term> { Term::ALL.into_iter().filter(move |t| self.contains(*t)) }
+            }
+
+            /// Where the generated functions read the enabled terms from.
+            ///
+            /// [`Static`] makes the set a compile-time constant (a model variant whose disabled terms
+            /// leave no code); [`TermSet`] is a run-time set. Both run the same code.
+            pub trait TermSource: Copy {
+                /// The enabled terms' bits.
+                fn bits(self) -> u64;
+            }
+
+            impl TermSource for TermSet {
+                #[inline(always)]
+                fn bits(self) -> u64 { self.0 }
+            }
+
+            /// A compile-time term set: the model variant with exactly the bits of `MASK`.
+            #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+            pub struct Static<const MASK: u64>;
+
+            impl<const MASK: u64> TermSource for Static<MASK> {
+                #[inline(always)]
+                fn bits(self) -> u64 { MASK }
+            }
+
+            #( #[doc = #variant_docs] pub type #variant_types = Static<#variant_bits>; )*
+
+            /// The named compile-time variants.
+            pub const VARIANTS: [#meta::VariantInfo; #variant_count] = [
+                #( #meta::VariantInfo { name: #variant_json, description: #variant_docs, disabled: #variant_disabled, bits: #variant_bits }, )*
+            ];
+
+            /// Name of the model as written in the macro.
+            pub const MODEL_NAME: &str = #model_name;
+            /// Number of vehicle unknowns (and vehicle equation rows).
+            pub const VEHICLE_UNKNOWNS: usize = #nv;
+            /// Number of generalized coordinates of one mode.
+            pub const MODE_COORDINATES: usize = #nq;
+            /// Names of a mode's generalized coordinates.
+            pub const COORDINATE_NAMES: [&str; #nq] = [#(#coordinate_names),*];
+
+            /// Known vehicle quantities the dynamics read.
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct VehicleInputs<T: #na::Scalar> { #(#vehicle_fields)* }
+
+            /// Known quantities of one mode: parameters, coordinates and their rates.
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct ModeInputs<T: #na::Scalar> { #(#mode_fields)* }
+
+            /// A mode's coupling blocks: `M_vq` (vehicle rows × mode unknowns), `M_qv`, `M_qq` and `f_q`.
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct ModeCoupling<T: #na::Scalar> {
+                /// Vehicle rows, mode-acceleration columns.
+                pub m_vq: #na::SMatrix<T, #nv, #nq>,
+                /// Mode rows, vehicle-acceleration columns.
+                pub m_qv: #na::SMatrix<T, #nq, #nv>,
+                /// Mode rows, mode-acceleration columns.
+                pub m_qq: #na::SMatrix<T, #nq, #nq>,
+                /// Mode forcing.
+                pub f_q: #na::SVector<T, #nq>,
+            }
+
+            impl<T: #na::RealField + Copy> ModeCoupling<T> {
+                /// All blocks zero.
+                pub fn zeros() -> Self {
+                    ModeCoupling { m_vq: #na::SMatrix::zeros(), m_qv: #na::SMatrix::zeros(), m_qq: #na::SMatrix::zeros(), f_q: #na::SVector::zeros() }
+                }
+            }
+
+            /// A mode's kinematics in B.
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct ModeKinematics<T: #na::Scalar> {
+                /// Mass position ρ(q).
+                pub position: #na::Vector3<T>,
+                /// Mass velocity relative to B, ρ̇ = J q̇.
+                pub velocity: #na::Vector3<T>,
+                /// J = ∂ρ/∂q.
+                pub jacobian: #na::SMatrix<T, 3, #nq>,
+            }
+
+            /// The analogies a mode can use.
+            #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+            pub enum Analogy { #( #[doc = #analogy_docs] #analogy_idents, )* }
+
+            impl Analogy {
+                /// The analogy's name as written in the model.
+                pub const fn name(self) -> &'static str {
+                    match self { #(Analogy::#analogy_idents => #analogy_strs,)* }
+                }
+            }
+
+            /// Mass-matrix block and forcing of the vehicle alone, added to `m_vv` and `f_v`.
+            #[inline]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn vehicle<T: #na::RealField + Copy, S: TermSource>(
+                terms: S,
+                v: &VehicleInputs<T>,
+                m_vv: &mut #na::SMatrix<T, #nv, #nv>,
+                f_v: &mut #na::SVector<T, #nv>,
+            ) {
+                #vehicle_body
+            }
+
+            /// One mode's blocks, for the given analogy.
+            #[inline]
+            pub fn mode<T: #na::RealField + Copy, S: TermSource>(
+                analogy: Analogy,
+                terms: S,
+                v: &VehicleInputs<T>,
+                md: &ModeInputs<T>,
+                m_vv: &mut #na::SMatrix<T, #nv, #nv>,
+                f_v: &mut #na::SVector<T, #nv>,
+            ) -> ModeCoupling<T> {
+                match analogy { #(Analogy::#analogy_idents => #analogy_fn_names(terms, v, md, m_vv, f_v),)* }
+            }
+
+            /// One mode's kinematics, for the given analogy.
+            #[inline]
+            pub fn kinematics<T: #na::RealField + Copy>(analogy: Analogy, md: &ModeInputs<T>) -> ModeKinematics<T> {
+                match analogy { #(Analogy::#analogy_idents => #kin_fn_names(md),)* }
+            }
+
+            #(#analogy_fns)*
+        }
+    }
+}

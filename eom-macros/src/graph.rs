@@ -1,0 +1,454 @@
+//! The scalar expression graph: the symbolic engine behind the DSL.
+//!
+//! Every vector and matrix in the DSL is lowered to scalar nodes of one hash-consed DAG. Building a
+//! node simplifies it on the spot — constants fold, `0·x = 0`, `1·x = x`, sums and products are
+//! flattened and put in a canonical order, and like terms are collected (`x·y − y·x = 0`, hence
+//! `a×a = 0`). Hash-consing makes every common subexpression a single node, so the generated code
+//! computes it once. Node ids are handed out in creation order, which is deterministic, so the same
+//! model always expands to the same code.
+
+use std::collections::{BTreeMap, HashMap};
+
+/// Index of a node in the [`Graph`].
+pub type Id = usize;
+
+/// Scalar functions the DSL provides.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, PartialOrd, Ord)]
+pub enum Func {
+    Sqrt,
+    Sin,
+    Cos,
+}
+
+impl Func {
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sqrt => "sqrt",
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+        }
+    }
+}
+
+/// One scalar node.
+#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+pub enum Node {
+    /// A constant, stored by its bit pattern so that nodes can be hashed.
+    Const(u64),
+    /// A known input scalar (index into the model's input table).
+    Input(usize),
+    /// An unknown acceleration scalar (index into the model's unknown table).
+    Unknown(usize),
+    /// Sum of at least two nodes, sorted by id.
+    Add(Vec<Id>),
+    /// Product of at least two nodes, sorted by id; a constant factor, if any, comes first.
+    Mul(Vec<Id>),
+    /// Quotient.
+    Div(Id, Id),
+    /// A scalar function of one argument.
+    Call(Func, Id),
+}
+
+/// The hash-consed DAG.
+#[derive(Default)]
+pub struct Graph {
+    nodes: Vec<Node>,
+    index: HashMap<Node, Id>,
+    derivative_memo: HashMap<(Id, Id), Id>,
+    zeroed_memo: HashMap<Id, Id>,
+    unknown_memo: HashMap<Id, bool>,
+}
+
+impl Graph {
+    pub fn node(&self, id: Id) -> &Node {
+        &self.nodes[id]
+    }
+
+    fn intern(&mut self, node: Node) -> Id {
+        if let Some(&id) = self.index.get(&node) {
+            return id;
+        }
+        let id = self.nodes.len();
+        self.nodes.push(node.clone());
+        self.index.insert(node, id);
+        id
+    }
+
+    pub fn constant(&mut self, value: f64) -> Id {
+        // Normalise -0.0 so that 0 has one node.
+        let value = if value == 0.0 { 0.0 } else { value };
+        self.intern(Node::Const(value.to_bits()))
+    }
+
+    pub fn zero(&mut self) -> Id {
+        self.constant(0.0)
+    }
+
+    pub fn one(&mut self) -> Id {
+        self.constant(1.0)
+    }
+
+    pub fn input(&mut self, index: usize) -> Id {
+        self.intern(Node::Input(index))
+    }
+
+    pub fn unknown(&mut self, index: usize) -> Id {
+        self.intern(Node::Unknown(index))
+    }
+
+    /// The constant value of a node, if it is one.
+    pub fn as_const(&self, id: Id) -> Option<f64> {
+        match self.nodes[id] {
+            Node::Const(bits) => Some(f64::from_bits(bits)),
+            _ => None,
+        }
+    }
+
+    pub fn is_zero(&self, id: Id) -> bool {
+        self.as_const(id) == Some(0.0)
+    }
+
+    /// Splits a node into (constant coefficient, the rest) for collecting like terms.
+    fn split_coefficient(&mut self, id: Id) -> (f64, Option<Id>) {
+        match self.nodes[id].clone() {
+            Node::Const(bits) => (f64::from_bits(bits), None),
+            Node::Mul(factors) => match self.as_const(factors[0]) {
+                Some(c) => {
+                    let rest: Vec<Id> = factors[1..].to_vec();
+                    let core = if rest.len() == 1 {
+                        rest[0]
+                    } else {
+                        self.intern(Node::Mul(rest))
+                    };
+                    (c, Some(core))
+                }
+                None => (1.0, Some(id)),
+            },
+            _ => (1.0, Some(id)),
+        }
+    }
+
+    /// Sum of any number of nodes, simplified.
+    pub fn add_all(&mut self, terms: &[Id]) -> Id {
+        let mut flat = Vec::new();
+        for &t in terms {
+            match &self.nodes[t] {
+                Node::Add(inner) => flat.extend(inner.iter().copied()),
+                _ => flat.push(t),
+            }
+        }
+        let mut constant = 0.0;
+        let mut collected: BTreeMap<Id, f64> = BTreeMap::new();
+        for t in flat {
+            let (c, core) = self.split_coefficient(t);
+            match core {
+                None => constant += c,
+                Some(core) => *collected.entry(core).or_insert(0.0) += c,
+            }
+        }
+        let mut out = Vec::new();
+        for (core, c) in collected {
+            if c == 0.0 {
+                continue;
+            }
+            out.push(self.scale(c, core));
+        }
+        if constant != 0.0 {
+            out.push(self.constant(constant));
+        }
+        match out.len() {
+            0 => self.zero(),
+            1 => out[0],
+            _ => {
+                out.sort_unstable();
+                self.intern(Node::Add(out))
+            }
+        }
+    }
+
+    /// `c · x` for a constant `c`.
+    pub fn scale(&mut self, c: f64, x: Id) -> Id {
+        let k = self.constant(c);
+        self.mul_all(&[k, x])
+    }
+
+    pub fn add(&mut self, a: Id, b: Id) -> Id {
+        self.add_all(&[a, b])
+    }
+
+    pub fn neg(&mut self, a: Id) -> Id {
+        self.scale(-1.0, a)
+    }
+
+    pub fn sub(&mut self, a: Id, b: Id) -> Id {
+        let nb = self.neg(b);
+        self.add_all(&[a, nb])
+    }
+
+    /// Product of any number of nodes, simplified.
+    pub fn mul_all(&mut self, factors: &[Id]) -> Id {
+        let mut flat = Vec::new();
+        for &f in factors {
+            match &self.nodes[f] {
+                Node::Mul(inner) => flat.extend(inner.iter().copied()),
+                _ => flat.push(f),
+            }
+        }
+        let mut coefficient = 1.0;
+        let mut rest = Vec::new();
+        for f in flat {
+            match self.as_const(f) {
+                Some(c) => coefficient *= c,
+                None => rest.push(f),
+            }
+        }
+        if coefficient == 0.0 {
+            return self.zero();
+        }
+        rest.sort_unstable();
+        if rest.is_empty() {
+            return self.constant(coefficient);
+        }
+        if coefficient == 1.0 && rest.len() == 1 {
+            return rest[0];
+        }
+        // A constant times a sum is kept as a product: distributing it would duplicate work.
+        let mut out = Vec::with_capacity(rest.len() + 1);
+        if coefficient != 1.0 {
+            out.push(self.constant(coefficient));
+        }
+        out.extend(rest);
+        self.intern(Node::Mul(out))
+    }
+
+    pub fn mul(&mut self, a: Id, b: Id) -> Id {
+        self.mul_all(&[a, b])
+    }
+
+    pub fn div(&mut self, a: Id, b: Id) -> Id {
+        if self.is_zero(a) {
+            return self.zero();
+        }
+        match (self.as_const(a), self.as_const(b)) {
+            (_, Some(1.0)) => a,
+            (_, Some(-1.0)) => self.neg(a),
+            (Some(x), Some(y)) if y != 0.0 => self.constant(x / y),
+            _ => self.intern(Node::Div(a, b)),
+        }
+    }
+
+    pub fn call(&mut self, func: Func, a: Id) -> Id {
+        if let Some(x) = self.as_const(a) {
+            let value = match func {
+                Func::Sqrt => x.sqrt(),
+                Func::Sin => x.sin(),
+                Func::Cos => x.cos(),
+            };
+            if value.is_finite() {
+                return self.constant(value);
+            }
+        }
+        self.intern(Node::Call(func, a))
+    }
+
+    /// `∂ node / ∂ var`, where `var` is an `Input` or `Unknown` node.
+    pub fn derivative(&mut self, id: Id, var: Id) -> Id {
+        if id == var {
+            return self.one();
+        }
+        if let Some(&d) = self.derivative_memo.get(&(id, var)) {
+            return d;
+        }
+        let d = match self.nodes[id].clone() {
+            Node::Const(_) | Node::Input(_) | Node::Unknown(_) => self.zero(),
+            Node::Add(terms) => {
+                let ds: Vec<Id> = terms.iter().map(|&t| self.derivative(t, var)).collect();
+                self.add_all(&ds)
+            }
+            Node::Mul(factors) => {
+                let mut sum = Vec::new();
+                for i in 0..factors.len() {
+                    let di = self.derivative(factors[i], var);
+                    if self.is_zero(di) {
+                        continue;
+                    }
+                    let mut product = vec![di];
+                    product.extend(
+                        factors
+                            .iter()
+                            .enumerate()
+                            .filter(|&(j, _)| j != i)
+                            .map(|(_, &f)| f),
+                    );
+                    sum.push(self.mul_all(&product));
+                }
+                self.add_all(&sum)
+            }
+            Node::Div(a, b) => {
+                let da = self.derivative(a, var);
+                let db = self.derivative(b, var);
+                let first = self.div(da, b);
+                if self.is_zero(db) {
+                    first
+                } else {
+                    // d(a/b) = da/b − (a/b)·db/b
+                    let q = self.div(a, b);
+                    let qdb = self.mul(q, db);
+                    let second = self.div(qdb, b);
+                    self.sub(first, second)
+                }
+            }
+            Node::Call(func, a) => {
+                let da = self.derivative(a, var);
+                if self.is_zero(da) {
+                    self.zero()
+                } else {
+                    match func {
+                        // d√a = da / (2√a)
+                        Func::Sqrt => {
+                            let two_root = self.scale(2.0, id);
+                            self.div(da, two_root)
+                        }
+                        Func::Sin => {
+                            let c = self.call(Func::Cos, a);
+                            self.mul(c, da)
+                        }
+                        Func::Cos => {
+                            let s = self.call(Func::Sin, a);
+                            let ms = self.neg(s);
+                            self.mul(ms, da)
+                        }
+                    }
+                }
+            }
+        };
+        self.derivative_memo.insert((id, var), d);
+        d
+    }
+
+    /// The node with every unknown set to zero.
+    pub fn zero_unknowns(&mut self, id: Id) -> Id {
+        if let Some(&z) = self.zeroed_memo.get(&id) {
+            return z;
+        }
+        let z = match self.nodes[id].clone() {
+            Node::Const(_) | Node::Input(_) => id,
+            Node::Unknown(_) => self.zero(),
+            Node::Add(terms) => {
+                let zs: Vec<Id> = terms.iter().map(|&t| self.zero_unknowns(t)).collect();
+                self.add_all(&zs)
+            }
+            Node::Mul(factors) => {
+                let zs: Vec<Id> = factors.iter().map(|&t| self.zero_unknowns(t)).collect();
+                self.mul_all(&zs)
+            }
+            Node::Div(a, b) => {
+                let (za, zb) = (self.zero_unknowns(a), self.zero_unknowns(b));
+                self.div(za, zb)
+            }
+            Node::Call(func, a) => {
+                let za = self.zero_unknowns(a);
+                self.call(func, za)
+            }
+        };
+        self.zeroed_memo.insert(id, z);
+        z
+    }
+
+    /// True when the node depends on any unknown.
+    pub fn has_unknown(&mut self, id: Id) -> bool {
+        if let Some(&b) = self.unknown_memo.get(&id) {
+            return b;
+        }
+        let b = match self.nodes[id].clone() {
+            Node::Const(_) | Node::Input(_) => false,
+            Node::Unknown(_) => true,
+            Node::Add(children) | Node::Mul(children) => {
+                children.iter().any(|&c| self.has_unknown(c))
+            }
+            Node::Div(a, b) => self.has_unknown(a) || self.has_unknown(b),
+            Node::Call(_, a) => self.has_unknown(a),
+        };
+        self.unknown_memo.insert(id, b);
+        b
+    }
+
+    /// The direct children of a node.
+    pub fn children(&self, id: Id) -> Vec<Id> {
+        match &self.nodes[id] {
+            Node::Const(_) | Node::Input(_) | Node::Unknown(_) => Vec::new(),
+            Node::Add(c) | Node::Mul(c) => c.clone(),
+            Node::Div(a, b) => vec![*a, *b],
+            Node::Call(_, a) => vec![*a],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn like_terms_cancel_and_cross_of_self_vanishes() {
+        let mut g = Graph::default();
+        let (a, b) = (g.input(0), g.input(1));
+        let ab = g.mul(a, b);
+        let ba = g.mul(b, a);
+        assert_eq!(ab, ba, "products are canonical");
+        let difference = g.sub(ab, ba);
+        assert!(g.is_zero(difference));
+        let two_a = g.add(a, a);
+        let two = g.constant(2.0);
+        assert_eq!(g.node(two_a), &Node::Mul(vec![two, a]));
+    }
+
+    #[test]
+    fn zero_and_one_laws_fold() {
+        let mut g = Graph::default();
+        let x = g.input(0);
+        let zero = g.zero();
+        let one = g.one();
+        let product = g.mul(x, zero);
+        assert!(g.is_zero(product));
+        assert_eq!(g.mul(x, one), x);
+        assert_eq!(g.add(x, zero), x);
+        let c = g.constant(3.0);
+        let d = g.constant(4.0);
+        let cd = g.mul(c, d);
+        assert_eq!(g.as_const(cd), Some(12.0));
+    }
+
+    #[test]
+    fn derivative_of_square_root_matches_the_chain_rule() {
+        // s = sqrt(L² − y²); ds/dy = −y/s
+        let mut g = Graph::default();
+        let (l, y) = (g.input(0), g.input(1));
+        let l2 = g.mul(l, l);
+        let y2 = g.mul(y, y);
+        let inner = g.sub(l2, y2);
+        let s = g.call(Func::Sqrt, inner);
+        let ds = g.derivative(s, y);
+        // Evaluate at L = 2, y = 1.2: −1.2/1.6 = −0.75
+        let value = eval(&g, ds, &[2.0, 1.2]);
+        assert!((value + 0.75).abs() < 1e-15, "{value}");
+    }
+
+    pub(crate) fn eval(g: &Graph, id: Id, inputs: &[f64]) -> f64 {
+        match g.node(id) {
+            Node::Const(bits) => f64::from_bits(*bits),
+            Node::Input(i) => inputs[*i],
+            Node::Unknown(_) => 0.0,
+            Node::Add(c) => c.iter().map(|&x| eval(g, x, inputs)).sum(),
+            Node::Mul(c) => c.iter().map(|&x| eval(g, x, inputs)).product(),
+            Node::Div(a, b) => eval(g, *a, inputs) / eval(g, *b, inputs),
+            Node::Call(f, a) => {
+                let x = eval(g, *a, inputs);
+                match f {
+                    Func::Sqrt => x.sqrt(),
+                    Func::Sin => x.sin(),
+                    Func::Cos => x.cos(),
+                }
+            }
+        }
+    }
+}

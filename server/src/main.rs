@@ -1,0 +1,2 @@
+//! The `slosh` binary (CLI lands with the model issue).
+fn main() {}

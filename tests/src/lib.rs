@@ -1,0 +1,158 @@
+//! Shared helpers of the workspace integration tests: the reference data and the error metric of
+//! `tests/reference/README.md`.
+//!
+//! For each signal the largest per-sample error (Euclidean norm of the vector difference; for the
+//! attitude, the rotation angle between the two quaternions, sign-blind) is divided by a scale
+//! taken from the reference, floored: rates by their peak norm (≥ 0.01 rad/s), attitude by its
+//! largest rotation from the initial attitude (≥ 0.1 rad), position and velocity by their largest
+//! change from the initial value (≥ 1 m, ≥ 0.1 m/s), slosh displacement and velocity by their
+//! peak norm (≥ 1 mm, ≥ 1 mm/s).
+
+use eom_core::simulate::SimulationResult;
+use std::path::PathBuf;
+
+/// Where the reference data lives in the repository.
+pub fn reference_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("reference")
+}
+
+/// The scenario and result JSON texts of one reference.
+pub fn load_reference(name: &str) -> (String, String) {
+    let dir = reference_dir();
+    let scenario = std::fs::read_to_string(dir.join("scenarios").join(format!("{name}.json")))
+        .expect("reference scenario");
+    let result = std::fs::read_to_string(dir.join("results").join(format!("{name}.json")))
+        .expect("reference result");
+    (scenario, result)
+}
+
+/// One signal's ratio of largest error to scale.
+#[derive(Clone, Debug)]
+pub struct Ratio {
+    /// Signal name (`rates`, `slosh[1].displacement`, …).
+    pub signal: String,
+    /// Largest error divided by the floored scale.
+    pub ratio: f64,
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+fn diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Rotation angle between two unit quaternions, sign-blind.
+pub fn angle_between(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let na = norm(a);
+    let nb = norm(b);
+    let dot = (a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() / (na * nb))
+        .abs()
+        .min(1.0);
+    2.0 * dot.acos()
+}
+
+fn vector_signal<const N: usize>(
+    name: &str,
+    ours: &[[f64; N]],
+    reference: &[[f64; N]],
+    from_initial: bool,
+    floor: f64,
+) -> Ratio {
+    let base = reference[0];
+    let scale = reference
+        .iter()
+        .map(|r| {
+            if from_initial {
+                diff(r, &base)
+            } else {
+                norm(r)
+            }
+        })
+        .fold(0.0, f64::max)
+        .max(floor);
+    let worst = ours
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| diff(a, b))
+        .fold(0.0, f64::max);
+    Ratio {
+        signal: name.to_string(),
+        ratio: worst / scale,
+    }
+}
+
+/// Every signal's ratio; panics if the time grids differ (results must not be interpolated).
+pub fn compare(ours: &SimulationResult, reference: &SimulationResult) -> Vec<Ratio> {
+    assert_eq!(
+        ours.t.len(),
+        reference.t.len(),
+        "sample count differs from the reference"
+    );
+    for (a, b) in ours.t.iter().zip(&reference.t) {
+        assert!(
+            (a - b).abs() <= 1e-9,
+            "sample time {a} differs from the reference's {b}"
+        );
+    }
+    let mut out = vec![
+        vector_signal("rates", &ours.rates, &reference.rates, false, 0.01),
+        vector_signal("position", &ours.position, &reference.position, true, 1.0),
+        vector_signal("velocity", &ours.velocity, &reference.velocity, true, 0.1),
+    ];
+    let q0 = reference.attitude[0];
+    let att_scale = reference
+        .attitude
+        .iter()
+        .map(|q| angle_between(q, &q0))
+        .fold(0.0, f64::max)
+        .max(0.1);
+    let att_err = ours
+        .attitude
+        .iter()
+        .zip(&reference.attitude)
+        .map(|(a, b)| angle_between(a, b))
+        .fold(0.0, f64::max);
+    out.push(Ratio {
+        signal: "attitude".into(),
+        ratio: att_err / att_scale,
+    });
+    assert_eq!(
+        ours.slosh.len(),
+        reference.slosh.len(),
+        "mode count differs"
+    );
+    for (j, (a, b)) in ours.slosh.iter().zip(&reference.slosh).enumerate() {
+        out.push(vector_signal(
+            &format!("slosh[{j}].displacement"),
+            &a.displacement,
+            &b.displacement,
+            false,
+            1e-3,
+        ));
+        out.push(vector_signal(
+            &format!("slosh[{j}].velocity"),
+            &a.velocity,
+            &b.velocity,
+            false,
+            1e-3,
+        ));
+    }
+    out
+}
+
+/// The largest ratio over every signal, with its name.
+pub fn worst(ratios: &[Ratio]) -> (String, f64) {
+    ratios
+        .iter()
+        .map(|r| (r.signal.clone(), r.ratio))
+        .fold(
+            (String::new(), 0.0),
+            |acc, r| if r.1 > acc.1 { r } else { acc },
+        )
+}

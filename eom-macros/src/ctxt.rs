@@ -20,9 +20,9 @@ impl Ctxt {
             .push(syn::Error::new_spanned(tokens, message));
     }
 
-    /// Records an already built error.
-    pub fn push(&self, error: syn::Error) {
-        self.errors.borrow_mut().push(error);
+    /// Number of errors reported so far.
+    pub fn count(&self) -> usize {
+        self.errors.borrow().len()
     }
 
     /// True when nothing has been reported so far.

@@ -125,7 +125,14 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         .iter()
         .map(|(n, _)| n.to_string())
         .collect();
-    for analogy in &model.mode.analogies {
+    for (index, analogy) in model.mode.analogies.iter().enumerate() {
+        // The first analogy is always lowered, so that errors in the shared mode statements are
+        // reported with everything else; later ones only if it went through cleanly (otherwise
+        // they would repeat the same errors).
+        if index > 0 && !cx.is_clean() {
+            break;
+        }
+        let errors_before = cx.count();
         let names: Vec<String> = analogy.lets.iter().map(|(n, _)| n.to_string()).collect();
         for n in &first_names {
             if !names.contains(n) {
@@ -149,7 +156,7 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
                 "every analogy must define `position`, the mass location ρ(q) in B",
             );
         }
-        if !cx.is_clean() {
+        if cx.count() > errors_before {
             break;
         }
         let mut lowerer = Lowerer::new(
@@ -165,7 +172,7 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         let position = lowerer.lookup("position");
         let equations = lowerer.run(&model.mode.stmts);
         drop(lowerer);
-        if !cx.is_clean() {
+        if cx.count() > errors_before {
             break;
         }
         let Some(position) = position else { break };

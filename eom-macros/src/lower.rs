@@ -13,9 +13,8 @@
 use crate::ast::{Block, ModeBlock, ShapeKw, Stmt, SymbolDecl};
 use crate::ctxt::Ctxt;
 use crate::graph::{Func, Graph, Id};
-use proc_macro2::Span;
+use quote::ToTokens;
 use std::collections::{BTreeMap, HashMap};
-use syn::spanned::Spanned;
 use syn::{BinOp, Expr, Ident, Lit, UnOp};
 
 /// A shaped, term-tagged value: `rows × cols` scalars (row-major) per term mask.
@@ -61,7 +60,8 @@ pub struct InputScalar {
 pub struct Equation {
     pub name: String,
     pub value: Value,
-    pub span: Span,
+    /// The equation's expression, for errors spanning all of it.
+    pub tokens: proc_macro2::TokenStream,
 }
 
 /// The shared symbol tables of one model.
@@ -294,7 +294,7 @@ impl<'a> Lowerer<'a> {
                             Equation {
                                 name: name.to_string(),
                                 value,
-                                span: expr.span(),
+                                tokens: expr.to_token_stream(),
                             },
                             *accumulate,
                             name.clone(),
@@ -871,13 +871,13 @@ pub fn extract(
                         } else {
                             format!("the part from term(s) {}", names.join(", "))
                         };
-                        cx.push(syn::Error::new(
-                            equation.span,
+                        cx.error_spanned(
+                            &equation.tokens,
                             format!(
                                 "equation `{}` is not linear in the unknown accelerations: {from} multiplies unknowns together",
                                 equation.name
                             ),
-                        ));
+                        );
                         reported = true;
                     }
                     continue;
@@ -891,13 +891,13 @@ pub fn extract(
                         node: coefficient,
                     }),
                     None => {
-                        cx.push(syn::Error::new(
-                            equation.span,
+                        cx.error_spanned(
+                            &equation.tokens,
                             format!(
                                 "equation `{}` involves an unknown it cannot reach",
                                 equation.name
                             ),
-                        ));
+                        );
                     }
                 }
             }

@@ -1,0 +1,351 @@
+//! The generated code against a hand-written oracle, against automatic differentiation, and
+//! compile-time variants against run-time term sets.
+//!
+//! The oracle is the physics of `eom.rs` written plainly in nalgebra, with the pendulum's `J` and
+//! `J̇ q̇` derived by hand; it evaluates the residuals `R(u̇)` for a term set, from which
+//! `M = ∂R/∂u̇` (columns `R(eᵢ) − R(0)`, exact because R is linear in u̇) and `f = −R(0)`.
+
+use eom_core::eom::slosh::{
+    self, Analogy, ModeCoupling, ModeInputs, Static, Term, TermSet, VehicleInputs,
+};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
+use num_dual::DualSVec64;
+use proptest::prelude::*;
+
+type M6 = SMatrix<f64, 6, 6>;
+type V6 = SVector<f64, 6>;
+
+fn on(terms: TermSet, t: Term) -> f64 {
+    if terms.contains(t) { 1.0 } else { 0.0 }
+}
+
+/// Hand-derived kinematics: ρ, J = ∂ρ/∂q, ρ̇ and the velocity-product part of ρ̈ (J̇ q̇).
+fn oracle_kinematics(
+    analogy: Analogy,
+    md: &ModeInputs<f64>,
+) -> (Vector3<f64>, SMatrix<f64, 3, 2>, Vector3<f64>, Vector3<f64>) {
+    let (y, z, yd, zd) = (md.y, md.z, md.y_dot, md.z_dot);
+    match analogy {
+        Analogy::Msd => {
+            let j = SMatrix::<f64, 3, 2>::new(0.0, 0.0, 1.0, 0.0, 0.0, 1.0);
+            (
+                md.anchor + Vector3::new(0.0, y, z),
+                j,
+                Vector3::new(0.0, yd, zd),
+                Vector3::zeros(),
+            )
+        }
+        Analogy::Pendulum => {
+            let s = (md.length * md.length - y * y - z * z).sqrt();
+            let j = SMatrix::<f64, 3, 2>::new(y / s, z / s, 1.0, 0.0, 0.0, 1.0);
+            let p = y * yd + z * zd;
+            // ẍ of x = −s at q̈ = 0: (ẏ² + ż²)/s + (y ẏ + z ż)²/s³
+            let curvature = (yd * yd + zd * zd) / s + p * p / (s * s * s);
+            (
+                md.anchor + Vector3::new(-s, y, z),
+                j,
+                Vector3::new(p / s, yd, zd),
+                Vector3::new(curvature, 0.0, 0.0),
+            )
+        }
+    }
+}
+
+/// Residuals of the vehicle alone at the unknowns `u = (a_O, ω̇)`.
+fn oracle_vehicle(terms: TermSet, v: &VehicleInputs<f64>, u: &V6) -> V6 {
+    let (a_o, wd) = (
+        Vector3::new(u[0], u[1], u[2]),
+        Vector3::new(u[3], u[4], u[5]),
+    );
+    let w = v.omega;
+    let a_c0 = a_o + wd.cross(&v.c0) + w.cross(&w.cross(&v.c0));
+    let translation = v.m0 * (a_c0 - v.g) - v.thrust;
+    let rotation = v.j0 * wd
+        + on(terms, Term::Gyroscopic) * w.cross(&(v.j0 * w))
+        + v.m0 * v.c0.cross(&(a_c0 - v.g))
+        - v.thrust_point.cross(&v.thrust)
+        - v.torque;
+    V6::new(
+        translation[0],
+        translation[1],
+        translation[2],
+        rotation[0],
+        rotation[1],
+        rotation[2],
+    )
+}
+
+/// One mode's residual shares: (vehicle rows, mode rows) at unknowns `u` and `q̈`.
+fn oracle_mode(
+    analogy: Analogy,
+    terms: TermSet,
+    v: &VehicleInputs<f64>,
+    md: &ModeInputs<f64>,
+    u: &V6,
+    qdd: &Vector2<f64>,
+) -> (V6, Vector2<f64>) {
+    let (a_o, wd) = (
+        Vector3::new(u[0], u[1], u[2]),
+        Vector3::new(u[3], u[4], u[5]),
+    );
+    let w = v.omega;
+    let (rho, jac, rho_dot, jdot_qdot) = oracle_kinematics(analogy, md);
+    let neutral = match analogy {
+        Analogy::Msd => md.anchor,
+        Analogy::Pendulum => md.anchor - Vector3::new(md.length, 0.0, 0.0),
+    };
+    let delta = rho - neutral;
+    let arm = neutral + on(terms, Term::DisplacedArm) * delta;
+    let rho_ddot = jac * qdd + jdot_qdot;
+    let a_rel = on(terms, Term::Euler) * wd.cross(&arm)
+        + on(terms, Term::Centrifugal) * w.cross(&w.cross(&arm))
+        + on(terms, Term::Coriolis) * 2.0 * w.cross(&rho_dot)
+        + on(terms, Term::Relative) * rho_ddot;
+    let proper = a_o - v.g;
+    let sr = on(terms, Term::SloshReaction);
+    let translation = sr * md.m * (proper + a_rel);
+    let rotation = sr
+        * (md.m
+            * (neutral.cross(&(proper + a_rel))
+                + on(terms, Term::DisplacedArm) * delta.cross(&a_rel))
+            + on(terms, Term::OffsetMoment) * md.m * delta.cross(&proper));
+    let (spring, damping) = match analogy {
+        Analogy::Msd => (-md.k * delta, -md.c * rho_dot),
+        Analogy::Pendulum => (
+            Vector3::zeros(),
+            -(md.c / (md.length * md.length)) * rho_dot,
+        ),
+    };
+    let generalized = jac.transpose()
+        * (md.m * (proper + a_rel)
+            - on(terms, Term::Spring) * spring
+            - on(terms, Term::Damping) * damping);
+    (
+        V6::new(
+            translation[0],
+            translation[1],
+            translation[2],
+            rotation[0],
+            rotation[1],
+            rotation[2],
+        ),
+        generalized,
+    )
+}
+
+/// The oracle's blocks, from residual differences.
+fn oracle_blocks(
+    analogy: Analogy,
+    terms: TermSet,
+    v: &VehicleInputs<f64>,
+    md: &ModeInputs<f64>,
+) -> (M6, V6, ModeCoupling<f64>) {
+    let zero_q = Vector2::zeros();
+    let (r0v, r0q) = oracle_mode(analogy, terms, v, md, &V6::zeros(), &zero_q);
+    let mut m_vv = M6::zeros();
+    let mut out = ModeCoupling::zeros();
+    for i in 0..6 {
+        let (rv, rq) = oracle_mode(analogy, terms, v, md, &V6::ith(i, 1.0), &zero_q);
+        m_vv.set_column(i, &(rv - r0v));
+        out.m_qv.set_column(i, &(rq - r0q));
+    }
+    for i in 0..2 {
+        let (rv, rq) = oracle_mode(analogy, terms, v, md, &V6::zeros(), &Vector2::ith(i, 1.0));
+        out.m_vq.set_column(i, &(rv - r0v));
+        out.m_qq.set_column(i, &(rq - r0q));
+    }
+    out.f_q = -r0q;
+    (m_vv, -r0v, out)
+}
+
+fn close<const R: usize, const C: usize>(
+    what: &str,
+    a: &SMatrix<f64, R, C>,
+    b: &SMatrix<f64, R, C>,
+) -> Result<(), TestCaseError> {
+    let scale = a.abs().max().max(b.abs().max()).max(1.0);
+    let err = (a - b).abs().max();
+    prop_assert!(
+        err <= 1e-12 * scale,
+        "{what}: generated {a} vs oracle {b} (error {err:e}, scale {scale:e})"
+    );
+    Ok(())
+}
+
+prop_compose! {
+    fn vec3(range: f64)(x in -range..range, y in -range..range, z in -range..range) -> Vector3<f64> {
+        Vector3::new(x, y, z)
+    }
+}
+
+prop_compose! {
+    fn vehicle_inputs()(
+        omega in vec3(0.8), g in vec3(2.0), m0 in 500.0..20_000.0f64, c0 in vec3(0.5),
+        diag in (5_000.0..20_000.0f64, 5_000.0..20_000.0f64, 5_000.0..20_000.0f64), off in vec3(500.0),
+        thrust in vec3(40_000.0), thrust_point in vec3(3.0), torque in vec3(5_000.0),
+    ) -> VehicleInputs<f64> {
+        let j0 = Matrix3::new(diag.0, off[0], off[1], off[0], diag.1, off[2], off[1], off[2], diag.2);
+        VehicleInputs { omega, g, m0, c0, j0, thrust, thrust_point, torque }
+    }
+}
+
+prop_compose! {
+    fn mode_inputs()(
+        m in 10.0..2_000.0f64, k in 0.0..5_000.0f64, c in 0.0..50.0f64, anchor in vec3(2.0),
+        length in 0.2..2.0f64, ry in -0.7..0.7f64, rz in -0.7..0.7f64, rates in (-1.0..1.0f64, -1.0..1.0f64),
+    ) -> ModeInputs<f64> {
+        // Coordinates as a fraction of the rod length keep the pendulum below 82° of deflection.
+        ModeInputs { m, k, c, anchor, length, y: ry * length, z: rz * length, y_dot: rates.0, z_dot: rates.1 }
+    }
+}
+
+fn term_sets() -> Vec<TermSet> {
+    let mut sets = vec![TermSet::ALL];
+    for t in Term::ALL {
+        // Each term alone (with `relative`, without which the mode has no inertia), and all but it.
+        sets.push(TermSet::NONE.with(t).with(Term::Relative));
+        sets.push(TermSet::ALL.without(t));
+    }
+    sets
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn generated_blocks_match_the_hand_written_oracle(v in vehicle_inputs(), md in mode_inputs(), pendulum in any::<bool>()) {
+        let analogy = if pendulum { Analogy::Pendulum } else { Analogy::Msd };
+        for terms in term_sets() {
+            let (mut m_vv, mut f_v) = (M6::zeros(), V6::zeros());
+            let generated = slosh::mode(analogy, terms, &v, &md, &mut m_vv, &mut f_v);
+            let (om_vv, of_v, oracle) = oracle_blocks(analogy, terms, &v, &md);
+            let label = format!("{analogy:?} {:?}", terms.iter().map(|t| t.name()).collect::<Vec<_>>());
+            close(&format!("{label} m_vv"), &m_vv, &om_vv)?;
+            close(&format!("{label} f_v"), &f_v, &of_v)?;
+            close(&format!("{label} m_vq"), &generated.m_vq, &oracle.m_vq)?;
+            close(&format!("{label} m_qv"), &generated.m_qv, &oracle.m_qv)?;
+            close(&format!("{label} m_qq"), &generated.m_qq, &oracle.m_qq)?;
+            close(&format!("{label} f_q"), &generated.f_q, &oracle.f_q)?;
+
+            let (mut gv, mut gf) = (M6::zeros(), V6::zeros());
+            slosh::vehicle(terms, &v, &mut gv, &mut gf);
+            let r0 = oracle_vehicle(terms, &v, &V6::zeros());
+            let ov = M6::from_fn(|r, c| oracle_vehicle(terms, &v, &V6::ith(c, 1.0))[r] - r0[r]);
+            close(&format!("{label} vehicle m_vv"), &gv, &ov)?;
+            close(&format!("{label} vehicle f_v"), &gf, &(-r0))?;
+        }
+    }
+
+    #[test]
+    fn symbolic_pendulum_jacobian_matches_automatic_differentiation(md in mode_inputs()) {
+        let symbolic = slosh::kinematics_pendulum(&md);
+        // Differentiate the generated position code itself, on dual numbers.
+        let (position, jac) = num_dual::jacobian(
+            |q: SVector<DualSVec64<2>, 2>| {
+                let dual = ModeInputs::<DualSVec64<2>> {
+                    m: md.m.into(), k: md.k.into(), c: md.c.into(), anchor: md.anchor.map(Into::into),
+                    length: md.length.into(), y: q[0], z: q[1], y_dot: md.y_dot.into(), z_dot: md.z_dot.into(),
+                };
+                slosh::kinematics_pendulum(&dual).position
+            },
+            &SVector::<f64, 2>::new(md.y, md.z),
+        );
+        close("position", &symbolic.position, &position)?;
+        close("jacobian", &symbolic.jacobian, &jac)?;
+        close("velocity = J q̇", &symbolic.velocity, &(jac * Vector2::new(md.y_dot, md.z_dot)))?;
+    }
+
+    #[test]
+    fn compile_time_variants_and_run_time_sets_are_bit_identical(v in vehicle_inputs(), md in mode_inputs(), pendulum in any::<bool>()) {
+        let analogy = if pendulum { Analogy::Pendulum } else { Analogy::Msd };
+        fn both<S: slosh::TermSource>(s: S, rt: TermSet, analogy: Analogy, v: &VehicleInputs<f64>, md: &ModeInputs<f64>) -> Result<(), TestCaseError> {
+            let (mut a, mut fa, mut b, mut fb) = (M6::zeros(), V6::zeros(), M6::zeros(), V6::zeros());
+            slosh::vehicle(s, v, &mut a, &mut fa);
+            slosh::vehicle(rt, v, &mut b, &mut fb);
+            let ca = slosh::mode(analogy, s, v, md, &mut a, &mut fa);
+            let cb = slosh::mode(analogy, rt, v, md, &mut b, &mut fb);
+            prop_assert_eq!(a, b);
+            prop_assert_eq!(fa, fb);
+            prop_assert_eq!(ca, cb);
+            Ok(())
+        }
+        both(slosh::Full::default(), TermSet::ALL, analogy, &v, &md)?;
+        both(slosh::LaunchVehicle::default(), TermSet::ALL.without(Term::Coriolis).without(Term::Centrifugal).without(Term::Euler), analogy, &v, &md)?;
+        both(slosh::OneWay::default(), TermSet::ALL.without(Term::SloshReaction), analogy, &v, &md)?;
+        const NO_K3: u64 = TermSet::ALL.without(Term::OffsetMoment).bits();
+        both(Static::<NO_K3>, TermSet::from_bits(NO_K3), analogy, &v, &md)?;
+    }
+}
+
+#[test]
+fn switching_any_term_off_changes_the_blocks() {
+    // A generic state where every term is nonzero: rotating, accelerating, displaced, moving.
+    let v = VehicleInputs {
+        omega: Vector3::new(0.3, -0.2, 0.25),
+        g: Vector3::new(-1.0, 0.4, -1.2),
+        m0: 9000.0,
+        c0: Vector3::new(0.1, 0.05, -0.08),
+        j0: Matrix3::new(
+            12000.0, 150.0, -80.0, 150.0, 15000.0, 60.0, -80.0, 60.0, 14000.0,
+        ),
+        thrust: Vector3::new(30000.0, 200.0, -100.0),
+        thrust_point: Vector3::new(-2.0, 0.1, 0.0),
+        torque: Vector3::new(100.0, 3000.0, -500.0),
+    };
+    for analogy in [Analogy::Msd, Analogy::Pendulum] {
+        let md = ModeInputs {
+            m: 600.0,
+            k: 2400.0,
+            c: 15.0,
+            anchor: Vector3::new(0.8, 1.2, 0.3),
+            length: 0.55,
+            y: 0.12,
+            z: -0.08,
+            y_dot: 0.3,
+            z_dot: 0.2,
+        };
+        let eval = |terms: TermSet| {
+            let (mut m, mut f) = (M6::zeros(), V6::zeros());
+            slosh::vehicle(terms, &v, &mut m, &mut f);
+            let c = slosh::mode(analogy, terms, &v, &md, &mut m, &mut f);
+            (m, f, c)
+        };
+        let full = eval(TermSet::ALL);
+        for t in Term::ALL {
+            if analogy == Analogy::Pendulum && t == Term::Spring {
+                continue; // the pendulum has no spring: its restoring force is the proper acceleration
+            }
+            assert_ne!(
+                eval(TermSet::ALL.without(t)),
+                full,
+                "{analogy:?}: switching {} off changed nothing",
+                t.name()
+            );
+        }
+        assert_eq!(
+            eval(TermSet::ALL.without(Term::Spring)) == full,
+            analogy == Analogy::Pendulum
+        );
+    }
+}
+
+#[test]
+fn term_metadata_names_the_equations_each_term_enters() {
+    let enters = |t: Term| t.info().enters;
+    assert_eq!(enters(Term::Gyroscopic), &["rotation"]);
+    assert_eq!(enters(Term::Spring), &["generalized"]);
+    assert_eq!(enters(Term::OffsetMoment), &["rotation"]);
+    assert_eq!(
+        enters(Term::Coriolis),
+        &["generalized", "rotation", "translation"]
+    );
+    for t in Term::ALL {
+        assert_eq!(Term::from_name(t.name()), Some(t));
+        assert!(!t.info().equation.is_empty() && !t.info().description.is_empty());
+    }
+    let lv = slosh::VARIANTS
+        .iter()
+        .find(|v| v.name == "launch-vehicle")
+        .unwrap();
+    assert_eq!(lv.disabled, &["coriolis", "centrifugal", "euler"]);
+}

@@ -40,6 +40,7 @@
 
 extern crate self as eom_core;
 
+pub mod bundled;
 pub mod dynamics;
 pub mod eom;
 pub mod integrate;

@@ -263,6 +263,12 @@ pub fn parse_document<T: serde::de::DeserializeOwned>(json: &str) -> Result<T, I
                     pointer = format!("{pointer}/{field}");
                 }
             }
+            if let Some(rest) = message.strip_prefix("missing field `")
+                && let Some(end) = rest.find('`')
+            {
+                pointer = format!("{pointer}/{}", &rest[..end]);
+                message = "is required".into();
+            }
             if message.contains("did not match any variant of untagged enum Profile") {
                 message = "expected a number (or 3-vector) held constant, or {\"t\": [...], \"value\": [...]}".into();
             }

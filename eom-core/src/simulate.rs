@@ -226,3 +226,46 @@ pub fn run<S: TermSource>(
     });
     Ok(out)
 }
+
+impl SimulationResult {
+    /// The result as CSV: one row per sample, columns `t`, position, velocity, attitude, rates,
+    /// then `(y, z, ẏ, ż)` of every mode and the energy. Floats are written shortest-round-trip.
+    pub fn to_csv(&self) -> String {
+        let mut header = vec![
+            "t", "x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "p", "q", "r",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+        for j in 0..self.slosh.len() {
+            for c in ["y", "z", "y_dot", "z_dot"] {
+                header.push(format!("slosh{j}_{c}"));
+            }
+        }
+        header.push("energy".into());
+        let mut out = header.join(",");
+        out.push('\n');
+        let mut buffer = ryu::Buffer::new();
+        let mut push = |out: &mut String, v: f64, last: bool| {
+            out.push_str(buffer.format(v));
+            out.push(if last { '\n' } else { ',' });
+        };
+        for k in 0..self.t.len() {
+            let mut row = vec![self.t[k]];
+            row.extend_from_slice(&self.position[k]);
+            row.extend_from_slice(&self.velocity[k]);
+            row.extend_from_slice(&self.attitude[k]);
+            row.extend_from_slice(&self.rates[k]);
+            for s in &self.slosh {
+                row.extend_from_slice(&s.displacement[k]);
+                row.extend_from_slice(&s.velocity[k]);
+            }
+            row.push(self.energy.get(k).copied().unwrap_or(f64::NAN));
+            let n = row.len();
+            for (i, v) in row.into_iter().enumerate() {
+                push(&mut out, v, i + 1 == n);
+            }
+        }
+        out
+    }
+}

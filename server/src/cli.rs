@@ -1,0 +1,207 @@
+//! Command-line jobs. Each reads a document, runs `eom-core` and writes JSON (or CSV) to stdout or
+//! a file; errors are one line on stderr and a non-zero exit code: 2 for an invalid document or
+//! command line, 1 for anything else.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand, ValueEnum};
+use eom_core::bundled::LANDER_PITCHOVER;
+use eom_core::eom::slosh;
+use eom_core::scenario::{InvalidDocument, Scenario};
+use eom_core::simulate::{SimulationError, SimulationResult, simulate};
+use std::io::{Read, Write};
+use std::path::PathBuf;
+
+/// `slosh`: full nonlinear propellant-slosh dynamics of a lunar lander.
+#[derive(Debug, Parser)]
+#[command(name = "slosh", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate a scenario (a file, `-` for stdin, or none for the bundled lander scenario).
+    Simulate {
+        /// Scenario document (JSON); `-` reads stdin; omitted: the bundled braking/pitch-over run.
+        file: Option<String>,
+        /// Output format; default `json` for a document, `summary` for the bundled scenario.
+        #[arg(long, value_enum)]
+        format: Option<Format>,
+        /// Write the output to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// List the term catalogue and the compile-time variants (JSON).
+    Terms,
+}
+
+/// Output formats of `simulate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// The result document.
+    Json,
+    /// One row per sample.
+    Csv,
+    /// A short human summary.
+    Summary,
+}
+
+/// A failure with its exit code.
+#[derive(Debug)]
+pub struct Failure {
+    /// 2: invalid input; 1: anything else.
+    pub code: u8,
+    /// The one-line message.
+    pub message: String,
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(e: anyhow::Error) -> Self {
+        Failure {
+            code: 1,
+            message: format!("{e:#}"),
+        }
+    }
+}
+
+impl From<InvalidDocument> for Failure {
+    fn from(e: InvalidDocument) -> Self {
+        Failure {
+            code: 2,
+            message: format!("invalid document: {e}"),
+        }
+    }
+}
+
+impl From<SimulationError> for Failure {
+    fn from(e: SimulationError) -> Self {
+        match e {
+            SimulationError::Invalid(e) => e.into(),
+            SimulationError::Solve(e) => Failure {
+                code: 1,
+                message: format!("simulation failed: {e}"),
+            },
+        }
+    }
+}
+
+fn read_input(file: &str) -> anyhow::Result<String> {
+    if file == "-" {
+        let mut s = String::new();
+        std::io::stdin()
+            .read_to_string(&mut s)
+            .context("reading stdin")?;
+        Ok(s)
+    } else {
+        std::fs::read_to_string(file).with_context(|| format!("reading {file}"))
+    }
+}
+
+fn write_output(
+    output: Option<&PathBuf>,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> anyhow::Result<()> {
+    match output {
+        Some(path) => {
+            let file = std::fs::File::create(path)
+                .with_context(|| format!("creating {}", path.display()))?;
+            let mut w = std::io::BufWriter::new(file);
+            write(&mut w)
+                .and_then(|_| w.flush())
+                .with_context(|| format!("writing {}", path.display()))
+        }
+        None => {
+            let stdout = std::io::stdout();
+            let mut w = std::io::BufWriter::new(stdout.lock());
+            write(&mut w)
+                .and_then(|_| w.flush())
+                .context("writing stdout")
+        }
+    }
+}
+
+/// The human summary of a run.
+pub fn summary_text(scenario: &Scenario, result: &SimulationResult) -> String {
+    let mut s = String::new();
+    let name = scenario.name.as_deref().unwrap_or("(unnamed)");
+    let duration = result.t.last().copied().unwrap_or(0.0);
+    s.push_str(&format!(
+        "scenario {name}: {duration} s, {} samples\n",
+        result.t.len()
+    ));
+    if let Some(sum) = &result.summary {
+        s.push_str(&format!(
+            "model {} ({} terms on), {}: {} steps, {} rejected, {} evaluations\n",
+            sum.variant,
+            sum.terms.len(),
+            sum.method,
+            sum.steps,
+            sum.rejected,
+            sum.evaluations
+        ));
+        for (j, (mode, peak)) in scenario
+            .slosh
+            .iter()
+            .zip(&sum.peak_displacement)
+            .enumerate()
+        {
+            let kind = match mode {
+                eom_core::scenario::SloshMode::Msd { .. } => "msd",
+                eom_core::scenario::SloshMode::Pendulum { .. } => "pendulum",
+            };
+            s.push_str(&format!("tank {j} ({kind}): peak slosh {:.4} m\n", peak));
+        }
+        s.push_str(&format!("peak rate {:.4} rad/s\n", sum.peak_rate));
+        let e0 = result.energy.first().copied().unwrap_or(0.0);
+        s.push_str(&format!(
+            "energy about the CG: {e0:.3} J at start, change {:+.3} J (thrust, torque and damping do work)\n",
+            sum.energy_change
+        ));
+    }
+    s
+}
+
+/// Runs one command.
+pub fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Command::Simulate {
+            file,
+            format,
+            output,
+        } => {
+            let (text, default_format) = match file.as_deref() {
+                Some(f) => (read_input(f)?, Format::Json),
+                None => (LANDER_PITCHOVER.to_string(), Format::Summary),
+            };
+            let scenario = Scenario::from_json(&text)?;
+            let system = scenario.validate()?;
+            let mut result = simulate(&system, None)?;
+            result.name = scenario.name.clone();
+            let format = format.unwrap_or(default_format);
+            write_output(output.as_ref(), |w| match format {
+                Format::Json => {
+                    serde_json::to_writer(&mut *w, &result).map_err(std::io::Error::other)?;
+                    writeln!(w)
+                }
+                Format::Csv => w.write_all(result.to_csv().as_bytes()),
+                Format::Summary => w.write_all(summary_text(&scenario, &result).as_bytes()),
+            })?;
+            Ok(())
+        }
+        Command::Terms => {
+            let doc = serde_json::json!({
+                "model": slosh::MODEL_NAME,
+                "terms": slosh::TERMS,
+                "variants": slosh::VARIANTS,
+            });
+            write_output(None, |w| {
+                serde_json::to_writer_pretty(&mut *w, &doc).map_err(std::io::Error::other)?;
+                writeln!(w)
+            })?;
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,6 @@
+//! The `slosh` binary's library: the command-line jobs (and the HTTP service) over `eom-core`.
+//!
+//! Everything here is transport — reading documents, writing answers, mapping errors to exit
+//! codes — and nothing else: the physics and the analyses are `eom-core`'s.
+
+pub mod cli;

@@ -1,0 +1,188 @@
+//! The `slosh` binary end to end: documents in, JSON/CSV out, one-line errors and exit codes.
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+use tests::{compare, load_reference, worst};
+
+fn slosh(args: &[&str], stdin: Option<&str>) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("slosh runs");
+    if let Some(input) = stdin {
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(input.as_bytes())
+            .unwrap();
+    } else {
+        drop(child.stdin.take());
+    }
+    child.wait_with_output().unwrap()
+}
+
+fn reference_path(name: &str) -> String {
+    format!(
+        "{}/../tests/reference/scenarios/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn simulate_a_file_reproduces_the_reference() {
+    let out = slosh(
+        &["simulate", &reference_path("pub-roll-yaw-single-msd")],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ours = serde_json::from_slice(&out.stdout).expect("JSON result on stdout");
+    let reference = serde_json::from_str(&load_reference("pub-roll-yaw-single-msd").1).unwrap();
+    let (signal, ratio) = worst(&compare(&ours, &reference));
+    assert!(ratio < 1e-6, "{signal}: {ratio:e}");
+}
+
+#[test]
+fn simulate_reads_stdin_and_writes_csv_to_a_file() {
+    let (scenario, _) = load_reference("pub-four-msd-tanks");
+    let path = std::env::temp_dir().join(format!("slosh-cli-{}.csv", std::process::id()));
+    let out = slosh(
+        &[
+            "simulate",
+            "-",
+            "--format",
+            "csv",
+            "-o",
+            path.to_str().unwrap(),
+        ],
+        Some(&scenario),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.stdout.is_empty(), "-o sends the output to the file");
+    let csv = std::fs::read_to_string(&path).unwrap();
+    std::fs::remove_file(&path).ok();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "t");
+    assert_eq!(
+        header.len(),
+        14 + 4 * 4 + 1,
+        "vehicle columns, 4 per mode, energy"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 1501, "30 s at 0.02 s");
+    assert!((rows[1500][0] - 30.0).abs() < 1e-9);
+}
+
+#[test]
+fn simulate_without_a_file_summarises_the_bundled_lander() {
+    let out = slosh(&["simulate"], None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("lander-braking-pitchover"), "{text}");
+    for tank in 0..3 {
+        assert!(text.contains(&format!("tank {tank}")), "{text}");
+    }
+    assert!(
+        text.contains("peak rate") && text.contains("energy"),
+        "{text}"
+    );
+}
+
+#[test]
+fn invalid_documents_exit_2_with_one_line_naming_the_field() {
+    let (scenario, _) = load_reference("pub-offaxis-thrust-pendulum");
+    let mut doc: serde_json::Value = serde_json::from_str(&scenario).unwrap();
+    doc["slosh"][0]["length"] = serde_json::json!(-1.0);
+    let out = slosh(&["simulate", "-"], Some(&doc.to_string()));
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("/slosh/0/length") && err.contains("> 0"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+
+    let out = slosh(
+        &["simulate", "-"],
+        Some("{\"gravity\": [0, 0, -1.625], \"torqeu\": 1}"),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/torqeu"));
+}
+
+#[test]
+fn other_failures_exit_1() {
+    let out = slosh(&["simulate", "/nonexistent/scenario.json"], None);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("/nonexistent/scenario.json"), "{err}");
+
+    // A run that exhausts its step budget fails as a simulation, not as a document.
+    let (scenario, _) = load_reference("pub-coast-conservation");
+    let mut doc: serde_json::Value = serde_json::from_str(&scenario).unwrap();
+    doc["integrator"] = serde_json::json!({"max_steps": 5});
+    let out = slosh(&["simulate", "-"], Some(&doc.to_string()));
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("step budget"));
+}
+
+#[test]
+fn terms_lists_the_catalogue_and_the_variants() {
+    let out = slosh(&["terms"], None);
+    assert!(out.status.success());
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<&str> = doc["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["name"].as_str().unwrap())
+        .collect();
+    for t in [
+        "euler",
+        "centrifugal",
+        "coriolis",
+        "relative",
+        "gyroscopic",
+        "offset_moment",
+        "displaced_arm",
+        "slosh_reaction",
+        "spring",
+        "damping",
+    ] {
+        assert!(names.contains(&t), "{t} missing from {names:?}");
+    }
+    let variants: Vec<&str> = doc["variants"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["name"].as_str().unwrap())
+        .collect();
+    assert!(variants.contains(&"full") && variants.contains(&"launch-vehicle"));
+    assert_eq!(doc["terms"][2]["equation"], "2 ω × ρ̇");
+}
+
+#[test]
+fn bad_command_lines_exit_2() {
+    let out = slosh(&["simulate", "--format", "xml"], None);
+    assert_eq!(out.status.code(), Some(2));
+}

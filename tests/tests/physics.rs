@@ -1,0 +1,302 @@
+//! Laws and analytic cases the full model must obey, independent of the references:
+//! conservation when undamped and unforced, the energy balance with damping, small-amplitude
+//! frequencies against a hand-derived linear result, steady states, and the ablation of terms.
+
+use eom_core::eom::slosh::{Term, TermSet};
+use eom_core::integrate::{Method, Settings};
+use eom_core::scenario::{Scenario, System};
+use eom_core::simulate::{SimulationResult, simulate};
+use serde_json::{Value, json};
+use std::f64::consts::FRAC_1_SQRT_2;
+use tests::load_reference;
+
+fn system(doc: &Value) -> System {
+    Scenario::from_json(&doc.to_string())
+        .expect("parses")
+        .validate()
+        .expect("valid")
+}
+
+fn tight(mut s: System) -> System {
+    s.settings = Settings {
+        rtol: 1e-12,
+        atol: 1e-12,
+        ..Settings::for_method(Method::Dop853)
+    };
+    s
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Two MSDs and a pendulum on a tumbling vehicle, nothing applied but gravity. The pendulum hangs
+/// aft of the CG, where the spin's centrifugal field holds the bob below its hinge (in free fall a
+/// pendulum has no other restoring force and would whirl up to the horizontal).
+fn coast(duration: f64, damping: f64, interval: f64) -> Value {
+    json!({
+        "gravity": [0.3, -0.2, -1.625],
+        "vehicle": {"mass": 8000, "cg": [0.1, -0.05, 0.08], "inertia": [[11000, 300, -200], [300, 14000, 150], [-200, 150, 13000]]},
+        "slosh": [
+            {"type": "msd", "mass": 500, "position": [0.7, 1.1, 0.1], "stiffness": 2000, "damping": damping,
+             "initial": {"displacement": [0.06, -0.02], "velocity": [0.0, 0.05]}},
+            {"type": "msd", "mass": 350, "position": [0.5, -1.0, -0.2], "stiffness": 900, "damping": damping,
+             "initial": {"displacement": [-0.03, 0.04]}},
+            {"type": "pendulum", "mass": 300, "hinge": [-1.4, 0.0, 0.0], "length": 0.5, "damping": damping * 0.02,
+             "initial": {"displacement": [0.1, 0.05], "velocity": [0.05, -0.03]}}
+        ],
+        "initial": {"position": [0, 0, 1500], "velocity": [1, 2, -30], "attitude": [0.9, 0.1, -0.3, 0.2], "rates": [0.04, 0.3, -0.25]},
+        "duration": duration,
+        "output_interval": interval
+    })
+}
+
+#[test]
+fn undamped_unforced_motion_conserves_energy_and_angular_momentum_for_100_s() {
+    let sys = tight(system(&coast(100.0, 0.0, 0.1)));
+    let r = simulate(&sys, None).unwrap();
+    let e0 = r.energy[0];
+    let h0 = r.angular_momentum[0];
+    let worst_e = r
+        .energy
+        .iter()
+        .map(|e| ((e - e0) / e0).abs())
+        .fold(0.0, f64::max);
+    let worst_h = r
+        .angular_momentum
+        .iter()
+        .map(|h| norm(&[h[0] - h0[0], h[1] - h0[1], h[2] - h0[2]]) / norm(&h0))
+        .fold(0.0, f64::max);
+    assert!(
+        e0 > 100.0 && norm(&h0) > 100.0,
+        "a non-trivial case: E {e0} J, |H| {}",
+        norm(&h0)
+    );
+    assert!(worst_e < 1e-9, "energy drift {worst_e:e} relative");
+    assert!(
+        worst_h < 1e-9,
+        "angular momentum drift {worst_h:e} relative"
+    );
+    // Linear momentum changes by (m0 + Σm) g t.
+    let m_total = sys.total_mass();
+    let p0 = r.linear_momentum[0];
+    let scale = m_total * norm(sys.gravity.as_slice()) * 100.0;
+    for (t, p) in r.t.iter().zip(&r.linear_momentum) {
+        let expected = [0, 1, 2].map(|i| p0[i] + m_total * sys.gravity[i] * t);
+        let err = norm(&[p[0] - expected[0], p[1] - expected[1], p[2] - expected[2]]);
+        assert!(err < 1e-10 * scale, "momentum off by {err} N s at t = {t}");
+    }
+}
+
+#[test]
+fn with_damping_energy_never_increases_and_falls_at_the_damping_power() {
+    let dt = 0.002;
+    let sys = tight(system(&coast(20.0, 150.0, dt)));
+    let r = simulate(&sys, None).unwrap();
+    let peak_power = r.damping_power.iter().map(|p| p.abs()).fold(0.0, f64::max);
+    assert!(peak_power > 1.0, "the dampers work: peak {peak_power} W");
+    for k in 1..r.t.len() - 1 {
+        assert!(
+            r.energy[k + 1] <= r.energy[k] + 1e-10 * r.energy[0],
+            "energy rose at t = {}",
+            r.t[k]
+        );
+        // dE/dt by central difference against the dampers' power, sample by sample.
+        let rate = (r.energy[k + 1] - r.energy[k - 1]) / (2.0 * dt);
+        let err = (rate - r.damping_power[k]).abs();
+        assert!(
+            err < 1e-4 * peak_power,
+            "dE/dt = {rate} W but damping power {} W at t = {}",
+            r.damping_power[k],
+            r.t[k]
+        );
+    }
+    let dissipated = r.energy[0] - r.energy.last().unwrap();
+    assert!(dissipated > 5.0, "the dampers dissipate: {dissipated} J");
+}
+
+/// Frequency of a signal from its upward zero crossings (linear interpolation between samples).
+fn frequency(t: &[f64], y: &[f64]) -> f64 {
+    let mut crossings = Vec::new();
+    for k in 1..y.len() {
+        if y[k - 1] < 0.0 && y[k] >= 0.0 {
+            crossings.push(t[k - 1] + (t[k] - t[k - 1]) * (-y[k - 1]) / (y[k] - y[k - 1]));
+        }
+    }
+    assert!(crossings.len() >= 5, "too few oscillations");
+    let periods = (crossings.len() - 1) as f64;
+    2.0 * std::f64::consts::PI * periods / (crossings.last().unwrap() - crossings[0])
+}
+
+/// Hand-derived planar linearisation (vehicle CG at O, thrust T along x_b through the axis, no
+/// gravity, slosh mass at station l on the axis). In the frame accelerating at A = T/(m0 + m):
+///
+///   Y: m0 Ÿ + m S = T θ,   θ: I0 θ̈ + m l S − A m l θ − A m y = 0,   y: m S + k y − A m θ = 0
+///
+/// with S = Ÿ + l θ̈ + ÿ the mass's lateral acceleration. Eliminating S gives Ÿ = A θ + k y/m0 and
+/// θ̈ = (k l + A m) y / I0, hence a pure slosh oscillation
+///
+///   ω² = k (1/m + 1/m0 + l²/I0) + A m l / I0.
+///
+/// The last term is the offset (k3) moment. A pendulum (hinge h, rod L) is the same system with
+/// k = A m / L and l = h − L.
+fn linear_frequency(k: f64, m: f64, m0: f64, i0: f64, l: f64, a: f64) -> f64 {
+    (k * (1.0 / m + 1.0 / m0 + l * l / i0) + a * m * l / i0).sqrt()
+}
+
+fn thrusting(mode: Value, m0: f64, i0: f64, thrust: f64) -> System {
+    let mut s = tight(system(&json!({
+        "gravity": [0, 0, 0],
+        "vehicle": {"mass": m0, "cg": [0, 0, 0], "inertia": [[0.8 * i0, 0, 0], [0, i0 * 1.1, 0], [0, 0, i0]]},
+        "thrust": {"point": [-2.0, 0, 0], "magnitude": thrust},
+        "slosh": [mode],
+        "initial": {"position": [0, 0, 0], "velocity": [0, 0, 0], "attitude": [1, 0, 0, 0], "rates": [0, 0, 0]},
+        "duration": 60.0,
+        "output_interval": 0.005
+    })));
+    s.settings.rtol = 1e-11;
+    s.settings.atol = 1e-13;
+    s
+}
+
+#[test]
+fn small_amplitude_msd_frequency_matches_the_coupled_linear_result_under_thrust() {
+    let (m0, i0, thrust, m, k, l) = (6000.0, 9000.0, 20000.0, 800.0, 3000.0, 1.3);
+    let sys = thrusting(
+        json!({"type": "msd", "mass": m, "position": [l, 0, 0], "stiffness": k, "damping": 0,
+                               "initial": {"displacement": [1e-4, 0]}}),
+        m0,
+        i0,
+        thrust,
+    );
+    let r = simulate(&sys, None).unwrap();
+    let y: Vec<f64> = r.slosh[0].displacement.iter().map(|d| d[0]).collect();
+    let measured = frequency(&r.t, &y);
+    let a = thrust / (m0 + m);
+    let expected = linear_frequency(k, m, m0, i0, l, a);
+    // The k3 term is what this checks: without it the frequency would be this far off.
+    let without_k3 = linear_frequency(k, m, m0, i0, l, 0.0);
+    assert!((expected - without_k3).abs() / expected > 1e-2);
+    assert!(
+        (measured - expected).abs() / expected < 1e-5,
+        "measured {measured} rad/s, linear theory {expected} rad/s"
+    );
+}
+
+#[test]
+fn small_amplitude_pendulum_frequency_matches_the_coupled_linear_result_under_thrust() {
+    let (m0, i0, thrust, m, length, h) = (6000.0, 9000.0, 20000.0, 800.0, 0.7, 1.6);
+    let sys = thrusting(
+        json!({"type": "pendulum", "mass": m, "hinge": [h, 0, 0], "length": length, "damping": 0,
+                               "initial": {"displacement": [1e-4, 0]}}),
+        m0,
+        i0,
+        thrust,
+    );
+    let r = simulate(&sys, None).unwrap();
+    let y: Vec<f64> = r.slosh[0].displacement.iter().map(|d| d[0]).collect();
+    let measured = frequency(&r.t, &y);
+    let a = thrust / (m0 + m);
+    let expected = linear_frequency(a * m / length, m, m0, i0, h - length, a);
+    let uncoupled = (a / length).sqrt();
+    assert!(
+        (expected - uncoupled).abs() / expected > 1e-2,
+        "coupling matters here"
+    );
+    assert!(
+        (measured - expected).abs() / expected < 1e-5,
+        "measured {measured} rad/s, linear theory {expected} rad/s"
+    );
+}
+
+#[test]
+fn under_steady_thrust_the_pendulum_hangs_below_its_hinge_and_the_msd_stays_centred() {
+    // Thrust through the composite CG: from rest at the neutral points nothing moves relative to B,
+    // and a damped, displaced pendulum on a heavy vehicle settles back to h − L x_b.
+    let sys = tight(system(&json!({
+        "gravity": [0, 0, -1.625],
+        "vehicle": {"mass": 9000, "cg": [0, 0, 0], "inertia": [[12000, 0, 0], [0, 15000, 0], [0, 0, 15000]]},
+        "thrust": {"point": [-2, 0, 0], "magnitude": 30000},
+        "slosh": [
+            {"type": "msd", "mass": 500, "position": [0.8, 0, 0], "stiffness": 2000, "damping": 10},
+            {"type": "pendulum", "mass": 400, "hinge": [1.2, 0, 0], "length": 0.6, "damping": 2}
+        ],
+        "initial": {"position": [0, 0, 1500], "velocity": [0, 0, -30], "attitude": [FRAC_1_SQRT_2, 0, -FRAC_1_SQRT_2, 0], "rates": [0, 0, 0]},
+        "duration": 20.0, "output_interval": 0.5
+    })));
+    let r = simulate(&sys, None).unwrap();
+    for s in &r.slosh {
+        assert!(
+            s.displacement
+                .iter()
+                .all(|d| d[0].abs() < 1e-12 && d[1].abs() < 1e-12),
+            "{:?}",
+            s.displacement.last()
+        );
+    }
+    assert!(r.rates.iter().all(|w| norm(w) < 1e-12));
+    let settling = tight(system(&json!({
+        "gravity": [0, 0, 0],
+        "vehicle": {"mass": 1e7, "cg": [0, 0, 0], "inertia": [[1e9, 0, 0], [0, 1e9, 0], [0, 0, 1e9]]},
+        "thrust": {"magnitude": 2e7},
+        "slosh": [{"type": "pendulum", "mass": 100, "hinge": [1.0, 0, 0], "length": 0.5, "damping": 10,
+                   "initial": {"displacement": [0.17, 0.0]}}],
+        "initial": {"position": [0, 0, 0], "velocity": [0, 0, 0], "attitude": [1, 0, 0, 0], "rates": [0, 0, 0]},
+        "duration": 120.0, "output_interval": 1.0
+    })));
+    let r = simulate(&settling, None).unwrap();
+    let last = r.slosh[0].displacement.last().unwrap();
+    assert!(norm(last) < 1e-4 * 0.17, "pendulum still at {last:?}");
+}
+
+fn reference_run(name: &str, terms: TermSet) -> SimulationResult {
+    let (scenario, _) = load_reference(name);
+    let mut sys = Scenario::from_json(&scenario).unwrap().validate().unwrap();
+    sys.terms = terms;
+    simulate(&sys, None).unwrap()
+}
+
+/// Largest change of any slosh displacement over the run, divided by that mode's peak.
+fn slosh_change(a: &SimulationResult, b: &SimulationResult) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (sa, sb) in a.slosh.iter().zip(&b.slosh) {
+        let peak = sb
+            .displacement
+            .iter()
+            .map(|d| norm(d))
+            .fold(0.0, f64::max)
+            .max(1e-3);
+        let change = sa
+            .displacement
+            .iter()
+            .zip(&sb.displacement)
+            .map(|(x, y)| norm(&[x[0] - y[0], x[1] - y[1]]))
+            .fold(0.0, f64::max);
+        worst = worst.max(change / peak);
+    }
+    worst
+}
+
+#[test]
+fn every_named_term_matters_on_a_fast_manoeuvre() {
+    let name = "pub-pitch-slew-two-tanks";
+    let full = reference_run(name, TermSet::ALL);
+    // Each of these must move the slosh by far more than the 1e-6 reference tolerance; the
+    // reference README measured ≥ 5 % for the first three (the figures are indicative).
+    for (term, at_least) in [
+        (Term::Coriolis, 0.05),
+        (Term::Centrifugal, 0.05),
+        (Term::Euler, 0.05),
+        (Term::OffsetMoment, 1e-3),
+        (Term::DisplacedArm, 1e-3),
+        (Term::Gyroscopic, 1e-3),
+    ] {
+        let reduced = reference_run(name, TermSet::ALL.without(term));
+        let change = slosh_change(&reduced, &full);
+        assert!(
+            change > at_least,
+            "switching {} off changed the slosh by only {change:.3e} of its peak",
+            term.name()
+        );
+    }
+}

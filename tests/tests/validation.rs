@@ -1,0 +1,384 @@
+//! Bad documents: every class of problem is reported with the JSON pointer of its field and the
+//! reason; all problems at once; never a panic, never a run on a wrong document.
+
+use eom_core::scenario::{FieldError, Scenario};
+use proptest::prelude::*;
+use serde_json::{Value, json};
+use tests::load_reference;
+
+fn base() -> Value {
+    serde_json::from_str(&load_reference("pub-pitch-slew-two-tanks").0).unwrap()
+}
+
+/// The field errors of a document (parse or validation); panics if it is accepted.
+fn errors(doc: &Value) -> Vec<FieldError> {
+    match Scenario::from_json(&doc.to_string()) {
+        Err(e) => e.errors,
+        Ok(s) => match s.validate() {
+            Err(e) => e.errors,
+            Ok(_) => panic!("accepted an invalid document: {doc}"),
+        },
+    }
+}
+
+fn set(doc: &mut Value, pointer: &str, value: Value) {
+    *doc.pointer_mut(pointer)
+        .unwrap_or_else(|| panic!("no {pointer}")) = value;
+}
+
+fn remove(doc: &mut Value, pointer: &str) {
+    let (parent, key) = pointer.rsplit_once('/').unwrap();
+    doc.pointer_mut(parent)
+        .unwrap()
+        .as_object_mut()
+        .unwrap()
+        .remove(key);
+}
+
+/// Asserts that the document's errors name `pointer` with a message containing `reason`.
+fn rejects(doc: &Value, pointer: &str, reason: &str) {
+    let errs = errors(doc);
+    assert!(
+        errs.iter()
+            .any(|e| e.pointer == pointer && e.message.contains(reason)),
+        "expected `{pointer}`: …{reason}…, got {errs:?}"
+    );
+}
+
+/// An edit that breaks a valid document.
+type Mutation = Box<dyn Fn(&mut Value)>;
+
+#[test]
+fn every_class_of_bad_field_is_named() {
+    // (what, how to break the document, the pointer that must be named, part of the reason)
+    let cases: Vec<(&str, Mutation, &str, &str)> = vec![
+        (
+            "missing field",
+            Box::new(|d| remove(d, "/duration")),
+            "/duration",
+            "required",
+        ),
+        (
+            "missing nested field",
+            Box::new(|d| remove(d, "/vehicle/inertia")),
+            "/vehicle/inertia",
+            "required",
+        ),
+        (
+            "wrong type",
+            Box::new(|d| set(d, "/vehicle/mass", json!("heavy"))),
+            "/vehicle/mass",
+            "invalid type",
+        ),
+        (
+            "out-of-range number",
+            Box::new(|d| set(d, "/slosh/0/stiffness", json!(12345.678))),
+            "",
+            "",
+        ),
+        (
+            "wrong shape",
+            Box::new(|d| set(d, "/gravity", json!([0, -1.625]))),
+            "/gravity",
+            "invalid length",
+        ),
+        (
+            "negative mass",
+            Box::new(|d| set(d, "/slosh/0/mass", json!(-600))),
+            "/slosh/0/mass",
+            "> 0",
+        ),
+        (
+            "zero vehicle mass",
+            Box::new(|d| set(d, "/vehicle/mass", json!(0))),
+            "/vehicle/mass",
+            "> 0",
+        ),
+        (
+            "zero rod length",
+            Box::new(|d| set(d, "/slosh/1/length", json!(0.0))),
+            "/slosh/1/length",
+            "> 0",
+        ),
+        (
+            "negative damping",
+            Box::new(|d| set(d, "/slosh/1/damping", json!(-1))),
+            "/slosh/1/damping",
+            "≥ 0",
+        ),
+        (
+            "displacement beyond the rod",
+            Box::new(|d| set(d, "/slosh/1/initial/displacement", json!([0.5, 0.3]))),
+            "/slosh/1/initial/displacement",
+            "smaller than the rod length",
+        ),
+        (
+            "zero interval",
+            Box::new(|d| set(d, "/output_interval", json!(0))),
+            "/output_interval",
+            "> 0",
+        ),
+        (
+            "interval beyond duration",
+            Box::new(|d| set(d, "/output_interval", json!(31))),
+            "/output_interval",
+            "exceed the duration",
+        ),
+        (
+            "too long",
+            Box::new(|d| set(d, "/duration", json!(1e5))),
+            "/duration",
+            "at most",
+        ),
+        (
+            "too many samples",
+            Box::new(|d| {
+                set(d, "/duration", json!(3000));
+                set(d, "/output_interval", json!(1e-4));
+            }),
+            "/output_interval",
+            "samples",
+        ),
+        (
+            "asymmetric inertia",
+            Box::new(|d| set(d, "/vehicle/inertia/0/1", json!(500))),
+            "/vehicle/inertia",
+            "symmetric",
+        ),
+        (
+            "indefinite inertia",
+            Box::new(|d| set(d, "/vehicle/inertia/2/2", json!(-15000))),
+            "/vehicle/inertia",
+            "positive-definite",
+        ),
+        (
+            "unrealisable inertia",
+            Box::new(|d| set(d, "/vehicle/inertia/0/0", json!(40000))),
+            "/vehicle/inertia",
+            "triangle inequality",
+        ),
+        (
+            "non-increasing knots",
+            Box::new(|d| set(d, "/thrust/magnitude/t/2", json!(5))),
+            "/thrust/magnitude/t/2",
+            "strictly increasing",
+        ),
+        (
+            "knots and values differ",
+            Box::new(|d| {
+                d.pointer_mut("/torque/value")
+                    .unwrap()
+                    .as_array_mut()
+                    .unwrap()
+                    .pop();
+            }),
+            "/torque/value",
+            "values for",
+        ),
+        (
+            "negative thrust",
+            Box::new(|d| set(d, "/thrust/magnitude/value/1", json!(-5))),
+            "/thrust/magnitude/value/1",
+            "≥ 0",
+        ),
+        (
+            "bad profile",
+            Box::new(|d| set(d, "/thrust/magnitude", json!({"t": [0, 1]}))),
+            "/thrust/magnitude",
+            "expected a number",
+        ),
+        (
+            "zero thrust direction",
+            Box::new(|d| set(d, "/thrust/direction", json!([0, 0, 0]))),
+            "/thrust/direction",
+            "non-zero",
+        ),
+        (
+            "zero quaternion",
+            Box::new(|d| set(d, "/initial/attitude", json!([0, 0, 0, 0]))),
+            "/initial/attitude",
+            "non-zero",
+        ),
+        (
+            "unknown top-level field",
+            Box::new(|d| {
+                d.as_object_mut()
+                    .unwrap()
+                    .insert("torqeu".into(), json!([0, 0, 0]));
+            }),
+            "/torqeu",
+            "unknown field",
+        ),
+        (
+            "unknown mode field",
+            Box::new(|d| {
+                let m = d.pointer_mut("/slosh/0").unwrap().as_object_mut().unwrap();
+                let k = m.remove("stiffness").unwrap();
+                m.insert("stiffnes".into(), k);
+            }),
+            "/slosh/0/stiffnes",
+            "unknown field",
+        ),
+        (
+            "unknown mode type",
+            Box::new(|d| set(d, "/slosh/0/type", json!("spring"))),
+            "/slosh/0/type",
+            "unknown variant",
+        ),
+        (
+            "unknown term",
+            Box::new(|d| {
+                d.as_object_mut()
+                    .unwrap()
+                    .insert("model".into(), json!({"terms": {"coriolys": false}}));
+            }),
+            "/model/terms/coriolys",
+            "the terms are",
+        ),
+        (
+            "unknown variant",
+            Box::new(|d| {
+                d.as_object_mut()
+                    .unwrap()
+                    .insert("model".into(), json!({"variant": "rocket"}));
+            }),
+            "/model/variant",
+            "launch-vehicle",
+        ),
+        (
+            "relative switched off",
+            Box::new(|d| {
+                d.as_object_mut()
+                    .unwrap()
+                    .insert("model".into(), json!({"terms": {"relative": false}}));
+            }),
+            "/model/terms/relative",
+            "singular",
+        ),
+        (
+            "bad integrator",
+            Box::new(|d| {
+                d.as_object_mut()
+                    .unwrap()
+                    .insert("integrator".into(), json!({"method": "euler"}));
+            }),
+            "/integrator/method",
+            "unknown variant",
+        ),
+        (
+            "bad tolerance",
+            Box::new(|d| {
+                d.as_object_mut()
+                    .unwrap()
+                    .insert("integrator".into(), json!({"rtol": 0.5}));
+            }),
+            "/integrator/rtol",
+            "between",
+        ),
+        ("trailing garbage", Box::new(|_| {}), "", ""),
+    ];
+    for (what, mutate, pointer, reason) in cases {
+        let mut doc = base();
+        mutate(&mut doc);
+        match what {
+            // JSON has no infinity or NaN: the nearest thing is a literal that overflows f64.
+            "out-of-range number" => {
+                let text = doc.to_string().replacen("12345.678", "1e999", 1);
+                let err = Scenario::from_json(&text).unwrap_err();
+                assert_eq!(err.errors[0].pointer, "/slosh/0/stiffness", "{what}: {err}");
+                assert!(
+                    err.errors[0].message.contains("out of range"),
+                    "{what}: {err}"
+                );
+            }
+            "trailing garbage" => {
+                let err = Scenario::from_json(&format!("{doc} x")).unwrap_err();
+                assert!(err.errors[0].message.contains("trailing"), "{what}: {err}");
+            }
+            _ => rejects(&doc, pointer, reason),
+        }
+    }
+}
+
+#[test]
+fn every_problem_is_reported_at_once() {
+    let mut doc = base();
+    set(&mut doc, "/slosh/0/mass", json!(-1));
+    set(&mut doc, "/slosh/1/length", json!(-0.5));
+    set(&mut doc, "/output_interval", json!(0));
+    set(&mut doc, "/initial/attitude", json!([0, 0, 0, 0]));
+    let pointers: Vec<String> = errors(&doc).into_iter().map(|e| e.pointer).collect();
+    for p in [
+        "/slosh/0/mass",
+        "/slosh/1/length",
+        "/output_interval",
+        "/initial/attitude",
+    ] {
+        assert!(
+            pointers.iter().any(|q| q == p),
+            "{p} missing from {pointers:?}"
+        );
+    }
+}
+
+/// Random edits of a valid document: a number replaced, a field removed or retyped.
+fn mutate(doc: &mut Value, path: &[usize], action: u8, number: f64) {
+    fn walk<'a>(v: &'a mut Value, path: &[usize]) -> &'a mut Value {
+        let Some((&first, rest)) = path.split_first() else {
+            return v;
+        };
+        let len = match &*v {
+            Value::Object(map) => map.len(),
+            Value::Array(items) => items.len(),
+            _ => 0,
+        };
+        if len == 0 {
+            return v;
+        }
+        let child = match v {
+            Value::Object(map) => {
+                let key = map.keys().nth(first % len).unwrap().clone();
+                map.get_mut(&key).unwrap()
+            }
+            Value::Array(items) => &mut items[first % len],
+            _ => unreachable!(),
+        };
+        walk(child, rest)
+    }
+    let target = walk(doc, path);
+    *target = match action % 6 {
+        0 => json!(number),
+        1 => json!(-number.abs()),
+        2 => json!("text"),
+        3 => json!(null),
+        4 => json!([number, number]),
+        _ => json!({}),
+    };
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    #[test]
+    fn random_mutations_never_panic_and_never_yield_a_non_finite_result(
+        path in proptest::collection::vec(0usize..16, 1..5),
+        action in 0u8..6,
+        number in prop_oneof![Just(0.0), Just(1e-300), Just(-1.0), Just(1e12), -1e4..1e4f64],
+    ) {
+        let mut doc = base();
+        set(&mut doc, "/duration", json!(1.0));
+        set(&mut doc, "/output_interval", json!(0.1));
+        // A mutation can make the problem stiff (k = 1e12): the step budget ends such runs.
+        doc.as_object_mut().unwrap().insert("integrator".into(), json!({"max_steps": 20000}));
+        mutate(&mut doc, &path, action, number);
+        match eom_core::simulate::simulate_json(&doc.to_string(), None) {
+            Ok(result) => {
+                for s in &result.slosh {
+                    prop_assert!(s.displacement.iter().flatten().all(|v| v.is_finite()));
+                }
+                prop_assert!(result.rates.iter().flatten().all(|v| v.is_finite()));
+            }
+            Err(e) => prop_assert!(!e.to_string().is_empty()),
+        }
+    }
+}

@@ -1,2 +1,229 @@
-//! Right-hand-side benchmarks (filled in with the model issue).
-fn main() {}
+//! Right-hand-side and whole-scenario benchmarks (`cargo bench -p eom-core`).
+//!
+//! * `rhs/generated-full/N`, `rhs/generated-launch-vehicle/N`: the generated dynamics with the
+//!   compile-time variants, N = 1, 2, 4, 8 modes (MSD and pendulum alternating);
+//! * `rhs/generated-runtime-set/N`: the full term set chosen at run time (`TermSet`);
+//! * `rhs/hand-dense-lu/N`: the baseline — the same physics written by hand without the
+//!   generator, assembled into the dense (6+2N)² mass matrix and solved with nalgebra's LU;
+//! * `scenario/…`: the 40 s three-tank reference end to end in process, DOP853 at its default
+//!   tolerance and RK4 at 1 ms.
+//!
+//! The baseline is measured in the same run, so the ratio is what to read.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use eom_core::dynamics::{Dynamics, initial_state, mode_offset, rotation};
+use eom_core::eom::slosh::{self, Analogy, TermSet};
+use eom_core::integrate::{Method, Settings};
+use eom_core::scenario::{Scenario, System};
+use eom_core::simulate::simulate;
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
+use std::hint::black_box;
+use std::time::Duration;
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0)
+}
+
+/// The baseline: the full model by hand, dense assembly, LU. Writes ẋ.
+fn hand_dense_lu(sys: &System, t: f64, x: &[f64], dx: &mut [f64]) {
+    let n = sys.modes.len();
+    let dim = 6 + 2 * n;
+    let r = rotation(&x[6..10]);
+    let g = r.transpose() * sys.gravity;
+    let w = Vector3::new(x[10], x[11], x[12]);
+    let f_t = sys.thrust_direction * sys.thrust.at(t);
+    let tau = Vector3::from(sys.torque.at(t));
+    let mut m = DMatrix::<f64>::zeros(dim, dim);
+    let mut f = DVector::<f64>::zeros(dim);
+    let (m0, c0, j0) = (sys.mass, sys.cg, sys.inertia);
+    let sc = skew(&c0);
+    m.view_mut((0, 0), (3, 3))
+        .copy_from(&(Matrix3::identity() * m0));
+    m.view_mut((0, 3), (3, 3)).copy_from(&(-sc * m0));
+    m.view_mut((3, 0), (3, 3)).copy_from(&(sc * m0));
+    m.view_mut((3, 3), (3, 3)).copy_from(&(j0 - sc * sc * m0));
+    let ft = f_t + g * m0 - w.cross(&w.cross(&c0)) * m0;
+    let fr = sys.thrust_point.cross(&f_t) + tau + c0.cross(&g) * m0
+        - w.cross(&(j0 * w))
+        - c0.cross(&w.cross(&w.cross(&c0))) * m0;
+    f.rows_mut(0, 3).copy_from(&ft);
+    f.rows_mut(3, 3).copy_from(&fr);
+    for (j, mode) in sys.modes.iter().enumerate() {
+        let o = mode_offset(j);
+        let (y, z, yd, zd) = (x[o], x[o + 1], x[o + 2], x[o + 3]);
+        let (rho, jac, rho_dot, jdqd, force) = match mode.analogy {
+            Analogy::Msd => (
+                mode.anchor + Vector3::new(0.0, y, z),
+                SMatrix::<f64, 3, 2>::new(0.0, 0.0, 1.0, 0.0, 0.0, 1.0),
+                Vector3::new(0.0, yd, zd),
+                Vector3::zeros(),
+                -Vector3::new(0.0, y, z) * mode.stiffness
+                    - Vector3::new(0.0, yd, zd) * mode.damping,
+            ),
+            Analogy::Pendulum => {
+                let s = (mode.length * mode.length - y * y - z * z).sqrt();
+                let p = y * yd + z * zd;
+                let v = Vector3::new(p / s, yd, zd);
+                (
+                    mode.anchor + Vector3::new(-s, y, z),
+                    SMatrix::<f64, 3, 2>::new(y / s, z / s, 1.0, 0.0, 0.0, 1.0),
+                    v,
+                    Vector3::new((yd * yd + zd * zd) / s + p * p / (s * s * s), 0.0, 0.0),
+                    -v * (mode.damping / (mode.length * mode.length)),
+                )
+            }
+        };
+        let mm = mode.mass;
+        let sr = skew(&rho);
+        let q = 6 + 2 * j;
+        let mut add = |row: usize, col: usize, block: &dyn Fn(&mut DMatrix<f64>)| {
+            let _ = (row, col);
+            block(&mut m);
+        };
+        add(0, 0, &|m| {
+            let mut v = m.view_mut((0, 0), (3, 3));
+            v += Matrix3::identity() * mm;
+        });
+        add(0, 3, &|m| {
+            let mut v = m.view_mut((0, 3), (3, 3));
+            v -= sr * mm;
+        });
+        add(3, 0, &|m| {
+            let mut v = m.view_mut((3, 0), (3, 3));
+            v += sr * mm;
+        });
+        add(3, 3, &|m| {
+            let mut v = m.view_mut((3, 3), (3, 3));
+            v -= sr * sr * mm;
+        });
+        m.view_mut((0, q), (3, 2)).copy_from(&(jac * mm));
+        m.view_mut((3, q), (3, 2)).copy_from(&(sr * jac * mm));
+        m.view_mut((q, 0), (2, 3))
+            .copy_from(&(jac.transpose() * mm));
+        m.view_mut((q, 3), (2, 3))
+            .copy_from(&(-(jac.transpose() * sr) * mm));
+        m.view_mut((q, q), (2, 2))
+            .copy_from(&(jac.transpose() * jac * mm));
+        let free = (g - w.cross(&w.cross(&rho)) - w.cross(&rho_dot) * 2.0 - jdqd) * mm;
+        let mut ft = f.rows_mut(0, 3);
+        ft += free;
+        let mut fr = f.rows_mut(3, 3);
+        fr += rho.cross(&free);
+        f.rows_mut(q, 2)
+            .copy_from(&(jac.transpose() * (free + force)));
+    }
+    let u = m.lu().solve(&f).expect("regular mass matrix");
+    let a_n = r * Vector3::new(u[0], u[1], u[2]);
+    let (qw, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
+    dx[0..3].copy_from_slice(&x[3..6]);
+    dx[3..6].copy_from_slice(a_n.as_slice());
+    dx[6] = -0.5 * (qx * w[0] + qy * w[1] + qz * w[2]);
+    dx[7] = 0.5 * (qw * w[0] + qy * w[2] - qz * w[1]);
+    dx[8] = 0.5 * (qw * w[1] + qz * w[0] - qx * w[2]);
+    dx[9] = 0.5 * (qw * w[2] + qx * w[1] - qy * w[0]);
+    dx[10..13].copy_from_slice(&[u[3], u[4], u[5]]);
+    for j in 0..n {
+        let o = mode_offset(j);
+        dx[o] = x[o + 2];
+        dx[o + 1] = x[o + 3];
+        dx[o + 2] = u[6 + 2 * j];
+        dx[o + 3] = u[7 + 2 * j];
+    }
+}
+
+/// A lander with `n` modes (MSD and pendulum alternating), in a generic moving state.
+fn system_with(n: usize) -> (System, Vec<f64>) {
+    let mut slosh = Vec::new();
+    for j in 0..n {
+        let side = if j % 2 == 0 { 1.0 } else { -1.0 };
+        let station = 0.4 + 0.15 * j as f64;
+        if j % 2 == 0 {
+            slosh.push(serde_json::json!({"type": "msd", "mass": 400 + 30 * j, "position": [station, side * 1.1, 0.2], "stiffness": 2000, "damping": 10,
+                "initial": {"displacement": [0.03, -0.02], "velocity": [0.05, 0.01]}}));
+        } else {
+            slosh.push(serde_json::json!({"type": "pendulum", "mass": 350 + 20 * j, "hinge": [station + 0.6, side * 1.1, -0.2], "length": 0.5, "damping": 3,
+                "initial": {"displacement": [0.04, 0.02], "velocity": [-0.03, 0.02]}}));
+        }
+    }
+    let doc = serde_json::json!({
+        "gravity": [0, 0, -1.625],
+        "vehicle": {"mass": 9000, "cg": [0.05, 0.02, -0.01], "inertia": [[12000, 100, 0], [100, 15000, 50], [0, 50, 14000]]},
+        "thrust": {"point": [-2, 0, 0], "magnitude": 30000},
+        "torque": [100, 2000, -300],
+        "slosh": slosh,
+        "initial": {"position": [0, 0, 1500], "velocity": [10, 0, -30], "attitude": [0.7, 0.1, -0.7, 0.05], "rates": [0.1, 0.2, -0.05]},
+        "duration": 1.0, "output_interval": 0.1
+    });
+    let sys = Scenario::from_json(&doc.to_string())
+        .unwrap()
+        .validate()
+        .unwrap();
+    let x = initial_state(&sys);
+    (sys, x)
+}
+
+fn rhs(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rhs");
+    group
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    for n in [1usize, 2, 4, 8] {
+        let (sys, x) = system_with(n);
+        let mut dx = vec![0.0; x.len()];
+        // The baseline computes the same derivative as the generated code.
+        let mut check = vec![0.0; x.len()];
+        hand_dense_lu(&sys, 0.3, &x, &mut check);
+        Dynamics::new(&sys, slosh::Full::default())
+            .eval(0.3, &x, &mut dx)
+            .unwrap();
+        for (a, b) in dx.iter().zip(&check) {
+            assert!(
+                (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                "baseline disagrees: {a} vs {b}"
+            );
+        }
+        let mut full = Dynamics::new(&sys, slosh::Full::default());
+        group.bench_with_input(BenchmarkId::new("generated-full", n), &n, |b, _| {
+            b.iter(|| full.eval(black_box(0.3), black_box(&x), &mut dx).unwrap())
+        });
+        let mut lv = Dynamics::new(&sys, slosh::LaunchVehicle::default());
+        group.bench_with_input(
+            BenchmarkId::new("generated-launch-vehicle", n),
+            &n,
+            |b, _| b.iter(|| lv.eval(black_box(0.3), black_box(&x), &mut dx).unwrap()),
+        );
+        let mut runtime = Dynamics::new(&sys, black_box(TermSet::ALL));
+        group.bench_with_input(BenchmarkId::new("generated-runtime-set", n), &n, |b, _| {
+            b.iter(|| {
+                runtime
+                    .eval(black_box(0.3), black_box(&x), &mut dx)
+                    .unwrap()
+            })
+        });
+        group.bench_with_input(BenchmarkId::new("hand-dense-lu", n), &n, |b, _| {
+            b.iter(|| hand_dense_lu(&sys, black_box(0.3), black_box(&x), &mut dx))
+        });
+    }
+    group.finish();
+}
+
+fn scenario(c: &mut Criterion) {
+    let text = include_str!("../../tests/reference/scenarios/pub-three-tanks-mixed.json");
+    let base = Scenario::from_json(text).unwrap().validate().unwrap();
+    let mut group = c.benchmark_group("scenario");
+    group
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for method in [Method::Dop853, Method::Rk4] {
+        let mut sys = base.clone();
+        sys.settings = Settings::for_method(method);
+        group.bench_function(format!("three-tanks-40s/{}", method.name()), |b| {
+            b.iter(|| simulate(black_box(&sys), None).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, rhs, scenario);
+criterion_main!(benches);

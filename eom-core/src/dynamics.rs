@@ -68,17 +68,20 @@ pub fn rotation<T: RealField + Copy>(q: &[T]) -> Matrix3<T> {
 /// Per-mode results of the elimination, kept for back-substitution.
 #[derive(Clone, Copy, Debug)]
 pub struct ModeScratch<T: nalgebra::Scalar> {
-    /// `M_qq⁻¹ M_qv`.
-    gain: SMatrix<T, 2, 6>,
+    /// `M_qq⁻¹ M_qv`, row-major.
+    gain: [[T; 6]; 2],
     /// `M_qq⁻¹ f_q`.
-    free: SVector<T, 2>,
+    free: [T; 2],
+    /// The mode's accelerations `q̈` once solved.
+    qdd: [T; 2],
 }
 
 impl<T: RealField + Copy> Default for ModeScratch<T> {
     fn default() -> Self {
         ModeScratch {
-            gain: SMatrix::zeros(),
-            free: SVector::zeros(),
+            gain: [[T::zero(); 6]; 2],
+            free: [T::zero(); 2],
+            qdd: [T::zero(); 2],
         }
     }
 }
@@ -132,45 +135,54 @@ pub fn vehicle_inputs<T: RealField + Copy>(system: &System, t: f64, x: &[T]) -> 
     }
 }
 
-/// Solves `m u = b` in place by LU without pivoting (the mass matrix is positive-definite in the
-/// full model and close to it in every reduced one). Returns false on a vanishing pivot.
-fn solve6<T: RealField + Copy>(m: &mut SMatrix<T, 6, 6>, b: &mut SVector<T, 6>) -> bool {
+/// Solves `m u = b` by LU without pivoting (the mass matrix is positive-definite in the full
+/// model and close to it in every reduced one), on plain arrays so that the loops unroll.
+/// Returns `None` on a vanishing pivot.
+fn solve6<T: RealField + Copy>(m: &SMatrix<T, 6, 6>, b: &SVector<T, 6>) -> Option<SVector<T, 6>> {
     let tiny: T = convert(1e-300);
+    let mut a: [[T; 6]; 6] = [[T::zero(); 6]; 6];
+    for (r, row) in a.iter_mut().enumerate() {
+        for (c, e) in row.iter_mut().enumerate() {
+            *e = m[(r, c)];
+        }
+    }
+    let mut x: [T; 6] = [b[0], b[1], b[2], b[3], b[4], b[5]];
+    let mut inv_pivot = [T::zero(); 6];
     for k in 0..6 {
-        let pivot = m[(k, k)];
+        let pivot = a[k][k];
         if pivot.abs().partial_cmp(&tiny) != Some(Ordering::Greater) {
-            return false;
+            return None;
         }
         let inv = T::one() / pivot;
+        inv_pivot[k] = inv;
+        let pivot_row = a[k];
+        let xk = x[k];
         for i in k + 1..6 {
-            let l = m[(i, k)] * inv;
+            let l = a[i][k] * inv;
             for j in k + 1..6 {
-                let mkj = m[(k, j)];
-                m[(i, j)] -= l * mkj;
+                a[i][j] -= l * pivot_row[j];
             }
-            let bk = b[k];
-            b[i] -= l * bk;
+            x[i] -= l * xk;
         }
     }
     for k in (0..6).rev() {
-        let mut acc = b[k];
+        let mut acc = x[k];
         for j in k + 1..6 {
-            acc -= m[(k, j)] * b[j];
+            acc -= a[k][j] * x[j];
         }
-        b[k] = acc / m[(k, k)];
+        x[k] = acc * inv_pivot[k];
     }
-    true
+    Some(SVector::<T, 6>::from(x))
 }
 
 /// Solves the coupled equations at `(t, x)`: returns `u̇_v = (a_O, ω̇)` (B) and leaves each mode's
-/// `q̈` in `qdd` (`[ÿ, z̈]` per mode).
+/// `q̈` in its scratch entry.
 pub fn accelerations<T: RealField + Copy, S: TermSource>(
     system: &System,
     terms: S,
     t: f64,
     x: &[T],
     scratch: &mut [ModeScratch<T>],
-    qdd: &mut [T],
 ) -> Result<SVector<T, 6>, DynamicsError> {
     let v = vehicle_inputs(system, t, x);
     let mut m_vv = SMatrix::<T, 6, 6>::zeros();
@@ -196,21 +208,34 @@ pub fn accelerations<T: RealField + Copy, S: TermSource>(
             return Err(DynamicsError::Singular);
         }
         let inv_det = T::one() / det;
-        let inv = SMatrix::<T, 2, 2>::new(d * inv_det, -b * inv_det, -c * inv_det, a * inv_det);
-        s.gain = inv * cpl.m_qv;
-        s.free = inv * cpl.f_q;
-        m_vv -= cpl.m_vq * s.gain;
-        f_v -= cpl.m_vq * s.free;
+        let inv = [[d * inv_det, -b * inv_det], [-c * inv_det, a * inv_det]];
+        // gain = M_qq⁻¹ M_qv, free = M_qq⁻¹ f_q
+        for (r, row) in inv.iter().enumerate() {
+            for col in 0..6 {
+                s.gain[r][col] = row[0] * cpl.m_qv[(0, col)] + row[1] * cpl.m_qv[(1, col)];
+            }
+            s.free[r] = row[0] * cpl.f_q[0] + row[1] * cpl.f_q[1];
+        }
+        // Schur complement: M_vv −= M_vq gain, f_v −= M_vq free
+        for r in 0..6 {
+            let (p, q) = (cpl.m_vq[(r, 0)], cpl.m_vq[(r, 1)]);
+            for col in 0..6 {
+                m_vv[(r, col)] -= p * s.gain[0][col] + q * s.gain[1][col];
+            }
+            f_v[r] -= p * s.free[0] + q * s.free[1];
+        }
     }
-    if !solve6(&mut m_vv, &mut f_v) {
-        return Err(DynamicsError::Singular);
+    let u = solve6(&m_vv, &f_v).ok_or(DynamicsError::Singular)?;
+    for s in scratch.iter_mut().take(system.modes.len()) {
+        for r in 0..2 {
+            let mut acc = s.free[r];
+            for col in 0..6 {
+                acc -= s.gain[r][col] * u[col];
+            }
+            s.qdd[r] = acc;
+        }
     }
-    for (j, s) in scratch.iter().enumerate().take(system.modes.len()) {
-        let q = s.free - s.gain * f_v;
-        qdd[2 * j] = q[0];
-        qdd[2 * j + 1] = q[1];
-    }
-    Ok(f_v)
+    Ok(u)
 }
 
 /// Writes `ẋ = f(t, x)`.
@@ -222,11 +247,7 @@ pub fn derivative<T: RealField + Copy, S: TermSource>(
     dx: &mut [T],
     scratch: &mut [ModeScratch<T>],
 ) -> Result<(), DynamicsError> {
-    let n = system.modes.len();
-    // q̈ of every mode is written straight into its slot of dx (entries o+2, o+3), via a
-    // temporary view: the mode rates go first.
-    let mut qdd_buf = [T::zero(); 2 * crate::scenario::MAX_MODES];
-    let u = accelerations(system, terms, t, x, scratch, &mut qdd_buf[..2 * n])?;
+    let u = accelerations(system, terms, t, x, scratch)?;
     let r = rotation(&x[6..10]);
     let a_n = r * Vector3::new(u[0], u[1], u[2]);
     let half: T = convert(0.5);
@@ -246,12 +267,12 @@ pub fn derivative<T: RealField + Copy, S: TermSource>(
     dx[10] = u[3];
     dx[11] = u[4];
     dx[12] = u[5];
-    for j in 0..n {
+    for (j, s) in scratch.iter().enumerate().take(system.modes.len()) {
         let o = mode_offset(j);
         dx[o] = x[o + 2];
         dx[o + 1] = x[o + 3];
-        dx[o + 2] = qdd_buf[2 * j];
-        dx[o + 3] = qdd_buf[2 * j + 1];
+        dx[o + 2] = s.qdd[0];
+        dx[o + 3] = s.qdd[1];
     }
     Ok(())
 }
@@ -295,8 +316,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     /// The per-mode loads on the vehicle at `(t, x)`: force (B, N) and moment about O (B, N·m).
     pub fn loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
         let n = self.system.modes.len();
-        let mut qdd = vec![0.0; 2 * n];
-        let u = accelerations(self.system, self.terms, t, x, &mut self.scratch, &mut qdd)?;
+        let u = accelerations(self.system, self.terms, t, x, &mut self.scratch)?;
         let v = vehicle_inputs(self.system, t, x);
         let mut out = Vec::with_capacity(n);
         for (j, mode) in self.system.modes.iter().enumerate() {
@@ -306,8 +326,8 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
             let cpl = slosh::mode(mode.analogy, self.terms, &v, &md, &mut m_vv, &mut f_v);
             // The mode's share of the vehicle residual is m(a_j − g) and m ρ×(a_j − g): what the
             // vehicle does to the mass. The mass does the opposite to the vehicle.
-            let share =
-                m_vv * u + cpl.m_vq * SVector::<f64, 2>::new(qdd[2 * j], qdd[2 * j + 1]) - f_v;
+            let qdd = self.scratch[j].qdd;
+            let share = m_vv * u + cpl.m_vq * SVector::<f64, 2>::new(qdd[0], qdd[1]) - f_v;
             out.push(SloshLoad {
                 force: -Vector3::new(share[0], share[1], share[2]),
                 moment: -Vector3::new(share[3], share[4], share[5]),

@@ -23,7 +23,7 @@
 //! let json = r#"{
 //!   "gravity": [0, 0, -1.625],
 //!   "vehicle": {"mass": 9000, "cg": [0, 0, 0], "inertia": [[12000,0,0],[0,15000,0],[0,0,15000]]},
-//!   "thrust": {"magnitude": 14625},
+//!   "thrust": {"magnitude": 15437.5},
 //!   "slosh": [{"type": "pendulum", "mass": 500, "hinge": [1, 0, 0], "length": 0.5, "damping": 0}],
 //!   "initial": {"position": [0,0,1500], "velocity": [0,0,0],
 //!               "attitude": [0.7071067811865476, 0, -0.7071067811865476, 0], "rates": [0,0,0]},
@@ -31,7 +31,7 @@
 //! }"#;
 //! let result = eom_core::simulate::simulate_json(json, None).unwrap();
 //! assert_eq!(result.t, vec![0.0, 0.5, 1.0, 1.5, 2.0]);
-//! // Hover thrust (T = M g): the pendulum hangs still below its hinge and the lander does not move.
+//! // Hover thrust (T = (m0 + m) g = 9500 × 1.625 N): the pendulum hangs still below its hinge and the lander does not move.
 //! assert!(result.slosh[0].displacement.iter().all(|d| d[0].abs() < 1e-12 && d[1].abs() < 1e-12));
 //! assert!((result.position[4][2] - 1500.0).abs() < 1e-9);
 //! ```

@@ -206,6 +206,8 @@ fn term_sets() -> Vec<TermSet> {
         sets.push(TermSet::NONE.with(t).with(Term::Relative));
         sets.push(TermSet::ALL.without(t));
     }
+    // Every named variant, so the specialised (compiled-out) paths are checked too.
+    sets.extend(slosh::VARIANTS.iter().map(|v| TermSet::from_bits(v.bits)));
     sets
 }
 
@@ -322,10 +324,28 @@ fn switching_any_term_off_changes_the_blocks() {
                 t.name()
             );
         }
-        assert_eq!(
-            eval(TermSet::ALL.without(Term::Spring)) == full,
-            analogy == Analogy::Pendulum
-        );
+        // The pendulum has no spring: switching it off leaves its blocks unchanged up to rounding
+        // (`ALL` runs the specialised `full` path, whose sums may associate differently from the
+        // run-time path that any other set takes), while for the MSD it matters.
+        let (m, f, c) = eval(TermSet::ALL.without(Term::Spring));
+        let change = [
+            (m - full.0).amax() / full.0.amax(),
+            (f - full.1).amax() / full.1.amax(),
+            (c.f_q - full.2.f_q).amax() / full.2.f_q.amax(),
+        ]
+        .into_iter()
+        .fold(0.0_f64, f64::max);
+        if analogy == Analogy::Pendulum {
+            assert!(
+                change < 1e-14,
+                "pendulum: spring off changed the blocks by {change:e}"
+            );
+        } else {
+            assert!(
+                change > 1e-6,
+                "msd: spring off changed the blocks by only {change:e}"
+            );
+        }
     }
 }
 

@@ -5,7 +5,7 @@ use crate::ast::{Model, ShapeKw};
 use crate::codegen::{body, camel};
 use crate::ctxt::Ctxt;
 use crate::graph::Graph;
-use crate::lower::{Equation, Lowerer, Output, Target, build_tables, extract};
+use crate::lower::{Equation, Lowerer, Output, Scope, Tables, Target, build_tables, extract};
 use proc_macro2::{Span, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::{BTreeMap, BTreeSet};
@@ -68,241 +68,69 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         &model.mode,
         term_names.clone(),
     );
+
+    let lowered = lower_model(
+        &model,
+        &mut graph,
+        &cx,
+        &tables,
+        &vehicle_scope,
+        &mode_scope,
+        None,
+    );
+    cx.check()?;
+    // Each named variant again with its mask fixed: code with nothing split by term.
+    let bits = variant_bits(&model, &term_names);
+    let mut specialised = Vec::new();
+    for (variant, &mask) in model.variants.iter().zip(&bits) {
+        let quiet = Ctxt::default();
+        let l = lower_model(
+            &model,
+            &mut graph,
+            &quiet,
+            &tables,
+            &vehicle_scope,
+            &mode_scope,
+            Some(mask),
+        );
+        // Removing terms cannot create an error the tagged pass did not report.
+        quiet.check()?;
+        specialised.push((variant.name.clone(), mask, l));
+    }
     let nv = tables.vehicle_unknowns;
     let nq = tables.coordinates.len();
-
-    // Vehicle block.
-    let mut vehicle_rows: BTreeMap<String, (usize, usize)> = BTreeMap::new();
-    let mut vehicle_outputs = Vec::new();
-    let mut enters: BTreeMap<usize, BTreeSet<String>> = BTreeMap::new();
-    {
-        let mut lowerer = Lowerer::new(&mut graph, &cx, &tables, &[&vehicle_scope], false);
-        let equations = lowerer.run(&model.vehicle.stmts);
-        let mut offset = 0;
-        let mut kept: Vec<Equation> = Vec::new();
-        for (eq, accumulate, name) in equations {
-            if accumulate {
-                cx.error_spanned(&name, "`+=` adds a mode's contribution to a vehicle equation; use `=` in the vehicle block");
-            }
-            if vehicle_rows.contains_key(&eq.name) {
-                cx.error_spanned(&name, format!("equation `{}` is defined twice", eq.name));
-                continue;
-            }
-            vehicle_rows.insert(eq.name.clone(), (offset, eq.value.rows));
-            offset += eq.value.rows;
-            kept.push(eq);
-        }
-        if offset != nv && cx.is_clean() {
-            cx.error_spanned(
-                &model.name,
-                format!(
-                    "the vehicle has {nv} unknown scalars but its equations have {offset} rows"
-                ),
-            );
-        }
-        for eq in &kept {
-            let (row_offset, _) = vehicle_rows[&eq.name];
-            note_enters(&eq.value.pieces, &eq.name, &mut enters);
-            extract(
-                &mut graph,
-                &cx,
-                &tables,
-                eq,
-                &Target {
-                    row_offset,
-                    mass_blocks: &|u| (u < nv).then_some(("m_vv", u)),
-                    force_block: "f_v",
-                },
-                &mut vehicle_outputs,
-            );
-        }
-    }
-
-    // Mode block, once per analogy.
-    let mut analogy_outputs: Vec<AnalogyExpansion> = Vec::new();
-    let first_names: Vec<String> = model.mode.analogies[0]
-        .lets
-        .iter()
-        .map(|(n, _)| n.to_string())
-        .collect();
-    for (index, analogy) in model.mode.analogies.iter().enumerate() {
-        // The first analogy is always lowered, so that errors in the shared mode statements are
-        // reported with everything else; later ones only if it went through cleanly (otherwise
-        // they would repeat the same errors).
-        if index > 0 && !cx.is_clean() {
-            break;
-        }
-        let errors_before = cx.count();
-        let names: Vec<String> = analogy.lets.iter().map(|(n, _)| n.to_string()).collect();
-        for n in &first_names {
-            if !names.contains(n) {
-                cx.error_spanned(
-                    &analogy.name,
-                    format!(
-                        "analogy `{}` does not define `{n}`, which `{}` defines",
-                        analogy.name, model.mode.analogies[0].name
-                    ),
-                );
-            }
-        }
-        for (n, ident) in names.iter().zip(analogy.lets.iter().map(|(i, _)| i)) {
-            if !first_names.contains(n) {
-                cx.error_spanned(ident, format!("`{n}` is not defined by analogy `{}`; every analogy must define the same names", model.mode.analogies[0].name));
-            }
-        }
-        if !names.iter().any(|n| n == "position") {
-            cx.error_spanned(
-                &analogy.name,
-                "every analogy must define `position`, the mass location ρ(q) in B",
-            );
-        }
-        if cx.count() > errors_before {
-            break;
-        }
-        let mut lowerer = Lowerer::new(
-            &mut graph,
-            &cx,
-            &tables,
-            &[&vehicle_scope, &mode_scope],
-            true,
-        );
-        for (name, expr) in &analogy.lets {
-            lowerer.bind(name, expr);
-        }
-        let position = lowerer.lookup("position");
-        let equations = lowerer.run(&model.mode.stmts);
-        drop(lowerer);
-        if cx.count() > errors_before {
-            break;
-        }
-        let Some(position) = position else { break };
-        if (position.rows, position.cols) != (3, 1) {
-            cx.error_spanned(&analogy.name, "`position` must be a 3-vector");
-            break;
-        }
-        // Kinematics: the true position, whatever terms are on.
-        let zero = graph.zero();
-        let mut rho = vec![zero; 3];
-        for ids in position.pieces.values() {
-            for (r, &i) in rho.iter_mut().zip(ids) {
-                *r = graph.add(*r, i);
-            }
-        }
-        let mut rho_dot = Vec::new();
-        let mut jac = Vec::new();
-        for &e in &rho {
-            let mut terms = Vec::new();
-            for (&q, &qd) in tables.coordinate_ids.iter().zip(&tables.rate_ids) {
-                let d = graph.derivative(e, q);
-                jac.push(d);
-                terms.push(graph.mul(d, qd));
-            }
-            rho_dot.push(graph.add_all(&terms));
-        }
-        let mut outputs = Vec::new();
-        let mut own = 0;
-        for (eq, accumulate, name) in &equations {
-            if *accumulate {
-                let Some(&(row_offset, rows)) = vehicle_rows.get(&eq.name) else {
-                    cx.error_spanned(
-                        name,
-                        format!(
-                            "`+=` needs a vehicle equation; the vehicle has: {}",
-                            vehicle_rows.keys().cloned().collect::<Vec<_>>().join(", ")
-                        ),
-                    );
-                    continue;
-                };
-                if rows != eq.value.rows {
-                    cx.error_spanned(
-                        name,
-                        format!(
-                            "vehicle equation `{}` has {rows} rows, this contribution has {}",
-                            eq.name, eq.value.rows
-                        ),
-                    );
-                    continue;
-                }
-                note_enters(&eq.value.pieces, &eq.name, &mut enters);
-                extract(
-                    &mut graph,
-                    &cx,
-                    &tables,
-                    eq,
-                    &Target {
-                        row_offset,
-                        mass_blocks: &|u| {
-                            Some(if u < nv {
-                                ("m_vv", u)
-                            } else {
-                                ("m_vq", u - nv)
-                            })
-                        },
-                        force_block: "f_v",
-                    },
-                    &mut outputs,
-                );
-            } else {
-                own += 1;
-                if own > 1 {
-                    cx.error_spanned(
-                        name,
-                        "a mode has exactly one equation of its own (`equation NAME = ...`)",
-                    );
-                    continue;
-                }
-                if eq.value.rows != nq {
-                    cx.error_spanned(name, format!("the mode's own equation must have one row per coordinate ({nq}), found {}", eq.value.rows));
-                    continue;
-                }
-                note_enters(&eq.value.pieces, &eq.name, &mut enters);
-                extract(
-                    &mut graph,
-                    &cx,
-                    &tables,
-                    eq,
-                    &Target {
-                        row_offset: 0,
-                        mass_blocks: &|u| {
-                            Some(if u < nv {
-                                ("m_qv", u)
-                            } else {
-                                ("m_qq", u - nv)
-                            })
-                        },
-                        force_block: "f_q",
-                    },
-                    &mut outputs,
-                );
-            }
-        }
-        if own == 0 {
-            cx.error_spanned(
-                &analogy.name,
-                "the mode block needs its own equation (`equation NAME = ...;`)",
-            );
-        }
-        analogy_outputs.push(AnalogyExpansion {
-            name: analogy.name.clone(),
-            doc: analogy.doc.clone(),
-            outputs,
-            position: rho,
-            velocity: rho_dot,
-            jacobian: jac,
-        });
-    }
-    cx.check()?;
     Ok(emit(
         &model,
         &graph,
         &tables,
         &term_names,
-        &enters,
-        &vehicle_outputs,
-        &analogy_outputs,
+        &lowered,
+        &specialised,
         nv,
         nq,
     ))
+}
+
+/// The term mask of every declared variant.
+fn variant_bits(model: &Model, term_names: &[String]) -> Vec<u64> {
+    let all = if term_names.len() == 64 {
+        u64::MAX
+    } else {
+        (1u64 << term_names.len()) - 1
+    };
+    model
+        .variants
+        .iter()
+        .map(|v| {
+            let mut bits = all;
+            for t in &v.without {
+                if let Some(i) = term_names.iter().position(|n| t == n) {
+                    bits &= !(1u64 << i);
+                }
+            }
+            bits
+        })
+        .collect()
 }
 
 fn note_enters(
@@ -325,12 +153,14 @@ fn emit(
     graph: &Graph,
     tables: &crate::lower::Tables,
     term_names: &[String],
-    enters: &BTreeMap<usize, BTreeSet<String>>,
-    vehicle_outputs: &[Output],
-    analogies: &[AnalogyExpansion],
+    lowered: &Lowered,
+    specialised: &[(Ident, u64, Lowered)],
     nv: usize,
     nq: usize,
 ) -> TokenStream {
+    let enters = &lowered.enters;
+    let vehicle_outputs = &lowered.vehicle_outputs;
+    let analogies = &lowered.analogies;
     let na = quote!(::eom_core::__private::nalgebra);
     let meta = quote!(::eom_core::__private);
     let attrs = &model.attrs;
@@ -374,19 +204,7 @@ fn emit(
         .map(|v| v.name.to_string().replace('_', "-"))
         .collect();
     let variant_docs: Vec<String> = model.variants.iter().map(|v| v.doc.clone()).collect();
-    let variant_bits: Vec<u64> = model
-        .variants
-        .iter()
-        .map(|v| {
-            let mut bits = all_bits;
-            for t in &v.without {
-                if let Some(i) = term_names.iter().position(|n| t == n) {
-                    bits &= !(1u64 << i);
-                }
-            }
-            bits
-        })
-        .collect();
+    let variant_bits = variant_bits(model, term_names);
     let variant_disabled: Vec<TokenStream> = model
         .variants
         .iter()
@@ -421,6 +239,77 @@ fn emit(
     };
     let vehicle_fields = fields(crate::lower::Owner::Vehicle);
     let mode_fields = fields(crate::lower::Owner::Mode);
+
+    // The named variants' own code, and the dispatch that picks it whenever the set matches.
+    let mut special_fns = Vec::new();
+    let mut vehicle_dispatch = Vec::new();
+    let mut mode_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
+    for (vname, mask, l) in specialised {
+        let vfn = format_ident!("vehicle_{}", vname);
+        let vbody = body(
+            graph,
+            &tables.inputs,
+            &l.vehicle_outputs,
+            &|block| match block {
+                "m_vv" => quote!(m_vv),
+                _ => quote!(f_v),
+            },
+        );
+        let doc = format!(
+            "The vehicle's blocks in variant `{vname}`, with its disabled terms compiled out."
+        );
+        special_fns.push(quote! {
+            #[doc = #doc]
+            #[doc(hidden)]
+            #[inline]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn #vfn<T: #na::RealField + Copy>(
+                v: &VehicleInputs<T>,
+                m_vv: &mut #na::SMatrix<T, #nv, #nv>,
+                f_v: &mut #na::SVector<T, #nv>,
+            ) {
+                let terms = TermSet::ALL;
+                #vbody
+            }
+        });
+        vehicle_dispatch.push(quote!(if selected == #mask { return #vfn(v, m_vv, f_v); }));
+        for a in &l.analogies {
+            let fname = format_ident!("mode_{}_{}", a.name, vname);
+            let mbody = body(graph, &tables.inputs, &a.outputs, &|block| match block {
+                "m_vv" => quote!(m_vv),
+                "f_v" => quote!(f_v),
+                "m_vq" => quote!(out.m_vq),
+                "m_qv" => quote!(out.m_qv),
+                "m_qq" => quote!(out.m_qq),
+                _ => quote!(out.f_q),
+            });
+            let doc = format!(
+                "One `{}` mode's blocks in variant `{vname}`, with its disabled terms compiled out.",
+                a.name
+            );
+            special_fns.push(quote! {
+                #[doc = #doc]
+                #[doc(hidden)]
+                #[inline]
+                #[allow(unused_variables, unused_mut, clippy::all)]
+                pub fn #fname<T: #na::RealField + Copy>(
+                    v: &VehicleInputs<T>,
+                    md: &ModeInputs<T>,
+                    m_vv: &mut #na::SMatrix<T, #nv, #nv>,
+                    f_v: &mut #na::SVector<T, #nv>,
+                ) -> ModeCoupling<T> {
+                    let terms = TermSet::ALL;
+                    let mut out = ModeCoupling::<T>::zeros();
+                    #mbody
+                    out
+                }
+            });
+            mode_dispatch
+                .entry(a.name.to_string())
+                .or_default()
+                .push(quote!(if selected == #mask { return #fname(v, md, m_vv, f_v); }));
+        }
+    }
 
     let vehicle_body = body(
         graph,
@@ -490,6 +379,10 @@ fn emit(
             "velocity" => quote!(out.velocity),
             _ => quote!(out.jacobian),
         });
+        let dispatch = mode_dispatch
+            .get(&ident.to_string())
+            .cloned()
+            .unwrap_or_default();
         let fn_doc = format!(
             "Mass-matrix blocks and forcing of one `{ident}` mode: adds its share of the vehicle rows to `m_vv`/`f_v` and returns its coupling blocks. {doc}"
         );
@@ -507,6 +400,8 @@ fn emit(
                 m_vv: &mut #na::SMatrix<T, #nv, #nv>,
                 f_v: &mut #na::SVector<T, #nv>,
             ) -> ModeCoupling<T> {
+                let selected = terms.bits();
+                #(#dispatch)*
                 let mut out = ModeCoupling::<T>::zeros();
                 #mode_body
                 out
@@ -712,6 +607,8 @@ fn emit(
                 m_vv: &mut #na::SMatrix<T, #nv, #nv>,
                 f_v: &mut #na::SVector<T, #nv>,
             ) {
+                let selected = terms.bits();
+                #(#vehicle_dispatch)*
                 #vehicle_body
             }
 
@@ -735,6 +632,252 @@ fn emit(
             }
 
             #(#analogy_fns)*
+
+            #(#special_fns)*
         }
+    }
+}
+
+/// What lowering one model produced: the vehicle's outputs, each analogy's, and which equations
+/// every term entered.
+struct Lowered {
+    vehicle_outputs: Vec<Output>,
+    analogies: Vec<AnalogyExpansion>,
+    enters: BTreeMap<usize, BTreeSet<String>>,
+}
+
+/// Lowers both blocks. With `fixed` set, term wrappers are resolved on the spot (an enabled term is
+/// its expression, a disabled one zero), so nothing is split by term: the code of a named variant.
+#[allow(clippy::too_many_lines)]
+fn lower_model(
+    model: &Model,
+    graph: &mut Graph,
+    cx: &Ctxt,
+    tables: &Tables,
+    vehicle_scope: &Scope,
+    mode_scope: &Scope,
+    fixed: Option<u64>,
+) -> Lowered {
+    let nv = tables.vehicle_unknowns;
+    let nq = tables.coordinates.len();
+    // Vehicle block.
+    let mut vehicle_rows: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    let mut vehicle_outputs = Vec::new();
+    let mut enters: BTreeMap<usize, BTreeSet<String>> = BTreeMap::new();
+    {
+        let mut lowerer = Lowerer::new(graph, cx, tables, &[vehicle_scope], false, fixed);
+        let equations = lowerer.run(&model.vehicle.stmts);
+        let mut offset = 0;
+        let mut kept: Vec<Equation> = Vec::new();
+        for (eq, accumulate, name) in equations {
+            if accumulate {
+                cx.error_spanned(&name, "`+=` adds a mode's contribution to a vehicle equation; use `=` in the vehicle block");
+            }
+            if vehicle_rows.contains_key(&eq.name) {
+                cx.error_spanned(&name, format!("equation `{}` is defined twice", eq.name));
+                continue;
+            }
+            vehicle_rows.insert(eq.name.clone(), (offset, eq.value.rows));
+            offset += eq.value.rows;
+            kept.push(eq);
+        }
+        if offset != nv && cx.is_clean() {
+            cx.error_spanned(
+                &model.name,
+                format!(
+                    "the vehicle has {nv} unknown scalars but its equations have {offset} rows"
+                ),
+            );
+        }
+        for eq in &kept {
+            let (row_offset, _) = vehicle_rows[&eq.name];
+            note_enters(&eq.value.pieces, &eq.name, &mut enters);
+            extract(
+                graph,
+                cx,
+                tables,
+                eq,
+                &Target {
+                    row_offset,
+                    mass_blocks: &|u| (u < nv).then_some(("m_vv", u)),
+                    force_block: "f_v",
+                },
+                &mut vehicle_outputs,
+            );
+        }
+    }
+
+    // Mode block, once per analogy.
+    let mut analogy_outputs: Vec<AnalogyExpansion> = Vec::new();
+    let first_names: Vec<String> = model.mode.analogies[0]
+        .lets
+        .iter()
+        .map(|(n, _)| n.to_string())
+        .collect();
+    for (index, analogy) in model.mode.analogies.iter().enumerate() {
+        // The first analogy is always lowered, so that errors in the shared mode statements are
+        // reported with everything else; later ones only if it went through cleanly (otherwise
+        // they would repeat the same errors).
+        if index > 0 && !cx.is_clean() {
+            break;
+        }
+        let errors_before = cx.count();
+        let names: Vec<String> = analogy.lets.iter().map(|(n, _)| n.to_string()).collect();
+        for n in &first_names {
+            if !names.contains(n) {
+                cx.error_spanned(
+                    &analogy.name,
+                    format!(
+                        "analogy `{}` does not define `{n}`, which `{}` defines",
+                        analogy.name, model.mode.analogies[0].name
+                    ),
+                );
+            }
+        }
+        for (n, ident) in names.iter().zip(analogy.lets.iter().map(|(i, _)| i)) {
+            if !first_names.contains(n) {
+                cx.error_spanned(ident, format!("`{n}` is not defined by analogy `{}`; every analogy must define the same names", model.mode.analogies[0].name));
+            }
+        }
+        if !names.iter().any(|n| n == "position") {
+            cx.error_spanned(
+                &analogy.name,
+                "every analogy must define `position`, the mass location ρ(q) in B",
+            );
+        }
+        if cx.count() > errors_before {
+            break;
+        }
+        let mut lowerer =
+            Lowerer::new(graph, cx, tables, &[vehicle_scope, mode_scope], true, fixed);
+        for (name, expr) in &analogy.lets {
+            lowerer.bind(name, expr);
+        }
+        let position = lowerer.lookup("position");
+        let equations = lowerer.run(&model.mode.stmts);
+        drop(lowerer);
+        if cx.count() > errors_before {
+            break;
+        }
+        let Some(position) = position else { break };
+        if (position.rows, position.cols) != (3, 1) {
+            cx.error_spanned(&analogy.name, "`position` must be a 3-vector");
+            break;
+        }
+        // Kinematics: the true position, whatever terms are on.
+        let zero = graph.zero();
+        let mut rho = vec![zero; 3];
+        for ids in position.pieces.values() {
+            for (r, &i) in rho.iter_mut().zip(ids) {
+                *r = graph.add(*r, i);
+            }
+        }
+        let mut rho_dot = Vec::new();
+        let mut jac = Vec::new();
+        for &e in &rho {
+            let mut terms = Vec::new();
+            for (&q, &qd) in tables.coordinate_ids.iter().zip(&tables.rate_ids) {
+                let d = graph.derivative(e, q);
+                jac.push(d);
+                terms.push(graph.mul(d, qd));
+            }
+            rho_dot.push(graph.add_all(&terms));
+        }
+        let mut outputs = Vec::new();
+        let mut own = 0;
+        for (eq, accumulate, name) in &equations {
+            if *accumulate {
+                let Some(&(row_offset, rows)) = vehicle_rows.get(&eq.name) else {
+                    cx.error_spanned(
+                        name,
+                        format!(
+                            "`+=` needs a vehicle equation; the vehicle has: {}",
+                            vehicle_rows.keys().cloned().collect::<Vec<_>>().join(", ")
+                        ),
+                    );
+                    continue;
+                };
+                if rows != eq.value.rows {
+                    cx.error_spanned(
+                        name,
+                        format!(
+                            "vehicle equation `{}` has {rows} rows, this contribution has {}",
+                            eq.name, eq.value.rows
+                        ),
+                    );
+                    continue;
+                }
+                note_enters(&eq.value.pieces, &eq.name, &mut enters);
+                extract(
+                    graph,
+                    cx,
+                    tables,
+                    eq,
+                    &Target {
+                        row_offset,
+                        mass_blocks: &|u| {
+                            Some(if u < nv {
+                                ("m_vv", u)
+                            } else {
+                                ("m_vq", u - nv)
+                            })
+                        },
+                        force_block: "f_v",
+                    },
+                    &mut outputs,
+                );
+            } else {
+                own += 1;
+                if own > 1 {
+                    cx.error_spanned(
+                        name,
+                        "a mode has exactly one equation of its own (`equation NAME = ...`)",
+                    );
+                    continue;
+                }
+                if eq.value.rows != nq {
+                    cx.error_spanned(name, format!("the mode's own equation must have one row per coordinate ({nq}), found {}", eq.value.rows));
+                    continue;
+                }
+                note_enters(&eq.value.pieces, &eq.name, &mut enters);
+                extract(
+                    graph,
+                    cx,
+                    tables,
+                    eq,
+                    &Target {
+                        row_offset: 0,
+                        mass_blocks: &|u| {
+                            Some(if u < nv {
+                                ("m_qv", u)
+                            } else {
+                                ("m_qq", u - nv)
+                            })
+                        },
+                        force_block: "f_q",
+                    },
+                    &mut outputs,
+                );
+            }
+        }
+        if own == 0 {
+            cx.error_spanned(
+                &analogy.name,
+                "the mode block needs its own equation (`equation NAME = ...;`)",
+            );
+        }
+        analogy_outputs.push(AnalogyExpansion {
+            name: analogy.name.clone(),
+            doc: analogy.doc.clone(),
+            outputs,
+            position: rho,
+            velocity: rho_dot,
+            jacobian: jac,
+        });
+    }
+    Lowered {
+        vehicle_outputs,
+        analogies: analogy_outputs,
+        enters,
     }
 }

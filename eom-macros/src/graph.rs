@@ -229,6 +229,24 @@ impl Graph {
         if self.is_zero(a) {
             return self.zero();
         }
+        // (c₁ a′) / (c₂ b′) = (c₁/c₂) · (a′ / b′): constant factors never stay in a quotient.
+        let (ca, ra) = self.split_coefficient(a);
+        let (cb, rb) = self.split_coefficient(b);
+        if let (Some(ra), Some(rb)) = (ra, rb)
+            && (ca != 1.0 || cb != 1.0)
+            && cb != 0.0
+        {
+            let q = self.div(ra, rb);
+            return self.scale(ca / cb, q);
+        }
+        if let (None, Some(rb)) = (ra, rb)
+            && cb != 1.0
+            && cb != 0.0
+        {
+            let one = self.one();
+            let q = self.div(one, rb);
+            return self.scale(ca / cb, q);
+        }
         match (self.as_const(a), self.as_const(b)) {
             (_, Some(1.0)) => a,
             (_, Some(-1.0)) => self.neg(a),

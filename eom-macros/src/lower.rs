@@ -90,6 +90,8 @@ pub struct Lowerer<'a> {
     pub tables: &'a Tables,
     scope: HashMap<String, Binding>,
     in_mode: bool,
+    /// A fixed term mask: wrappers resolve to their expression (term on) or zero (off).
+    fixed: Option<u64>,
 }
 
 fn declare(
@@ -222,6 +224,7 @@ impl<'a> Lowerer<'a> {
         tables: &'a Tables,
         scopes: &[&[(String, Value)]],
         in_mode: bool,
+        fixed: Option<u64>,
     ) -> Self {
         let mut scope = HashMap::new();
         for s in scopes {
@@ -235,6 +238,7 @@ impl<'a> Lowerer<'a> {
             tables,
             scope,
             in_mode,
+            fixed,
         }
     }
 
@@ -521,6 +525,17 @@ impl<'a> Lowerer<'a> {
                 return None;
             }
             let arg = &args[0];
+            if let Some(mask) = self.fixed {
+                return Some(if mask & (1u64 << bit) != 0 {
+                    arg.clone()
+                } else {
+                    Value {
+                        rows: arg.rows,
+                        cols: arg.cols,
+                        pieces: BTreeMap::new(),
+                    }
+                });
+            }
             let mut pieces = BTreeMap::new();
             for (mask, ids) in &arg.pieces {
                 add_piece(self.graph, &mut pieces, mask | (1u64 << bit), ids);

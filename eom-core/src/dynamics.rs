@@ -46,22 +46,22 @@ pub fn initial_state(system: &System) -> Vec<f64> {
     x
 }
 
-/// Rotation matrix `R(q)` (body → inertial) of a possibly unnormalised quaternion `[w, x, y, z]`.
+/// Rotation matrix `R(q)` (body → inertial) of a possibly unnormalised quaternion `[w, x, y, z]`:
+/// the rotation of `q/|q|`, computed with one division and no square root (`s = 2/|q|²`).
 pub fn rotation<T: RealField + Copy>(q: &[T]) -> Matrix3<T> {
-    let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-    let (w, x, y, z) = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm);
+    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
     let one = T::one();
-    let two: T = convert(2.0);
+    let s: T = convert::<f64, T>(2.0) / (w * w + x * x + y * y + z * z);
     Matrix3::new(
-        one - two * (y * y + z * z),
-        two * (x * y - w * z),
-        two * (x * z + w * y),
-        two * (x * y + w * z),
-        one - two * (x * x + z * z),
-        two * (y * z - w * x),
-        two * (x * z - w * y),
-        two * (y * z + w * x),
-        one - two * (x * x + y * y),
+        one - s * (y * y + z * z),
+        s * (x * y - w * z),
+        s * (x * z + w * y),
+        s * (x * y + w * z),
+        one - s * (x * x + z * z),
+        s * (y * z - w * x),
+        s * (x * z - w * y),
+        s * (y * z + w * x),
+        one - s * (x * x + y * y),
     )
 }
 
@@ -118,9 +118,13 @@ pub fn mode_inputs<T: RealField + Copy>(mode: &Mode, x: &[T], j: usize) -> ModeI
     }
 }
 
-/// The generated vehicle inputs at time `t` and state `x`.
-pub fn vehicle_inputs<T: RealField + Copy>(system: &System, t: f64, x: &[T]) -> VehicleInputs<T> {
-    let r = rotation(&x[6..10]);
+/// The generated vehicle inputs at time `t` and state `x`, `r` being [`rotation`] of its attitude.
+pub fn vehicle_inputs<T: RealField + Copy>(
+    system: &System,
+    t: f64,
+    x: &[T],
+    r: &Matrix3<T>,
+) -> VehicleInputs<T> {
     let g_b = r.transpose() * system.gravity.map(convert::<f64, T>);
     let thrust = system.thrust_direction * system.thrust.at(t);
     VehicleInputs {
@@ -176,15 +180,16 @@ fn solve6<T: RealField + Copy>(m: &SMatrix<T, 6, 6>, b: &SVector<T, 6>) -> Optio
 }
 
 /// Solves the coupled equations at `(t, x)`: returns `u̇_v = (a_O, ω̇)` (B) and leaves each mode's
-/// `q̈` in its scratch entry.
+/// `q̈` in its scratch entry. `r` is [`rotation`] of the state's attitude.
 pub fn accelerations<T: RealField + Copy, S: TermSource>(
     system: &System,
     terms: S,
     t: f64,
     x: &[T],
+    r: &Matrix3<T>,
     scratch: &mut [ModeScratch<T>],
 ) -> Result<SVector<T, 6>, DynamicsError> {
-    let v = vehicle_inputs(system, t, x);
+    let v = vehicle_inputs(system, t, x, r);
     let mut m_vv = SMatrix::<T, 6, 6>::zeros();
     let mut f_v = SVector::<T, 6>::zeros();
     slosh::vehicle(terms, &v, &mut m_vv, &mut f_v);
@@ -247,8 +252,8 @@ pub fn derivative<T: RealField + Copy, S: TermSource>(
     dx: &mut [T],
     scratch: &mut [ModeScratch<T>],
 ) -> Result<(), DynamicsError> {
-    let u = accelerations(system, terms, t, x, scratch)?;
     let r = rotation(&x[6..10]);
+    let u = accelerations(system, terms, t, x, &r, scratch)?;
     let a_n = r * Vector3::new(u[0], u[1], u[2]);
     let half: T = convert(0.5);
     let (w, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
@@ -316,8 +321,9 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     /// The per-mode loads on the vehicle at `(t, x)`: force (B, N) and moment about O (B, N·m).
     pub fn loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
         let n = self.system.modes.len();
-        let u = accelerations(self.system, self.terms, t, x, &mut self.scratch)?;
-        let v = vehicle_inputs(self.system, t, x);
+        let r = rotation(&x[6..10]);
+        let u = accelerations(self.system, self.terms, t, x, &r, &mut self.scratch)?;
+        let v = vehicle_inputs(self.system, t, x, &r);
         let mut out = Vec::with_capacity(n);
         for (j, mode) in self.system.modes.iter().enumerate() {
             let md = mode_inputs(mode, x, j);

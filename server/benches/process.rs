@@ -1,0 +1,57 @@
+//! Whole-process benchmarks of the `slosh` binary (`cargo bench -p server --bench process`).
+//!
+//! Each iteration spawns `slosh simulate FILE -o OUT` on the 40 s three-tank public reference
+//! scenario and waits for it: process start, JSON parsing, validation, integration, JSON
+//! writing. `dop853` runs at the default tolerances (those that meet the references' 1e-6),
+//! `rk4` at the default fixed 1 ms step, and `bundled-summary` is the newcomer's
+//! `slosh simulate` with no file (the bundled lander, human summary). `process-start` runs
+//! `slosh terms` to show what starting the process alone costs, measured in the same run.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+const SCENARIO: &str = include_str!("../../tests/reference/scenarios/pub-three-tanks-mixed.json");
+
+fn run(args: &[&str]) {
+    let status = Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .args(args)
+        .stdout(Stdio::null())
+        .status()
+        .expect("slosh runs");
+    assert!(status.success(), "slosh {args:?} failed");
+}
+
+fn with_method(method: &str) -> String {
+    let mut doc: serde_json::Value = serde_json::from_str(SCENARIO).unwrap();
+    doc["integrator"] = serde_json::json!({ "method": method });
+    doc.to_string()
+}
+
+fn process(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join(format!("slosh-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("out.json");
+    let out = out.to_str().unwrap();
+    let mut group = c.benchmark_group("process");
+    group
+        .sample_size(30)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(4));
+    group.bench_function("process-start", |b| b.iter(|| run(&["terms"])));
+    for method in ["dop853", "rk4"] {
+        let file: PathBuf = dir.join(format!("three-tanks-{method}.json"));
+        std::fs::write(&file, with_method(method)).unwrap();
+        let file = file.to_str().unwrap().to_owned();
+        group.bench_function(format!("three-tanks-40s/{method}"), |b| {
+            b.iter(|| run(&["simulate", &file, "-o", out]))
+        });
+    }
+    group.bench_function("bundled-summary", |b| b.iter(|| run(&["simulate"])));
+    group.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(benches, process);
+criterion_main!(benches);

@@ -73,7 +73,7 @@ pub struct ModeScratch<T: nalgebra::Scalar> {
     /// `M_qq⁻¹ f_q`.
     free: [T; 2],
     /// The mode's accelerations `q̈` once solved.
-    qdd: [T; 2],
+    pub qdd: [T; 2],
 }
 
 impl<T: RealField + Copy> Default for ModeScratch<T> {
@@ -142,7 +142,10 @@ pub fn vehicle_inputs<T: RealField + Copy>(
 /// Solves `m u = b` by LU without pivoting (the mass matrix is positive-definite in the full
 /// model and close to it in every reduced one), on plain arrays so that the loops unroll.
 /// Returns `None` on a vanishing pivot.
-fn solve6<T: RealField + Copy>(m: &SMatrix<T, 6, 6>, b: &SVector<T, 6>) -> Option<SVector<T, 6>> {
+pub(crate) fn solve6<T: RealField + Copy>(
+    m: &SMatrix<T, 6, 6>,
+    b: &SVector<T, 6>,
+) -> Option<SVector<T, 6>> {
     let tiny: T = convert(1e-300);
     let mut a: [[T; 6]; 6] = [[T::zero(); 6]; 6];
     for (r, row) in a.iter_mut().enumerate() {
@@ -189,7 +192,19 @@ pub fn accelerations<T: RealField + Copy, S: TermSource>(
     r: &Matrix3<T>,
     scratch: &mut [ModeScratch<T>],
 ) -> Result<SVector<T, 6>, DynamicsError> {
-    let v = vehicle_inputs(system, t, x, r);
+    accelerations_from(system, terms, &vehicle_inputs(system, t, x, r), x, scratch)
+}
+
+/// As [`accelerations`], with the vehicle inputs given (e.g. a thrust direction that a control
+/// law computes from the state, in dual numbers for an exact linearisation).
+pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
+    system: &System,
+    terms: S,
+    v: &VehicleInputs<T>,
+    x: &[T],
+    scratch: &mut [ModeScratch<T>],
+) -> Result<SVector<T, 6>, DynamicsError> {
+    let v = *v;
     let mut m_vv = SMatrix::<T, 6, 6>::zeros();
     let mut f_v = SVector::<T, 6>::zeros();
     slosh::vehicle(terms, &v, &mut m_vv, &mut f_v);
@@ -340,6 +355,19 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
             });
         }
         Ok(out)
+    }
+}
+
+/// A right-hand side that can also say what each slosh mode does to the vehicle: what
+/// [`crate::simulate`] runs (the multibody [`Dynamics`] or the integrated formulation).
+pub trait Plant: OdeSystem {
+    /// The per-mode loads on the vehicle at `(t, x)`.
+    fn slosh_loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError>;
+}
+
+impl<S: TermSource> Plant for Dynamics<'_, S> {
+    fn slosh_loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
+        self.loads(t, x)
     }
 }
 

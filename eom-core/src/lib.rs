@@ -41,9 +41,12 @@
 extern crate self as eom_core;
 
 pub mod bundled;
+pub mod compare;
+pub mod danger;
 pub mod dynamics;
 pub mod eom;
 pub mod integrate;
+pub mod integrated;
 pub mod meta;
 pub mod profile;
 pub mod scenario;

@@ -123,6 +123,72 @@ pub enum SloshMode {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         initial: Option<ModeInitial>,
     },
+    /// Analogy-neutral mode: what the tank analysis gives, before choosing an analogy. The
+    /// scenario's `model.analogy` maps it (default `msd`): see [`AnalogyMap`].
+    Mode {
+        /// Slosh mass (kg).
+        mass: f64,
+        /// Natural frequency at the nominal axial acceleration (rad/s).
+        frequency: f64,
+        /// Linear damping ratio ζ.
+        #[serde(default)]
+        damping_ratio: f64,
+        /// The MSD mass location in B (m).
+        position: [f64; 3],
+        /// Initial lateral offset (of the mass, from its neutral point) and its rate.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        initial: Option<ModeInitial>,
+    },
+}
+
+/// How an analogy-neutral [`SloshMode::Mode`] becomes a mechanical analogy. With `a` the nominal
+/// axial acceleration (`model.axial_acceleration`, else thrust at t = 0 over the total mass),
+/// `ω` the frequency, `ζ` the damping ratio and `p` the position:
+///
+/// | mapping | analogy | parameters |
+/// |---|---|---|
+/// | `msd` | MSD at `p` | `k = m ω²`, `c = 2 ζ m ω` |
+/// | `pendulum-mass-aligned` | pendulum, bob at `p` (case (a)) | `L = a/ω²`, hinge `p + L x_b` |
+/// | `pendulum-hinge-aligned` | pendulum, hinge at `p` (case (b)) | `L = a/ω²`, hinge `p` |
+///
+/// Damping: the pendulum's hinge torque `−c ω_rel` is the force `−(c/L²) v_rel` on the bob, so the
+/// MSD's damper `2 ζ m ω` maps to the hinge coefficient `c = 2 ζ m ω L²` (N·m·s/rad): the same
+/// linear damping ratio of the same frequency.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AnalogyMap {
+    /// Mass–spring–damper at the mode's position.
+    #[default]
+    Msd,
+    /// Pendulum whose bob sits at the mode's position (slides' case (a)).
+    PendulumMassAligned,
+    /// Pendulum whose hinge sits at the mode's position (slides' case (b)).
+    PendulumHingeAligned,
+}
+
+impl AnalogyMap {
+    /// The document name.
+    pub fn name(self) -> &'static str {
+        match self {
+            AnalogyMap::Msd => "msd",
+            AnalogyMap::PendulumMassAligned => "pendulum-mass-aligned",
+            AnalogyMap::PendulumHingeAligned => "pendulum-hinge-aligned",
+        }
+    }
+}
+
+/// How the vehicle and its slosh are put together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Formulation {
+    /// The true multibody system of MODEL.md (default).
+    #[default]
+    Multibody,
+    /// The slides' "integrated dynamics" practice: every slosh mass lumped into the rigid vehicle
+    /// at its neutral position, each mode driven by the vehicle's motion, and only the analog's
+    /// lateral force (plus, with `offset_moment` on, the moment of the displaced mass's
+    /// pseudo-weight) fed back at the attachment point. See [`crate::integrated`].
+    Integrated,
 }
 
 /// Initial lateral displacement `(y, z)` and velocity `(ẏ, ż)` of a mode, relative to B.
@@ -161,6 +227,16 @@ pub struct ModelOptions {
     /// Per-term switches applied on top of the variant.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub terms: BTreeMap<String, bool>,
+    /// How analogy-neutral `mode` entries become analogies (default `msd`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub analogy: Option<AnalogyMap>,
+    /// Nominal axial acceleration for the pendulum mappings (m/s²); default thrust at t = 0
+    /// over the total mass.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axial_acceleration: Option<f64>,
+    /// `multibody` (default) or `integrated`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub formulation: Option<Formulation>,
 }
 
 /// The `integrator` section.
@@ -443,6 +519,8 @@ pub struct System {
     pub terms: TermSet,
     /// The named variant the term set started from.
     pub variant: &'static str,
+    /// Multibody (default) or integrated.
+    pub formulation: Formulation,
     /// Integration settings.
     pub settings: Settings,
 }
@@ -572,6 +650,61 @@ fn check_inertia(p: &mut Problems, pointer: &str, j: &[[f64; 3]; 3]) -> bool {
 }
 
 impl Scenario {
+    /// The nominal axial acceleration used by the pendulum mappings of analogy-neutral modes:
+    /// `model.axial_acceleration`, else thrust at t = 0 over the total mass. `None` (with a
+    /// problem recorded) when a pendulum mapping needs it and it is not positive.
+    fn nominal_axial_acceleration(
+        &self,
+        at: &dyn Fn(&str) -> String,
+        p: &mut Problems,
+    ) -> Option<f64> {
+        let model = self.model.as_ref();
+        let needed = matches!(
+            model.and_then(|m| m.analogy),
+            Some(AnalogyMap::PendulumMassAligned | AnalogyMap::PendulumHingeAligned)
+        ) && self
+            .slosh
+            .iter()
+            .any(|m| matches!(m, SloshMode::Mode { .. }));
+        if let Some(a) = model.and_then(|m| m.axial_acceleration) {
+            return p.positive(&at("/model/axial_acceleration"), a).then_some(a);
+        }
+        if !needed {
+            return None;
+        }
+        let total: f64 = self.vehicle.mass
+            + self
+                .slosh
+                .iter()
+                .map(|m| match m {
+                    SloshMode::Msd { mass, .. }
+                    | SloshMode::Pendulum { mass, .. }
+                    | SloshMode::Mode { mass, .. } => *mass,
+                })
+                .sum::<f64>();
+        let thrust = self
+            .thrust
+            .as_ref()
+            .map(|t| {
+                if t.magnitude.well_formed() {
+                    t.magnitude.at(0.0)
+                } else {
+                    f64::NAN
+                }
+            })
+            .unwrap_or(0.0);
+        let a = thrust / total;
+        if a.is_finite() && a > 0.0 {
+            Some(a)
+        } else {
+            p.push(
+                at("/model/analogy"),
+                format!("a pendulum mapping needs a positive nominal axial acceleration; thrust at t = 0 over the total mass is {a} m/s²: give /model/axial_acceleration"),
+            );
+            None
+        }
+    }
+
     /// Parses a scenario document strictly (unknown fields are errors).
     pub fn from_json(json: &str) -> Result<Scenario, InvalidDocument> {
         parse_document(json)
@@ -619,6 +752,12 @@ impl Scenario {
                 format!("at most {MAX_MODES} modes, found {}", self.slosh.len()),
             );
         }
+        let mapping = self
+            .model
+            .as_ref()
+            .and_then(|m| m.analogy)
+            .unwrap_or_default();
+        let nominal = self.nominal_axial_acceleration(&at, &mut p);
         let mut modes = Vec::new();
         for (i, mode) in self.slosh.iter().enumerate() {
             let base = at(&format!("/slosh/{i}"));
@@ -660,6 +799,43 @@ impl Scenario {
                         *length,
                         initial,
                     )
+                }
+                SloshMode::Mode {
+                    mass,
+                    frequency,
+                    damping_ratio,
+                    position,
+                    initial,
+                } => {
+                    p.finite(&format!("{base}/position"), position);
+                    let w_ok = p.positive(&format!("{base}/frequency"), *frequency);
+                    p.non_negative(&format!("{base}/damping_ratio"), *damping_ratio);
+                    let (m, w, zeta) = (*mass, *frequency, *damping_ratio);
+                    let c_msd = 2.0 * zeta * m * w;
+                    match mapping {
+                        AnalogyMap::Msd => {
+                            (Analogy::Msd, m, *position, m * w * w, c_msd, 0.0, initial)
+                        }
+                        AnalogyMap::PendulumMassAligned | AnalogyMap::PendulumHingeAligned => {
+                            let length = match nominal {
+                                Some(a) if w_ok => a / (w * w),
+                                _ => 1.0, // a problem is already recorded
+                            };
+                            let mut hinge = *position;
+                            if mapping == AnalogyMap::PendulumMassAligned {
+                                hinge[0] += length;
+                            }
+                            (
+                                Analogy::Pendulum,
+                                m,
+                                hinge,
+                                0.0,
+                                c_msd * length * length,
+                                length,
+                                initial,
+                            )
+                        }
+                    }
                 }
             };
             p.positive(&format!("{base}/mass"), mass);
@@ -749,6 +925,11 @@ impl Scenario {
             output_interval: self.output_interval,
             terms,
             variant,
+            formulation: self
+                .model
+                .as_ref()
+                .and_then(|m| m.formulation)
+                .unwrap_or_default(),
             settings,
         })
     }

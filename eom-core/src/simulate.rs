@@ -1,9 +1,10 @@
 //! Running a scenario: integrate the coupled system and sample the result document.
 
-use crate::dynamics::{Dynamics, initial_state, invariants, mode_offset};
+use crate::dynamics::{Dynamics, Plant, initial_state, invariants, mode_offset};
 use crate::eom::slosh::{self, TermSource};
 use crate::integrate::{Control, Sampling, SolveError, Stats, solve};
-use crate::scenario::{InvalidDocument, Scenario, System};
+use crate::integrated::Integrated;
+use crate::scenario::{Formulation, InvalidDocument, Scenario, System};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 
@@ -119,15 +120,26 @@ pub fn simulate(
     }
 }
 
-/// Simulates with an explicit term source.
+/// Simulates with an explicit term source, in the system's formulation.
 pub fn run<S: TermSource>(
     system: &System,
     terms: S,
     cancel: Option<&AtomicBool>,
 ) -> Result<SimulationResult, SimulationError> {
+    match system.formulation {
+        Formulation::Multibody => run_plant(system, &mut Dynamics::new(system, terms), cancel),
+        Formulation::Integrated => run_plant(system, &mut Integrated::new(system, terms), cancel),
+    }
+}
+
+/// Simulates a system with a given right-hand side.
+pub fn run_plant<P: Plant>(
+    system: &System,
+    dynamics: &mut P,
+    cancel: Option<&AtomicBool>,
+) -> Result<SimulationResult, SimulationError> {
     let samples = system.sample_count();
     let n = system.modes.len();
-    let mut dynamics = Dynamics::new(system, terms);
     let mut out = SimulationResult {
         name: None,
         t: Vec::with_capacity(samples),
@@ -163,7 +175,7 @@ pub fn run<S: TermSource>(
             breakpoints: &breakpoints,
         };
         solve(
-            &mut dynamics,
+            dynamics,
             &x0,
             &grid,
             &system.settings,
@@ -185,7 +197,7 @@ pub fn run<S: TermSource>(
             out.slosh[j].velocity.push([x[o + 2], x[o + 3]]);
         }
         let loads = dynamics
-            .loads(*t, x)
+            .slosh_loads(*t, x)
             .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
         for (track, load) in out.slosh.iter_mut().zip(&loads) {
             track.force.push(load.force.into());

@@ -5,6 +5,8 @@
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use eom_core::bundled::LANDER_PITCHOVER;
+use eom_core::compare::{self, CompareAnswer, CompareDocument, CompareError};
+use eom_core::danger::{self, DangerZoneError};
 use eom_core::eom::slosh;
 use eom_core::scenario::{InvalidDocument, Scenario};
 use eom_core::simulate::{SimulationError, SimulationResult, simulate};
@@ -34,8 +36,41 @@ pub enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Compare model variants on one scenario (a compare document; none: the ablation of the
+    /// bundled scenario, every fidelity term off in turn).
+    Compare {
+        /// Compare document (JSON); `-` reads stdin; omitted: the bundled ablation.
+        file: Option<String>,
+        /// `json` (the answer document, default) or `table` (a Markdown ranking table).
+        #[arg(long, value_enum, default_value = "json")]
+        format: CompareFormat,
+        /// Write the output to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// The slosh danger zone (a danger-zone document; none: the bundled scenario at t = 0,
+    /// pitch plane).
+    DangerZone {
+        /// Danger-zone document (JSON); `-` reads stdin; omitted: the bundled scenario.
+        file: Option<String>,
+        /// Also draw the zones and the sweep to this SVG file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Write the answer to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// List the term catalogue and the compile-time variants (JSON).
     Terms,
+}
+
+/// Output formats of `compare`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CompareFormat {
+    /// The answer document.
+    Json,
+    /// A Markdown table of the variants, largest difference first.
+    Table,
 }
 
 /// Output formats of `simulate`.
@@ -86,6 +121,65 @@ impl From<SimulationError> for Failure {
             },
         }
     }
+}
+
+impl From<CompareError> for Failure {
+    fn from(e: CompareError) -> Self {
+        match e {
+            CompareError::Invalid(e) => e.into(),
+            CompareError::Simulation { .. } => Failure {
+                code: 1,
+                message: format!("comparison failed: {e}"),
+            },
+        }
+    }
+}
+
+impl From<DangerZoneError> for Failure {
+    fn from(e: DangerZoneError) -> Self {
+        match e {
+            DangerZoneError::Invalid(e) => e.into(),
+            other => Failure {
+                code: 1,
+                message: format!("danger-zone analysis failed: {other}"),
+            },
+        }
+    }
+}
+
+/// The ablation table of a compare answer (Markdown): each variant's largest relative
+/// difference from the baseline, ranked.
+pub fn ablation_table(answer: &CompareAnswer) -> String {
+    let mut s = String::from(
+        "| rank | variant | score | rates | attitude | slosh displacement (worst mode) | slosh moment (worst mode) |\n|---|---|---|---|---|---|---|\n",
+    );
+    for (rank, label) in answer.ranking.iter().enumerate() {
+        let Some(v) = answer.variants.iter().find(|v| &v.label == label) else {
+            continue;
+        };
+        let d = &v.differences;
+        let worst = |f: &dyn Fn(&eom_core::compare::SloshDifference) -> f64| {
+            d.slosh.iter().map(f).fold(0.0, f64::max)
+        };
+        s.push_str(&format!(
+            "| {} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
+            rank + 1,
+            v.label,
+            v.score,
+            d.rates.max_relative,
+            d.attitude.max_relative,
+            worst(&|x| x.displacement.max_relative),
+            worst(&|x| x.moment.max_relative),
+        ));
+    }
+    s
+}
+
+fn write_json<T: serde::Serialize>(output: Option<&PathBuf>, value: &T) -> anyhow::Result<()> {
+    write_output(output, |w| {
+        serde_json::to_writer(&mut *w, value).map_err(std::io::Error::other)?;
+        writeln!(w)
+    })
 }
 
 fn read_input(file: &str) -> anyhow::Result<String> {
@@ -151,6 +245,7 @@ pub fn summary_text(scenario: &Scenario, result: &SimulationResult) -> String {
             let kind = match mode {
                 eom_core::scenario::SloshMode::Msd { .. } => "msd",
                 eom_core::scenario::SloshMode::Pendulum { .. } => "pendulum",
+                eom_core::scenario::SloshMode::Mode { .. } => "mode",
             };
             s.push_str(&format!("tank {j} ({kind}): peak slosh {:.4} m\n", peak));
         }
@@ -189,6 +284,41 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                 Format::Csv => w.write_all(result.to_csv().as_bytes()),
                 Format::Summary => w.write_all(summary_text(&scenario, &result).as_bytes()),
             })?;
+            Ok(())
+        }
+        Command::Compare {
+            file,
+            format,
+            output,
+        } => {
+            let doc = match file.as_deref() {
+                Some(f) => CompareDocument::from_json(&read_input(f)?)?,
+                None => compare::ablation(&Scenario::from_json(LANDER_PITCHOVER)?),
+            };
+            let answer = compare::compare(&doc, None)?;
+            match format {
+                CompareFormat::Json => write_json(output.as_ref(), &answer)?,
+                CompareFormat::Table => write_output(output.as_ref(), |w| {
+                    w.write_all(ablation_table(&answer).as_bytes())
+                })?,
+            }
+            Ok(())
+        }
+        Command::DangerZone { file, plot, output } => {
+            let text = match file.as_deref() {
+                Some(f) => read_input(f)?,
+                None => {
+                    format!(r#"{{"scenario": {LANDER_PITCHOVER}, "time": 0, "plane": "pitch"}}"#)
+                }
+            };
+            let answer = danger::danger_zone_json(&text, None)?;
+            if let Some(path) = plot {
+                let svg = crate::plot::danger_zone_svg(&answer)
+                    .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+                std::fs::write(&path, svg)
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+            write_json(output.as_ref(), &answer)?;
             Ok(())
         }
         Command::Terms => {

@@ -4,3 +4,4 @@
 //! codes — and nothing else: the physics and the analyses are `eom-core`'s.
 
 pub mod cli;
+pub mod plot;

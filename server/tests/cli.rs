@@ -186,3 +186,105 @@ fn bad_command_lines_exit_2() {
     let out = slosh(&["simulate", "--format", "xml"], None);
     assert_eq!(out.status.code(), Some(2));
 }
+
+const WORKED_ZONE: &str = r#"{
+  "vehicle": {"mass": 15000, "inertia": 40000, "gimbal_distance": 2.0, "axial_acceleration": 1.625},
+  "modes": [{"mass": 1503, "frequency": 1.722827, "station": 0.5, "damping_ratio": 0.0}],
+  "control": {"kp": 0.8205, "kd": 1.1487}
+}"#;
+
+#[test]
+fn danger_zone_prints_the_answer_and_draws_the_picture() {
+    let dir = std::env::temp_dir().join(format!("slosh-cli-dz-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("zone.svg");
+    let out = slosh(
+        &["danger-zone", "-", "--plot", svg.to_str().unwrap()],
+        Some(WORKED_ZONE),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let bounds = &answer["modes"][0]["k3_extended"];
+    assert!(
+        (bounds[0].as_f64().unwrap() + 0.492625).abs() < 1e-6,
+        "{bounds}"
+    );
+    let interval = &answer["sweep"]["unstable_interval"];
+    assert!(
+        (interval[1].as_f64().unwrap() - 4.0 / 3.0).abs() < 1e-6,
+        "{interval}"
+    );
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    assert!(picture.starts_with("<svg") && picture.trim_end().ends_with("</svg>"));
+    assert!(picture.contains("centre of percussion") && picture.contains("mode 0: inside"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn danger_zone_without_a_file_analyses_the_bundled_lander() {
+    let out = slosh(&["danger-zone"], None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(answer["modes"].as_array().unwrap().len(), 3);
+    assert_eq!(answer["plane"], "pitch");
+}
+
+#[test]
+fn danger_zone_bad_input_exits_2_naming_the_field() {
+    let bad = WORKED_ZONE.replace(r#""gimbal_distance": 2.0"#, r#""gimbal_distance": 0.0"#);
+    let out = slosh(&["danger-zone", "-"], Some(&bad));
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("/vehicle/gimbal_distance"), "{err}");
+}
+
+#[test]
+fn compare_prints_the_answer_and_the_ablation_table() {
+    let doc = format!(
+        r#"{{"scenario": {}, "variants": [{{"label": "full"}}, {{"label": "lv", "model": {{"variant": "launch-vehicle"}}}}],
+            "output": {{"results": false}}}}"#,
+        std::fs::read_to_string(reference_path("pub-pitch-slew-two-tanks")).unwrap()
+    );
+    let out = slosh(&["compare", "-"], Some(&doc));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(answer["baseline"], "full");
+    assert_eq!(answer["ranking"][0], "lv");
+    let d = &answer["variants"][1]["differences"];
+    assert!(d["rates"]["max_relative"].as_f64().unwrap() > 1e-6);
+    // No file: the ablation of the bundled scenario, as a table.
+    let out = slosh(&["compare", "--format", "table"], None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).unwrap();
+    assert!(table.starts_with("| rank | variant |"));
+    assert_eq!(table.lines().count(), 2 + 8, "{table}");
+    for term in ["coriolis", "centrifugal", "euler", "offset_moment"] {
+        assert!(table.contains(&format!("no {term}")), "{table}");
+    }
+}
+
+#[test]
+fn compare_bad_input_exits_2_naming_the_field() {
+    let doc = r#"{"scenario": {"gravity": [0,0,-1.625]}, "variants": [{"label": "a"}]}"#;
+    let out = slosh(&["compare", "-"], Some(doc));
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/scenario/vehicle"), "{err}");
+}

@@ -1,0 +1,531 @@
+//! Comparing model variants on one scenario: ablation (terms off), analogies (MSD against the
+//! two pendulum alignments of an analogy-neutral mode) and formulations (multibody against the
+//! integrated practice).
+//!
+//! A compare document (MODEL.md) holds a scenario and a list of variants. Each variant is the
+//! scenario with its `model` section changed: a compile-time variant name and/or run-time term
+//! switches (applied on top of the scenario's own), an analogy mapping, a formulation. The first
+//! variant, or the one marked `"baseline": true`, is the baseline; every variant's result is
+//! compared with it sample by sample, with the reference metric's error measures and floors:
+//!
+//! | signal | error at a sample | scale for `max_relative` | floor |
+//! |---|---|---|---|
+//! | rates | norm of the rate difference | baseline's peak rate norm | 0.01 rad/s |
+//! | attitude | rotation angle between the attitudes | baseline's largest angle from its initial attitude | 0.1 rad |
+//! | slosh displacement | norm of the (y, z) difference | baseline's peak displacement norm | 1 mm |
+//! | slosh force | norm of the force difference | baseline's peak force norm | 1 N |
+//! | slosh moment | norm of the moment difference (about O) | baseline's peak moment norm | 1 N·m |
+
+use crate::scenario::{
+    AnalogyMap, FieldError, Formulation, InvalidDocument, ModelOptions, Problems, Scenario,
+    parse_document,
+};
+use crate::simulate::{SimulationError, SimulationResult, simulate};
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
+
+/// Most variants in one compare document.
+pub const MAX_VARIANTS: usize = 32;
+
+/// The compare document.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareDocument {
+    /// The scenario every variant runs.
+    pub scenario: Scenario,
+    /// The variants; the first (or the one marked `baseline`) is the baseline.
+    pub variants: Vec<CompareVariant>,
+    /// What to put in the answer besides the differences.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output: Option<CompareOutput>,
+}
+
+/// One variant of a compare document.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareVariant {
+    /// Its name in the answer (unique, non-empty).
+    pub label: String,
+    /// This variant is the baseline (at most one may say so).
+    #[serde(default)]
+    pub baseline: bool,
+    /// Compile-time variant and/or term switches, on top of the scenario's `model`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelOptions>,
+    /// How the scenario's analogy-neutral `mode` entries are mapped.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub analogy: Option<AnalogyMap>,
+    /// `multibody` (default) or `integrated`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub formulation: Option<Formulation>,
+}
+
+/// The optional `output` section of a compare document.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareOutput {
+    /// Include each variant's result document (default true).
+    #[serde(default = "yes")]
+    pub results: bool,
+    /// Down-sample the included results to this interval (s): a whole multiple of the
+    /// scenario's `output_interval`. The differences always use every sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval: Option<f64>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// One difference measure of a signal against the baseline.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Difference {
+    /// Largest error over the samples.
+    pub max: f64,
+    /// Root mean square of the error over the samples.
+    pub rms: f64,
+    /// `max` over the baseline's peak of the signal (floored).
+    pub max_relative: f64,
+}
+
+/// Per-mode differences.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SloshDifference {
+    /// Of the lateral displacement (m).
+    pub displacement: Difference,
+    /// Of the slosh force on the vehicle (N).
+    pub force: Difference,
+    /// Of the slosh moment on the vehicle about O (N·m).
+    pub moment: Difference,
+}
+
+/// Every difference of a variant from the baseline.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Differences {
+    /// Angular rates (rad/s).
+    pub rates: Difference,
+    /// Attitude angle (rad).
+    pub attitude: Difference,
+    /// Per mode, in scenario order.
+    pub slosh: Vec<SloshDifference>,
+}
+
+/// A variant's own peaks.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Peaks {
+    /// Largest rate norm (rad/s).
+    pub rate: f64,
+    /// Largest lateral slosh displacement per mode (m).
+    pub slosh_displacement: Vec<f64>,
+    /// Largest slosh moment norm on the vehicle per mode (N·m).
+    pub slosh_moment: Vec<f64>,
+}
+
+/// One variant of the answer.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VariantAnswer {
+    /// The variant's label.
+    pub label: String,
+    /// Whether it is the baseline.
+    pub baseline: bool,
+    /// The compile-time variant its term set started from.
+    pub model: String,
+    /// The enabled terms.
+    pub terms: Vec<String>,
+    /// The formulation.
+    pub formulation: Formulation,
+    /// Differences from the baseline (zero for the baseline).
+    pub differences: Differences,
+    /// `max_relative` of its largest-differing signal: what the ranking sorts by.
+    pub score: f64,
+    /// Its peaks.
+    pub peaks: Peaks,
+    /// Its result (absent when `output.results` is false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub result: Option<SimulationResult>,
+}
+
+/// The answer to a compare document.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CompareAnswer {
+    /// The baseline's label.
+    pub baseline: String,
+    /// The variants, in document order.
+    pub variants: Vec<VariantAnswer>,
+    /// Labels of the non-baseline variants, largest `score` first.
+    pub ranking: Vec<String>,
+}
+
+/// Why a comparison failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CompareError {
+    /// The document is invalid.
+    #[error("{0}")]
+    Invalid(#[from] InvalidDocument),
+    /// A variant's simulation failed.
+    #[error("variant `{label}`: {error}")]
+    Simulation {
+        /// The variant.
+        label: String,
+        /// What went wrong.
+        error: SimulationError,
+    },
+}
+
+impl CompareDocument {
+    /// Parses a compare document strictly.
+    pub fn from_json(json: &str) -> Result<Self, InvalidDocument> {
+        parse_document(json)
+    }
+
+    /// The scenario of variant `i`: the document's scenario with the variant's model changes.
+    pub fn variant_scenario(&self, i: usize) -> Scenario {
+        let v = &self.variants[i];
+        let mut scenario = self.scenario.clone();
+        let mut model = scenario.model.take().unwrap_or_default();
+        if let Some(m) = &v.model {
+            if m.variant.is_some() {
+                model.variant = m.variant.clone();
+            }
+            model
+                .terms
+                .extend(m.terms.iter().map(|(k, v)| (k.clone(), *v)));
+            if m.analogy.is_some() {
+                model.analogy = m.analogy;
+            }
+            if m.axial_acceleration.is_some() {
+                model.axial_acceleration = m.axial_acceleration;
+            }
+            if m.formulation.is_some() {
+                model.formulation = m.formulation;
+            }
+        }
+        if v.analogy.is_some() {
+            model.analogy = v.analogy;
+        }
+        if v.formulation.is_some() {
+            model.formulation = v.formulation;
+        }
+        scenario.model = Some(model);
+        scenario
+    }
+
+    /// Checks the document; every problem is reported, each with its pointer.
+    pub fn validate(&self) -> Result<(), InvalidDocument> {
+        let mut p = Problems::default();
+        if let Err(e) = self.scenario.validate_at("/scenario") {
+            p.0.extend(e.errors);
+        }
+        if self.variants.is_empty() {
+            p.push("/variants", "must list at least one variant");
+        }
+        if self.variants.len() > MAX_VARIANTS {
+            p.push(
+                "/variants",
+                format!(
+                    "at most {MAX_VARIANTS} variants, found {}",
+                    self.variants.len()
+                ),
+            );
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, v) in self.variants.iter().enumerate() {
+            if v.label.trim().is_empty() {
+                p.push(format!("/variants/{i}/label"), "must not be empty");
+            } else if !seen.insert(v.label.as_str()) {
+                p.push(
+                    format!("/variants/{i}/label"),
+                    format!("duplicate label `{}`", v.label),
+                );
+            }
+        }
+        if self.variants.iter().filter(|v| v.baseline).count() > 1 {
+            p.push("/variants", "at most one variant may be the baseline");
+        }
+        if p.0.is_empty() {
+            // Only the variant's own changes can be wrong now: name them under the variant.
+            for i in 0..self.variants.len() {
+                if let Err(e) = self.variant_scenario(i).validate() {
+                    p.0.extend(e.errors.into_iter().map(|f| FieldError {
+                        pointer: variant_pointer(i, &f.pointer),
+                        message: f.message,
+                    }));
+                }
+            }
+        }
+        if let Some(out) = &self.output
+            && let Some(interval) = out.interval
+        {
+            let dt = self.scenario.output_interval;
+            let k = (interval / dt).round();
+            if !(interval.is_finite() && interval > 0.0) {
+                p.push("/output/interval", "must be a finite number > 0");
+            } else if k < 1.0 || (k * dt - interval).abs() > 1e-9 * interval.max(1.0) {
+                p.push(
+                    "/output/interval",
+                    format!("must be a whole multiple of the scenario's output_interval ({dt} s)"),
+                );
+            }
+        }
+        p.into_result()
+    }
+
+    /// Index of the baseline variant.
+    pub fn baseline(&self) -> usize {
+        self.variants.iter().position(|v| v.baseline).unwrap_or(0)
+    }
+}
+
+/// Where a problem found in a variant's merged scenario lives in the compare document.
+fn variant_pointer(i: usize, pointer: &str) -> String {
+    match pointer {
+        "/model/analogy" => format!("/variants/{i}/analogy"),
+        "/model/formulation" => format!("/variants/{i}/formulation"),
+        p if p.starts_with("/model") => format!("/variants/{i}{p}"),
+        p => format!("/scenario{p}"),
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Rotation angle between two attitude quaternions, sign-blind, robust near 0 and π.
+pub fn rotation_angle(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    // q = a* ⊗ b; angle = 2 atan2(|vec q|, |w q|).
+    let (aw, ax, ay, az) = (a[0], -a[1], -a[2], -a[3]);
+    let (bw, bx, by, bz) = (b[0], b[1], b[2], b[3]);
+    let w = aw * bw - ax * bx - ay * by - az * bz;
+    let x = aw * bx + ax * bw + ay * bz - az * by;
+    let y = aw * by - ax * bz + ay * bw + az * bx;
+    let z = aw * bz + ax * by - ay * bx + az * bw;
+    2.0 * (x * x + y * y + z * z).sqrt().atan2(w.abs())
+}
+
+fn difference(errors: impl Iterator<Item = f64>, scale: f64, floor: f64) -> Difference {
+    let (mut max, mut sum, mut n) = (0.0_f64, 0.0, 0usize);
+    for e in errors {
+        max = max.max(e);
+        sum += e * e;
+        n += 1;
+    }
+    Difference {
+        max,
+        rms: if n == 0 { 0.0 } else { (sum / n as f64).sqrt() },
+        max_relative: max / scale.max(floor),
+    }
+}
+
+fn peak<const N: usize>(xs: &[[f64; N]]) -> f64 {
+    xs.iter().map(|x| norm(x)).fold(0.0, f64::max)
+}
+
+/// The differences of `result` from `baseline` (same grid).
+pub fn differences(result: &SimulationResult, baseline: &SimulationResult) -> Differences {
+    let rates = difference(
+        result
+            .rates
+            .iter()
+            .zip(&baseline.rates)
+            .map(|(a, b)| diff_norm(a, b)),
+        peak(&baseline.rates),
+        0.01,
+    );
+    let start = baseline.attitude[0];
+    let attitude = difference(
+        result
+            .attitude
+            .iter()
+            .zip(&baseline.attitude)
+            .map(|(a, b)| rotation_angle(a, b)),
+        baseline
+            .attitude
+            .iter()
+            .map(|q| rotation_angle(q, &start))
+            .fold(0.0, f64::max),
+        0.1,
+    );
+    let slosh = result
+        .slosh
+        .iter()
+        .zip(&baseline.slosh)
+        .map(|(r, b)| SloshDifference {
+            displacement: difference(
+                r.displacement
+                    .iter()
+                    .zip(&b.displacement)
+                    .map(|(x, y)| diff_norm(x, y)),
+                peak(&b.displacement),
+                1e-3,
+            ),
+            force: difference(
+                r.force.iter().zip(&b.force).map(|(x, y)| diff_norm(x, y)),
+                peak(&b.force),
+                1.0,
+            ),
+            moment: difference(
+                r.moment.iter().zip(&b.moment).map(|(x, y)| diff_norm(x, y)),
+                peak(&b.moment),
+                1.0,
+            ),
+        })
+        .collect();
+    Differences {
+        rates,
+        attitude,
+        slosh,
+    }
+}
+
+impl Differences {
+    /// The largest `max_relative` of rates, attitude and slosh displacement.
+    pub fn score(&self) -> f64 {
+        self.slosh
+            .iter()
+            .map(|s| s.displacement.max_relative)
+            .chain([self.rates.max_relative, self.attitude.max_relative])
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Keeps every `k`-th sample of a result.
+fn downsample(result: &mut SimulationResult, k: usize) {
+    fn keep<T: Clone>(v: &mut Vec<T>, k: usize) {
+        *v = v.iter().step_by(k).cloned().collect();
+    }
+    keep(&mut result.t, k);
+    keep(&mut result.position, k);
+    keep(&mut result.velocity, k);
+    keep(&mut result.attitude, k);
+    keep(&mut result.rates, k);
+    keep(&mut result.energy, k);
+    keep(&mut result.angular_momentum, k);
+    keep(&mut result.linear_momentum, k);
+    keep(&mut result.damping_power, k);
+    for s in &mut result.slosh {
+        keep(&mut s.displacement, k);
+        keep(&mut s.velocity, k);
+        keep(&mut s.force, k);
+        keep(&mut s.moment, k);
+    }
+}
+
+/// Runs every variant and compares it with the baseline.
+pub fn compare(
+    doc: &CompareDocument,
+    cancel: Option<&AtomicBool>,
+) -> Result<CompareAnswer, CompareError> {
+    doc.validate()?;
+    let base = doc.baseline();
+    let mut runs = Vec::with_capacity(doc.variants.len());
+    for (i, v) in doc.variants.iter().enumerate() {
+        let system = doc.variant_scenario(i).validate()?;
+        let result = simulate(&system, cancel).map_err(|error| CompareError::Simulation {
+            label: v.label.clone(),
+            error,
+        })?;
+        runs.push((system, result));
+    }
+    let (results, every) = match &doc.output {
+        Some(out) => (
+            out.results,
+            out.interval
+                .map(|i| (i / doc.scenario.output_interval).round() as usize)
+                .unwrap_or(1),
+        ),
+        None => (true, 1),
+    };
+    let baseline = runs[base].1.clone();
+    let mut variants = Vec::with_capacity(runs.len());
+    for (i, (system, mut result)) in runs.into_iter().enumerate() {
+        let differences = differences(&result, &baseline);
+        let peaks = Peaks {
+            rate: peak(&result.rates),
+            slosh_displacement: result.slosh.iter().map(|s| peak(&s.displacement)).collect(),
+            slosh_moment: result.slosh.iter().map(|s| peak(&s.moment)).collect(),
+        };
+        if every > 1 {
+            downsample(&mut result, every);
+        }
+        variants.push(VariantAnswer {
+            label: doc.variants[i].label.clone(),
+            baseline: i == base,
+            model: system.variant.to_string(),
+            terms: system.terms.iter().map(|t| t.name().to_string()).collect(),
+            formulation: system.formulation,
+            score: differences.score(),
+            differences,
+            peaks,
+            result: results.then(|| {
+                result.name = doc.scenario.name.clone();
+                result
+            }),
+        });
+    }
+    let mut ranking: Vec<&VariantAnswer> = variants.iter().filter(|v| !v.baseline).collect();
+    ranking.sort_by(|a, b| b.score.total_cmp(&a.score));
+    let ranking = ranking.iter().map(|v| v.label.clone()).collect();
+    Ok(CompareAnswer {
+        baseline: doc.variants[base].label.clone(),
+        variants,
+        ranking,
+    })
+}
+
+/// Parses, validates and runs a compare document.
+pub fn compare_json(
+    json: &str,
+    cancel: Option<&AtomicBool>,
+) -> Result<CompareAnswer, CompareError> {
+    compare(&CompareDocument::from_json(json)?, cancel)
+}
+
+/// The ablation of a scenario: the full model, then every fidelity term switched off alone —
+/// all but the structural `relative` (the mass's own inertia) and `slosh_reaction` (which takes
+/// the slosh masses out of the vehicle altogether). Returns the compare document (results
+/// left out).
+pub fn ablation(scenario: &Scenario) -> CompareDocument {
+    let mut variants = vec![CompareVariant {
+        label: "full".into(),
+        baseline: true,
+        model: Some(ModelOptions {
+            variant: Some("full".into()),
+            ..ModelOptions::default()
+        }),
+        analogy: None,
+        formulation: None,
+    }];
+    for term in crate::eom::slosh::Term::ALL {
+        use crate::eom::slosh::Term;
+        if matches!(term, Term::Relative | Term::SloshReaction) {
+            continue;
+        }
+        variants.push(CompareVariant {
+            label: format!("no {}", term.name()),
+            baseline: false,
+            model: Some(ModelOptions {
+                variant: Some("full".into()),
+                terms: [(term.name().to_string(), false)].into_iter().collect(),
+                ..ModelOptions::default()
+            }),
+            analogy: None,
+            formulation: None,
+        });
+    }
+    CompareDocument {
+        scenario: scenario.clone(),
+        variants,
+        output: Some(CompareOutput {
+            results: false,
+            interval: None,
+        }),
+    }
+}

@@ -1,0 +1,1118 @@
+//! The slosh danger zone: where a slosh mode destabilises attitude control through the gimbal,
+//! analytically (Bauer's rule, its k3 extension, the pendulum-hinge form) and numerically from
+//! the linearised full model.
+//!
+//! ## Convention
+//!
+//! Planar (pitch or yaw) motion of a vehicle of total mass `m_T` and inertia `I` about its
+//! composite centre of mass (slosh masses at their neutral points), thrusting with axial
+//! acceleration `k3 = F/m_T` through a gimbal `l_g` aft of the CG. **Stations are distances along
+//! the thrust axis from the composite CG, forward (toward the nose, along `x_b`) positive**; the
+//! gimbal is at `−l_g`. A mode is a spring-mass of mass `m_s` and frequency `ω_s` at station
+//! `l_s` (its pendulum equivalent hangs from `l_h = l_s + L`, `L = k3/ω_s²`). Control is
+//! attitude-only PD through the gimbal, `δ = −(K_p θ + K_d θ̇)`.
+//!
+//! ## Analytic bounds (one mode with the vehicle; `slosh-literature.md` §2.3)
+//!
+//! ```text
+//! centre of percussion   x_cp = I / (m_T l_g)
+//! classical (Bauer)      0 < l_s < x_cp
+//! k3-extended            −k3 (m_T − m_s)/(m_T ω_s²) < l_s < x_cp
+//! pendulum hinge         μ L < l_h < L + x_cp,        μ = m_s/m_T
+//! ```
+//!
+//! independent of the PD gains. Inside the zone the undamped mode is unstable; the required
+//! damping ratio `ζ_req` is the smallest that makes every closed-loop root stable, and with an
+//! amplitude-dependent damping `ζ(A) = ζ₀ + α A` the slosh settles on the limit cycle
+//! `A* = (ζ_req − ζ₀)/α` (describing function; `(3π/4)(ζ_req − ζ₀)/α` for the instantaneous law
+//! `c(x) = 2 m ω (ζ₀ + α |x|)`).
+//!
+//! ## Numerical verification
+//!
+//! The planar parameters become a 3-D [`System`] (composite CG at O, modes on the thrust axis,
+//! no gravity, thrust `m_T k3` at `(−l_g, 0, 0)`), and the *generated full model* is linearised
+//! about steady thrusting flight with exact Jacobians: dual numbers through the generic
+//! right-hand side, the gimbal angle being a dual function of the state. The state of the
+//! linear model is `(θ, θ̇, z_j, ż_j …)`; the translation drops out exactly (no force depends on
+//! the velocity). The sweep moves one mode's station, holding `m_T`, `I` and every other mode
+//! fixed, and reports where the largest real part of the closed-loop eigenvalues is positive.
+
+use crate::dynamics::{ModeScratch, VEHICLE_STATE, accelerations_from, mode_offset, rotation};
+use crate::eom::slosh::{self, Analogy, VehicleInputs};
+use crate::integrate::{Control as LoopControl, OdeSystem, Sampling, Settings, SolveError, solve};
+use crate::profile::Profile;
+use crate::scenario::{
+    InvalidDocument, Mode, Problems, Scenario, SloshMode, System, parse_document,
+};
+use nalgebra::{DMatrix, Matrix3, RealField, UnitQuaternion, Vector3, convert};
+use num_dual::{Dual64, DualNum};
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
+
+/// Most sweep points in one request.
+pub const MAX_SWEEP_POINTS: usize = 20_000;
+/// Most modes in a danger-zone document.
+pub const MAX_MODES: usize = 16;
+/// Growth rates below this (1/s) count as neutral, not unstable, in the sweep.
+pub const NEUTRAL: f64 = 1e-9;
+
+/// The danger-zone document (MODEL.md): direct planar parameters, or a scenario at a time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DangerZoneDocument {
+    /// Planar vehicle parameters (with `modes`), or absent when `scenario` is given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<PlanarVehicle>,
+    /// The slosh modes (with `vehicle`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modes: Option<Vec<PlanarMode>>,
+    /// A scenario to take the parameters from (instead of `vehicle` and `modes`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<Scenario>,
+    /// Time of the scenario's thrust and mass properties (s, default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<f64>,
+    /// `pitch` (default) or `yaw`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plane: Option<Plane>,
+    /// PD gains, or a bandwidth and damping to choose them from (default 1 rad/s, 0.7).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlSpec>,
+    /// The numerical sweep (default: mode 0 over the k3-extended zone widened by its width on
+    /// each side, 401 points).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepSpec>,
+}
+
+/// Planar vehicle parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanarVehicle {
+    /// Total mass `m_T`, slosh included (kg).
+    pub mass: f64,
+    /// Inertia about the composite CG in the plane, slosh masses at their stations (kg·m²).
+    pub inertia: f64,
+    /// Gimbal distance aft of the CG `l_g` (m, > 0).
+    pub gimbal_distance: f64,
+    /// Axial non-gravitational acceleration `k3` (m/s², > 0).
+    pub axial_acceleration: f64,
+    /// Vehicle length (m): when given, every station must lie on the vehicle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
+    /// Height of the CG above the vehicle's aft end (m; default half the length).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cg_height: Option<f64>,
+}
+
+/// One slosh mode of a danger-zone document.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanarMode {
+    /// Slosh mass `m_s` (kg).
+    pub mass: f64,
+    /// Frequency `ω_s` at `k3` (rad/s).
+    pub frequency: f64,
+    /// Station of the spring mass, forward of the composite CG (m).
+    pub station: f64,
+    /// Linear damping ratio `ζ₀`.
+    #[serde(default)]
+    pub damping_ratio: f64,
+    /// Damping slope `α` of `ζ(A) = ζ₀ + α A` (1/m), for the limit-cycle prediction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_slope: Option<f64>,
+}
+
+/// The control plane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Plane {
+    /// Rotation about `y_b`, lateral slosh along `z_b`.
+    #[default]
+    Pitch,
+    /// Rotation about `z_b`, lateral slosh along `y_b`.
+    Yaw,
+}
+
+/// PD gains, given or chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlSpec {
+    /// `K_p` (rad/rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kp: Option<f64>,
+    /// `K_d` (rad·s/rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kd: Option<f64>,
+    /// Rigid-body closed-loop bandwidth `ω_n` (rad/s) to choose the gains from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bandwidth: Option<f64>,
+    /// Rigid-body closed-loop damping ratio to choose the gains from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+}
+
+/// The numerical sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// The mode whose station moves (default 0).
+    #[serde(default)]
+    pub mode: usize,
+    /// First station (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<f64>,
+    /// Last station (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to: Option<f64>,
+    /// Number of stations (≥ 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<usize>,
+}
+
+/// Validated planar parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Planar {
+    /// `m_T` (kg).
+    pub mass: f64,
+    /// `I` about the composite CG (kg·m²).
+    pub inertia: f64,
+    /// `l_g` (m).
+    pub gimbal_distance: f64,
+    /// `k3` (m/s²).
+    pub axial_acceleration: f64,
+    /// The modes.
+    pub modes: Vec<PlanarMode>,
+    /// The plane.
+    pub plane: Plane,
+}
+
+/// PD gains.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Gains {
+    /// `K_p`.
+    pub kp: f64,
+    /// `K_d` (s).
+    pub kd: f64,
+}
+
+/// The analytic zone of one mode, and what it means for it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModeZone {
+    /// The mode's station (m, forward of the CG).
+    pub station: f64,
+    /// The pendulum equivalent's length `L = k3/ω²` (m) and hinge station `l_s + L` (m).
+    pub pendulum_length: f64,
+    /// Hinge station of the pendulum equivalent (m).
+    pub hinge_station: f64,
+    /// Bauer's zone `[0, x_cp]` (m).
+    pub classical: [f64; 2],
+    /// The k3-extended zone `[−k3 (m_T − m_s)/(m_T ω²), x_cp]` (m).
+    pub k3_extended: [f64; 2],
+    /// The zone for the hinge station, `[μ L, L + x_cp]` (m).
+    pub pendulum_hinge: [f64; 2],
+    /// Whether the station lies strictly inside the k3-extended zone.
+    pub inside: bool,
+    /// Distance to the nearest bound of the k3-extended zone (m), positive inside.
+    pub margin: f64,
+    /// Smallest damping ratio that makes the vehicle with this mode alone stable (0 outside the
+    /// zone); `null` if even ζ = 1 does not.
+    pub required_damping_ratio: Option<f64>,
+    /// Predicted limit cycle where the mode is inside and under-damped and a slope is given.
+    pub limit_cycle: Option<LimitCycle>,
+}
+
+/// Predicted slosh limit-cycle amplitudes (m).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LimitCycle {
+    /// For `ζ(A) = ζ₀ + α A`: `A* = (ζ_req − ζ₀)/α`.
+    pub amplitude: f64,
+    /// For the instantaneous law `c(x) = 2 m ω (ζ₀ + α |x|)`: `(3π/4) (ζ_req − ζ₀)/α`.
+    pub amplitude_instantaneous_law: f64,
+}
+
+/// The numerical sweep's answer.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepAnswer {
+    /// The mode whose station moved.
+    pub mode: usize,
+    /// The widest unstable interval `[aft, forward]` (m), `null` where none is found.
+    pub unstable_interval: Option<[f64; 2]>,
+    /// Every unstable interval found, bounds refined by bisection to 1e-7 m; a bound at a sweep
+    /// end means the instability continues beyond it.
+    pub unstable_intervals: Vec<[f64; 2]>,
+    /// The sweep: `[station, largest real part of the closed-loop eigenvalues]`.
+    pub max_real_part: Vec<[f64; 2]>,
+}
+
+/// The answer to a danger-zone document.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DangerZoneAnswer {
+    /// The plane.
+    pub plane: Plane,
+    /// `m_T` (kg).
+    pub mass: f64,
+    /// `I` about the composite CG (kg·m²).
+    pub inertia: f64,
+    /// `l_g` (m).
+    pub gimbal_distance: f64,
+    /// `k3` (m/s²).
+    pub axial_acceleration: f64,
+    /// The gains used.
+    pub control: Gains,
+    /// `x_cp = I/(m_T l_g)` (m).
+    pub centre_of_percussion: f64,
+    /// Per mode, in document order.
+    pub modes: Vec<ModeZone>,
+    /// Largest real part of the closed-loop eigenvalues at the given stations (1/s).
+    pub max_real_part: f64,
+    /// Whether the vehicle with every mode is stable at the given stations.
+    pub stable: bool,
+    /// The numerical sweep from the linearised full model.
+    pub sweep: SweepAnswer,
+    /// Notes on what applies (e.g. with several modes only the sweep accounts for coupling).
+    pub notes: Vec<String>,
+}
+
+/// Why a danger-zone analysis failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DangerZoneError {
+    /// The document is invalid.
+    #[error("{0}")]
+    Invalid(#[from] InvalidDocument),
+    /// The linear model could not be built at some station.
+    #[error("the linearised model is singular at station {station} m")]
+    Singular {
+        /// The station.
+        station: f64,
+    },
+    /// The run was cancelled.
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl DangerZoneDocument {
+    /// Parses a danger-zone document strictly.
+    pub fn from_json(json: &str) -> Result<Self, InvalidDocument> {
+        parse_document(json)
+    }
+
+    /// Validates the document into planar parameters, gains and the sweep; every problem named.
+    pub fn validate(&self) -> Result<(Planar, Gains, SweepPlan), InvalidDocument> {
+        let mut p = Problems::default();
+        let plane = self.plane.unwrap_or_default();
+        let planar = match (&self.scenario, &self.vehicle, &self.modes) {
+            (Some(s), None, None) => {
+                planar_from_scenario(s, self.time.unwrap_or(0.0), plane, &mut p)
+            }
+            (None, Some(v), Some(m)) => {
+                if self.time.is_some() {
+                    p.push("/time", "only applies with a scenario");
+                }
+                planar_direct(v, m, plane, &mut p)
+            }
+            (None, Some(_), None) => {
+                p.push("/modes", "is required with vehicle");
+                None
+            }
+            (None, None, Some(_)) => {
+                p.push("/vehicle", "is required with modes");
+                None
+            }
+            (Some(_), _, _) => {
+                p.push(
+                    "/scenario",
+                    "give either a scenario or vehicle and modes, not both",
+                );
+                None
+            }
+            (None, None, None) => {
+                p.push("/vehicle", "is required (or give a scenario)");
+                None
+            }
+        };
+        let gains = planar
+            .as_ref()
+            .and_then(|pl| gains_of(self.control.as_ref(), pl, &mut p));
+        let plan = planar
+            .as_ref()
+            .and_then(|pl| sweep_plan(self.sweep.as_ref(), pl, &mut p));
+        p.into_result()?;
+        match (planar, gains, plan) {
+            (Some(a), Some(b), Some(c)) => Ok((a, b, c)),
+            _ => Err(InvalidDocument::single("", "invalid document")),
+        }
+    }
+}
+
+/// Where the sweep goes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SweepPlan {
+    /// The moving mode.
+    pub mode: usize,
+    /// First station.
+    pub from: f64,
+    /// Last station.
+    pub to: f64,
+    /// Number of stations.
+    pub points: usize,
+}
+
+fn planar_direct(
+    v: &PlanarVehicle,
+    modes: &[PlanarMode],
+    plane: Plane,
+    p: &mut Problems,
+) -> Option<Planar> {
+    let before = p.0.len();
+    p.positive("/vehicle/mass", v.mass);
+    p.positive("/vehicle/inertia", v.inertia);
+    if v.gimbal_distance == 0.0 {
+        p.push(
+            "/vehicle/gimbal_distance",
+            "the gimbal must not be at the CG (the thrust would have no moment arm)",
+        );
+    } else {
+        p.positive("/vehicle/gimbal_distance", v.gimbal_distance);
+    }
+    p.positive("/vehicle/axial_acceleration", v.axial_acceleration);
+    let extent = match v.length {
+        Some(len) if p.positive("/vehicle/length", len) => {
+            let h = v.cg_height.unwrap_or(len / 2.0);
+            if !(h.is_finite() && (0.0..=len).contains(&h)) {
+                p.push(
+                    "/vehicle/cg_height",
+                    format!("must lie on the vehicle, in [0, {len}] m"),
+                );
+                None
+            } else {
+                if v.gimbal_distance > h {
+                    p.push(
+                        "/vehicle/gimbal_distance",
+                        format!(
+                            "the gimbal {} m aft of the CG is beyond the aft end ({h} m aft)",
+                            v.gimbal_distance
+                        ),
+                    );
+                }
+                Some([-h, len - h])
+            }
+        }
+        Some(_) => None,
+        None => {
+            if v.cg_height.is_some() {
+                p.push("/vehicle/cg_height", "only applies with a length");
+            }
+            None
+        }
+    };
+    if modes.is_empty() {
+        p.push("/modes", "must list at least one mode");
+    }
+    if modes.len() > MAX_MODES {
+        p.push(
+            "/modes",
+            format!("at most {MAX_MODES} modes, found {}", modes.len()),
+        );
+    }
+    let mut slosh_mass = 0.0;
+    for (i, m) in modes.iter().enumerate() {
+        let at = |f: &str| format!("/modes/{i}/{f}");
+        p.positive(&at("mass"), m.mass);
+        if m.frequency == 0.0 {
+            p.push(
+                at("frequency"),
+                "must not be zero (a mode without restoring force)",
+            );
+        } else {
+            p.positive(&at("frequency"), m.frequency);
+        }
+        if p.finite(&at("station"), &[m.station])
+            && let Some([aft, fwd]) = extent
+            && !(aft..=fwd).contains(&m.station)
+        {
+            p.push(
+                at("station"),
+                format!(
+                    "{} m is off the vehicle, which spans [{aft}, {fwd}] m from the CG",
+                    m.station
+                ),
+            );
+        }
+        p.non_negative(&at("damping_ratio"), m.damping_ratio);
+        if let Some(a) = m.damping_slope {
+            p.non_negative(&at("damping_slope"), a);
+        }
+        slosh_mass += m.mass;
+    }
+    if p.0.len() > before {
+        return None;
+    }
+    if slosh_mass >= v.mass {
+        p.push(
+            "/modes",
+            format!(
+                "the slosh masses ({slosh_mass} kg) must be less than the total mass ({} kg)",
+                v.mass
+            ),
+        );
+        return None;
+    }
+    let planar = Planar {
+        mass: v.mass,
+        inertia: v.inertia,
+        gimbal_distance: v.gimbal_distance,
+        axial_acceleration: v.axial_acceleration,
+        modes: modes.to_vec(),
+        plane,
+    };
+    let rigid = planar.rigid_inertia();
+    if rigid <= 0.0 {
+        p.push(
+            "/vehicle/inertia",
+            format!("{} kg·m² is less than the slosh masses alone give at their stations: the rigid part's inertia would be {rigid} kg·m²", v.inertia),
+        );
+        return None;
+    }
+    Some(planar)
+}
+
+/// The planar parameters of a scenario at time `t` in `plane`.
+fn planar_from_scenario(s: &Scenario, t: f64, plane: Plane, p: &mut Problems) -> Option<Planar> {
+    if !(t.is_finite() && t >= 0.0) {
+        p.push("/time", "must be a finite number ≥ 0");
+        return None;
+    }
+    let system = match s.validate_at("/scenario") {
+        Ok(sys) => sys,
+        Err(e) => {
+            p.0.extend(e.errors);
+            return None;
+        }
+    };
+    if system.modes.is_empty() {
+        p.push("/scenario/slosh", "must list at least one mode");
+        return None;
+    }
+    let total = system.total_mass();
+    let neutral = |m: &Mode| match m.analogy {
+        Analogy::Msd => m.anchor,
+        Analogy::Pendulum => m.anchor - Vector3::x() * m.length,
+    };
+    let mut cg = system.cg * system.mass;
+    for m in &system.modes {
+        cg += neutral(m) * m.mass;
+    }
+    cg /= total;
+    let axis = match plane {
+        Plane::Pitch => 1,
+        Plane::Yaw => 2,
+    };
+    let parallel = |mass: f64, d: Vector3<f64>| {
+        (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
+    };
+    let mut inertia = system.inertia + parallel(system.mass, system.cg - cg);
+    for m in &system.modes {
+        inertia += parallel(m.mass, neutral(m) - cg);
+    }
+    let thrust = system.thrust.at(t);
+    let k3 = thrust / total;
+    if !(k3.is_finite() && k3 > 0.0) {
+        p.push(
+            "/scenario/thrust/magnitude",
+            format!("the danger zone needs thrust: it is {thrust} N at t = {t} s"),
+        );
+        return None;
+    }
+    let l_g = cg[0] - system.thrust_point[0];
+    if !(l_g.is_finite() && l_g > 0.0) {
+        p.push(
+            "/scenario/thrust/point",
+            format!(
+                "the gimbal must be aft of the composite CG (x = {:.6} m); it is {l_g} m aft",
+                cg[0]
+            ),
+        );
+        return None;
+    }
+    let modes = system
+        .modes
+        .iter()
+        .map(|m| {
+            let (omega, c_equiv) = match m.analogy {
+                Analogy::Msd => ((m.stiffness / m.mass).sqrt(), m.damping),
+                Analogy::Pendulum => ((k3 / m.length).sqrt(), m.damping / (m.length * m.length)),
+            };
+            PlanarMode {
+                mass: m.mass,
+                frequency: omega,
+                station: neutral(m)[0] - cg[0],
+                damping_ratio: if omega > 0.0 {
+                    c_equiv / (2.0 * m.mass * omega)
+                } else {
+                    0.0
+                },
+                damping_slope: None,
+            }
+        })
+        .collect::<Vec<_>>();
+    for (i, m) in modes.iter().enumerate() {
+        if !(m.frequency.is_finite() && m.frequency > 0.0) {
+            let kind = match &s.slosh[i] {
+                SloshMode::Msd { .. } => "stiffness",
+                SloshMode::Pendulum { .. } => "length",
+                SloshMode::Mode { .. } => "frequency",
+            };
+            p.push(
+                format!("/scenario/slosh/{i}/{kind}"),
+                "gives a zero slosh frequency",
+            );
+            return None;
+        }
+    }
+    Some(Planar {
+        mass: total,
+        inertia: inertia[(axis, axis)],
+        gimbal_distance: l_g,
+        axial_acceleration: k3,
+        modes,
+        plane,
+    })
+}
+
+fn gains_of(spec: Option<&ControlSpec>, pl: &Planar, p: &mut Problems) -> Option<Gains> {
+    let torque_per_rad = pl.mass * pl.axial_acceleration * pl.gimbal_distance;
+    let from_bandwidth = |wn: f64, zeta: f64| Gains {
+        kp: wn * wn * pl.inertia / torque_per_rad,
+        kd: 2.0 * zeta * wn * pl.inertia / torque_per_rad,
+    };
+    let Some(c) = spec else {
+        return Some(from_bandwidth(1.0, 0.7));
+    };
+    match (c.kp, c.kd, c.bandwidth, c.damping) {
+        (Some(kp), Some(kd), None, None) => {
+            let ok = p.positive("/control/kp", kp) & p.positive("/control/kd", kd);
+            ok.then_some(Gains { kp, kd })
+        }
+        (None, None, bw, d) => {
+            let wn = bw.unwrap_or(1.0);
+            let zeta = d.unwrap_or(0.7);
+            let ok = p.positive("/control/bandwidth", wn) & p.positive("/control/damping", zeta);
+            ok.then(|| from_bandwidth(wn, zeta))
+        }
+        _ => {
+            p.push(
+                "/control",
+                "give both kp and kd, or a bandwidth and/or damping, not a mix",
+            );
+            None
+        }
+    }
+}
+
+fn sweep_plan(spec: Option<&SweepSpec>, pl: &Planar, p: &mut Problems) -> Option<SweepPlan> {
+    let mode = spec.map(|s| s.mode).unwrap_or(0);
+    if mode >= pl.modes.len() {
+        p.push(
+            "/sweep/mode",
+            format!(
+                "there are {} modes; the index must be below that",
+                pl.modes.len()
+            ),
+        );
+        return None;
+    }
+    let [aft, fwd] = pl.k3_extended(mode);
+    let width = fwd - aft;
+    let from = spec.and_then(|s| s.from).unwrap_or(aft - width);
+    let to = spec.and_then(|s| s.to).unwrap_or(fwd + width);
+    let points = spec.and_then(|s| s.points).unwrap_or(401);
+    let ok = p.finite("/sweep/from", &[from]) & p.finite("/sweep/to", &[to]);
+    if ok && to <= from {
+        p.push("/sweep/to", "must be greater than from");
+    }
+    if !(2..=MAX_SWEEP_POINTS).contains(&points) {
+        p.push(
+            "/sweep/points",
+            format!("must be between 2 and {MAX_SWEEP_POINTS}, found {points}"),
+        );
+    }
+    Some(SweepPlan {
+        mode,
+        from,
+        to,
+        points,
+    })
+}
+
+impl Planar {
+    /// `x_cp = I/(m_T l_g)`.
+    pub fn centre_of_percussion(&self) -> f64 {
+        self.inertia / (self.mass * self.gimbal_distance)
+    }
+
+    /// The k3-extended zone of mode `j`.
+    pub fn k3_extended(&self, j: usize) -> [f64; 2] {
+        let m = &self.modes[j];
+        let w2 = m.frequency * m.frequency;
+        [
+            -self.axial_acceleration * (self.mass - m.mass) / (self.mass * w2),
+            self.centre_of_percussion(),
+        ]
+    }
+
+    /// The rigid part's own pitch inertia about its CG: `I − Σ m l² − m_r c0²`.
+    pub fn rigid_inertia(&self) -> f64 {
+        let slosh: f64 = self.modes.iter().map(|m| m.mass).sum();
+        let m_r = self.mass - slosh;
+        let moment: f64 = self.modes.iter().map(|m| m.mass * m.station).sum();
+        let c0 = -moment / m_r;
+        self.inertia
+            - self
+                .modes
+                .iter()
+                .map(|m| m.mass * m.station * m.station)
+                .sum::<f64>()
+            - m_r * c0 * c0
+    }
+
+    /// The 3-D system of these parameters: composite CG at O, modes on the thrust axis, no
+    /// gravity, thrust `m_T k3` from the gimbal at `(−l_g, 0, 0)`; MSD modes, or their pendulum
+    /// equivalents (hinge at `l + L`, `c = 2 ζ m ω L²`).
+    pub fn system(&self, analogy: Analogy) -> System {
+        let slosh: f64 = self.modes.iter().map(|m| m.mass).sum();
+        let m_r = self.mass - slosh;
+        let moment: f64 = self.modes.iter().map(|m| m.mass * m.station).sum();
+        let c0 = -moment / m_r;
+        let j = self.rigid_inertia();
+        let modes = self
+            .modes
+            .iter()
+            .map(|m| {
+                let w = m.frequency;
+                let c = 2.0 * m.damping_ratio * m.mass * w;
+                match analogy {
+                    Analogy::Msd => Mode {
+                        analogy,
+                        mass: m.mass,
+                        stiffness: m.mass * w * w,
+                        damping: c,
+                        anchor: Vector3::new(m.station, 0.0, 0.0),
+                        length: 0.0,
+                        displacement: [0.0; 2],
+                        velocity: [0.0; 2],
+                    },
+                    Analogy::Pendulum => {
+                        let l = self.axial_acceleration / (w * w);
+                        Mode {
+                            analogy,
+                            mass: m.mass,
+                            stiffness: 0.0,
+                            damping: c * l * l,
+                            anchor: Vector3::new(m.station + l, 0.0, 0.0),
+                            length: l,
+                            displacement: [0.0; 2],
+                            velocity: [0.0; 2],
+                        }
+                    }
+                }
+            })
+            .collect();
+        System {
+            gravity: Vector3::zeros(),
+            mass: m_r,
+            cg: Vector3::new(c0, 0.0, 0.0),
+            inertia: Matrix3::from_diagonal_element(j),
+            thrust_point: Vector3::new(-self.gimbal_distance, 0.0, 0.0),
+            thrust_direction: Vector3::x(),
+            thrust: Profile::Constant(self.mass * self.axial_acceleration),
+            torque: Profile::Constant([0.0; 3]),
+            modes,
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            rates: Vector3::zeros(),
+            duration: 1.0,
+            output_interval: 1.0,
+            terms: slosh::TermSet::ALL,
+            variant: "full",
+            formulation: crate::scenario::Formulation::Multibody,
+            settings: Settings::default(),
+        }
+    }
+
+    /// With mode `j` moved to `station` (everything else held).
+    pub fn with_station(&self, j: usize, station: f64) -> Planar {
+        let mut out = self.clone();
+        out.modes[j].station = station;
+        out
+    }
+
+    /// With only mode `j`.
+    pub fn alone(&self, j: usize) -> Planar {
+        let mut out = self.clone();
+        out.modes = vec![self.modes[j]];
+        out
+    }
+
+    /// With mode `j`'s damping ratio set.
+    pub fn with_damping(&self, j: usize, zeta: f64) -> Planar {
+        let mut out = self.clone();
+        out.modes[j].damping_ratio = zeta;
+        out
+    }
+}
+
+/// The vehicle inputs of a planar system at state `x` under PD control through the gimbal: the
+/// thrust turns by `δ = −(K_p θ + K_d θ̇)` in the pitch plane (torque `+T l_g sin δ` about `y_b`).
+fn controlled_inputs<T: RealField + Copy>(
+    system: &System,
+    gains: Gains,
+    x: &[T],
+    theta: T,
+) -> VehicleInputs<T> {
+    let r = rotation(&x[6..10]);
+    let omega = Vector3::new(x[10], x[11], x[12]);
+    let delta = -(theta * convert(gains.kp) + omega[1] * convert(gains.kd));
+    let thrust: T = convert(system.thrust.at(0.0));
+    VehicleInputs {
+        omega,
+        g: r.transpose() * system.gravity.map(convert::<f64, T>),
+        m0: convert(system.mass),
+        c0: system.cg.map(convert),
+        j0: system.inertia.map(convert),
+        thrust: Vector3::new(delta.cos(), T::zero(), delta.sin()) * thrust,
+        thrust_point: system.thrust_point.map(convert),
+        torque: Vector3::zeros(),
+    }
+}
+
+/// The state matrix `A` of the closed loop linearised about steady thrusting flight, in the
+/// state `(θ, θ̇, z_1, ż_1, …)`, with exact derivatives (dual numbers through the generated
+/// full model).
+pub fn state_matrix(system: &System, gains: Gains) -> Option<DMatrix<f64>> {
+    let n = system.modes.len();
+    let dim = 2 + 2 * n;
+    let mut a = DMatrix::<f64>::zeros(dim, dim);
+    let mut scratch = vec![ModeScratch::<Dual64>::default(); n];
+    for col in 0..dim {
+        let s: Vec<Dual64> = (0..dim)
+            .map(|i| {
+                if i == col {
+                    Dual64::from_re(0.0).derivative()
+                } else {
+                    Dual64::from_re(0.0)
+                }
+            })
+            .collect();
+        let half = Dual64::from_re(0.5);
+        let theta = s[0];
+        let mut x = vec![Dual64::from_re(0.0); VEHICLE_STATE + 4 * n];
+        x[6] = (theta * half).cos();
+        x[8] = (theta * half).sin();
+        x[11] = s[1];
+        for j in 0..n {
+            let o = mode_offset(j);
+            x[o + 1] = s[2 + 2 * j];
+            x[o + 3] = s[3 + 2 * j];
+        }
+        let v = controlled_inputs(system, gains, &x, theta);
+        let u = accelerations_from(system, slosh::Full::default(), &v, &x, &mut scratch).ok()?;
+        let mut ds = vec![Dual64::from_re(0.0); dim];
+        ds[0] = s[1];
+        ds[1] = u[4];
+        for j in 0..n {
+            ds[2 + 2 * j] = s[3 + 2 * j];
+            ds[3 + 2 * j] = scratch[j].qdd[1];
+        }
+        for (row, d) in ds.iter().enumerate() {
+            a[(row, col)] = d.eps;
+        }
+    }
+    Some(a)
+}
+
+/// Closed-loop eigenvalues `(re, im)` of a planar system with MSD or pendulum modes.
+pub fn eigenvalues(planar: &Planar, gains: Gains, analogy: Analogy) -> Option<Vec<(f64, f64)>> {
+    let a = state_matrix(&planar.system(analogy), gains)?;
+    Some(
+        a.complex_eigenvalues()
+            .iter()
+            .map(|c| (c.re, c.im))
+            .collect(),
+    )
+}
+
+/// The largest real part of the closed-loop eigenvalues (1/s).
+pub fn max_real_part(planar: &Planar, gains: Gains) -> Option<f64> {
+    eigenvalues(planar, gains, Analogy::Msd)
+        .map(|ev| ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max))
+}
+
+/// Smallest damping ratio of mode `j` (with the vehicle alone) that makes every root stable,
+/// by bisection to 1e-7; 0 if it is stable undamped, `None` if ζ = 1 does not suffice.
+pub fn required_damping_ratio(planar: &Planar, gains: Gains, j: usize) -> Option<f64> {
+    let single = planar.alone(j);
+    let unstable =
+        |zeta: f64| max_real_part(&single.with_damping(0, zeta), gains).is_none_or(|r| r > NEUTRAL);
+    if !unstable(0.0) {
+        return Some(0.0);
+    }
+    if unstable(1.0) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while hi - lo > 1e-7 {
+        let mid = 0.5 * (lo + hi);
+        if unstable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(hi)
+}
+
+/// Runs the danger-zone analysis of a validated document.
+pub fn analyse(
+    planar: &Planar,
+    gains: Gains,
+    plan: SweepPlan,
+    cancel: Option<&AtomicBool>,
+) -> Result<DangerZoneAnswer, DangerZoneError> {
+    let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
+    let cp = planar.centre_of_percussion();
+    let mut modes = Vec::with_capacity(planar.modes.len());
+    for (j, m) in planar.modes.iter().enumerate() {
+        if cancelled() {
+            return Err(DangerZoneError::Cancelled);
+        }
+        let w2 = m.frequency * m.frequency;
+        let length = planar.axial_acceleration / w2;
+        let mu = m.mass / planar.mass;
+        let k3_extended = planar.k3_extended(j);
+        let inside = m.station > k3_extended[0] && m.station < k3_extended[1];
+        let margin = (m.station - k3_extended[0]).min(k3_extended[1] - m.station);
+        let zeta_req = required_damping_ratio(planar, gains, j);
+        let limit_cycle = match (zeta_req, m.damping_slope) {
+            (Some(req), Some(alpha)) if inside && alpha > 0.0 && m.damping_ratio < req => {
+                let a = (req - m.damping_ratio) / alpha;
+                Some(LimitCycle {
+                    amplitude: a,
+                    amplitude_instantaneous_law: 0.75 * std::f64::consts::PI * a,
+                })
+            }
+            _ => None,
+        };
+        modes.push(ModeZone {
+            station: m.station,
+            pendulum_length: length,
+            hinge_station: m.station + length,
+            classical: [0.0, cp],
+            k3_extended,
+            pendulum_hinge: [mu * length, length + cp],
+            inside,
+            margin,
+            required_damping_ratio: zeta_req,
+            limit_cycle,
+        });
+    }
+    let here = max_real_part(planar, gains).ok_or(DangerZoneError::Singular {
+        station: planar.modes[plan.mode].station,
+    })?;
+    let growth = |station: f64| {
+        max_real_part(&planar.with_station(plan.mode, station), gains)
+            .ok_or(DangerZoneError::Singular { station })
+    };
+    let mut curve = Vec::with_capacity(plan.points);
+    for i in 0..plan.points {
+        if cancelled() {
+            return Err(DangerZoneError::Cancelled);
+        }
+        let station = plan.from + (plan.to - plan.from) * i as f64 / (plan.points - 1) as f64;
+        curve.push([station, growth(station)?]);
+    }
+    // Unstable runs of the sweep, their ends refined by bisection on the sign.
+    let refine = |mut stable: f64, mut unstable: f64| -> Result<f64, DangerZoneError> {
+        while (stable - unstable).abs() > 1e-7 {
+            let mid = 0.5 * (stable + unstable);
+            if growth(mid)? > NEUTRAL {
+                unstable = mid;
+            } else {
+                stable = mid;
+            }
+        }
+        Ok(0.5 * (stable + unstable))
+    };
+    let mut intervals = Vec::new();
+    let mut start: Option<f64> = None;
+    for i in 0..curve.len() {
+        let [s, g] = curve[i];
+        let bad = g > NEUTRAL;
+        match (bad, start) {
+            (true, None) => {
+                start = Some(if i == 0 {
+                    s
+                } else {
+                    refine(curve[i - 1][0], s)?
+                });
+            }
+            (false, Some(a)) => {
+                intervals.push([a, refine(s, curve[i - 1][0])?]);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(a) = start {
+        intervals.push([a, plan.to]);
+    }
+    let widest = intervals
+        .iter()
+        .copied()
+        .max_by(|a, b| (a[1] - a[0]).total_cmp(&(b[1] - b[0])));
+    let mut notes = Vec::new();
+    if planar.modes.len() > 1 {
+        notes.push(format!(
+            "{} modes: the analytic bounds and required damping treat each mode alone with the vehicle; only the numerical sweep (mode {} moving, the others held) accounts for their coupling",
+            planar.modes.len(),
+            plan.mode
+        ));
+    }
+    Ok(DangerZoneAnswer {
+        plane: planar.plane,
+        mass: planar.mass,
+        inertia: planar.inertia,
+        gimbal_distance: planar.gimbal_distance,
+        axial_acceleration: planar.axial_acceleration,
+        control: gains,
+        centre_of_percussion: cp,
+        modes,
+        max_real_part: here,
+        stable: here <= NEUTRAL,
+        sweep: SweepAnswer {
+            mode: plan.mode,
+            unstable_interval: widest,
+            unstable_intervals: intervals,
+            max_real_part: curve,
+        },
+        notes,
+    })
+}
+
+/// Parses, validates and analyses a danger-zone document.
+pub fn danger_zone_json(
+    json: &str,
+    cancel: Option<&AtomicBool>,
+) -> Result<DangerZoneAnswer, DangerZoneError> {
+    let doc = DangerZoneDocument::from_json(json)?;
+    let (planar, gains, plan) = doc.validate()?;
+    analyse(&planar, gains, plan, cancel)
+}
+
+/// The nonlinear closed loop: the full model with the PD gimbal law, for checking the linear
+/// prediction in the time domain.
+pub struct ClosedLoop<'a> {
+    system: &'a System,
+    gains: Gains,
+    scratch: Vec<ModeScratch<f64>>,
+}
+
+impl<'a> ClosedLoop<'a> {
+    /// The closed loop of a planar system (from [`Planar::system`]).
+    pub fn new(system: &'a System, gains: Gains) -> Self {
+        ClosedLoop {
+            system,
+            gains,
+            scratch: vec![ModeScratch::default(); system.modes.len()],
+        }
+    }
+}
+
+/// Pitch angle of a quaternion of pure pitch (rotation about `y_b`).
+fn pitch(x: &[f64]) -> f64 {
+    2.0 * x[8].atan2(x[6])
+}
+
+impl OdeSystem for ClosedLoop<'_> {
+    fn dim(&self) -> usize {
+        VEHICLE_STATE + 4 * self.system.modes.len()
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
+        let v = controlled_inputs(self.system, self.gains, x, pitch(x));
+        let u = accelerations_from(
+            self.system,
+            slosh::Full::default(),
+            &v,
+            x,
+            &mut self.scratch,
+        )
+        .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
+        let r = rotation(&x[6..10]);
+        let a_n = r * Vector3::new(u[0], u[1], u[2]);
+        let (w, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
+        let (p, q, rr) = (x[10], x[11], x[12]);
+        dx[..3].copy_from_slice(&x[3..6]);
+        dx[3..6].copy_from_slice(a_n.as_slice());
+        dx[6] = -0.5 * (qx * p + qy * q + qz * rr);
+        dx[7] = 0.5 * (w * p + qy * rr - qz * q);
+        dx[8] = 0.5 * (w * q + qz * p - qx * rr);
+        dx[9] = 0.5 * (w * rr + qx * q - qy * p);
+        dx[10..13].copy_from_slice(&u.as_slice()[3..6]);
+        for (j, s) in self.scratch.iter().enumerate() {
+            let o = mode_offset(j);
+            dx[o] = x[o + 2];
+            dx[o + 1] = x[o + 3];
+            dx[o + 2] = s.qdd[0];
+            dx[o + 3] = s.qdd[1];
+        }
+        Ok(())
+    }
+
+    fn project(&self, x: &mut [f64]) {
+        let norm = (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]).sqrt();
+        for q in &mut x[6..10] {
+            *q /= norm;
+        }
+    }
+}
+
+/// Simulates the nonlinear closed loop of `planar` (MSD modes) for `duration` seconds from an
+/// initial lateral displacement `z0` of every mode; returns `(t, z of every mode)` every
+/// `interval` seconds.
+pub fn closed_loop_response(
+    planar: &Planar,
+    gains: Gains,
+    z0: f64,
+    duration: f64,
+    interval: f64,
+) -> Result<Vec<(f64, Vec<f64>)>, SolveError> {
+    let system = planar.system(Analogy::Msd);
+    let n = system.modes.len();
+    let mut x0 = vec![0.0; VEHICLE_STATE + 4 * n];
+    x0[6] = 1.0;
+    for j in 0..n {
+        x0[mode_offset(j) + 1] = z0;
+    }
+    let mut ode = ClosedLoop::new(&system, gains);
+    let samples = crate::scenario::sample_count(duration, interval);
+    let mut out = Vec::with_capacity(samples);
+    solve(
+        &mut ode,
+        &x0,
+        &Sampling {
+            interval,
+            samples,
+            breakpoints: &[],
+        },
+        &Settings::default(),
+        LoopControl {
+            max_steps: 5_000_000,
+            cancel: None,
+        },
+        |_, t, x| {
+            out.push((t, (0..n).map(|j| x[mode_offset(j) + 1]).collect()));
+        },
+    )?;
+    Ok(out)
+}

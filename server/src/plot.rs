@@ -1,0 +1,150 @@
+//! The danger-zone picture: the vehicle axis with the CG, the centre of percussion, the gimbal,
+//! each mode's zones and station, and the numerical sweep's growth rate below it (SVG).
+
+use eom_core::danger::DangerZoneAnswer;
+use plotters::prelude::*;
+
+/// Draws `answer` as an SVG document.
+pub fn danger_zone_svg(answer: &DangerZoneAnswer) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 620)).into_drawing_area();
+        draw(&root, answer).map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    a: &DangerZoneAnswer,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(360);
+    // Station range: everything of interest, with a margin.
+    let mut xs = vec![-a.gimbal_distance, 0.0, a.centre_of_percussion];
+    for m in &a.modes {
+        xs.extend([
+            m.station,
+            m.hinge_station,
+            m.k3_extended[0],
+            m.k3_extended[1],
+        ]);
+    }
+    xs.extend(a.sweep.max_real_part.iter().map(|p| p[0]));
+    let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let pad = 0.05 * (hi - lo).max(1e-3);
+    let (lo, hi) = (lo - pad, hi + pad);
+    let rows = a.modes.len() as f64;
+
+    let mut chart = ChartBuilder::on(&top)
+        .caption(
+            format!(
+                "slosh danger zone ({:?} plane): m_T = {:.0} kg, I = {:.0} kg m², l_g = {:.2} m, k3 = {:.3} m/s²",
+                a.plane, a.mass, a.inertia, a.gimbal_distance, a.axial_acceleration
+            ),
+            ("sans-serif", 16),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .build_cartesian_2d(lo..hi, -1.0..rows + 0.5)?;
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(0)
+        .x_desc("station: distance forward of the composite CG along the thrust axis (m)")
+        .draw()?;
+    // The vehicle axis with CG, centre of percussion and gimbal.
+    chart.draw_series(LineSeries::new(
+        [(lo, -0.5), (hi, -0.5)],
+        BLACK.stroke_width(2),
+    ))?;
+    let marker = |x: f64, label: &str, color: RGBColor| {
+        (
+            PathElement::new(vec![(x, -0.9), (x, rows + 0.4)], color.stroke_width(1)),
+            Text::new(
+                label.to_string(),
+                (x, -0.85),
+                ("sans-serif", 13).into_font().color(&color),
+            ),
+        )
+    };
+    for (x, label, color) in [
+        (0.0, "CG", BLACK),
+        (
+            a.centre_of_percussion,
+            "centre of percussion",
+            RGBColor(160, 0, 0),
+        ),
+        (-a.gimbal_distance, "gimbal", RGBColor(0, 0, 160)),
+    ] {
+        let (line, text) = marker(x, label, color);
+        chart.draw_series([line])?;
+        chart.draw_series([text])?;
+    }
+    for (j, m) in a.modes.iter().enumerate() {
+        let y = j as f64 + 0.5;
+        let band = |r: [f64; 2], dy: f64, color: RGBAColor| {
+            Rectangle::new([(r[0], y - dy), (r[1], y + dy)], color.filled())
+        };
+        chart.draw_series([
+            band(m.k3_extended, 0.28, RGBAColor(230, 120, 0, 0.25)),
+            band(m.classical, 0.18, RGBAColor(200, 0, 0, 0.35)),
+        ])?;
+        let color = if m.inside { RED } else { RGBColor(0, 130, 0) };
+        chart.draw_series([Circle::new((m.station, y), 6, color.filled())])?;
+        chart.draw_series([Text::new(
+            format!(
+                "mode {j}: {} (margin {:+.3} m, ζ_req {})",
+                if m.inside { "inside" } else { "outside" },
+                m.margin,
+                m.required_damping_ratio
+                    .map(|z| format!("{z:.5}"))
+                    .unwrap_or_else(|| "—".into())
+            ),
+            (m.station, y + 0.32),
+            ("sans-serif", 12),
+        )])?;
+    }
+
+    // The sweep: the largest real part of the closed-loop roots against the moving station.
+    let curve = &a.sweep.max_real_part;
+    let (rmin, rmax) = curve
+        .iter()
+        .fold((0.0_f64, 0.0_f64), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+    let span = (rmax - rmin).max(1e-9);
+    let mut lower = ChartBuilder::on(&bottom)
+        .caption(
+            format!(
+                "linearised full model, mode {} moving: largest real part of the closed-loop roots",
+                a.sweep.mode
+            ),
+            ("sans-serif", 14),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .build_cartesian_2d(lo..hi, (rmin - 0.05 * span)..(rmax + 0.05 * span))?;
+    lower
+        .configure_mesh()
+        .x_desc("station (m)")
+        .y_desc("max Re(s) (1/s)")
+        .draw()?;
+    lower.draw_series(LineSeries::new(
+        [(lo, 0.0), (hi, 0.0)],
+        BLACK.stroke_width(1),
+    ))?;
+    for iv in &a.sweep.unstable_intervals {
+        lower.draw_series([Rectangle::new(
+            [(iv[0], rmin - 0.05 * span), (iv[1], rmax + 0.05 * span)],
+            RGBAColor(200, 0, 0, 0.12).filled(),
+        )])?;
+    }
+    lower.draw_series(LineSeries::new(
+        curve.iter().map(|p| (p[0], p[1])),
+        BLUE.stroke_width(2),
+    ))?;
+    Ok(())
+}

@@ -1,0 +1,212 @@
+//! Compare: ablation, analogy mappings of analogy-neutral modes, and the integrated formulation
+//! against the multibody one — the slides' findings, as numbers.
+
+use eom_core::compare::{CompareAnswer, VariantAnswer, compare_json};
+
+/// A lander thrusting at 1.1 g_lunar, one analogy-neutral mode 1.2 m forward of the rigid CG,
+/// displaced 1 cm, with a small pitch-torque doublet: small-amplitude motion.
+fn scenario(extra: &str) -> String {
+    format!(
+        r#"{{
+  "gravity": [0, 0, -1.625],
+  "vehicle": {{"mass": 9000, "cg": [0, 0, 0], "inertia": [[14000,0,0],[0,18000,0],[0,0,18000]]}},
+  "thrust": {{"point": [-2.0, 0, 0], "magnitude": 17875}},
+  "torque": {{"t": [0, 2, 2.2, 4, 4.2, 6, 6.2, 30], "value": [[0,0,0],[0,0,0],[0,300,0],[0,300,0],[0,-300,0],[0,-300,0],[0,0,0],[0,0,0]]}},
+  "slosh": [{{"type": "mode", "mass": 1000, "frequency": 1.8, "damping_ratio": 0.002,
+              "position": [1.2, 0, 0], "initial": {{"displacement": [0, 0.01]}}}}],
+  "initial": {{"position": [0,0,1500], "velocity": [0,0,0],
+              "attitude": [0.7071067811865476, 0, -0.7071067811865476, 0], "rates": [0,0,0]}},
+  "duration": 30, "output_interval": 0.02 {extra}
+}}"#
+    )
+}
+
+fn run(variants: &str) -> CompareAnswer {
+    let doc = format!(
+        r#"{{"scenario": {}, "variants": {variants}, "output": {{"results": false}}}}"#,
+        scenario("")
+    );
+    compare_json(&doc, None).unwrap()
+}
+
+fn label<'a>(answer: &'a CompareAnswer, label: &str) -> &'a VariantAnswer {
+    answer.variants.iter().find(|v| v.label == label).unwrap()
+}
+
+#[test]
+fn msd_and_pendulum_case_a_coincide_and_case_b_does_not() {
+    let answer = run(r#"[
+        {"label": "msd"},
+        {"label": "pendulum (a)", "analogy": "pendulum-mass-aligned"},
+        {"label": "pendulum (b)", "analogy": "pendulum-hinge-aligned"}
+    ]"#);
+    assert_eq!(answer.baseline, "msd");
+    let base = label(&answer, "msd");
+    assert_eq!(base.differences.score(), 0.0);
+    // Case (a), bob at the MSD point and L = a/ω²: the linear models are identical (the danger
+    // zone tests check their roots to 1e-9), so the torque on the vehicle coincides up to the
+    // second-order terms — (y/L)² ≈ 3e-4 at 1 cm on a 0.55 m rod, (ω/ω_s)² ≈ 1e-4 — which over
+    // ~9 slosh periods accumulate as phase: 1e-2 of the peak torque bounds that with margin
+    // (measured 3e-3), and a first-order difference would be ~0.1–1.
+    let a = &label(&answer, "pendulum (a)").differences;
+    assert!(
+        a.slosh[0].moment.max_relative < 1e-2,
+        "{:?}",
+        a.slosh[0].moment
+    );
+    assert!(a.rates.max_relative < 1e-2, "{:?}", a.rates);
+    // Case (b), hinge at the MSD point: the mass sits L lower; a different torque altogether.
+    let b = &label(&answer, "pendulum (b)").differences;
+    assert!(
+        b.slosh[0].moment.max_relative > 0.3,
+        "{:?}",
+        b.slosh[0].moment
+    );
+    assert!(b.rates.max_relative > 10.0 * a.rates.max_relative);
+}
+
+#[test]
+fn integrated_formulation_double_counts_k3_with_a_pendulum_only() {
+    let run_pair = |analogy: &str| {
+        let answer = run(&format!(
+            r#"[
+            {{"label": "multibody", "analogy": "{analogy}"}},
+            {{"label": "integrated", "analogy": "{analogy}", "formulation": "integrated"}}
+        ]"#
+        ));
+        label(&answer, "integrated").differences.rates.max_relative
+    };
+    let msd = run_pair("msd");
+    let case_a = run_pair("pendulum-mass-aligned");
+    let case_b = run_pair("pendulum-hinge-aligned");
+    println!(
+        "integrated vs multibody, rates max_relative: msd {msd:.2e}, (a) {case_a:.2e}, (b) {case_b:.2e}"
+    );
+    // MSD: the lateral reaction acts at the mass's own neutral point and the explicit k3 term is
+    // the only k3 moment: integrated and multibody agree to second order (measured 2e-5).
+    assert!(msd < 1e-3, "{msd}");
+    // Pendulum (a): the reaction acts at the hinge, L forward, whose extra moment L m ω² δ ≈ m a δ
+    // is the k3 moment again, on top of the explicit one: a first-order error (measured 9e-2).
+    assert!(
+        case_a > 0.03 && case_a > 100.0 * msd,
+        "(a) {case_a} vs msd {msd}"
+    );
+    // Case (b) mitigates it (hinge at the MSD point), though it does not remove it.
+    assert!(case_b < case_a, "(b) {case_b} vs (a) {case_a}");
+    // The integrated MSD without its explicit k3 term is as wrong as the multibody MSD without it:
+    // the term is counted once, and needed.
+    let answer = run(r#"[
+        {"label": "multibody"},
+        {"label": "integrated no k3", "formulation": "integrated", "model": {"terms": {"offset_moment": false}}},
+        {"label": "multibody no k3", "model": {"terms": {"offset_moment": false}}}
+    ]"#);
+    let int = label(&answer, "integrated no k3")
+        .differences
+        .rates
+        .max_relative;
+    let mb = label(&answer, "multibody no k3")
+        .differences
+        .rates
+        .max_relative;
+    assert!(
+        int > 0.03 && (int - mb).abs() < 0.05 * mb,
+        "integrated {int} vs multibody {mb}"
+    );
+}
+
+#[test]
+fn ablation_of_the_bundled_scenario_ranks_every_term() {
+    let scenario =
+        eom_core::scenario::Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER).unwrap();
+    let doc = eom_core::compare::ablation(&scenario);
+    let answer = eom_core::compare::compare(&doc, None).unwrap();
+    assert_eq!(answer.baseline, "full");
+    assert_eq!(answer.ranking.len(), answer.variants.len() - 1);
+    for v in answer.variants.iter().filter(|v| !v.baseline) {
+        assert!(v.score > 0.0, "{}: no difference", v.label);
+        assert!(v.result.is_none(), "results were not asked for");
+    }
+    let scores: Vec<f64> = answer
+        .ranking
+        .iter()
+        .map(|l| label(&answer, l).score)
+        .collect();
+    assert!(scores.windows(2).all(|w| w[0] >= w[1]), "{scores:?}");
+    // The fast-manoeuvre terms matter beyond the reference tolerance (1e-6 of the peak).
+    for term in ["coriolis", "centrifugal", "euler", "offset_moment"] {
+        let v = label(&answer, &format!("no {term}"));
+        assert!(v.score > 1e-6, "{term}: {}", v.score);
+    }
+}
+
+#[test]
+fn results_are_included_and_down_sampled_on_request() {
+    let doc = format!(
+        r#"{{"scenario": {}, "variants": [{{"label": "full"}}, {{"label": "lv", "model": {{"variant": "launch-vehicle"}}, "baseline": true}}],
+            "output": {{"interval": 0.1}}}}"#,
+        scenario("")
+    );
+    let answer = compare_json(&doc, None).unwrap();
+    assert_eq!(answer.baseline, "lv");
+    let full = label(&answer, "full");
+    assert!(!full.baseline && full.model == "full");
+    let result = full.result.as_ref().unwrap();
+    assert_eq!(result.t.len(), 301);
+    assert!((result.t[1] - 0.1).abs() < 1e-12);
+    assert_eq!(result.slosh[0].displacement.len(), 301);
+    assert_eq!(label(&answer, "lv").terms.len(), 7);
+}
+
+#[test]
+fn bad_compare_documents_name_the_field() {
+    let cases = [
+        (r#"[{"label": "a"}, {"label": "a"}]"#, "/variants/1/label"),
+        (r#"[]"#, "/variants"),
+        (r#"[{"label": ""}]"#, "/variants/0/label"),
+        (
+            r#"[{"label": "a", "baseline": true}, {"label": "b", "baseline": true}]"#,
+            "/variants",
+        ),
+        (
+            r#"[{"label": "a", "model": {"terms": {"coriolus": false}}}]"#,
+            "/variants/0/model/terms/coriolus",
+        ),
+        (
+            r#"[{"label": "a", "model": {"variant": "fast"}}]"#,
+            "/variants/0/model/variant",
+        ),
+        (
+            r#"[{"label": "a", "analogy": "spring"}]"#,
+            "/variants/0/analogy",
+        ),
+        (
+            r#"[{"label": "a", "formulation": "lumped"}]"#,
+            "/variants/0/formulation",
+        ),
+    ];
+    for (variants, pointer) in cases {
+        let doc = format!(
+            r#"{{"scenario": {}, "variants": {variants}}}"#,
+            scenario("")
+        );
+        let err = compare_json(&doc, None).unwrap_err().to_string();
+        assert!(err.contains(pointer), "{variants}: {err}");
+    }
+    // A pendulum mapping without thrust has no nominal axial acceleration.
+    let no_thrust = scenario("").replace(r#""magnitude": 17875"#, r#""magnitude": 0"#);
+    let doc = format!(
+        r#"{{"scenario": {no_thrust}, "variants": [{{"label": "p", "analogy": "pendulum-mass-aligned"}}]}}"#
+    );
+    let err = compare_json(&doc, None).unwrap_err().to_string();
+    assert!(
+        err.contains("/variants/0/analogy") && err.contains("axial_acceleration"),
+        "{err}"
+    );
+    // A down-sampling interval that is not a multiple of the output interval.
+    let doc = format!(
+        r#"{{"scenario": {}, "variants": [{{"label": "a"}}], "output": {{"interval": 0.03}}}}"#,
+        scenario("")
+    );
+    let err = compare_json(&doc, None).unwrap_err().to_string();
+    assert!(err.contains("/output/interval"), "{err}");
+}

@@ -93,6 +93,8 @@ fn draw<DB: DrawingBackend>(
             band(m.k3_extended, 0.28, RGBAColor(230, 120, 0, 0.25)),
             band(m.classical, 0.18, RGBAColor(200, 0, 0, 0.35)),
         ])?;
+        // The pendulum equivalent's hinge (hollow), then the spring mass (filled).
+        chart.draw_series([Circle::new((m.hinge_station, y), 5, BLACK.stroke_width(1))])?;
         let color = if m.inside { RED } else { RGBColor(0, 130, 0) };
         chart.draw_series([Circle::new((m.station, y), 6, color.filled())])?;
         chart.draw_series([Text::new(
@@ -108,6 +110,13 @@ fn draw<DB: DrawingBackend>(
             ("sans-serif", 12),
         )])?;
     }
+
+    chart.draw_series([Text::new(
+        "dark band: classical zone (CG to centre of percussion); light band: k3-extended zone; \
+         filled dot: slosh mass (red inside, green outside); ring: pendulum-equivalent hinge",
+        (lo + 0.01 * (hi - lo), rows + 0.35),
+        ("sans-serif", 11),
+    )])?;
 
     // The sweep: the largest real part of the closed-loop roots against the moving station.
     let curve = &a.sweep.max_real_part;

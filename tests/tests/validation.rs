@@ -275,6 +275,41 @@ fn every_class_of_bad_field_is_named() {
             "/integrator/rtol",
             "between",
         ),
+        (
+            "analogy-neutral mode with zero frequency",
+            Box::new(|d| {
+                d.pointer_mut("/slosh")
+                    .unwrap()
+                    .as_array_mut()
+                    .unwrap()
+                    .push(
+                        json!({"type": "mode", "mass": 100, "frequency": 0, "position": [1, 0, 0]}),
+                    );
+            }),
+            "/slosh/2/frequency",
+            "> 0",
+        ),
+        (
+            "bad analogy mapping",
+            Box::new(|d| {
+                d.as_object_mut()
+                    .unwrap()
+                    .insert("model".into(), json!({"analogy": "pendulum"}));
+            }),
+            "/model/analogy",
+            "unknown variant",
+        ),
+        (
+            "non-positive nominal axial acceleration",
+            Box::new(|d| {
+                d.as_object_mut().unwrap().insert(
+                    "model".into(),
+                    json!({"analogy": "pendulum-hinge-aligned", "axial_acceleration": -1.0}),
+                );
+            }),
+            "/model/axial_acceleration",
+            "> 0",
+        ),
         ("trailing garbage", Box::new(|_| {}), "", ""),
     ];
     for (what, mutate, pointer, reason) in cases {

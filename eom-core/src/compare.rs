@@ -28,6 +28,7 @@ use std::sync::atomic::AtomicBool;
 pub const MAX_VARIANTS: usize = 32;
 
 /// The compare document.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CompareDocument {
@@ -41,6 +42,7 @@ pub struct CompareDocument {
 }
 
 /// One variant of a compare document.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CompareVariant {
@@ -61,6 +63,7 @@ pub struct CompareVariant {
 }
 
 /// The optional `output` section of a compare document.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CompareOutput {
@@ -78,6 +81,7 @@ fn yes() -> bool {
 }
 
 /// One difference measure of a signal against the baseline.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Difference {
     /// Largest error over the samples.
@@ -89,6 +93,7 @@ pub struct Difference {
 }
 
 /// Per-mode differences.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SloshDifference {
     /// Of the lateral displacement (m).
@@ -100,6 +105,7 @@ pub struct SloshDifference {
 }
 
 /// Every difference of a variant from the baseline.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Differences {
     /// Angular rates (rad/s).
@@ -111,6 +117,7 @@ pub struct Differences {
 }
 
 /// A variant's own peaks.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Peaks {
     /// Largest rate norm (rad/s).
@@ -122,6 +129,7 @@ pub struct Peaks {
 }
 
 /// One variant of the answer.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VariantAnswer {
     /// The variant's label.
@@ -146,6 +154,7 @@ pub struct VariantAnswer {
 }
 
 /// The answer to a compare document.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CompareAnswer {
     /// The baseline's label.

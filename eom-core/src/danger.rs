@@ -57,6 +57,7 @@ pub const MAX_MODES: usize = 16;
 pub const NEUTRAL: f64 = 1e-9;
 
 /// The danger-zone document (MODEL.md): direct planar parameters, or a scenario at a time.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DangerZoneDocument {
@@ -85,6 +86,7 @@ pub struct DangerZoneDocument {
 }
 
 /// Planar vehicle parameters.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanarVehicle {
@@ -105,6 +107,7 @@ pub struct PlanarVehicle {
 }
 
 /// One slosh mode of a danger-zone document.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanarMode {
@@ -123,6 +126,7 @@ pub struct PlanarMode {
 }
 
 /// The control plane.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Plane {
@@ -134,6 +138,7 @@ pub enum Plane {
 }
 
 /// PD gains, given or chosen.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControlSpec {
@@ -152,6 +157,7 @@ pub struct ControlSpec {
 }
 
 /// The numerical sweep.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepSpec {
@@ -187,6 +193,7 @@ pub struct Planar {
 }
 
 /// PD gains.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Gains {
     /// `K_p`.
@@ -196,6 +203,7 @@ pub struct Gains {
 }
 
 /// The analytic zone of one mode, and what it means for it.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModeZone {
     /// The mode's station (m, forward of the CG).
@@ -222,6 +230,7 @@ pub struct ModeZone {
 }
 
 /// Predicted slosh limit-cycle amplitudes (m).
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LimitCycle {
     /// For `ζ(A) = ζ₀ + α A`: `A* = (ζ_req − ζ₀)/α`.
@@ -231,6 +240,7 @@ pub struct LimitCycle {
 }
 
 /// The numerical sweep's answer.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepAnswer {
     /// The mode whose station moved.
@@ -245,6 +255,7 @@ pub struct SweepAnswer {
 }
 
 /// The answer to a danger-zone document.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DangerZoneAnswer {
     /// The plane.

@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 /// One toggleable term of a generated model.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct TermInfo {
     /// Name used in scenario documents (`"model": {"terms": {NAME: false}}`).
@@ -16,6 +17,7 @@ pub struct TermInfo {
 }
 
 /// One named compile-time model variant.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct VariantInfo {
     /// Name used in scenario documents (`"model": {"variant": NAME}`).

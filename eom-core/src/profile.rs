@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 ///
 /// JSON: a number (or `[x, y, z]`) held constant, or `{"t": [t0, t1, …], "value": [v0, v1, …]}`,
 /// linear between strictly increasing knots and held at the end values outside them.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Profile<V> {
@@ -16,6 +17,7 @@ pub enum Profile<V> {
 }
 
 /// The knots of a piecewise-linear profile.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Table<V> {
@@ -93,4 +95,26 @@ impl<V: Lerp> Profile<V> {
             Profile::Table(table) => &table.t,
         }
     }
+}
+
+/// The OpenAPI schema of a 3-vector profile (`Profile<[f64; 3]>`), spelled out because the
+/// schema derive cannot see through an array type argument.
+#[cfg(feature = "openapi")]
+#[derive(Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum VectorProfile {
+    /// A constant vector.
+    Constant([f64; 3]),
+    /// Piecewise-linear knots.
+    Table(VectorTable),
+}
+
+/// The knots of a 3-vector profile (OpenAPI schema).
+#[cfg(feature = "openapi")]
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct VectorTable {
+    /// Knot times, strictly increasing (s).
+    pub t: Vec<f64>,
+    /// Values at the knots, one per time.
+    pub value: Vec<[f64; 3]>,
 }

@@ -24,6 +24,7 @@ pub const MAX_MODES: usize = 64;
 pub const MAX_PENDULUM_DEFLECTION: f64 = 0.984_807_753_012_208;
 
 /// A scenario: one run of the lander with its slosh modes.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
@@ -39,6 +40,7 @@ pub struct Scenario {
     pub thrust: Option<Thrust>,
     /// Body-frame torque profile (N·m; absent: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(value_type = Option<crate::profile::VectorProfile>))]
     pub torque: Option<Profile<[f64; 3]>>,
     /// The slosh modes, in output order.
     #[serde(default)]
@@ -58,6 +60,7 @@ pub struct Scenario {
 }
 
 /// The rigid part: dry structure plus all non-sloshing propellant.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Vehicle {
@@ -70,6 +73,7 @@ pub struct Vehicle {
 }
 
 /// Thrust along a body-fixed direction from a body-fixed point.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Thrust {
@@ -92,6 +96,7 @@ fn x_axis() -> [f64; 3] {
 }
 
 /// One slosh mode.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum SloshMode {
@@ -154,6 +159,7 @@ pub enum SloshMode {
 /// Damping: the pendulum's hinge torque `−c ω_rel` is the force `−(c/L²) v_rel` on the bob, so the
 /// MSD's damper `2 ζ m ω` maps to the hinge coefficient `c = 2 ζ m ω L²` (N·m·s/rad): the same
 /// linear damping ratio of the same frequency.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AnalogyMap {
@@ -178,6 +184,7 @@ impl AnalogyMap {
 }
 
 /// How the vehicle and its slosh are put together.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Formulation {
@@ -192,6 +199,7 @@ pub enum Formulation {
 }
 
 /// Initial lateral displacement `(y, z)` and velocity `(ẏ, ż)` of a mode, relative to B.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModeInitial {
@@ -204,6 +212,7 @@ pub struct ModeInitial {
 }
 
 /// Initial state of the vehicle.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Initial {
@@ -218,6 +227,7 @@ pub struct Initial {
 }
 
 /// The `model` section: a compile-time variant and/or run-time term switches.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelOptions {
@@ -240,6 +250,7 @@ pub struct ModelOptions {
 }
 
 /// The `integrator` section.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorOptions {
@@ -261,6 +272,7 @@ pub struct IntegratorOptions {
 }
 
 /// One problem with a document: where (a JSON pointer) and why.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct FieldError {
     /// JSON pointer to the offending field, e.g. `/slosh/1/length` (`""` for the whole document).

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 
 /// The result document of MODEL.md, with the extra outputs this project adds.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimulationResult {
     /// The scenario's name, if it had one.
@@ -44,6 +45,7 @@ pub struct SimulationResult {
 }
 
 /// The samples of one slosh mode.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SloshTrack {
     /// `(y, z)` relative to B (m): MSD offset from `position`, pendulum bob minus hinge.
@@ -59,6 +61,7 @@ pub struct SloshTrack {
 }
 
 /// Summary of a run.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// The model variant the term set started from.

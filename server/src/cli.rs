@@ -2,6 +2,7 @@
 //! a file; errors are one line on stderr and a non-zero exit code: 2 for an invalid document or
 //! command line, 1 for anything else.
 
+use crate::service::{AppState, Config, Limits};
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use eom_core::bundled::LANDER_PITCHOVER;
@@ -62,6 +63,77 @@ pub enum Command {
     },
     /// List the term catalogue and the compile-time variants (JSON).
     Terms,
+    /// Serve the HTTP API (simulate, compare, danger-zone, terms, models, openapi.json, healthz).
+    Serve(ServeArgs),
+}
+
+/// `slosh serve` options: where to listen, how much work at once, and the per-request limits.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ServeArgs {
+    /// Address to listen on (loopback by default).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: std::net::SocketAddr,
+    /// Jobs computing at once (default: the core count).
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Jobs waiting for a worker beyond those (default: 4 × workers); more get 503.
+    #[arg(long)]
+    pub queue: Option<usize>,
+    /// Largest request body (bytes).
+    #[arg(long, default_value_t = Limits::default().body_bytes)]
+    pub body_limit: usize,
+    /// Most samples in one result.
+    #[arg(long, default_value_t = Limits::default().max_samples)]
+    pub max_samples: usize,
+    /// Longest simulated duration (s).
+    #[arg(long, default_value_t = Limits::default().max_duration)]
+    pub max_duration: f64,
+    /// Step budget of one integration.
+    #[arg(long, default_value_t = Limits::default().max_steps)]
+    pub max_steps: u64,
+    /// Most variants in one compare request.
+    #[arg(long, default_value_t = Limits::default().max_variants)]
+    pub max_variants: usize,
+    /// Most sweep points in one danger-zone request.
+    #[arg(long, default_value_t = Limits::default().max_sweep_points)]
+    pub max_sweep_points: usize,
+    /// Deadline of one request, queueing included (s).
+    #[arg(long, default_value_t = Limits::default().deadline_seconds)]
+    pub deadline: f64,
+}
+
+impl ServeArgs {
+    /// The service configuration these options ask for.
+    pub fn config(&self) -> Result<Config, Failure> {
+        let bad = |what: &str| Failure {
+            code: 2,
+            message: format!("--{what} must be positive"),
+        };
+        if !(self.deadline.is_finite() && self.deadline > 0.0) {
+            return Err(bad("deadline"));
+        }
+        if !(self.max_duration.is_finite() && self.max_duration > 0.0) {
+            return Err(bad("max-duration"));
+        }
+        if self.workers == Some(0) {
+            return Err(bad("workers"));
+        }
+        let defaults = Config::default();
+        let workers = self.workers.unwrap_or(defaults.workers);
+        Ok(Config {
+            workers,
+            queue: self.queue.unwrap_or(4 * workers),
+            limits: Limits {
+                body_bytes: self.body_limit,
+                max_samples: self.max_samples,
+                max_duration: self.max_duration,
+                max_steps: self.max_steps,
+                max_variants: self.max_variants,
+                max_sweep_points: self.max_sweep_points,
+                deadline_seconds: self.deadline,
+            },
+        })
+    }
 }
 
 /// Output formats of `compare`.
@@ -319,6 +391,33 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                     .with_context(|| format!("writing {}", path.display()))?;
             }
             write_json(output.as_ref(), &answer)?;
+            Ok(())
+        }
+        Command::Serve(args) => {
+            let config = args.config()?;
+            tracing_subscriber::fmt()
+                .with_env_filter(
+                    tracing_subscriber::EnvFilter::try_from_default_env()
+                        .unwrap_or_else(|_| "info".into()),
+                )
+                .with_writer(std::io::stderr)
+                .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+                .init();
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .context("starting the async runtime")?;
+            runtime.block_on(async move {
+                let listener = tokio::net::TcpListener::bind(args.addr)
+                    .await
+                    .with_context(|| format!("binding {}", args.addr))?;
+                let addr = listener.local_addr().context("reading the bound address")?;
+                tracing::info!(%addr, workers = config.workers, queue = config.queue, "listening on http://{addr}");
+                crate::service::serve(listener, AppState::new(config), crate::service::shutdown_signal())
+                    .await
+                    .context("serving")?;
+                Ok::<(), anyhow::Error>(())
+            })?;
             Ok(())
         }
         Command::Terms => {

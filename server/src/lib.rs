@@ -5,3 +5,4 @@
 
 pub mod cli;
 pub mod plot;
+pub mod service;

@@ -61,3 +61,105 @@ fn the_bundled_summary_is_what_slosh_simulate_prints() {
         "README's summary differs from:\n{printed}"
     );
 }
+
+/// `expected` is contained in `actual`: every key of an object (recursively), every element of
+/// an array; `"…"` matches anything.
+fn contained(
+    expected: &serde_json::Value,
+    actual: &serde_json::Value,
+    at: &str,
+) -> Result<(), String> {
+    use serde_json::Value;
+    match (expected, actual) {
+        (Value::String(s), _) if s == "…" => Ok(()),
+        (Value::Object(e), Value::Object(a)) => {
+            for (k, v) in e {
+                let Some(got) = a.get(k) else {
+                    return Err(format!("{at}/{k}: missing"));
+                };
+                contained(v, got, &format!("{at}/{k}"))?;
+            }
+            Ok(())
+        }
+        (Value::Array(e), Value::Array(a)) => {
+            if e.len() != a.len() {
+                return Err(format!(
+                    "{at}: {} elements, README shows {}",
+                    a.len(),
+                    e.len()
+                ));
+            }
+            for (i, (x, y)) in e.iter().zip(a).enumerate() {
+                contained(x, y, &format!("{at}/{i}"))?;
+            }
+            Ok(())
+        }
+        (e, a) if e == a => Ok(()),
+        (e, a) => Err(format!("{at}: README shows {e}, the service answers {a}")),
+    }
+}
+
+#[tokio::test]
+async fn the_http_examples_are_what_the_service_answers() {
+    use http_body_util::BodyExt;
+    use tower::ServiceExt;
+    let text = readme();
+    let mut count = 0;
+    for chunk in text.split("<!-- example -->").skip(1) {
+        let sh = &chunk[chunk.find("```sh\n").unwrap() + 6..];
+        let sh = &sh[..sh.find("```").unwrap()];
+        let json = &chunk[chunk.find("```json\n").unwrap() + 8..];
+        let json = &json[..json.find("```").unwrap()];
+        let expected: serde_json::Value =
+            serde_json::from_str(json).expect("README answer is JSON");
+        let url = sh
+            .split_whitespace()
+            .find(|w| w.starts_with("localhost:8080"))
+            .unwrap();
+        let path = &url["localhost:8080".len()..];
+        let body = sh.find("-d '").map(|i| {
+            let rest = &sh[i + 4..];
+            rest[..rest.find('\'').unwrap()].to_owned()
+        });
+        let method = if sh.contains("-X POST") {
+            "POST"
+        } else {
+            "GET"
+        };
+        let mut request = axum::http::Request::builder().method(method).uri(path);
+        if body.is_some() {
+            request = request.header("content-type", "application/json");
+        }
+        let config = server::service::Config {
+            workers: 2,
+            queue: 8,
+            limits: server::service::Limits::default(),
+        };
+        let response = server::service::app(server::service::AppState::new(config))
+            .oneshot(
+                request
+                    .body(axum::body::Body::from(body.unwrap_or_default()))
+                    .unwrap(),
+            )
+            .await
+            .unwrap();
+        let status = response.status().as_u16();
+        let bytes = response.into_body().collect().await.unwrap().to_bytes();
+        let actual: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        let expected_status = expected
+            .get("status")
+            .and_then(|s| s.as_u64())
+            .filter(|_| expected.get("type").is_some())
+            .unwrap_or(200);
+        assert_eq!(
+            u64::from(status),
+            expected_status,
+            "{method} {path}: {actual}"
+        );
+        if let Err(e) = contained(&expected, &actual, "") {
+            panic!("{method} {path}: {e}");
+        }
+        count += 1;
+    }
+    assert_eq!(count, 5, "README examples");
+}

@@ -1,0 +1,818 @@
+//! The HTTP service: `POST /v1/simulate`, `/v1/compare`, `/v1/danger-zone`, `GET /v1/terms`,
+//! `/v1/models`, `/openapi.json`, `/healthz`.
+//!
+//! Requests and answers are the CLI's documents (MODEL.md), parsed by the same `eom-core`
+//! functions. CPU work never runs on the async runtime: each job goes to tokio's blocking pool,
+//! at most `workers` at a time, with at most `queue` more waiting for a worker; beyond that the
+//! service answers 503 with `Retry-After`. Every job has a deadline (queueing included); when
+//! it passes the client gets 504 and the job's cancellation flag is raised, so the integrator
+//! stops at its next step instead of running on in the background — the worker stays counted as
+//! busy until it has.
+//!
+//! Errors are RFC 9457 problem documents (`application/problem+json`): `type`, `title`,
+//! `status`, `detail`, and `errors`, the field errors as JSON pointers. 400: the body is not
+//! JSON; 422: JSON, but not a valid document (or over a work limit, or a run that fails); 413:
+//! body over the limit; 415: not `application/json`; 404 / 405; 503: busy; 504: deadline; 500: a
+//! panic in a handler (logged, never shown).
+
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{DefaultBodyLimit, Query, Request, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use eom_core::compare::{self, CompareAnswer, CompareDocument, CompareError};
+use eom_core::danger::{self, DangerZoneAnswer, DangerZoneDocument, DangerZoneError};
+use eom_core::eom::slosh;
+use eom_core::integrate::SolveError;
+use eom_core::meta::{TermInfo, VariantInfo};
+use eom_core::scenario::{FieldError, InvalidDocument, Scenario, parse_document};
+use eom_core::simulate::{SimulationError, SimulationResult, simulate};
+use serde::{Deserialize, Serialize};
+use std::future::Future;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+use tokio::sync::Semaphore;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::request_id::{
+    MakeRequestId, PropagateRequestIdLayer, RequestId, SetRequestIdLayer,
+};
+use tower_http::trace::TraceLayer;
+use utoipa::{OpenApi, ToSchema};
+
+/// Work limits of one request. Every one is configurable (`slosh serve --help`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Limits {
+    /// Largest request body (bytes).
+    pub body_bytes: usize,
+    /// Most samples in one result (`duration / output_interval + 1`).
+    pub max_samples: usize,
+    /// Longest simulated duration (s).
+    pub max_duration: f64,
+    /// Step budget of one integration (a document may ask for less, not more).
+    pub max_steps: u64,
+    /// Most variants in one compare document.
+    pub max_variants: usize,
+    /// Most sweep points in one danger-zone document.
+    pub max_sweep_points: usize,
+    /// Deadline of one request, queueing included (s).
+    pub deadline_seconds: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            body_bytes: 2 << 20,
+            max_samples: 200_000,
+            max_duration: 3_600.0,
+            max_steps: 2_000_000,
+            max_variants: 16,
+            max_sweep_points: 2_001,
+            deadline_seconds: 30.0,
+        }
+    }
+}
+
+/// Service configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    /// Jobs computing at once (default: the core count).
+    pub workers: usize,
+    /// Jobs waiting for a worker beyond those (default: 4 × workers).
+    pub queue: usize,
+    /// Per-request limits.
+    pub limits: Limits,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        let workers = std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(2);
+        Config {
+            workers,
+            queue: 4 * workers,
+            limits: Limits::default(),
+        }
+    }
+}
+
+struct Inner {
+    config: Config,
+    workers: Arc<Semaphore>,
+    admitted: AtomicUsize,
+    busy: AtomicUsize,
+}
+
+/// Shared service state: the configuration and the work pool's counters.
+#[derive(Clone)]
+pub struct AppState(Arc<Inner>);
+
+impl AppState {
+    /// A state with this configuration.
+    pub fn new(config: Config) -> Self {
+        AppState(Arc::new(Inner {
+            config,
+            workers: Arc::new(Semaphore::new(config.workers.max(1))),
+            admitted: AtomicUsize::new(0),
+            busy: AtomicUsize::new(0),
+        }))
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.0.config
+    }
+
+    /// Jobs computing now.
+    pub fn busy(&self) -> usize {
+        self.0.busy.load(Ordering::SeqCst)
+    }
+}
+
+/// An RFC 9457 problem document.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Problem {
+    /// A URI naming the kind of problem (relative: `/problems/<kind>`).
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Short summary of the kind.
+    pub title: String,
+    /// The HTTP status.
+    pub status: u16,
+    /// What happened in this request.
+    pub detail: String,
+    /// Field errors, each naming its field as a JSON pointer.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub errors: Vec<ProblemField>,
+}
+
+/// One field error of a problem.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ProblemField {
+    /// JSON pointer of the field (`""`: the whole document).
+    pub pointer: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl Problem {
+    /// A problem of a kind, with its status and detail.
+    pub fn new(status: StatusCode, kind: &str, title: &str, detail: impl Into<String>) -> Self {
+        Problem {
+            kind: format!("/problems/{kind}"),
+            title: title.into(),
+            status: status.as_u16(),
+            detail: detail.into(),
+            errors: Vec::new(),
+        }
+    }
+
+    fn invalid(e: InvalidDocument) -> Self {
+        let mut p = Problem::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "invalid-document",
+            "The document is not valid",
+            e.to_string(),
+        );
+        p.errors = e.errors.into_iter().map(field).collect();
+        p
+    }
+
+    fn limit(pointer: &str, message: String) -> Self {
+        let mut p = Problem::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "over-limit",
+            "The request asks for more work than this service allows",
+            format!("{pointer}: {message}"),
+        );
+        p.errors.push(ProblemField {
+            pointer: pointer.into(),
+            message,
+        });
+        p
+    }
+
+    fn busy(retry_after: u64) -> Response {
+        let mut r = Problem::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "busy",
+            "Every worker is busy and the queue is full",
+            "retry later",
+        )
+        .into_response();
+        r.headers_mut()
+            .insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
+        r
+    }
+
+    fn deadline(seconds: f64) -> Self {
+        Problem::new(
+            StatusCode::GATEWAY_TIMEOUT,
+            "deadline",
+            "The request's deadline passed",
+            format!("the work did not finish within {seconds} s and was stopped"),
+        )
+    }
+
+    fn internal() -> Self {
+        Problem::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            "Internal error",
+            "the request failed inside the service; it has been logged",
+        )
+    }
+
+    fn solve(e: &SolveError, seconds: f64) -> Self {
+        match e {
+            SolveError::Cancelled(_) => Problem::deadline(seconds),
+            other => Problem::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "simulation-failed",
+                "The simulation of a valid document failed",
+                other.to_string(),
+            ),
+        }
+    }
+}
+
+fn field(e: FieldError) -> ProblemField {
+    ProblemField {
+        pointer: e.pointer,
+        message: e.message,
+    }
+}
+
+impl IntoResponse for Problem {
+    fn into_response(self) -> Response {
+        let status = StatusCode::from_u16(self.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+        let body = serde_json::to_vec(&self).unwrap_or_default();
+        (
+            status,
+            [(header::CONTENT_TYPE, "application/problem+json")],
+            body,
+        )
+            .into_response()
+    }
+}
+
+/// A handler's failure: a problem, or a ready response (503 with its header).
+pub enum Failure {
+    /// A problem document.
+    Problem(Problem),
+    /// A complete response.
+    Response(Response),
+}
+
+impl From<Problem> for Failure {
+    fn from(p: Problem) -> Self {
+        Failure::Problem(p)
+    }
+}
+
+impl IntoResponse for Failure {
+    fn into_response(self) -> Response {
+        match self {
+            Failure::Problem(p) => p.into_response(),
+            Failure::Response(r) => r,
+        }
+    }
+}
+
+/// Reads a JSON document body: 415 unless `application/json`, 413 over the limit, 400 unless
+/// UTF-8 JSON, 422 unless a valid `T` (every field error named).
+fn document<T: serde::de::DeserializeOwned>(
+    headers: &HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<T, Problem> {
+    let json = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.split(';').next())
+        .map(|v| v.trim().eq_ignore_ascii_case("application/json"))
+        .unwrap_or(false);
+    if !json {
+        return Err(Problem::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported-media-type",
+            "The body must be JSON",
+            "send the document with content-type: application/json",
+        ));
+    }
+    let body = body.map_err(|rejection| {
+        let status = rejection.status();
+        if status == StatusCode::PAYLOAD_TOO_LARGE {
+            Problem::new(
+                status,
+                "too-large",
+                "The body is over the size limit",
+                rejection.body_text(),
+            )
+        } else {
+            Problem::new(
+                status,
+                "bad-body",
+                "The body could not be read",
+                rejection.body_text(),
+            )
+        }
+    })?;
+    let text = std::str::from_utf8(&body).map_err(|e| {
+        Problem::new(
+            StatusCode::BAD_REQUEST,
+            "malformed-json",
+            "The body is not JSON",
+            format!("not UTF-8: {e}"),
+        )
+    })?;
+    if let Err(e) = serde_json::from_str::<serde::de::IgnoredAny>(text) {
+        return Err(Problem::new(
+            StatusCode::BAD_REQUEST,
+            "malformed-json",
+            "The body is not JSON",
+            e.to_string(),
+        ));
+    }
+    parse_document(text).map_err(Problem::invalid)
+}
+
+/// Decrements the admission count when a job is done (or abandoned before it started).
+struct Admission(AppState);
+
+impl Drop for Admission {
+    fn drop(&mut self) {
+        self.0.0.admitted.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Runs a CPU job on the blocking pool under the admission bound and the deadline.
+async fn run_job<T, F>(state: &AppState, job: F) -> Result<T, Failure>
+where
+    T: Send + 'static,
+    F: FnOnce(&AtomicBool) -> T + Send + 'static,
+{
+    let config = state.0.config;
+    let seconds = config.limits.deadline_seconds;
+    let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(seconds);
+    let capacity = config.workers.max(1) + config.queue;
+    if state.0.admitted.fetch_add(1, Ordering::SeqCst) >= capacity {
+        state.0.admitted.fetch_sub(1, Ordering::SeqCst);
+        return Err(Failure::Response(Problem::busy(1)));
+    }
+    let admission = Admission(state.clone());
+    let permit =
+        match tokio::time::timeout_at(deadline, state.0.workers.clone().acquire_owned()).await {
+            Ok(Ok(permit)) => permit,
+            Ok(Err(_)) => return Err(Problem::internal().into()),
+            Err(_) => return Err(Problem::deadline(seconds).into()),
+        };
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = cancel.clone();
+    let busy = state.clone();
+    let handle = tokio::task::spawn_blocking(move || {
+        busy.0.busy.fetch_add(1, Ordering::SeqCst);
+        let out = job(&flag);
+        busy.0.busy.fetch_sub(1, Ordering::SeqCst);
+        drop(permit);
+        drop(admission);
+        out
+    });
+    match tokio::time::timeout_at(deadline, handle).await {
+        Ok(Ok(out)) => Ok(out),
+        Ok(Err(e)) => {
+            tracing::error!(error = %e, "a job panicked");
+            Err(Problem::internal().into())
+        }
+        Err(_) => {
+            cancel.store(true, Ordering::SeqCst);
+            tracing::warn!(seconds, "deadline passed: job cancelled");
+            Err(Problem::deadline(seconds).into())
+        }
+    }
+}
+
+/// `?format=` of `/v1/simulate`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, ToSchema, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct FormatQuery {
+    /// `json` (default) or `csv`.
+    #[serde(default)]
+    pub format: OutputFormat,
+}
+
+/// Output formats of `/v1/simulate`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum OutputFormat {
+    /// The result document.
+    #[default]
+    Json,
+    /// One row per sample (`text/csv`).
+    Csv,
+}
+
+fn check_scenario_limits(
+    scenario: &Scenario,
+    limits: &Limits,
+    prefix: &str,
+) -> Result<(), Problem> {
+    if scenario.duration.is_finite() && scenario.duration > limits.max_duration {
+        return Err(Problem::limit(
+            &format!("{prefix}/duration"),
+            format!(
+                "at most {} s of simulated time per request",
+                limits.max_duration
+            ),
+        ));
+    }
+    if scenario.duration.is_finite()
+        && scenario.output_interval.is_finite()
+        && scenario.output_interval > 0.0
+        && eom_core::scenario::sample_count(scenario.duration, scenario.output_interval)
+            > limits.max_samples
+    {
+        return Err(Problem::limit(
+            &format!("{prefix}/output_interval"),
+            format!("at most {} samples per result", limits.max_samples),
+        ));
+    }
+    if let Some(steps) = scenario.integrator.as_ref().and_then(|i| i.max_steps)
+        && steps > limits.max_steps
+    {
+        return Err(Problem::limit(
+            &format!("{prefix}/integrator/max_steps"),
+            format!("at most {} steps per integration", limits.max_steps),
+        ));
+    }
+    Ok(())
+}
+
+/// Caps a validated system's step budget at the service's.
+fn cap_steps(system: &mut eom_core::scenario::System, limits: &Limits) {
+    system.settings.max_steps = system.settings.max_steps.min(limits.max_steps);
+}
+
+/// Simulate a scenario.
+#[utoipa::path(
+    post, path = "/v1/simulate", tag = "slosh",
+    params(FormatQuery),
+    request_body(content = Scenario, content_type = "application/json", description = "A scenario document (MODEL.md)"),
+    responses(
+        (status = 200, description = "The result document (or CSV with `?format=csv`)",
+         content((SimulationResult = "application/json"), (String = "text/csv"))),
+        (status = 400, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Not a valid scenario, over a work limit, or a failing run", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy (see Retry-After)", body = Problem, content_type = "application/problem+json"),
+        (status = 504, description = "Deadline passed; the run was stopped", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+async fn simulate_handler(
+    State(state): State<AppState>,
+    format: Result<Query<FormatQuery>, axum::extract::rejection::QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, Failure> {
+    let Query(format) = format.map_err(|e| {
+        let mut p = Problem::new(
+            StatusCode::BAD_REQUEST,
+            "bad-query",
+            "The query string is not valid",
+            e.body_text(),
+        );
+        p.errors.push(ProblemField {
+            pointer: "?format".into(),
+            message: "must be json or csv".into(),
+        });
+        p
+    })?;
+    let limits = state.0.config.limits;
+    let scenario: Scenario = document(&headers, body)?;
+    check_scenario_limits(&scenario, &limits, "")?;
+    let mut system = scenario.validate().map_err(Problem::invalid)?;
+    cap_steps(&mut system, &limits);
+    let name = scenario.name.clone();
+    let seconds = limits.deadline_seconds;
+    let result = run_job(&state, move |cancel| simulate(&system, Some(cancel))).await?;
+    let mut result = result.map_err(|e| match e {
+        SimulationError::Invalid(e) => Problem::invalid(e),
+        SimulationError::Solve(e) => Problem::solve(&e, seconds),
+    })?;
+    result.name = name;
+    Ok(match format.format {
+        OutputFormat::Json => Json(result).into_response(),
+        OutputFormat::Csv => (
+            [(header::CONTENT_TYPE, "text/csv; charset=utf-8")],
+            result.to_csv(),
+        )
+            .into_response(),
+    })
+}
+
+/// Compare model variants on one scenario.
+#[utoipa::path(
+    post, path = "/v1/compare", tag = "slosh",
+    request_body(content = CompareDocument, content_type = "application/json", description = "A compare document (MODEL.md)"),
+    responses(
+        (status = 200, description = "Each variant's differences from the baseline, ranked", body = CompareAnswer),
+        (status = 400, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Not a valid compare document, over a work limit, or a failing run", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy (see Retry-After)", body = Problem, content_type = "application/problem+json"),
+        (status = 504, description = "Deadline passed; the runs were stopped", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+async fn compare_handler(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, Failure> {
+    let limits = state.0.config.limits;
+    let mut doc: CompareDocument = document(&headers, body)?;
+    if doc.variants.len() > limits.max_variants {
+        return Err(Problem::limit(
+            "/variants",
+            format!("at most {} variants per request", limits.max_variants),
+        )
+        .into());
+    }
+    check_scenario_limits(&doc.scenario, &limits, "/scenario")?;
+    doc.validate().map_err(Problem::invalid)?;
+    // Cap every variant's step budget: the service's limit applies to each run.
+    let integrator = doc.scenario.integrator.get_or_insert_with(Default::default);
+    integrator.max_steps = Some(
+        integrator
+            .max_steps
+            .unwrap_or(limits.max_steps)
+            .min(limits.max_steps),
+    );
+    let seconds = limits.deadline_seconds;
+    let answer = run_job(&state, move |cancel| compare::compare(&doc, Some(cancel))).await?;
+    let answer = answer.map_err(|e| match e {
+        CompareError::Invalid(e) => Problem::invalid(e),
+        CompareError::Simulation { label, error } => match error {
+            SimulationError::Invalid(e) => Problem::invalid(e),
+            SimulationError::Solve(e) => {
+                let mut p = Problem::solve(&e, seconds);
+                p.detail = format!("variant `{label}`: {}", p.detail);
+                p
+            }
+        },
+    })?;
+    Ok(Json(answer).into_response())
+}
+
+/// The slosh danger zone, required damping and the numerical sweep.
+#[utoipa::path(
+    post, path = "/v1/danger-zone", tag = "slosh",
+    request_body(content = DangerZoneDocument, content_type = "application/json", description = "A danger-zone document (MODEL.md)"),
+    responses(
+        (status = 200, description = "Zones, classification, margins, required damping, sweep", body = DangerZoneAnswer),
+        (status = 400, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Not a valid danger-zone document or over a work limit", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy (see Retry-After)", body = Problem, content_type = "application/problem+json"),
+        (status = 504, description = "Deadline passed; the sweep was stopped", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+async fn danger_zone_handler(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, Failure> {
+    let limits = state.0.config.limits;
+    let doc: DangerZoneDocument = document(&headers, body)?;
+    if let Some(points) = doc.sweep.and_then(|s| s.points)
+        && points > limits.max_sweep_points
+    {
+        return Err(Problem::limit(
+            "/sweep/points",
+            format!(
+                "at most {} sweep points per request",
+                limits.max_sweep_points
+            ),
+        )
+        .into());
+    }
+    let (planar, gains, plan) = doc.validate().map_err(Problem::invalid)?;
+    let seconds = limits.deadline_seconds;
+    let answer = run_job(&state, move |cancel| {
+        danger::analyse(&planar, gains, plan, Some(cancel))
+    })
+    .await?;
+    let answer = answer.map_err(|e| match e {
+        DangerZoneError::Invalid(e) => Problem::invalid(e),
+        DangerZoneError::Cancelled => Problem::deadline(seconds),
+        other => Problem::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "analysis-failed",
+            "The analysis of a valid document failed",
+            other.to_string(),
+        ),
+    })?;
+    Ok(Json(answer).into_response())
+}
+
+/// The term catalogue of the generated model.
+#[derive(Serialize, ToSchema)]
+pub struct TermsAnswer {
+    /// The model's name.
+    pub model: &'static str,
+    /// Every term: name, equation, the equations it enters, description.
+    pub terms: Vec<TermInfo>,
+}
+
+/// The compile-time variants.
+#[derive(Serialize, ToSchema)]
+pub struct ModelsAnswer {
+    /// Every named variant: name, description, the terms it switches off.
+    pub variants: Vec<VariantInfo>,
+}
+
+/// The term catalogue, from the macro's metadata.
+#[utoipa::path(get, path = "/v1/terms", tag = "slosh",
+    responses((status = 200, description = "The term catalogue", body = TermsAnswer)))]
+async fn terms_handler() -> Json<TermsAnswer> {
+    Json(TermsAnswer {
+        model: slosh::MODEL_NAME,
+        terms: slosh::TERMS.to_vec(),
+    })
+}
+
+/// The compile-time model variants.
+#[utoipa::path(get, path = "/v1/models", tag = "slosh",
+    responses((status = 200, description = "The compile-time variants", body = ModelsAnswer)))]
+async fn models_handler() -> Json<ModelsAnswer> {
+    Json(ModelsAnswer {
+        variants: slosh::VARIANTS.to_vec(),
+    })
+}
+
+/// Liveness and load.
+#[derive(Serialize, Deserialize, ToSchema)]
+pub struct Health {
+    /// Always `ok` when the service answers.
+    pub status: String,
+    /// Jobs computing now.
+    pub busy: usize,
+    /// Workers.
+    pub workers: usize,
+    /// The limits in force.
+    pub limits: Limits,
+}
+
+/// Liveness: answers from the async runtime even when every worker is busy.
+#[utoipa::path(get, path = "/healthz", tag = "slosh",
+    responses((status = 200, description = "The service is up", body = Health)))]
+async fn health_handler(State(state): State<AppState>) -> Json<Health> {
+    Json(Health {
+        status: "ok".into(),
+        busy: state.busy(),
+        workers: state.0.config.workers,
+        limits: state.0.config.limits,
+    })
+}
+
+/// The OpenAPI document of the service.
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "slosh",
+        description = "Full nonlinear propellant-slosh dynamics of a lunar lander: simulate, compare, danger zone."
+    ),
+    paths(
+        simulate_handler,
+        compare_handler,
+        danger_zone_handler,
+        terms_handler,
+        models_handler,
+        health_handler
+    ),
+    components(schemas(Problem, ProblemField, Limits, OutputFormat))
+)]
+pub struct ApiDoc;
+
+async fn openapi_handler() -> Response {
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        ApiDoc::openapi().to_json().unwrap_or_default(),
+    )
+        .into_response()
+}
+
+async fn not_found(request: Request) -> Problem {
+    Problem::new(
+        StatusCode::NOT_FOUND,
+        "not-found",
+        "No such resource",
+        format!("{} is not a route of this service", request.uri().path()),
+    )
+}
+
+async fn method_not_allowed(request: Request) -> Problem {
+    Problem::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        "method-not-allowed",
+        "Method not allowed",
+        format!(
+            "{} does not accept {}",
+            request.uri().path(),
+            request.method()
+        ),
+    )
+}
+
+fn panic_response(_: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    tracing::error!("a handler panicked");
+    Problem::internal().into_response()
+}
+
+/// Request ids `1`, `2`, … per process (returned as `x-request-id`; a client's own is kept).
+#[derive(Clone, Default)]
+struct Counter(Arc<AtomicU64>);
+
+impl MakeRequestId for Counter {
+    fn make_request_id<B>(&mut self, _: &axum::http::Request<B>) -> Option<RequestId> {
+        let n = self.0.fetch_add(1, Ordering::Relaxed) + 1;
+        HeaderValue::from_str(&n.to_string())
+            .ok()
+            .map(RequestId::new)
+    }
+}
+
+/// The service's router.
+pub fn app(state: AppState) -> Router {
+    let body_limit = state.0.config.limits.body_bytes;
+    let trace = TraceLayer::new_for_http()
+        .make_span_with(|request: &axum::http::Request<_>| {
+            let id = request
+                .headers()
+                .get("x-request-id")
+                .and_then(|v| v.to_str().ok())
+                .unwrap_or("-");
+            tracing::info_span!("request", id = %id, method = %request.method(), path = %request.uri().path())
+        })
+        .on_request(())
+        .on_response(|response: &Response, latency: Duration, _span: &tracing::Span| {
+            tracing::info!(status = response.status().as_u16(), latency_ms = latency.as_secs_f64() * 1e3, "answered");
+        });
+    Router::new()
+        .route("/v1/simulate", post(simulate_handler))
+        .route("/v1/compare", post(compare_handler))
+        .route("/v1/danger-zone", post(danger_zone_handler))
+        .route("/v1/terms", get(terms_handler))
+        .route("/v1/models", get(models_handler))
+        .route("/openapi.json", get(openapi_handler))
+        .route("/healthz", get(health_handler))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(DefaultBodyLimit::max(body_limit))
+        .layer(CatchPanicLayer::custom(panic_response))
+        .layer(trace)
+        .layer(PropagateRequestIdLayer::x_request_id())
+        .layer(SetRequestIdLayer::x_request_id(Counter::default()))
+        .with_state(state)
+}
+
+/// Serves `app` on `listener` until `shutdown` completes, then finishes the requests in flight.
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    let started = Instant::now();
+    axum::serve(listener, app(state))
+        .with_graceful_shutdown(shutdown)
+        .await?;
+    tracing::info!(uptime_s = started.elapsed().as_secs_f64(), "stopped");
+    Ok(())
+}
+
+/// Completes on SIGINT or SIGTERM.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = terminate => {},
+    }
+    tracing::info!("shutdown signal: finishing requests in flight");
+}

@@ -1,0 +1,226 @@
+//! The service over a real socket on 127.0.0.1:0: concurrent requests, 503 under saturation, a
+//! deadline that really stops the integrator, `/healthz` while every worker is busy, graceful
+//! shutdown that finishes the request in flight.
+
+use http_body_util::{BodyExt, Full};
+use hyper::body::Bytes;
+use hyper_util::client::legacy::Client;
+use hyper_util::rt::TokioExecutor;
+use serde_json::{Value, json};
+use server::service::{AppState, Config, Limits, serve};
+use std::net::SocketAddr;
+use std::time::{Duration, Instant};
+use tests::load_reference;
+
+type HttpClient = Client<hyper_util::client::legacy::connect::HttpConnector, Full<Bytes>>;
+
+fn client() -> HttpClient {
+    Client::builder(TokioExecutor::new()).build_http()
+}
+
+async fn send(
+    client: &HttpClient,
+    addr: SocketAddr,
+    method: &str,
+    path: &str,
+    body: Option<String>,
+) -> (u16, hyper::HeaderMap, Value) {
+    let mut req = hyper::Request::builder()
+        .method(method)
+        .uri(format!("http://{addr}{path}"));
+    if body.is_some() {
+        req = req.header("content-type", "application/json");
+    }
+    let req = req
+        .body(Full::new(Bytes::from(body.unwrap_or_default())))
+        .unwrap();
+    let resp = client.request(req).await.expect("the server answers");
+    let status = resp.status().as_u16();
+    let headers = resp.headers().clone();
+    let bytes = resp.into_body().collect().await.unwrap().to_bytes();
+    (
+        status,
+        headers,
+        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+    )
+}
+
+/// Starts a server; returns its address, a shutdown trigger and its join handle.
+async fn start(
+    config: Config,
+) -> (
+    SocketAddr,
+    tokio::sync::oneshot::Sender<()>,
+    tokio::task::JoinHandle<std::io::Result<()>>,
+) {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    let handle = tokio::spawn(serve(listener, AppState::new(config), async move {
+        let _ = rx.await;
+    }));
+    (addr, tx, handle)
+}
+
+/// A scenario that takes seconds: RK4 at 0.1 ms over `duration` s, sampled every second.
+fn slow(duration: f64) -> String {
+    let mut doc: Value = serde_json::from_str(&load_reference("pub-three-tanks-mixed").0).unwrap();
+    doc["duration"] = json!(duration);
+    doc["output_interval"] = json!(1.0);
+    doc["integrator"] = json!({"method": "rk4", "step": 1e-4, "max_steps": 1_000_000_000u64});
+    doc.to_string()
+}
+
+fn limits() -> Limits {
+    Limits {
+        max_steps: 1_000_000_000,
+        deadline_seconds: 60.0,
+        ..Limits::default()
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn concurrent_requests_are_all_answered() {
+    let (addr, stop, handle) = start(Config {
+        workers: 2,
+        queue: 16,
+        limits: limits(),
+    })
+    .await;
+    let c = client();
+    let body = load_reference("pub-roll-yaw-single-msd").0;
+    let tasks: Vec<_> = (0..8)
+        .map(|_| {
+            let (c, body) = (c.clone(), body.clone());
+            tokio::spawn(async move { send(&c, addr, "POST", "/v1/simulate", Some(body)).await })
+        })
+        .collect();
+    let mut ids = std::collections::BTreeSet::new();
+    for t in tasks {
+        let (status, headers, result) = t.await.unwrap();
+        assert_eq!(status, 200, "{result}");
+        assert_eq!(result["t"].as_array().unwrap().len(), 2001);
+        ids.insert(headers["x-request-id"].to_str().unwrap().to_owned());
+    }
+    assert_eq!(ids.len(), 8, "every request has its own id");
+    stop.send(()).unwrap();
+    handle.await.unwrap().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn saturation_gives_503_and_health_stays_responsive() {
+    let (addr, stop, handle) = start(Config {
+        workers: 1,
+        queue: 0,
+        limits: Limits {
+            deadline_seconds: 2.0,
+            ..limits()
+        },
+    })
+    .await;
+    let c = client();
+    let long = {
+        let c = c.clone();
+        tokio::spawn(async move { send(&c, addr, "POST", "/v1/simulate", Some(slow(600.0))).await })
+    };
+    // Wait until the worker is busy.
+    let t0 = Instant::now();
+    loop {
+        let (_, _, h) = send(&c, addr, "GET", "/healthz", None).await;
+        if h["busy"] == 1 {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "the job never started"
+        );
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    // Every worker busy and no queue: the next job is refused at once, with Retry-After.
+    let (status, headers, problem) = send(
+        &c,
+        addr,
+        "POST",
+        "/v1/simulate",
+        Some(load_reference("pub-roll-yaw-single-msd").0),
+    )
+    .await;
+    assert_eq!(status, 503, "{problem}");
+    assert_eq!(headers["retry-after"], "1");
+    assert_eq!(problem["status"], 503);
+    // The async runtime is not blocked: /healthz answers within milliseconds.
+    for _ in 0..5 {
+        let t = Instant::now();
+        let (status, _, h) = send(&c, addr, "GET", "/healthz", None).await;
+        assert_eq!((status, h["busy"].as_u64()), (200, Some(1)));
+        assert!(
+            t.elapsed() < Duration::from_millis(100),
+            "healthz took {:?}",
+            t.elapsed()
+        );
+    }
+    // The long job hits its 2 s deadline: 504, and the integrator stops (the worker frees up
+    // promptly instead of computing on for minutes).
+    let (status, _, problem) = long.await.unwrap();
+    assert_eq!(status, 504, "{problem}");
+    let t = Instant::now();
+    loop {
+        let (_, _, h) = send(&c, addr, "GET", "/healthz", None).await;
+        if h["busy"] == 0 {
+            break;
+        }
+        assert!(
+            t.elapsed() < Duration::from_millis(500),
+            "the cancelled job is still running"
+        );
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    // And the freed worker serves the next request.
+    let (status, _, _) = send(
+        &c,
+        addr,
+        "POST",
+        "/v1/simulate",
+        Some(load_reference("pub-roll-yaw-single-msd").0),
+    )
+    .await;
+    assert_eq!(status, 200);
+    stop.send(()).unwrap();
+    handle.await.unwrap().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn graceful_shutdown_finishes_the_request_in_flight() {
+    let (addr, stop, handle) = start(Config {
+        workers: 1,
+        queue: 4,
+        limits: limits(),
+    })
+    .await;
+    let c = client();
+    // A job of some hundreds of milliseconds.
+    let job = {
+        let c = c.clone();
+        tokio::spawn(async move { send(&c, addr, "POST", "/v1/simulate", Some(slow(8.0))).await })
+    };
+    let t0 = Instant::now();
+    loop {
+        let (_, _, h) = send(&c, addr, "GET", "/healthz", None).await;
+        if h["busy"] == 1 {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(5));
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    stop.send(()).unwrap();
+    let (status, _, result) = job.await.unwrap();
+    assert_eq!(status, 200, "the request in flight completes: {result}");
+    assert_eq!(result["t"].as_array().unwrap().len(), 9);
+    tokio::time::timeout(Duration::from_secs(5), handle)
+        .await
+        .expect("the server stops")
+        .unwrap()
+        .unwrap();
+    // After shutdown nothing listens.
+    assert!(tokio::net::TcpStream::connect(addr).await.is_err());
+}

@@ -37,7 +37,10 @@
 //! the velocity). The sweep moves one mode's station, holding `m_T`, `I` and every other mode
 //! fixed, and reports where the largest real part of the closed-loop eigenvalues is positive.
 
-use crate::dynamics::{ModeScratch, VEHICLE_STATE, accelerations_from, mode_offset, rotation};
+use crate::dynamics::{
+    ModeScratch, VEHICLE_STATE, accelerations_from, mode_offset, normalise_attitude, rotation,
+    write_derivative,
+};
 use crate::eom::slosh::{self, Analogy, VehicleInputs};
 use crate::integrate::{Control as LoopControl, OdeSystem, Sampling, Settings, SolveError, solve};
 use crate::profile::Profile;
@@ -1060,31 +1063,12 @@ impl OdeSystem for ClosedLoop<'_> {
         )
         .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
         let r = rotation(&x[6..10]);
-        let a_n = r * Vector3::new(u[0], u[1], u[2]);
-        let (w, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
-        let (p, q, rr) = (x[10], x[11], x[12]);
-        dx[..3].copy_from_slice(&x[3..6]);
-        dx[3..6].copy_from_slice(a_n.as_slice());
-        dx[6] = -0.5 * (qx * p + qy * q + qz * rr);
-        dx[7] = 0.5 * (w * p + qy * rr - qz * q);
-        dx[8] = 0.5 * (w * q + qz * p - qx * rr);
-        dx[9] = 0.5 * (w * rr + qx * q - qy * p);
-        dx[10..13].copy_from_slice(&u.as_slice()[3..6]);
-        for (j, s) in self.scratch.iter().enumerate() {
-            let o = mode_offset(j);
-            dx[o] = x[o + 2];
-            dx[o + 1] = x[o + 3];
-            dx[o + 2] = s.qdd[0];
-            dx[o + 3] = s.qdd[1];
-        }
+        write_derivative(x, &r, &u, self.scratch.iter().map(|s| s.qdd), dx);
         Ok(())
     }
 
     fn project(&self, x: &mut [f64]) {
-        let norm = (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]).sqrt();
-        for q in &mut x[6..10] {
-            *q /= norm;
-        }
+        normalise_attitude(x);
     }
 }
 

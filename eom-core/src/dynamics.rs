@@ -258,6 +258,49 @@ pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
     Ok(u)
 }
 
+/// Writes `ẋ` from the solved accelerations: `ṗ = v`, `v̇ = R a_O`, `q̇ = ½ q ⊗ (0, ω)`,
+/// `ω̇`, and per mode `(ẏ, ż, ÿ, z̈)` — the kinematics every formulation shares.
+pub fn write_derivative<T: RealField + Copy>(
+    x: &[T],
+    r: &Matrix3<T>,
+    u: &SVector<T, 6>,
+    mode_accelerations: impl Iterator<Item = [T; 2]>,
+    dx: &mut [T],
+) {
+    let a_n = r * Vector3::new(u[0], u[1], u[2]);
+    let half: T = convert(0.5);
+    let (w, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
+    let (p, q, rr) = (x[10], x[11], x[12]);
+    dx[0] = x[3];
+    dx[1] = x[4];
+    dx[2] = x[5];
+    dx[3] = a_n[0];
+    dx[4] = a_n[1];
+    dx[5] = a_n[2];
+    dx[6] = -half * (qx * p + qy * q + qz * rr);
+    dx[7] = half * (w * p + qy * rr - qz * q);
+    dx[8] = half * (w * q + qz * p - qx * rr);
+    dx[9] = half * (w * rr + qx * q - qy * p);
+    dx[10] = u[3];
+    dx[11] = u[4];
+    dx[12] = u[5];
+    for (j, qdd) in mode_accelerations.enumerate() {
+        let o = mode_offset(j);
+        dx[o] = x[o + 2];
+        dx[o + 1] = x[o + 3];
+        dx[o + 2] = qdd[0];
+        dx[o + 3] = qdd[1];
+    }
+}
+
+/// Renormalises the attitude quaternion of a state (after an accepted step).
+pub fn normalise_attitude(x: &mut [f64]) {
+    let norm = (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]).sqrt();
+    for q in &mut x[6..10] {
+        *q /= norm;
+    }
+}
+
 /// Writes `ẋ = f(t, x)`.
 pub fn derivative<T: RealField + Copy, S: TermSource>(
     system: &System,
@@ -269,31 +312,7 @@ pub fn derivative<T: RealField + Copy, S: TermSource>(
 ) -> Result<(), DynamicsError> {
     let r = rotation(&x[6..10]);
     let u = accelerations(system, terms, t, x, &r, scratch)?;
-    let a_n = r * Vector3::new(u[0], u[1], u[2]);
-    let half: T = convert(0.5);
-    let (w, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
-    let (p, q, rr) = (x[10], x[11], x[12]);
-    dx[0] = x[3];
-    dx[1] = x[4];
-    dx[2] = x[5];
-    dx[3] = a_n[0];
-    dx[4] = a_n[1];
-    dx[5] = a_n[2];
-    // q̇ = ½ q ⊗ (0, ω)
-    dx[6] = -half * (qx * p + qy * q + qz * rr);
-    dx[7] = half * (w * p + qy * rr - qz * q);
-    dx[8] = half * (w * q + qz * p - qx * rr);
-    dx[9] = half * (w * rr + qx * q - qy * p);
-    dx[10] = u[3];
-    dx[11] = u[4];
-    dx[12] = u[5];
-    for (j, s) in scratch.iter().enumerate().take(system.modes.len()) {
-        let o = mode_offset(j);
-        dx[o] = x[o + 2];
-        dx[o + 1] = x[o + 3];
-        dx[o + 2] = s.qdd[0];
-        dx[o + 3] = s.qdd[1];
-    }
+    write_derivative(x, &r, &u, scratch.iter().map(|s| s.qdd), dx);
     Ok(())
 }
 
@@ -382,10 +401,7 @@ impl<S: TermSource> OdeSystem for Dynamics<'_, S> {
     }
 
     fn project(&self, x: &mut [f64]) {
-        let norm = (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]).sqrt();
-        for q in &mut x[6..10] {
-            *q /= norm;
-        }
+        normalise_attitude(x);
     }
 }
 

@@ -23,8 +23,8 @@
 //! `slosh_reaction` off removes the feedback altogether.
 
 use crate::dynamics::{
-    DynamicsError, MODE_STATE, Plant, SloshLoad, VEHICLE_STATE, mode_inputs, mode_offset, rotation,
-    solve6, vehicle_inputs,
+    DynamicsError, MODE_STATE, Plant, SloshLoad, VEHICLE_STATE, mode_inputs, normalise_attitude,
+    rotation, solve6, vehicle_inputs, write_derivative,
 };
 use crate::eom::slosh::{self, Analogy, Term, TermSet, TermSource};
 use crate::integrate::{OdeSystem, SolveError};
@@ -206,31 +206,18 @@ impl<S: TermSource> OdeSystem for Integrated<'_, S> {
         let u = self
             .accelerations(t, x, &r)
             .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
-        let a_n = r * Vector3::new(u[0], u[1], u[2]);
-        let (w, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
-        let (p, q, rr) = (x[10], x[11], x[12]);
-        dx[..3].copy_from_slice(&x[3..6]);
-        dx[3..6].copy_from_slice(a_n.as_slice());
-        dx[6] = -0.5 * (qx * p + qy * q + qz * rr);
-        dx[7] = 0.5 * (w * p + qy * rr - qz * q);
-        dx[8] = 0.5 * (w * q + qz * p - qx * rr);
-        dx[9] = 0.5 * (w * rr + qx * q - qy * p);
-        dx[10..13].copy_from_slice(&u.as_slice()[3..6]);
-        for (j, fb) in self.rows.iter().enumerate() {
-            let o = mode_offset(j);
-            dx[o] = x[o + 2];
-            dx[o + 1] = x[o + 3];
-            dx[o + 2] = fb.qdd[0];
-            dx[o + 3] = fb.qdd[1];
-        }
+        write_derivative(
+            x,
+            &r,
+            &u,
+            self.rows.iter().map(|fb| [fb.qdd[0], fb.qdd[1]]),
+            dx,
+        );
         Ok(())
     }
 
     fn project(&self, x: &mut [f64]) {
-        let norm = (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]).sqrt();
-        for q in &mut x[6..10] {
-            *q /= norm;
-        }
+        normalise_attitude(x);
     }
 }
 

@@ -748,6 +748,13 @@ impl MakeRequestId for Counter {
 
 /// The service's router.
 pub fn app(state: AppState) -> Router {
+    app_with(state, Router::new())
+}
+
+/// The service's router with extra routes under the same layers (limits, panic catching,
+/// request ids, tracing) — for tests that need a route the service does not have.
+#[doc(hidden)]
+pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
     let body_limit = state.0.config.limits.body_bytes;
     let trace = TraceLayer::new_for_http()
         .make_span_with(|request: &axum::http::Request<_>| {
@@ -770,6 +777,7 @@ pub fn app(state: AppState) -> Router {
         .route("/v1/models", get(models_handler))
         .route("/openapi.json", get(openapi_handler))
         .route("/healthz", get(health_handler))
+        .merge(extra)
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))

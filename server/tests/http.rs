@@ -7,7 +7,7 @@ use http_body_util::BodyExt;
 use proptest::prelude::*;
 use serde_json::{Value, json};
 use server::service::{AppState, Config, Limits, app};
-use tests::{compare, load_reference, worst};
+use tests::{compare, load_reference, mutate, worst};
 use tower::ServiceExt;
 
 fn config() -> Config {
@@ -429,43 +429,6 @@ async fn work_limits_are_enforced_with_the_field_named() {
     );
 }
 
-/// Random mutations of a valid document: drop, retype or change a value somewhere.
-fn mutate(doc: &mut Value, path: &[usize], action: u8, number: f64) {
-    fn walk<'a>(v: &'a mut Value, path: &[usize]) -> &'a mut Value {
-        let Some((&i, rest)) = path.split_first() else {
-            return v;
-        };
-        let descend = match &*v {
-            Value::Object(m) => !m.is_empty(),
-            Value::Array(a) => !a.is_empty(),
-            _ => false,
-        };
-        if !descend {
-            return v;
-        }
-        match v {
-            Value::Object(m) => {
-                let key = m.keys().nth(i % m.len()).unwrap().clone();
-                walk(m.get_mut(&key).unwrap(), rest)
-            }
-            Value::Array(a) => {
-                let n = a.len();
-                walk(&mut a[i % n], rest)
-            }
-            other => other,
-        }
-    }
-    let v = walk(doc, path);
-    *v = match action % 6 {
-        0 => json!(number),
-        1 => json!(-number),
-        2 => json!("text"),
-        3 => json!(null),
-        4 => json!([number, number]),
-        _ => json!({}),
-    };
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
@@ -485,4 +448,35 @@ proptest! {
             prop_assert!(!body.to_string().contains("null") || uri != "/v1/simulate", "a null (NaN?) in {body}");
         }
     }
+}
+
+#[tokio::test]
+async fn a_panicking_handler_is_a_500_problem_that_leaks_nothing() {
+    async fn boom() -> &'static str {
+        panic!("secret internal detail at /home/build/src/lib.rs:42");
+    }
+    let extra = axum::Router::new().route("/v1/boom", axum::routing::get(boom));
+    let response = server::service::app_with(AppState::new(config()), extra)
+        .oneshot(
+            Request::builder()
+                .uri("/v1/boom")
+                .body(Body::empty())
+                .unwrap(),
+        )
+        .await
+        .unwrap();
+    assert_eq!(response.status(), StatusCode::INTERNAL_SERVER_ERROR);
+    assert_eq!(
+        response.headers()[header::CONTENT_TYPE],
+        "application/problem+json"
+    );
+    assert!(response.headers().contains_key("x-request-id"));
+    let bytes = response.into_body().collect().await.unwrap().to_bytes();
+    let text = String::from_utf8(bytes.to_vec()).unwrap();
+    let problem: Value = serde_json::from_str(&text).unwrap();
+    assert_problem(&problem, StatusCode::INTERNAL_SERVER_ERROR);
+    assert!(
+        !text.contains("secret") && !text.contains("/home"),
+        "{text}"
+    );
 }

@@ -45,6 +45,22 @@ async fn send(
     )
 }
 
+/// Polls `/healthz` until `busy` workers are computing; fails after `within`.
+async fn wait_for_busy(c: &HttpClient, addr: SocketAddr, busy: u64, within: Duration) {
+    let t0 = Instant::now();
+    loop {
+        let (_, _, h) = send(c, addr, "GET", "/healthz", None).await;
+        if h["busy"] == busy {
+            return;
+        }
+        assert!(
+            t0.elapsed() < within,
+            "busy never became {busy} within {within:?}: {h}"
+        );
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+}
+
 /// Starts a server; returns its address, a shutdown trigger and its join handle.
 async fn start(
     config: Config,
@@ -124,18 +140,7 @@ async fn saturation_gives_503_and_health_stays_responsive() {
         tokio::spawn(async move { send(&c, addr, "POST", "/v1/simulate", Some(slow(600.0))).await })
     };
     // Wait until the worker is busy.
-    let t0 = Instant::now();
-    loop {
-        let (_, _, h) = send(&c, addr, "GET", "/healthz", None).await;
-        if h["busy"] == 1 {
-            break;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(5),
-            "the job never started"
-        );
-        tokio::time::sleep(Duration::from_millis(5)).await;
-    }
+    wait_for_busy(&c, addr, 1, Duration::from_secs(5)).await;
     // Every worker busy and no queue: the next job is refused at once, with Retry-After.
     let (status, headers, problem) = send(
         &c,
@@ -163,18 +168,7 @@ async fn saturation_gives_503_and_health_stays_responsive() {
     // promptly instead of computing on for minutes).
     let (status, _, problem) = long.await.unwrap();
     assert_eq!(status, 504, "{problem}");
-    let t = Instant::now();
-    loop {
-        let (_, _, h) = send(&c, addr, "GET", "/healthz", None).await;
-        if h["busy"] == 0 {
-            break;
-        }
-        assert!(
-            t.elapsed() < Duration::from_millis(500),
-            "the cancelled job is still running"
-        );
-        tokio::time::sleep(Duration::from_millis(5)).await;
-    }
+    wait_for_busy(&c, addr, 0, Duration::from_millis(500)).await;
     // And the freed worker serves the next request.
     let (status, _, _) = send(
         &c,
@@ -203,15 +197,7 @@ async fn graceful_shutdown_finishes_the_request_in_flight() {
         let c = c.clone();
         tokio::spawn(async move { send(&c, addr, "POST", "/v1/simulate", Some(slow(8.0))).await })
     };
-    let t0 = Instant::now();
-    loop {
-        let (_, _, h) = send(&c, addr, "GET", "/healthz", None).await;
-        if h["busy"] == 1 {
-            break;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(5));
-        tokio::time::sleep(Duration::from_millis(2)).await;
-    }
+    wait_for_busy(&c, addr, 1, Duration::from_secs(5)).await;
     stop.send(()).unwrap();
     let (status, _, result) = job.await.unwrap();
     assert_eq!(status, 200, "the request in flight completes: {result}");

@@ -156,3 +156,40 @@ pub fn worst(ratios: &[Ratio]) -> (String, f64) {
             |acc, r| if r.1 > acc.1 { r } else { acc },
         )
 }
+
+/// Random edits of a valid document for property tests: at the place `path` leads to (each
+/// index taken modulo the object's or array's size), a number replaced, a sign flipped, or the
+/// value retyped (string, null, array, object).
+pub fn mutate(doc: &mut serde_json::Value, path: &[usize], action: u8, number: f64) {
+    fn walk<'a>(v: &'a mut serde_json::Value, path: &[usize]) -> &'a mut serde_json::Value {
+        let Some((&first, rest)) = path.split_first() else {
+            return v;
+        };
+        let len = match &*v {
+            serde_json::Value::Object(map) => map.len(),
+            serde_json::Value::Array(items) => items.len(),
+            _ => 0,
+        };
+        if len == 0 {
+            return v;
+        }
+        let child = match v {
+            serde_json::Value::Object(map) => {
+                let key = map.keys().nth(first % len).unwrap().clone();
+                map.get_mut(&key).unwrap()
+            }
+            serde_json::Value::Array(items) => &mut items[first % len],
+            _ => unreachable!(),
+        };
+        walk(child, rest)
+    }
+    let target = walk(doc, path);
+    *target = match action % 6 {
+        0 => serde_json::json!(number),
+        1 => serde_json::json!(-number.abs()),
+        2 => serde_json::json!("text"),
+        3 => serde_json::json!(null),
+        4 => serde_json::json!([number, number]),
+        _ => serde_json::json!({}),
+    };
+}

@@ -5,6 +5,7 @@ use eom_core::scenario::{FieldError, Scenario};
 use proptest::prelude::*;
 use serde_json::{Value, json};
 use tests::load_reference;
+use tests::mutate;
 
 fn base() -> Value {
     serde_json::from_str(&load_reference("pub-pitch-slew-two-tanks").0).unwrap()
@@ -354,41 +355,6 @@ fn every_problem_is_reported_at_once() {
             "{p} missing from {pointers:?}"
         );
     }
-}
-
-/// Random edits of a valid document: a number replaced, a field removed or retyped.
-fn mutate(doc: &mut Value, path: &[usize], action: u8, number: f64) {
-    fn walk<'a>(v: &'a mut Value, path: &[usize]) -> &'a mut Value {
-        let Some((&first, rest)) = path.split_first() else {
-            return v;
-        };
-        let len = match &*v {
-            Value::Object(map) => map.len(),
-            Value::Array(items) => items.len(),
-            _ => 0,
-        };
-        if len == 0 {
-            return v;
-        }
-        let child = match v {
-            Value::Object(map) => {
-                let key = map.keys().nth(first % len).unwrap().clone();
-                map.get_mut(&key).unwrap()
-            }
-            Value::Array(items) => &mut items[first % len],
-            _ => unreachable!(),
-        };
-        walk(child, rest)
-    }
-    let target = walk(doc, path);
-    *target = match action % 6 {
-        0 => json!(number),
-        1 => json!(-number.abs()),
-        2 => json!("text"),
-        3 => json!(null),
-        4 => json!([number, number]),
-        _ => json!({}),
-    };
 }
 
 proptest! {

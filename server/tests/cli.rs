@@ -157,18 +157,7 @@ fn terms_lists_the_catalogue_and_the_variants() {
         .iter()
         .map(|t| t["name"].as_str().unwrap())
         .collect();
-    for t in [
-        "euler",
-        "centrifugal",
-        "coriolis",
-        "relative",
-        "gyroscopic",
-        "offset_moment",
-        "displaced_arm",
-        "slosh_reaction",
-        "spring",
-        "damping",
-    ] {
+    for t in tests::CATALOGUE {
         assert!(names.contains(&t), "{t} missing from {names:?}");
     }
     let variants: Vec<&str> = doc["variants"]

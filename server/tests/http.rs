@@ -181,18 +181,7 @@ async fn catalogue_models_and_health() {
         .iter()
         .map(|t| t["name"].as_str().unwrap())
         .collect();
-    for t in [
-        "euler",
-        "centrifugal",
-        "coriolis",
-        "relative",
-        "gyroscopic",
-        "offset_moment",
-        "displaced_arm",
-        "slosh_reaction",
-        "spring",
-        "damping",
-    ] {
+    for t in tests::CATALOGUE {
         assert!(names.contains(&t), "{t} missing");
     }
     assert!(

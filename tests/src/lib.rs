@@ -193,3 +193,17 @@ pub fn mutate(doc: &mut serde_json::Value, path: &[usize], action: u8, number: f
         _ => serde_json::json!({}),
     };
 }
+
+/// The terms the catalogue requires, by name.
+pub const CATALOGUE: [&str; 10] = [
+    "euler",
+    "centrifugal",
+    "coriolis",
+    "relative",
+    "gyroscopic",
+    "offset_moment",
+    "displaced_arm",
+    "slosh_reaction",
+    "spring",
+    "damping",
+];

@@ -68,6 +68,8 @@ pub struct Summary {
     pub variant: String,
     /// The enabled terms.
     pub terms: Vec<String>,
+    /// `multibody` or `integrated`.
+    pub formulation: String,
     /// Integration method.
     pub method: String,
     /// Accepted steps.
@@ -230,6 +232,11 @@ pub fn run_plant<P: Plant>(
     out.summary = Some(Summary {
         variant: system.variant.to_string(),
         terms: system.terms.iter().map(|t| t.name().to_string()).collect(),
+        formulation: match system.formulation {
+            Formulation::Multibody => "multibody",
+            Formulation::Integrated => "integrated",
+        }
+        .to_string(),
         method: system.settings.method.name().to_string(),
         steps: stats.steps,
         rejected: stats.rejected,

@@ -75,19 +75,6 @@ impl<V: Lerp> Profile<V> {
         }
     }
 
-    /// Whether [`Profile::at`] is defined: a table needs at least one knot, as many values as
-    /// times, and strictly increasing times. Validation reports the problems of an ill-formed one.
-    pub fn well_formed(&self) -> bool {
-        match self {
-            Profile::Constant(_) => true,
-            Profile::Table(table) => {
-                !table.t.is_empty()
-                    && table.t.len() == table.value.len()
-                    && table.t.windows(2).all(|w| w[0] < w[1])
-            }
-        }
-    }
-
     /// The knot times (empty for a constant): integration breakpoints.
     pub fn knots(&self) -> &[f64] {
         match self {

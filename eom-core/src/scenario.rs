@@ -425,13 +425,15 @@ impl Problems {
     }
 }
 
+/// Records every problem of a profile; true when it has none (then [`Profile::at`] is defined).
 fn check_profile<V: Copy>(
     p: &mut Problems,
     pointer: &str,
     profile: &Profile<V>,
     flatten: impl Fn(&V) -> Vec<f64>,
     non_negative: bool,
-) {
+) -> bool {
+    let before = p.0.len();
     let check_value = |p: &mut Problems, at: String, v: &V| {
         let values = flatten(v);
         if !values.iter().all(|x| x.is_finite()) {
@@ -471,6 +473,7 @@ fn check_profile<V: Copy>(
             }
         }
     }
+    p.0.len() == before
 }
 
 /// One slosh mode in SI units, body frame.
@@ -663,11 +666,13 @@ fn check_inertia(p: &mut Problems, pointer: &str, j: &[[f64; 3]; 3]) -> bool {
 
 impl Scenario {
     /// The nominal axial acceleration used by the pendulum mappings of analogy-neutral modes:
-    /// `model.axial_acceleration`, else thrust at t = 0 over the total mass. `None` (with a
-    /// problem recorded) when a pendulum mapping needs it and it is not positive.
+    /// `model.axial_acceleration`, else thrust at t = 0 over the total mass (`thrust_ok`: the
+    /// thrust profile passed validation). `None` (with a problem recorded) when a pendulum
+    /// mapping needs it and it is not positive.
     fn nominal_axial_acceleration(
         &self,
         at: &dyn Fn(&str) -> String,
+        thrust_ok: bool,
         p: &mut Problems,
     ) -> Option<f64> {
         let model = self.model.as_ref();
@@ -698,7 +703,7 @@ impl Scenario {
             .thrust
             .as_ref()
             .map(|t| {
-                if t.magnitude.well_formed() {
+                if thrust_ok {
                     t.magnitude.at(0.0)
                 } else {
                     f64::NAN
@@ -737,6 +742,7 @@ impl Scenario {
         check_inertia(&mut p, &at("/vehicle/inertia"), &self.vehicle.inertia);
 
         let mut direction = Vector3::x();
+        let mut thrust_ok = true;
         if let Some(thrust) = &self.thrust {
             p.finite(&at("/thrust/point"), &thrust.point);
             let d = Vector3::from(thrust.direction);
@@ -747,7 +753,7 @@ impl Scenario {
                     p.push(at("/thrust/direction"), "must be a non-zero vector");
                 }
             }
-            check_profile(
+            thrust_ok = check_profile(
                 &mut p,
                 &at("/thrust/magnitude"),
                 &thrust.magnitude,
@@ -769,7 +775,7 @@ impl Scenario {
             .as_ref()
             .and_then(|m| m.analogy)
             .unwrap_or_default();
-        let nominal = self.nominal_axial_acceleration(&at, &mut p);
+        let nominal = self.nominal_axial_acceleration(&at, thrust_ok, &mut p);
         let mut modes = Vec::new();
         for (i, mode) in self.slosh.iter().enumerate() {
             let base = at(&format!("/slosh/{i}"));

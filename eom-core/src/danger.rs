@@ -39,7 +39,7 @@
 
 use crate::dynamics::{
     ModeScratch, VEHICLE_STATE, accelerations_from, mode_offset, normalise_attitude, rotation,
-    write_derivative,
+    vehicle_inputs, write_derivative,
 };
 use crate::eom::slosh::{self, Analogy, VehicleInputs};
 use crate::integrate::{Control as LoopControl, OdeSystem, Sampling, Settings, SolveError, solve};
@@ -507,27 +507,12 @@ fn planar_from_scenario(s: &Scenario, t: f64, plane: Plane, p: &mut Problems) ->
         p.push("/scenario/slosh", "must list at least one mode");
         return None;
     }
-    let total = system.total_mass();
-    let neutral = |m: &Mode| match m.analogy {
-        Analogy::Msd => m.anchor,
-        Analogy::Pendulum => m.anchor - Vector3::x() * m.length,
-    };
-    let mut cg = system.cg * system.mass;
-    for m in &system.modes {
-        cg += neutral(m) * m.mass;
-    }
-    cg /= total;
+    let composite = system.composite();
+    let (total, cg) = (composite.mass, composite.cg);
     let axis = match plane {
         Plane::Pitch => 1,
         Plane::Yaw => 2,
     };
-    let parallel = |mass: f64, d: Vector3<f64>| {
-        (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
-    };
-    let mut inertia = system.inertia + parallel(system.mass, system.cg - cg);
-    for m in &system.modes {
-        inertia += parallel(m.mass, neutral(m) - cg);
-    }
     let thrust = system.thrust.at(t);
     let k3 = thrust / total;
     if !(k3.is_finite() && k3 > 0.0) {
@@ -559,7 +544,7 @@ fn planar_from_scenario(s: &Scenario, t: f64, plane: Plane, p: &mut Problems) ->
             PlanarMode {
                 mass: m.mass,
                 frequency: omega,
-                station: neutral(m)[0] - cg[0],
+                station: m.neutral()[0] - cg[0],
                 damping_ratio: if omega > 0.0 {
                     c_equiv / (2.0 * m.mass * omega)
                 } else {
@@ -585,7 +570,7 @@ fn planar_from_scenario(s: &Scenario, t: f64, plane: Plane, p: &mut Problems) ->
     }
     Some(Planar {
         mass: total,
-        inertia: inertia[(axis, axis)],
+        inertia: composite.inertia[(axis, axis)],
         gimbal_distance: l_g,
         axial_acceleration: k3,
         modes,
@@ -784,20 +769,11 @@ fn controlled_inputs<T: RealField + Copy>(
     x: &[T],
     theta: T,
 ) -> VehicleInputs<T> {
-    let r = rotation(&x[6..10]);
-    let omega = Vector3::new(x[10], x[11], x[12]);
-    let delta = -(theta * convert(gains.kp) + omega[1] * convert(gains.kd));
+    let mut v = vehicle_inputs(system, 0.0, x, &rotation(&x[6..10]));
+    let delta = -(theta * convert(gains.kp) + v.omega[1] * convert(gains.kd));
     let thrust: T = convert(system.thrust.at(0.0));
-    VehicleInputs {
-        omega,
-        g: r.transpose() * system.gravity.map(convert::<f64, T>),
-        m0: convert(system.mass),
-        c0: system.cg.map(convert),
-        j0: system.inertia.map(convert),
-        thrust: Vector3::new(delta.cos(), T::zero(), delta.sin()) * thrust,
-        thrust_point: system.thrust_point.map(convert),
-        torque: Vector3::zeros(),
-    }
+    v.thrust = Vector3::new(delta.cos(), T::zero(), delta.sin()) * thrust;
+    v
 }
 
 /// The state matrix `A` of the closed loop linearised about steady thrusting flight, in the

@@ -6,20 +6,23 @@
 //! composite centre of mass and composite inertia. Each mode is driven by that body's motion
 //! through its generated mode equation, and acts back on it only through
 //!
-//! * the **lateral** part of its relative inertial reaction, `S⊥ = P m (a_j − a_rigid(r))`
-//!   (`P` drops the axial component; `a_rigid(r)` is the acceleration of the body point `r`,
-//!   already carried by the lumped mass), applied at the analog's **attachment point**: the
-//!   MSD's `r`, the pendulum's hinge `h`;
-//! * with `offset_moment` on, the moment of the displaced mass's proper acceleration,
-//!   `m δ × (a_O − g)` (the practice's explicit "k3" term).
+//! * the **lateral** part of its relative inertial reaction, `S⊥ = P (T − T_rigid(r))`: `T` is the
+//!   mode's generated translation share `m (a_j − g)`, `T_rigid(r)` the generated rigid-body rows
+//!   of a point mass `m` at `r` (already carried by the lumped body), `P` drops the axial
+//!   component; applied at the analog's **attachment point**: the MSD's `r`, the pendulum's
+//!   hinge `h`;
+//! * the moment of the displaced mass, `R − r × T` (`R` the generated rotation share): with every
+//!   term on `δ × m (a_j − g)`, whose `offset_moment` part `m δ × (a_O − g)` is the practice's
+//!   explicit "k3" term — switching `offset_moment` off removes it here as everywhere.
 //!
-//! The true system instead applies the whole reaction at the mass itself (`r × S + δ × m(a_j − g)`).
+//! The true system instead applies the whole reaction at the mass itself (`r × T + δ × m(a_j − g)`).
 //! For an MSD the attachment point is the mass's neutral point, so the two agree to second order
 //! in the slosh amplitude. For a pendulum hung from above its mass (case (a)) the lateral
 //! reaction acts one rod length `L` further forward: the extra moment `L x_b × S⊥ ≈ L m ω² δ =
 //! m a δ` is the k3 moment a second time — the double counting this formulation exists to show.
 //! With the hinge at the MSD point (case (b)) the arm is right again.
 //!
+//! Every row comes from the generated code; nothing of the physics is written again here.
 //! `slosh_reaction` off removes the feedback altogether.
 
 use crate::dynamics::{
@@ -38,25 +41,20 @@ pub struct Integrated<'a, S: TermSource> {
     /// The rigid body with every slosh mass lumped at its neutral point.
     lumped: System,
     terms: S,
-    /// Per mode, the last evaluation's feedback rows (residual form) and `q̈`.
+    /// Per mode: the last evaluation's feedback rows and elimination (sized once).
     rows: Vec<Feedback>,
 }
 
-/// One mode's share of the integrated vehicle equations, in residual form `M_v u̇ + M_q q̈ − f`.
+/// One mode's share of the integrated vehicle equations, in residual form `M_v u̇ + M_q q̈ − f`,
+/// with its elimination `q̈ = free − gain u̇`.
 #[derive(Clone, Copy, Debug, Default)]
 struct Feedback {
     m_v: SMatrix<f64, 6, 6>,
     m_q: SMatrix<f64, 6, 2>,
     f: SVector<f64, 6>,
+    gain: SMatrix<f64, 2, 6>,
+    free: Vector2<f64>,
     qdd: Vector2<f64>,
-}
-
-/// Neutral point of a mode (B).
-fn neutral(mode: &crate::scenario::Mode) -> Vector3<f64> {
-    match mode.analogy {
-        Analogy::Msd => mode.anchor,
-        Analogy::Pendulum => mode.anchor - Vector3::x() * mode.length,
-    }
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
@@ -66,23 +64,11 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 impl<'a, S: TermSource> Integrated<'a, S> {
     /// Lumps the slosh masses into the vehicle.
     pub fn new(system: &'a System, terms: S) -> Self {
-        let total = system.total_mass();
-        let mut cg = system.cg * system.mass;
-        for m in &system.modes {
-            cg += neutral(m) * m.mass;
-        }
-        cg /= total;
-        let parallel = |mass: f64, d: Vector3<f64>| {
-            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
-        };
-        let mut inertia = system.inertia + parallel(system.mass, system.cg - cg);
-        for m in &system.modes {
-            inertia += parallel(m.mass, neutral(m) - cg);
-        }
+        let composite = system.composite();
         let mut lumped = system.clone();
-        lumped.mass = total;
-        lumped.cg = cg;
-        lumped.inertia = inertia;
+        lumped.mass = composite.mass;
+        lumped.cg = composite.cg;
+        lumped.inertia = composite.inertia;
         lumped.modes.clear();
         Integrated {
             system,
@@ -92,12 +78,8 @@ impl<'a, S: TermSource> Integrated<'a, S> {
         }
     }
 
-    fn on(&self, term: Term) -> bool {
-        TermSet::from_bits(self.terms.bits()).contains(term)
-    }
-
     /// Solves the integrated equations at `(t, x)`: `u̇_v`, with each mode's feedback rows and
-    /// `q̈` left in `self.rows`.
+    /// `q̈` left in `self.rows`. Allocates nothing.
     fn accelerations(
         &mut self,
         t: f64,
@@ -111,15 +93,15 @@ impl<'a, S: TermSource> Integrated<'a, S> {
         // The modes feel the true vehicle inputs (the vehicle's own mass properties do not
         // enter the mode rows).
         let v = vehicle_inputs(self.system, t, x, r);
-        let reaction = self.on(Term::SloshReaction);
-        let (euler, centrifugal, offset) = (
-            self.on(Term::Euler),
-            self.on(Term::Centrifugal),
-            self.on(Term::OffsetMoment),
-        );
+        let reaction = TermSet::from_bits(self.terms.bits()).contains(Term::SloshReaction);
         let lateral = Matrix3::from_diagonal(&Vector3::new(0.0, 1.0, 1.0));
-        let mut couplings = Vec::with_capacity(self.system.modes.len());
-        for (j, mode) in self.system.modes.iter().enumerate() {
+        for (j, (mode, fb)) in self
+            .system
+            .modes
+            .iter()
+            .zip(self.rows.iter_mut())
+            .enumerate()
+        {
             let md = mode_inputs(mode, x, j);
             if mode.analogy == Analogy::Pendulum
                 && (md.y * md.y + md.z * md.z).partial_cmp(&(md.length * md.length))
@@ -127,8 +109,7 @@ impl<'a, S: TermSource> Integrated<'a, S> {
             {
                 return Err(DynamicsError::RodHorizontal { mode: j });
             }
-            let (mut share_m, mut share_f) =
-                (SMatrix::<f64, 6, 6>::zeros(), SVector::<f64, 6>::zeros());
+            let (mut share_m, mut share_f) = (SMatrix::<f64, 6, 6>::zeros(), SVector::zeros());
             let cpl = slosh::mode(
                 mode.analogy,
                 self.terms,
@@ -137,60 +118,51 @@ impl<'a, S: TermSource> Integrated<'a, S> {
                 &mut share_m,
                 &mut share_f,
             );
-            let mut fb = Feedback::default();
+            *fb = Feedback::default();
             if reaction {
-                // The mass's translation residual m (a_j − g) minus its rigid part at r,
-                // m (a_O + ω̇×r + ω×(ω×r) − g), with the same terms on.
-                let rn = neutral(mode);
-                let m = mode.mass;
-                let mut rig_m = SMatrix::<f64, 3, 6>::zeros();
-                rig_m
-                    .fixed_view_mut::<3, 3>(0, 0)
-                    .copy_from(&(Matrix3::identity() * m));
-                if euler {
-                    rig_m
-                        .fixed_view_mut::<3, 3>(0, 3)
-                        .copy_from(&(-skew(&rn) * m));
-                }
-                let mut rig_f = v.g * m;
-                if centrifugal {
-                    rig_f -= v.omega.cross(&v.omega.cross(&rn)) * m;
-                }
-                let s_m = lateral * (share_m.fixed_rows::<3>(0) - rig_m);
-                let s_q = lateral * cpl.m_vq.fixed_rows::<3>(0);
-                let s_f = lateral * (share_f.fixed_rows::<3>(0) - rig_f);
-                let arm = skew(&mode.anchor);
+                // The rigid rows of a point mass at r: the generated vehicle rows of a body of
+                // mass m centred at r, without inertia, thrust or torque.
+                let rn = mode.neutral();
+                let point = slosh::VehicleInputs {
+                    m0: mode.mass,
+                    c0: rn,
+                    j0: Matrix3::zeros(),
+                    thrust: Vector3::zeros(),
+                    thrust_point: Vector3::zeros(),
+                    torque: Vector3::zeros(),
+                    ..v
+                };
+                let (mut rig_m, mut rig_f) = (SMatrix::<f64, 6, 6>::zeros(), SVector::zeros());
+                slosh::vehicle(self.terms, &point, &mut rig_m, &mut rig_f);
+                let (arm, at_r) = (skew(&mode.anchor), skew(&rn));
+                let t_m = share_m.fixed_rows::<3>(0);
+                let t_q = cpl.m_vq.fixed_rows::<3>(0);
+                let t_f = share_f.fixed_rows::<3>(0);
+                let s_m = lateral * (t_m - rig_m.fixed_rows::<3>(0));
+                let s_q = lateral * t_q;
+                let s_f = lateral * (t_f - rig_f.fixed_rows::<3>(0));
                 fb.m_v.fixed_rows_mut::<3>(0).copy_from(&s_m);
-                fb.m_v.fixed_rows_mut::<3>(3).copy_from(&(arm * s_m));
                 fb.m_q.fixed_rows_mut::<3>(0).copy_from(&s_q);
-                fb.m_q.fixed_rows_mut::<3>(3).copy_from(&(arm * s_q));
                 fb.f.fixed_rows_mut::<3>(0).copy_from(&s_f);
-                fb.f.fixed_rows_mut::<3>(3).copy_from(&(arm * s_f));
-                if offset {
-                    let delta = slosh::kinematics(mode.analogy, &md).position - rn;
-                    let d = skew(&delta) * m;
-                    let mut block = fb.m_v.fixed_view_mut::<3, 3>(3, 0);
-                    block += d;
-                    let mut rows = fb.f.fixed_rows_mut::<3>(3);
-                    rows += d * v.g;
-                }
+                fb.m_v
+                    .fixed_rows_mut::<3>(3)
+                    .copy_from(&(arm * s_m + share_m.fixed_rows::<3>(3) - at_r * t_m));
+                fb.m_q
+                    .fixed_rows_mut::<3>(3)
+                    .copy_from(&(arm * s_q + cpl.m_vq.fixed_rows::<3>(3) - at_r * t_q));
+                fb.f.fixed_rows_mut::<3>(3)
+                    .copy_from(&(arm * s_f + share_f.fixed_rows::<3>(3) - at_r * t_f));
             }
-            couplings.push((fb, cpl));
-        }
-        // Eliminate every mode's q̈ = M_qq⁻¹ (f_q − M_qv u̇) into the vehicle rows.
-        let mut gains = Vec::with_capacity(couplings.len());
-        for (fb, cpl) in &couplings {
+            // Eliminate q̈ = M_qq⁻¹ (f_q − M_qv u̇) into the vehicle rows.
             let inv = cpl.m_qq.try_inverse().ok_or(DynamicsError::Singular)?;
-            let gain = inv * cpl.m_qv;
-            let free = inv * cpl.f_q;
-            m_vv += fb.m_v - fb.m_q * gain;
-            f_v += fb.f - fb.m_q * free;
-            gains.push((gain, free));
+            fb.gain = inv * cpl.m_qv;
+            fb.free = inv * cpl.f_q;
+            m_vv += fb.m_v - fb.m_q * fb.gain;
+            f_v += fb.f - fb.m_q * fb.free;
         }
         let u = solve6(&m_vv, &f_v).ok_or(DynamicsError::Singular)?;
-        for (j, ((mut fb, _), (gain, free))) in couplings.into_iter().zip(gains).enumerate() {
-            fb.qdd = free - gain * u;
-            self.rows[j] = fb;
+        for fb in &mut self.rows {
+            fb.qdd = fb.free - fb.gain * u;
         }
         Ok(u)
     }

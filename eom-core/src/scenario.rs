@@ -540,7 +540,55 @@ pub struct System {
     pub settings: Settings,
 }
 
+impl Mode {
+    /// The mass's neutral point in B (the MSD's `position`, a pendulum's `h − L x_b`): the
+    /// generated kinematics at `q = 0`.
+    pub fn neutral(&self) -> Vector3<f64> {
+        let md = crate::eom::slosh::ModeInputs {
+            m: self.mass,
+            k: self.stiffness,
+            c: self.damping,
+            anchor: self.anchor,
+            length: self.length,
+            y: 0.0,
+            z: 0.0,
+            y_dot: 0.0,
+            z_dot: 0.0,
+        };
+        crate::eom::slosh::kinematics(self.analogy, &md).position
+    }
+}
+
+/// Mass properties of a body: mass, centre of mass and inertia about it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MassProperties {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of mass in B (m).
+    pub cg: Vector3<f64>,
+    /// Inertia about the centre of mass, B axes (kg·m²).
+    pub inertia: Matrix3<f64>,
+}
+
 impl System {
+    /// The whole vehicle with every slosh mass frozen at its neutral point (parallel-axis sum).
+    pub fn composite(&self) -> MassProperties {
+        let mass = self.total_mass();
+        let mut cg = self.cg * self.mass;
+        for m in &self.modes {
+            cg += m.neutral() * m.mass;
+        }
+        cg /= mass;
+        let parallel = |m: f64, d: Vector3<f64>| {
+            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * m
+        };
+        let mut inertia = self.inertia + parallel(self.mass, self.cg - cg);
+        for m in &self.modes {
+            inertia += parallel(m.mass, m.neutral() - cg);
+        }
+        MassProperties { mass, cg, inertia }
+    }
+
     /// Total mass `m0 + Σ m` (kg).
     pub fn total_mass(&self) -> f64 {
         self.mass + self.modes.iter().map(|m| m.mass).sum::<f64>()

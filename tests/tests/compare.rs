@@ -83,8 +83,8 @@ fn integrated_formulation_double_counts_k3_with_a_pendulum_only() {
         "integrated vs multibody, rates max_relative: msd {msd:.2e}, (a) {case_a:.2e}, (b) {case_b:.2e}"
     );
     // MSD: the lateral reaction acts at the mass's own neutral point and the explicit k3 term is
-    // the only k3 moment: integrated and multibody agree to second order (measured 2e-5).
-    assert!(msd < 1e-3, "{msd}");
+    // the only k3 moment: integrated and multibody agree to second order (measured 1.3e-6).
+    assert!(msd < 1e-4, "{msd}");
     // Pendulum (a): the reaction acts at the hinge, L forward, whose extra moment L m ω² δ ≈ m a δ
     // is the k3 moment again, on top of the explicit one: a first-order error (measured 9e-2).
     assert!(

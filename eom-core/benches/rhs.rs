@@ -5,15 +5,21 @@
 //! * `rhs/generated-runtime-set/N`: the full term set chosen at run time (`TermSet`);
 //! * `rhs/hand-dense-lu/N`: the baseline — the same physics written by hand without the
 //!   generator, assembled into the dense (6+2N)² mass matrix and solved with nalgebra's LU;
-//! * `scenario/…`: the 40 s three-tank reference end to end in process, DOP853 at its default
-//!   tolerance and RK4 at 1 ms.
+//! * `scenario/three-tanks-40s/{dop853,rk4}`: the 40 s three-tank reference end to end in
+//!   process (integration, loads, invariants, summary), DOP853 at its default tolerance and RK4
+//!   at 1 ms;
+//! * `scenario/integrate-only/{generated,hand-dense-lu}`: the same DOP853 integration alone
+//!   (no per-sample outputs) with the generated right-hand side and with the baseline's, so the
+//!   whole-run figure has its baseline from the same run too.
 //!
 //! The baseline is measured in the same run, so the ratio is what to read.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use eom_core::dynamics::{Dynamics, initial_state, mode_offset, rotation};
+use eom_core::dynamics::{
+    Dynamics, MODE_STATE, VEHICLE_STATE, initial_state, mode_offset, normalise_attitude, rotation,
+};
 use eom_core::eom::slosh::{self, Analogy, TermSet};
-use eom_core::integrate::{Method, Settings};
+use eom_core::integrate::{Control, Method, OdeSystem, Sampling, Settings, SolveError, solve};
 use eom_core::scenario::{Scenario, System};
 use eom_core::simulate::simulate;
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
@@ -222,7 +228,68 @@ fn scenario(c: &mut Criterion) {
             b.iter(|| simulate(black_box(&sys), None).unwrap())
         });
     }
+    let grid = |sys: &System| (sys.sample_count(), sys.breakpoints(), initial_state(sys));
+    let (samples, breakpoints, x0) = grid(&base);
+    let sampling = Sampling {
+        interval: base.output_interval,
+        samples,
+        breakpoints: &breakpoints,
+    };
+    let control = Control {
+        max_steps: base.settings.max_steps,
+        cancel: None,
+    };
+    group.bench_function("integrate-only/generated", |b| {
+        b.iter(|| {
+            let mut ode = Dynamics::new(&base, slosh::Full::default());
+            solve(
+                &mut ode,
+                &x0,
+                &sampling,
+                &base.settings,
+                control,
+                |_, _, x| {
+                    black_box(x);
+                },
+            )
+            .unwrap()
+        })
+    });
+    group.bench_function("integrate-only/hand-dense-lu", |b| {
+        b.iter(|| {
+            let mut ode = HandDenseLu(&base);
+            solve(
+                &mut ode,
+                &x0,
+                &sampling,
+                &base.settings,
+                control,
+                |_, _, x| {
+                    black_box(x);
+                },
+            )
+            .unwrap()
+        })
+    });
     group.finish();
+}
+
+/// The baseline right-hand side as an ODE system.
+struct HandDenseLu<'a>(&'a System);
+
+impl OdeSystem for HandDenseLu<'_> {
+    fn dim(&self) -> usize {
+        VEHICLE_STATE + MODE_STATE * self.0.modes.len()
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
+        hand_dense_lu(self.0, t, x, dx);
+        Ok(())
+    }
+
+    fn project(&self, x: &mut [f64]) {
+        normalise_attitude(x);
+    }
 }
 
 criterion_group!(benches, rhs, scenario);

@@ -394,6 +394,30 @@ where
     }
 }
 
+/// The problems every document endpoint can answer (the OpenAPI side of [`Problem`]).
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)] // a documentation type: never built, only described
+enum DocumentProblems {
+    /// The body is not JSON (or the query string is not valid).
+    #[response(status = 400, content_type = "application/problem+json")]
+    Malformed(Problem),
+    /// The body is over the size limit.
+    #[response(status = 413, content_type = "application/problem+json")]
+    TooLarge(Problem),
+    /// The body is not `application/json`.
+    #[response(status = 415, content_type = "application/problem+json")]
+    MediaType(Problem),
+    /// JSON, but not a valid document (every field named), over a work limit, or a failing run.
+    #[response(status = 422, content_type = "application/problem+json")]
+    Invalid(Problem),
+    /// Every worker busy and the queue full: retry after `Retry-After` seconds.
+    #[response(status = 503, content_type = "application/problem+json")]
+    Busy(Problem),
+    /// The request's deadline passed; its work was stopped.
+    #[response(status = 504, content_type = "application/problem+json")]
+    Deadline(Problem),
+}
+
 /// `?format=` of `/v1/simulate`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, ToSchema, utoipa::IntoParams)]
 #[into_params(parameter_in = Query)]
@@ -463,12 +487,7 @@ fn cap_steps(system: &mut eom_core::scenario::System, limits: &Limits) {
     responses(
         (status = 200, description = "The result document (or CSV with `?format=csv`)",
          content((SimulationResult = "application/json"), (String = "text/csv"))),
-        (status = 400, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Not a valid scenario, over a work limit, or a failing run", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy (see Retry-After)", body = Problem, content_type = "application/problem+json"),
-        (status = 504, description = "Deadline passed; the run was stopped", body = Problem, content_type = "application/problem+json"),
+        DocumentProblems,
     )
 )]
 async fn simulate_handler(
@@ -519,12 +538,7 @@ async fn simulate_handler(
     request_body(content = CompareDocument, content_type = "application/json", description = "A compare document (MODEL.md)"),
     responses(
         (status = 200, description = "Each variant's differences from the baseline, ranked", body = CompareAnswer),
-        (status = 400, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Not a valid compare document, over a work limit, or a failing run", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy (see Retry-After)", body = Problem, content_type = "application/problem+json"),
-        (status = 504, description = "Deadline passed; the runs were stopped", body = Problem, content_type = "application/problem+json"),
+        DocumentProblems,
     )
 )]
 async fn compare_handler(
@@ -573,12 +587,7 @@ async fn compare_handler(
     request_body(content = DangerZoneDocument, content_type = "application/json", description = "A danger-zone document (MODEL.md)"),
     responses(
         (status = 200, description = "Zones, classification, margins, required damping, sweep", body = DangerZoneAnswer),
-        (status = 400, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Not a valid danger-zone document or over a work limit", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy (see Retry-After)", body = Problem, content_type = "application/problem+json"),
-        (status = 504, description = "Deadline passed; the sweep was stopped", body = Problem, content_type = "application/problem+json"),
+        DocumentProblems,
     )
 )]
 async fn danger_zone_handler(

@@ -45,7 +45,8 @@ use crate::eom::slosh::{self, Analogy, VehicleInputs};
 use crate::integrate::{Control as LoopControl, OdeSystem, Sampling, Settings, SolveError, solve};
 use crate::profile::Profile;
 use crate::scenario::{
-    InvalidDocument, Mode, Problems, Scenario, SloshMode, System, parse_document,
+    AnalogyMap, InvalidDocument, MassProperties, Problems, Scenario, SloshMode, System,
+    parse_document,
 };
 use nalgebra::{DMatrix, Matrix3, RealField, UnitQuaternion, Vector3, convert};
 use num_dual::{Dual64, DualNum};
@@ -479,7 +480,7 @@ fn planar_direct(
         modes: modes.to_vec(),
         plane,
     };
-    let rigid = planar.rigid_inertia();
+    let rigid = planar.rigid_part().inertia[(0, 0)];
     if rigid <= 0.0 {
         p.push(
             "/vehicle/inertia",
@@ -659,68 +660,53 @@ impl Planar {
         ]
     }
 
-    /// The rigid part's own pitch inertia about its CG: `I − Σ m l² − m_r c0²`.
-    pub fn rigid_inertia(&self) -> f64 {
+    /// The rigid part (every slosh mass removed): its mass `m_r`, its CG station `c0` (so that the
+    /// composite CG stays at 0) and its own pitch inertia `I − Σ m l² − m_r c0²`.
+    pub fn rigid_part(&self) -> MassProperties {
         let slosh: f64 = self.modes.iter().map(|m| m.mass).sum();
         let m_r = self.mass - slosh;
-        let moment: f64 = self.modes.iter().map(|m| m.mass * m.station).sum();
-        let c0 = -moment / m_r;
-        self.inertia
+        let c0 = -self.modes.iter().map(|m| m.mass * m.station).sum::<f64>() / m_r;
+        let j = self.inertia
             - self
                 .modes
                 .iter()
                 .map(|m| m.mass * m.station * m.station)
                 .sum::<f64>()
-            - m_r * c0 * c0
+            - m_r * c0 * c0;
+        MassProperties {
+            mass: m_r,
+            cg: Vector3::new(c0, 0.0, 0.0),
+            inertia: Matrix3::from_diagonal_element(j),
+        }
     }
 
     /// The 3-D system of these parameters: composite CG at O, modes on the thrust axis, no
     /// gravity, thrust `m_T k3` from the gimbal at `(−l_g, 0, 0)`; MSD modes, or their pendulum
     /// equivalents (hinge at `l + L`, `c = 2 ζ m ω L²`).
     pub fn system(&self, analogy: Analogy) -> System {
-        let slosh: f64 = self.modes.iter().map(|m| m.mass).sum();
-        let m_r = self.mass - slosh;
-        let moment: f64 = self.modes.iter().map(|m| m.mass * m.station).sum();
-        let c0 = -moment / m_r;
-        let j = self.rigid_inertia();
+        let rigid = self.rigid_part();
+        let mapping = match analogy {
+            Analogy::Msd => AnalogyMap::Msd,
+            Analogy::Pendulum => AnalogyMap::PendulumMassAligned,
+        };
         let modes = self
             .modes
             .iter()
             .map(|m| {
-                let w = m.frequency;
-                let c = 2.0 * m.damping_ratio * m.mass * w;
-                match analogy {
-                    Analogy::Msd => Mode {
-                        analogy,
-                        mass: m.mass,
-                        stiffness: m.mass * w * w,
-                        damping: c,
-                        anchor: Vector3::new(m.station, 0.0, 0.0),
-                        length: 0.0,
-                        displacement: [0.0; 2],
-                        velocity: [0.0; 2],
-                    },
-                    Analogy::Pendulum => {
-                        let l = self.axial_acceleration / (w * w);
-                        Mode {
-                            analogy,
-                            mass: m.mass,
-                            stiffness: 0.0,
-                            damping: c * l * l,
-                            anchor: Vector3::new(m.station + l, 0.0, 0.0),
-                            length: l,
-                            displacement: [0.0; 2],
-                            velocity: [0.0; 2],
-                        }
-                    }
-                }
+                mapping.map(
+                    m.mass,
+                    m.frequency,
+                    m.damping_ratio,
+                    Vector3::new(m.station, 0.0, 0.0),
+                    self.axial_acceleration,
+                )
             })
             .collect();
         System {
             gravity: Vector3::zeros(),
-            mass: m_r,
-            cg: Vector3::new(c0, 0.0, 0.0),
-            inertia: Matrix3::from_diagonal_element(j),
+            mass: rigid.mass,
+            cg: rigid.cg,
+            inertia: rigid.inertia,
             thrust_point: Vector3::new(-self.gimbal_distance, 0.0, 0.0),
             thrust_direction: Vector3::x(),
             thrust: Profile::Constant(self.mass * self.axial_acceleration),

@@ -173,6 +173,49 @@ pub enum AnalogyMap {
 }
 
 impl AnalogyMap {
+    /// The mechanical analogy of a mode of `mass` (kg), `frequency` ω (rad/s), `damping_ratio`
+    /// ζ and MSD point `position` (B), at nominal axial acceleration `a` (m/s²), at rest: the
+    /// table above.
+    pub fn map(
+        self,
+        mass: f64,
+        frequency: f64,
+        damping_ratio: f64,
+        position: Vector3<f64>,
+        a: f64,
+    ) -> Mode {
+        let w = frequency;
+        let c_msd = 2.0 * damping_ratio * mass * w;
+        let (analogy, stiffness, damping, anchor, length) = match self {
+            AnalogyMap::Msd => (Analogy::Msd, mass * w * w, c_msd, position, 0.0),
+            AnalogyMap::PendulumMassAligned | AnalogyMap::PendulumHingeAligned => {
+                let length = a / (w * w);
+                let hinge = if self == AnalogyMap::PendulumMassAligned {
+                    position + Vector3::x() * length
+                } else {
+                    position
+                };
+                (
+                    Analogy::Pendulum,
+                    0.0,
+                    c_msd * length * length,
+                    hinge,
+                    length,
+                )
+            }
+        };
+        Mode {
+            analogy,
+            mass,
+            stiffness,
+            damping,
+            anchor,
+            length,
+            displacement: [0.0; 2],
+            velocity: [0.0; 2],
+        }
+    }
+
     /// The document name.
     pub fn name(self) -> &'static str {
         match self {
@@ -876,32 +919,19 @@ impl Scenario {
                     p.finite(&format!("{base}/position"), position);
                     let w_ok = p.positive(&format!("{base}/frequency"), *frequency);
                     p.non_negative(&format!("{base}/damping_ratio"), *damping_ratio);
-                    let (m, w, zeta) = (*mass, *frequency, *damping_ratio);
-                    let c_msd = 2.0 * zeta * m * w;
-                    match mapping {
-                        AnalogyMap::Msd => {
-                            (Analogy::Msd, m, *position, m * w * w, c_msd, 0.0, initial)
-                        }
-                        AnalogyMap::PendulumMassAligned | AnalogyMap::PendulumHingeAligned => {
-                            let length = match nominal {
-                                Some(a) if w_ok => a / (w * w),
-                                _ => 1.0, // a problem is already recorded
-                            };
-                            let mut hinge = *position;
-                            if mapping == AnalogyMap::PendulumMassAligned {
-                                hinge[0] += length;
-                            }
-                            (
-                                Analogy::Pendulum,
-                                m,
-                                hinge,
-                                0.0,
-                                c_msd * length * length,
-                                length,
-                                initial,
-                            )
-                        }
-                    }
+                    // A pendulum mapping without a nominal acceleration has its problem
+                    // recorded already; any positive stand-in keeps the rest checkable.
+                    let a = nominal.filter(|_| w_ok).unwrap_or(*frequency * *frequency);
+                    let m = mapping.map(*mass, *frequency, *damping_ratio, (*position).into(), a);
+                    (
+                        m.analogy,
+                        m.mass,
+                        m.anchor.into(),
+                        m.stiffness,
+                        m.damping,
+                        m.length,
+                        initial,
+                    )
                 }
             };
             p.positive(&format!("{base}/mass"), mass);

@@ -19,7 +19,9 @@ use eom_core::dynamics::{
     Dynamics, MODE_STATE, VEHICLE_STATE, initial_state, mode_offset, normalise_attitude, rotation,
 };
 use eom_core::eom::slosh::{self, Analogy, TermSet};
-use eom_core::integrate::{Control, Method, OdeSystem, Sampling, Settings, SolveError, solve};
+use eom_core::integrate::{
+    Control, Method, OdeSystem, Sampling, Settings, SolveError, Stats, solve,
+};
 use eom_core::scenario::{Scenario, System};
 use eom_core::simulate::simulate;
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
@@ -228,50 +230,35 @@ fn scenario(c: &mut Criterion) {
             b.iter(|| simulate(black_box(&sys), None).unwrap())
         });
     }
-    let grid = |sys: &System| (sys.sample_count(), sys.breakpoints(), initial_state(sys));
-    let (samples, breakpoints, x0) = grid(&base);
+    let (breakpoints, x0) = (base.breakpoints(), initial_state(&base));
     let sampling = Sampling {
         interval: base.output_interval,
-        samples,
+        samples: base.sample_count(),
         breakpoints: &breakpoints,
     };
     let control = Control {
         max_steps: base.settings.max_steps,
         cancel: None,
     };
+    let run = (&x0[..], &sampling, &base.settings, control);
     group.bench_function("integrate-only/generated", |b| {
-        b.iter(|| {
-            let mut ode = Dynamics::new(&base, slosh::Full::default());
-            solve(
-                &mut ode,
-                &x0,
-                &sampling,
-                &base.settings,
-                control,
-                |_, _, x| {
-                    black_box(x);
-                },
-            )
-            .unwrap()
-        })
+        b.iter(|| integrate(&mut Dynamics::new(&base, slosh::Full::default()), run))
     });
     group.bench_function("integrate-only/hand-dense-lu", |b| {
-        b.iter(|| {
-            let mut ode = HandDenseLu(&base);
-            solve(
-                &mut ode,
-                &x0,
-                &sampling,
-                &base.settings,
-                control,
-                |_, _, x| {
-                    black_box(x);
-                },
-            )
-            .unwrap()
-        })
+        b.iter(|| integrate(&mut HandDenseLu(&base), run))
     });
     group.finish();
+}
+
+/// The whole integration with a given right-hand side, its samples only looked at.
+fn integrate<O: OdeSystem>(
+    ode: &mut O,
+    (x0, sampling, settings, control): (&[f64], &Sampling<'_>, &Settings, Control<'_>),
+) -> Stats {
+    solve(ode, x0, sampling, settings, control, |_, _, x| {
+        black_box(x);
+    })
+    .unwrap()
 }
 
 /// The baseline right-hand side as an ODE system.

@@ -1,17 +1,21 @@
 //! The coupled vehicle-plus-slosh dynamics: state layout, right-hand side and derived quantities.
 //!
 //! The state is `[p_N (3), v_N (3), q = (w, x, y, z) (4), ω (3)]` followed by `[y, z, ẏ, ż]` per mode.
-//! Each call assembles the generated mass-matrix blocks (see [`crate::eom`]) and solves `M u̇ = f`
+//! Each call assembles the generated vehicle blocks (see [`crate::eom`]) and solves `M u̇ = f`
 //! in O(N): every mode's 2×2 block is eliminated into the vehicle's 6×6 block (Schur complement),
 //!
 //! ```text
 //! (M_vv − Σ M_vq M_qq⁻¹ M_qv) u̇_v = f_v − Σ M_vq M_qq⁻¹ f_q,      q̈_j = M_qq⁻¹ (f_q − M_qv u̇_v)
 //! ```
 //!
-//! then the 6×6 system is solved by LU and each mode is back-substituted. Nothing is allocated per
-//! call: the per-mode elimination results live in a scratch buffer sized once.
+//! then the 6×6 system is solved by LU and each mode is back-substituted. The elimination itself
+//! is generated (`slosh::eliminate`): for a named variant the macro has done it symbolically, so
+//! the MSD's diagonal `M_qq`, its half-empty `M_qv` and the entries that cancel exactly (its
+//! lateral rows) cost nothing; any other term set eliminates assembled blocks numerically.
+//! Nothing is allocated per call: the per-mode elimination results live in a scratch buffer
+//! sized once.
 
-use crate::eom::slosh::{self, Analogy, ModeInputs, TermSource, VehicleInputs};
+use crate::eom::slosh::{self, Analogy, ModeElimination, ModeInputs, TermSource, VehicleInputs};
 use crate::integrate::{OdeSystem, SolveError};
 use crate::scenario::{Mode, System};
 use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3, convert};
@@ -68,10 +72,8 @@ pub fn rotation<T: RealField + Copy>(q: &[T]) -> Matrix3<T> {
 /// Per-mode results of the elimination, kept for back-substitution.
 #[derive(Clone, Copy, Debug)]
 pub struct ModeScratch<T: nalgebra::Scalar> {
-    /// `M_qq⁻¹ M_qv`, row-major.
-    gain: [[T; 6]; 2],
-    /// `M_qq⁻¹ f_q`.
-    free: [T; 2],
+    /// `M_qq⁻¹ M_qv`, `M_qq⁻¹ f_q` and `det M_qq`, as the generated elimination left them.
+    elimination: ModeElimination<T>,
     /// The mode's accelerations `q̈` once solved.
     pub qdd: [T; 2],
 }
@@ -79,8 +81,7 @@ pub struct ModeScratch<T: nalgebra::Scalar> {
 impl<T: RealField + Copy> Default for ModeScratch<T> {
     fn default() -> Self {
         ModeScratch {
-            gain: [[T::zero(); 6]; 2],
-            free: [T::zero(); 2],
+            elimination: ModeElimination::zeros(),
             qdd: [T::zero(); 2],
         }
     }
@@ -205,9 +206,12 @@ pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
     scratch: &mut [ModeScratch<T>],
 ) -> Result<SVector<T, 6>, DynamicsError> {
     let v = *v;
-    let mut m_vv = SMatrix::<T, 6, 6>::zeros();
+    // The condensed vehicle system: the vehicle's own blocks, then every mode eliminated into
+    // them by the generated code (closed form for a named variant).
+    let mut s_vv = SMatrix::<T, 6, 6>::zeros();
     let mut f_v = SVector::<T, 6>::zeros();
-    slosh::vehicle(terms, &v, &mut m_vv, &mut f_v);
+    slosh::vehicle(terms, &v, &mut s_vv, &mut f_v);
+    let tiny: T = convert(1e-300);
     for (j, (mode, s)) in system.modes.iter().zip(scratch.iter_mut()).enumerate() {
         let md = mode_inputs(mode, x, j);
         let lateral = md.y * md.y + md.z * md.z;
@@ -216,44 +220,16 @@ pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
         {
             return Err(DynamicsError::RodHorizontal { mode: j });
         }
-        let cpl = slosh::mode(mode.analogy, terms, &v, &md, &mut m_vv, &mut f_v);
-        let (a, b, c, d) = (
-            cpl.m_qq[(0, 0)],
-            cpl.m_qq[(0, 1)],
-            cpl.m_qq[(1, 0)],
-            cpl.m_qq[(1, 1)],
-        );
-        let det = a * d - b * c;
-        if det.abs().partial_cmp(&convert(1e-300)) != Some(Ordering::Greater) {
+        let e = &mut s.elimination;
+        slosh::eliminate(mode.analogy, terms, &v, &md, &mut s_vv, &mut f_v, e);
+        if e.det.abs().partial_cmp(&tiny) != Some(Ordering::Greater) {
             return Err(DynamicsError::Singular);
         }
-        let inv_det = T::one() / det;
-        let inv = [[d * inv_det, -b * inv_det], [-c * inv_det, a * inv_det]];
-        // gain = M_qq⁻¹ M_qv, free = M_qq⁻¹ f_q
-        for (r, row) in inv.iter().enumerate() {
-            for col in 0..6 {
-                s.gain[r][col] = row[0] * cpl.m_qv[(0, col)] + row[1] * cpl.m_qv[(1, col)];
-            }
-            s.free[r] = row[0] * cpl.f_q[0] + row[1] * cpl.f_q[1];
-        }
-        // Schur complement: M_vv −= M_vq gain, f_v −= M_vq free
-        for r in 0..6 {
-            let (p, q) = (cpl.m_vq[(r, 0)], cpl.m_vq[(r, 1)]);
-            for col in 0..6 {
-                m_vv[(r, col)] -= p * s.gain[0][col] + q * s.gain[1][col];
-            }
-            f_v[r] -= p * s.free[0] + q * s.free[1];
-        }
     }
-    let u = solve6(&m_vv, &f_v).ok_or(DynamicsError::Singular)?;
+    let u = solve6(&s_vv, &f_v).ok_or(DynamicsError::Singular)?;
     for s in scratch.iter_mut().take(system.modes.len()) {
-        for r in 0..2 {
-            let mut acc = s.free[r];
-            for col in 0..6 {
-                acc -= s.gain[r][col] * u[col];
-            }
-            s.qdd[r] = acc;
-        }
+        let qdd = s.elimination.accelerations(&u);
+        s.qdd = [qdd[0], qdd[1]];
     }
     Ok(u)
 }

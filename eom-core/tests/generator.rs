@@ -239,6 +239,36 @@ proptest! {
     }
 
     #[test]
+    fn closed_form_elimination_matches_the_numeric_schur_complement(v in vehicle_inputs(), md in mode_inputs(), pendulum in any::<bool>()) {
+        let analogy = if pendulum { Analogy::Pendulum } else { Analogy::Msd };
+        for terms in term_sets() {
+            let label = format!("{analogy:?} {:?}", terms.iter().map(|t| t.name()).collect::<Vec<_>>());
+            // The oracle's blocks, eliminated by nalgebra.
+            let (om_vv, of_v, o) = oracle_blocks(analogy, terms, &v, &md);
+            let Some(inv) = o.m_qq.try_inverse() else { continue };
+            let gain = inv * o.m_qv;
+            let free = inv * o.f_q;
+            let schur = om_vv - o.m_vq * gain;
+            let forcing = of_v - o.m_vq * free;
+            // The generated elimination: closed form for a named variant, numeric otherwise.
+            let (mut s_vv, mut f_v) = (M6::zeros(), V6::zeros());
+            let mut e = slosh::ModeElimination::zeros();
+            slosh::eliminate(analogy, terms, &v, &md, &mut s_vv, &mut f_v, &mut e);
+            // What cancels is as large as the blocks before elimination.
+            let scale = om_vv.abs().max().max(o.m_vq.abs().max()).max(1.0);
+            let within = |what: &str, err: f64, scale: f64| {
+                prop_assert!(err <= 1e-11 * scale, "{label} {what}: error {err:e} at scale {scale:e}");
+                Ok(())
+            };
+            within("S", (s_vv - schur).abs().max(), scale)?;
+            within("f", (f_v - forcing).abs().max(), of_v.abs().max().max(scale))?;
+            within("gain", (e.gain - gain).abs().max(), gain.abs().max().max(1.0))?;
+            within("free", (e.free - free).abs().max(), free.abs().max().max(1.0))?;
+            within("det", (e.det - o.m_qq.determinant()).abs(), o.m_qq.abs().max().powi(2))?;
+        }
+    }
+
+    #[test]
     fn symbolic_pendulum_jacobian_matches_automatic_differentiation(md in mode_inputs()) {
         let symbolic = slosh::kinematics_pendulum(&md);
         // Differentiate the generated position code itself, on dual numbers.
@@ -269,6 +299,12 @@ proptest! {
             prop_assert_eq!(a, b);
             prop_assert_eq!(fa, fb);
             prop_assert_eq!(ca, cb);
+            let (mut ea, mut eb) = (slosh::ModeElimination::zeros(), slosh::ModeElimination::zeros());
+            slosh::eliminate(analogy, s, v, md, &mut a, &mut fa, &mut ea);
+            slosh::eliminate(analogy, rt, v, md, &mut b, &mut fb, &mut eb);
+            prop_assert_eq!(a, b);
+            prop_assert_eq!(fa, fb);
+            prop_assert_eq!(ea, eb);
             Ok(())
         }
         both(slosh::Full::default(), TermSet::ALL, analogy, &v, &md)?;

@@ -55,6 +55,22 @@ struct Emitter<'a> {
     inputs: &'a [InputScalar],
     consts: BTreeSet<Id>,
     used_inputs: BTreeSet<usize>,
+    /// Products already emitted (as `let`s), with their factors and scope, in id order.
+    products: Vec<(Id, &'a [Id], Use)>,
+}
+
+/// `sub ⊂ of` as multisets of sorted ids; returns `of − sub`.
+fn remove_sub(of: &[Id], sub: &[Id]) -> Option<Vec<Id>> {
+    let mut rest = Vec::with_capacity(of.len());
+    let mut j = 0;
+    for &f in of {
+        if j < sub.len() && sub[j] == f {
+            j += 1;
+        } else {
+            rest.push(f);
+        }
+    }
+    (j == sub.len()).then_some(rest)
 }
 
 impl Emitter<'_> {
@@ -78,7 +94,35 @@ impl Emitter<'_> {
         }
     }
 
-    fn expression(&mut self, id: Id) -> TokenStream {
+    /// A product's factors, with the largest products already computed in scope reused:
+    /// `m·y·(1/s)·x` becomes `t_k · x` when `t_k = m·y·(1/s)` exists. Products are flattened in
+    /// the graph (for canonical order and cancellation), so without this every product would be
+    /// multiplied out again from its leaves.
+    fn factor_refs(&mut self, id: Id, factors: &[Id], scope: Use) -> Vec<TokenStream> {
+        let mut rest: Vec<Id> = factors.to_vec();
+        let mut parts = Vec::new();
+        while rest.len() > 2 {
+            let best = self
+                .products
+                .iter()
+                .filter(|(p, fs, u)| {
+                    *p < id && fs.len() < rest.len() && (*u == Use::Shared || *u == scope)
+                })
+                .filter_map(|(p, fs, _)| remove_sub(&rest, fs).map(|r| (*p, fs.len(), r)))
+                .max_by_key(|(p, len, _)| (*len, std::cmp::Reverse(*p)));
+            match best {
+                Some((p, _, r)) => {
+                    parts.push(self.reference(p));
+                    rest = r;
+                }
+                None => break,
+            }
+        }
+        parts.extend(rest.iter().map(|&t| self.reference(t)));
+        parts
+    }
+
+    fn expression(&mut self, id: Id, scope: Use) -> TokenStream {
         match self.graph.node(id).clone() {
             Node::Add(terms) => {
                 let parts: Vec<TokenStream> = terms.iter().map(|&t| self.reference(t)).collect();
@@ -86,8 +130,7 @@ impl Emitter<'_> {
             }
             Node::Mul(factors) => {
                 if self.graph.as_const(factors[0]) == Some(-1.0) {
-                    let parts: Vec<TokenStream> =
-                        factors[1..].iter().map(|&t| self.reference(t)).collect();
+                    let parts = self.factor_refs(id, &factors[1..], scope);
                     if parts.len() == 1 {
                         let p = &parts[0];
                         quote!(-#p)
@@ -96,8 +139,7 @@ impl Emitter<'_> {
                         quote!(-(#product))
                     }
                 } else {
-                    let parts: Vec<TokenStream> =
-                        factors.iter().map(|&t| self.reference(t)).collect();
+                    let parts = self.factor_refs(id, &factors, scope);
                     join_product(&parts)
                 }
             }
@@ -138,6 +180,17 @@ pub fn body(
     outputs: &[Output],
     target: &dyn Fn(&str) -> TokenStream,
 ) -> TokenStream {
+    body_assigning(graph, inputs, outputs, target, &[])
+}
+
+/// As [`body`], with the outputs of the `assigned` blocks written with `=` instead of `+=`.
+pub fn body_assigning(
+    graph: &Graph,
+    inputs: &[InputScalar],
+    outputs: &[Output],
+    target: &dyn Fn(&str) -> TokenStream,
+    assigned: &[&str],
+) -> TokenStream {
     let mut groups: BTreeMap<u64, Vec<&Output>> = BTreeMap::new();
     for o in outputs {
         groups.entry(o.mask).or_default().push(o);
@@ -172,6 +225,7 @@ pub fn body(
         inputs,
         consts: BTreeSet::new(),
         used_inputs: BTreeSet::new(),
+        products: Vec::new(),
     };
     let mut ordered: Vec<(&Id, &Use)> = usage.iter().collect();
     ordered.sort_by_key(|(id, _)| **id);
@@ -182,7 +236,10 @@ pub fn body(
             continue;
         }
         let name = format_ident!("t{}", id);
-        let expr = emitter.expression(id);
+        let expr = emitter.expression(id, u);
+        if let Node::Mul(factors) = graph.node(id) {
+            emitter.products.push((id, factors.as_slice(), u));
+        }
         let stmt = quote!(let #name: T = #expr;);
         match u {
             Use::Shared => shared_lets.push(stmt),
@@ -197,9 +254,14 @@ pub fn body(
                 let place = target(o.block);
                 let value = emitter.reference(o.node);
                 let row = o.row;
-                match o.col {
-                    Some(col) => quote!(#place[(#row, #col)] += #value;),
-                    None => quote!(#place[#row] += #value;),
+                match (o.col, assigned.contains(&o.block)) {
+                    (Some(col), false) => quote!(#place[(#row, #col)] += #value;),
+                    (None, false) => quote!(#place[#row] += #value;),
+                    (Some(col), true) => quote!(#place[(#row, #col)] = #value;),
+                    (None, true) if crate::eliminate::SCALAR_BLOCKS.contains(&o.block) => {
+                        quote!(#place = #value;)
+                    }
+                    (None, true) => quote!(#place[#row] = #value;),
                 }
             })
             .collect();

@@ -2,7 +2,7 @@
 //! mode), extract mass-matrix blocks and forcing, and emit the model module.
 
 use crate::ast::{Model, ShapeKw};
-use crate::codegen::{body, camel};
+use crate::codegen::{body, body_assigning, camel};
 use crate::ctxt::Ctxt;
 use crate::graph::Graph;
 use crate::lower::{Equation, Lowerer, Output, Scope, Tables, Target, build_tables, extract};
@@ -19,6 +19,8 @@ struct AnalogyExpansion {
     position: Vec<crate::graph::Id>,
     velocity: Vec<crate::graph::Id>,
     jacobian: Vec<crate::graph::Id>,
+    /// The mode eliminated into the vehicle rows (named variants only; see `eliminate`).
+    elimination: Vec<Output>,
 }
 
 /// Expands one `eom!` invocation.
@@ -69,6 +71,12 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         term_names.clone(),
     );
 
+    if let Some(extra) = tables.coordinates.get(2) {
+        cx.error_spanned(
+            extra,
+            "a mode has one or two coordinates: its block is inverted in closed form when it is eliminated",
+        );
+    }
     let lowered = lower_model(
         &model,
         &mut graph,
@@ -99,6 +107,11 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     }
     let nv = tables.vehicle_unknowns;
     let nq = tables.coordinates.len();
+    for (_, _, l) in &mut specialised {
+        for a in &mut l.analogies {
+            a.elimination = crate::eliminate::eliminate(&mut graph, &a.outputs, nv, nq);
+        }
+    }
     Ok(emit(
         &model,
         &graph,
@@ -244,6 +257,7 @@ fn emit(
     let mut special_fns = Vec::new();
     let mut vehicle_dispatch = Vec::new();
     let mut mode_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
+    let mut eliminate_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
     for (vname, mask, l) in specialised {
         let vfn = format_ident!("vehicle_{}", vname);
         let vbody = body(
@@ -308,6 +322,44 @@ fn emit(
                 .entry(a.name.to_string())
                 .or_default()
                 .push(quote!(if selected == #mask { return #fname(v, md, m_vv, f_v); }));
+            let ename = format_ident!("eliminate_{}_{}", a.name, vname);
+            let ebody = body_assigning(
+                graph,
+                &tables.inputs,
+                &a.elimination,
+                &|block| match block {
+                    "s" => quote!(s),
+                    "f" => quote!(f),
+                    "gain" => quote!(e.gain),
+                    "free" => quote!(e.free),
+                    _ => quote!(e.det),
+                },
+                &["gain", "free", "det"],
+            );
+            let doc = format!(
+                "One `{}` mode eliminated into the vehicle rows in variant `{vname}`, in closed form: its structural zeros cost nothing.",
+                a.name
+            );
+            special_fns.push(quote! {
+                #[doc = #doc]
+                #[doc(hidden)]
+                #[inline]
+                #[allow(unused_variables, unused_mut, clippy::all)]
+                pub fn #ename<T: #na::RealField + Copy>(
+                    v: &VehicleInputs<T>,
+                    md: &ModeInputs<T>,
+                    s: &mut #na::SMatrix<T, #nv, #nv>,
+                    f: &mut #na::SVector<T, #nv>,
+                    e: &mut ModeElimination<T>,
+                ) {
+                    let terms = TermSet::ALL;
+                    #ebody
+                }
+            });
+            eliminate_dispatch
+                .entry(a.name.to_string())
+                .or_default()
+                .push(quote!(if selected == #mask { return #ename(v, md, s, f, e); }));
         }
     }
 
@@ -325,6 +377,7 @@ fn emit(
     let mut analogy_idents = Vec::new();
     let mut analogy_strs = Vec::new();
     let mut analogy_fn_names = Vec::new();
+    let mut elim_fn_names = Vec::new();
     let mut kin_fn_names = Vec::new();
     let mut analogy_docs = Vec::new();
     for AnalogyExpansion {
@@ -334,6 +387,7 @@ fn emit(
         position: rho,
         velocity: rho_dot,
         jacobian: jac,
+        ..
     } in analogies
     {
         let fn_name = format_ident!("mode_{}", ident);
@@ -383,6 +437,32 @@ fn emit(
             .get(&ident.to_string())
             .cloned()
             .unwrap_or_default();
+        let elim_dispatch = eliminate_dispatch
+            .get(&ident.to_string())
+            .cloned()
+            .unwrap_or_default();
+        let elim_name = format_ident!("eliminate_{}", ident);
+        let elim_doc = format!(
+            "One `{ident}` mode eliminated into the vehicle rows: adds `M_vv − M_vq M_qq⁻¹ M_qv` to `s` and `f_v − M_vq M_qq⁻¹ f_q` to `f`, and leaves in `e` what back-substitution needs. A named variant runs its closed-form copy; any other set assembles the blocks and eliminates them numerically."
+        );
+        analogy_fns.push(quote! {
+            #[doc = #elim_doc]
+            #[inline]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn #elim_name<T: #na::RealField + Copy, S: TermSource>(
+                terms: S,
+                v: &VehicleInputs<T>,
+                md: &ModeInputs<T>,
+                s: &mut #na::SMatrix<T, #nv, #nv>,
+                f: &mut #na::SVector<T, #nv>,
+                e: &mut ModeElimination<T>,
+            ) {
+                let selected = terms.bits();
+                #(#elim_dispatch)*
+                let coupling = #fn_name(terms, v, md, s, f);
+                eliminate_blocks(&coupling, s, f, e);
+            }
+        });
         let fn_doc = format!(
             "Mass-matrix blocks and forcing of one `{ident}` mode: adds its share of the vehicle rows to `m_vv`/`f_v` and returns its coupling blocks. {doc}"
         );
@@ -424,6 +504,7 @@ fn emit(
         analogy_idents.push(format_ident!("{}", camel(&ident.to_string())));
         analogy_strs.push(ident.to_string());
         analogy_fn_names.push(fn_name);
+        elim_fn_names.push(elim_name);
         kin_fn_names.push(kin_name);
         analogy_docs.push(if doc.is_empty() {
             format!("The `{ident}` analogy.")
@@ -431,6 +512,23 @@ fn emit(
             doc.clone()
         });
     }
+
+    let inverse = if nq == 1 {
+        quote! {
+            let det = c.m_qq[(0, 0)];
+            let inv = #na::SMatrix::<T, 1, 1>::new(T::one() / det);
+        }
+    } else {
+        quote! {
+            let m = &c.m_qq;
+            let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+            let inv_det = T::one() / det;
+            let inv = #na::SMatrix::<T, 2, 2>::new(
+                m[(1, 1)] * inv_det, -(m[(0, 1)] * inv_det),
+                -(m[(1, 0)] * inv_det), m[(0, 0)] * inv_det,
+            );
+        }
+    };
     let coordinate_names: Vec<String> = tables.coordinates.iter().map(|c| c.to_string()).collect();
     let span = Span::call_site();
     let _ = span;
@@ -574,6 +672,63 @@ fn emit(
                 pub fn zeros() -> Self {
                     ModeCoupling { m_vq: #na::SMatrix::zeros(), m_qv: #na::SMatrix::zeros(), m_qq: #na::SMatrix::zeros(), f_q: #na::SVector::zeros() }
                 }
+            }
+
+            /// One mode eliminated into the vehicle rows: what back-substitution needs,
+            /// `q̈ = free − gain · u̇_v`.
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct ModeElimination<T: #na::Scalar> {
+                /// `M_qq⁻¹ M_qv`: mode rows, vehicle-acceleration columns.
+                pub gain: #na::SMatrix<T, #nq, #nv>,
+                /// `M_qq⁻¹ f_q`.
+                pub free: #na::SVector<T, #nq>,
+                /// `det M_qq`: the elimination means nothing when it vanishes.
+                pub det: T,
+            }
+
+            impl<T: #na::RealField + Copy> ModeElimination<T> {
+                /// All zero.
+                pub fn zeros() -> Self {
+                    ModeElimination { gain: #na::SMatrix::zeros(), free: #na::SVector::zeros(), det: T::zero() }
+                }
+
+                /// The mode's accelerations once the vehicle's `u̇_v` is known.
+                #[inline]
+                pub fn accelerations(&self, u: &#na::SVector<T, #nv>) -> #na::SVector<T, #nq> {
+                    self.free - self.gain * u
+                }
+            }
+
+            /// Eliminates assembled blocks numerically: `s −= M_vq M_qq⁻¹ M_qv`, `f −= M_vq M_qq⁻¹ f_q`
+            /// (the mode's `M_vv` and `f_v` shares are already in `s` and `f`).
+            #[inline]
+            pub fn eliminate_blocks<T: #na::RealField + Copy>(
+                c: &ModeCoupling<T>,
+                s: &mut #na::SMatrix<T, #nv, #nv>,
+                f: &mut #na::SVector<T, #nv>,
+                e: &mut ModeElimination<T>,
+            ) {
+                #inverse
+                e.det = det;
+                e.gain = inv * c.m_qv;
+                e.free = inv * c.f_q;
+                *s -= c.m_vq * e.gain;
+                *f -= c.m_vq * e.free;
+            }
+
+            /// One mode eliminated into the vehicle rows, for the given analogy (see the
+            /// analogy's `eliminate_*`).
+            #[inline]
+            pub fn eliminate<T: #na::RealField + Copy, S: TermSource>(
+                analogy: Analogy,
+                terms: S,
+                v: &VehicleInputs<T>,
+                md: &ModeInputs<T>,
+                s: &mut #na::SMatrix<T, #nv, #nv>,
+                f: &mut #na::SVector<T, #nv>,
+                e: &mut ModeElimination<T>,
+            ) {
+                match analogy { #(Analogy::#analogy_idents => #elim_fn_names(terms, v, md, s, f, e),)* }
             }
 
             /// A mode's kinematics in B.
@@ -873,6 +1028,7 @@ fn lower_model(
             position: rho,
             velocity: rho_dot,
             jacobian: jac,
+            elimination: Vec::new(),
         });
     }
     Lowered {

@@ -205,6 +205,7 @@ impl Graph {
         if coefficient == 0.0 {
             return self.zero();
         }
+        self.cancel_reciprocals(&mut rest);
         rest.sort_unstable();
         if rest.is_empty() {
             return self.constant(coefficient);
@@ -219,6 +220,52 @@ impl Graph {
         }
         out.extend(rest);
         self.intern(Node::Mul(out))
+    }
+
+    /// Cancels the factors of a product against its reciprocal factors: `m·m·x·(1/(m·m)) = x`.
+    /// Only exact factor matches cancel (a nonzero denominator is the caller's premise, as it is
+    /// for every quotient the model writes).
+    fn cancel_reciprocals(&mut self, factors: &mut Vec<Id>) {
+        let mut i = 0;
+        while i < factors.len() {
+            let Node::Div(numerator, denominator) = self.nodes[factors[i]].clone() else {
+                i += 1;
+                continue;
+            };
+            if self.as_const(numerator) != Some(1.0) {
+                i += 1;
+                continue;
+            }
+            let mut remaining = match &self.nodes[denominator] {
+                Node::Mul(fs) if self.as_const(fs[0]).is_none() => fs.clone(),
+                _ => vec![denominator],
+            };
+            let mut others: Vec<Id> = factors
+                .iter()
+                .enumerate()
+                .filter(|&(k, _)| k != i)
+                .map(|(_, &f)| f)
+                .collect();
+            let before = remaining.len();
+            remaining.retain(|d| match others.iter().position(|o| o == d) {
+                Some(k) => {
+                    others.swap_remove(k);
+                    false
+                }
+                None => true,
+            });
+            if remaining.len() == before {
+                i += 1;
+                continue;
+            }
+            if !remaining.is_empty() {
+                let one = self.one();
+                let d = self.mul_all(&remaining);
+                others.push(self.div(one, d));
+            }
+            *factors = others;
+            i = 0;
+        }
     }
 
     pub fn mul(&mut self, a: Id, b: Id) -> Id {
@@ -251,7 +298,14 @@ impl Graph {
             (_, Some(1.0)) => a,
             (_, Some(-1.0)) => self.neg(a),
             (Some(x), Some(y)) if y != 0.0 => self.constant(x / y),
-            _ => self.intern(Node::Div(a, b)),
+            // a / b = a · (1/b): every quotient by the same denominator shares one division, and
+            // the reciprocal can cancel against factors of `a` (see `cancel_reciprocals`).
+            (Some(1.0), _) => self.intern(Node::Div(a, b)),
+            _ => {
+                let one = self.one();
+                let reciprocal = self.intern(Node::Div(one, b));
+                self.mul(a, reciprocal)
+            }
         }
     }
 
@@ -391,6 +445,87 @@ impl Graph {
         b
     }
 
+    /// True when the node is identically zero once every product of sums is multiplied out:
+    /// `m(a+y)² − m(a² + 2ay + y²)` is, though the graph keeps it factored. Gives up (false)
+    /// past `limit` monomials.
+    pub fn expands_to_zero(&self, id: Id, limit: usize) -> bool {
+        self.expand(id, limit).is_some_and(|p| p.is_empty())
+    }
+
+    /// The node as a sum of monomials (sorted factor lists of non-sum, non-product nodes) with
+    /// their coefficients; `None` past `limit` monomials.
+    fn expand(&self, id: Id, limit: usize) -> Option<BTreeMap<Vec<Id>, f64>> {
+        let mut out = BTreeMap::new();
+        match &self.nodes[id] {
+            Node::Const(bits) => {
+                let c = f64::from_bits(*bits);
+                if c != 0.0 {
+                    out.insert(Vec::new(), c);
+                }
+            }
+            Node::Add(terms) => {
+                for &t in terms {
+                    for (m, c) in self.expand(t, limit)? {
+                        *out.entry(m).or_insert(0.0) += c;
+                    }
+                    out.retain(|_, c| *c != 0.0);
+                    if out.len() > limit {
+                        return None;
+                    }
+                }
+            }
+            Node::Mul(factors) => {
+                out.insert(Vec::new(), 1.0);
+                for &f in factors {
+                    let e = self.expand(f, limit)?;
+                    let mut next = BTreeMap::new();
+                    for (ma, ca) in &out {
+                        for (mb, cb) in &e {
+                            let mut m: Vec<Id> = ma.iter().chain(mb).copied().collect();
+                            m.sort_unstable();
+                            self.cancel_in_monomial(&mut m);
+                            *next.entry(m).or_insert(0.0) += ca * cb;
+                        }
+                    }
+                    next.retain(|_, c: &mut f64| *c != 0.0);
+                    if next.len() > limit {
+                        return None;
+                    }
+                    out = next;
+                }
+            }
+            _ => {
+                out.insert(vec![id], 1.0);
+            }
+        }
+        Some(out)
+    }
+
+    /// Cancels `x · (1/x)` (and `x·y · 1/(x·y)`) inside one sorted monomial.
+    fn cancel_in_monomial(&self, m: &mut Vec<Id>) {
+        let mut i = 0;
+        while i < m.len() {
+            if let Node::Div(n, d) = &self.nodes[m[i]]
+                && self.as_const(*n) == Some(1.0)
+            {
+                let ds = match &self.nodes[*d] {
+                    Node::Mul(fs) if self.as_const(fs[0]).is_none() => fs.clone(),
+                    _ => vec![*d],
+                };
+                let div = m.remove(i);
+                match remove_all(m, &ds) {
+                    Some(rest) => {
+                        *m = rest;
+                        i = 0;
+                        continue;
+                    }
+                    None => m.insert(i, div),
+                }
+            }
+            i += 1;
+        }
+    }
+
     /// The direct children of a node.
     pub fn children(&self, id: Id) -> Vec<Id> {
         match &self.nodes[id] {
@@ -402,8 +537,18 @@ impl Graph {
     }
 }
 
+/// `of − sub` as multisets, when `sub ⊂ of`.
+fn remove_all(of: &[Id], sub: &[Id]) -> Option<Vec<Id>> {
+    let mut rest = of.to_vec();
+    for s in sub {
+        let k = rest.iter().position(|r| r == s)?;
+        rest.remove(k);
+    }
+    Some(rest)
+}
+
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -418,6 +563,44 @@ mod tests {
         let two_a = g.add(a, a);
         let two = g.constant(2.0);
         assert_eq!(g.node(two_a), &Node::Mul(vec![two, a]));
+    }
+
+    #[test]
+    fn reciprocal_factors_cancel() {
+        let mut g = Graph::default();
+        let (m, x) = (g.input(0), g.input(1));
+        let one = g.one();
+        let mm = g.mul(m, m);
+        let inv = g.div(one, mm);
+        let product = g.mul_all(&[m, x, inv, m]);
+        assert_eq!(product, x, "m·x·m/(m·m) = x");
+        let partial = g.mul_all(&[m, x, inv]);
+        let inv_m = g.div(one, m);
+        assert_eq!(partial, g.mul(x, inv_m), "m·x/(m·m) = x/m");
+        // The Schur complement of a diagonal block vanishes exactly: m − m·m·(1/(m·m))·m = 0.
+        let correction = g.mul_all(&[m, m, inv, m]);
+        let difference = g.sub(m, correction);
+        assert!(g.is_zero(difference));
+    }
+
+    #[test]
+    fn expansion_finds_zeros_the_factored_form_hides() {
+        let mut g = Graph::default();
+        let (m, a, y) = (g.input(0), g.input(1), g.input(2));
+        let s = g.add(a, y);
+        let square = g.mul_all(&[m, s, s]);
+        let (aa, ay, yy) = (
+            g.mul_all(&[m, a, a]),
+            g.mul_all(&[m, a, y]),
+            g.mul_all(&[m, y, y]),
+        );
+        let two_ay = g.scale(2.0, ay);
+        let expanded = g.add_all(&[aa, two_ay, yy]);
+        let difference = g.sub(square, expanded);
+        assert!(!g.is_zero(difference), "the graph keeps products of sums");
+        assert!(g.expands_to_zero(difference, 64));
+        assert!(!g.expands_to_zero(square, 64));
+        assert!(!g.expands_to_zero(difference, 1), "gives up past the limit");
     }
 
     #[test]

@@ -101,6 +101,7 @@
 mod ast;
 mod codegen;
 mod ctxt;
+mod eliminate;
 mod expand;
 mod graph;
 mod lower;

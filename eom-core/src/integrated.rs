@@ -29,7 +29,7 @@ use crate::dynamics::{
     DynamicsError, MODE_STATE, Plant, SloshLoad, VEHICLE_STATE, mode_inputs, normalise_attitude,
     rotation, solve6, vehicle_inputs, write_derivative,
 };
-use crate::eom::slosh::{self, Analogy, Term, TermSet, TermSource};
+use crate::eom::slosh::{self, Analogy, ModeElimination, Term, TermSet, TermSource};
 use crate::integrate::{OdeSystem, SolveError};
 use crate::scenario::System;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
@@ -46,15 +46,26 @@ pub struct Integrated<'a, S: TermSource> {
 }
 
 /// One mode's share of the integrated vehicle equations, in residual form `M_v u̇ + M_q q̈ − f`,
-/// with its elimination `q̈ = free − gain u̇`.
-#[derive(Clone, Copy, Debug, Default)]
+/// with its elimination (`q̈ = free − gain u̇`).
+#[derive(Clone, Copy, Debug)]
 struct Feedback {
     m_v: SMatrix<f64, 6, 6>,
     m_q: SMatrix<f64, 6, 2>,
     f: SVector<f64, 6>,
-    gain: SMatrix<f64, 2, 6>,
-    free: Vector2<f64>,
+    elimination: ModeElimination<f64>,
     qdd: Vector2<f64>,
+}
+
+impl Default for Feedback {
+    fn default() -> Self {
+        Feedback {
+            m_v: SMatrix::zeros(),
+            m_q: SMatrix::zeros(),
+            f: SVector::zeros(),
+            elimination: ModeElimination::zeros(),
+            qdd: Vector2::zeros(),
+        }
+    }
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
@@ -153,16 +164,23 @@ impl<'a, S: TermSource> Integrated<'a, S> {
                 fb.f.fixed_rows_mut::<3>(3)
                     .copy_from(&(arm * s_f + share_f.fixed_rows::<3>(3) - at_r * t_f));
             }
-            // Eliminate q̈ = M_qq⁻¹ (f_q − M_qv u̇) into the vehicle rows.
-            let inv = cpl.m_qq.try_inverse().ok_or(DynamicsError::Singular)?;
-            fb.gain = inv * cpl.m_qv;
-            fb.free = inv * cpl.f_q;
-            m_vv += fb.m_v - fb.m_q * fb.gain;
-            f_v += fb.f - fb.m_q * fb.free;
+            // Eliminate q̈ = M_qq⁻¹ (f_q − M_qv u̇) into the vehicle rows, with the mode's rows
+            // as this formulation couples them (`m_q` in place of the multibody `M_vq`).
+            let coupling = slosh::ModeCoupling {
+                m_vq: fb.m_q,
+                ..cpl
+            };
+            let (mut s, mut f) = (fb.m_v, fb.f);
+            slosh::eliminate_blocks(&coupling, &mut s, &mut f, &mut fb.elimination);
+            if fb.elimination.det.abs().partial_cmp(&1e-300) != Some(Ordering::Greater) {
+                return Err(DynamicsError::Singular);
+            }
+            m_vv += s;
+            f_v += f;
         }
         let u = solve6(&m_vv, &f_v).ok_or(DynamicsError::Singular)?;
         for fb in &mut self.rows {
-            fb.qdd = fb.free - fb.gain * u;
+            fb.qdd = fb.elimination.accelerations(&u);
         }
         Ok(u)
     }

@@ -746,10 +746,21 @@ impl Scheme for Dopri5 {
 }
 
 /// DOP853: Dormand–Prince 8(5,3).
+///
+/// Rows are stored flat (row `i` of `k` is `k[i n..(i + 1) n]`) and every combination of rows is
+/// a sequence of contiguous AXPYs, so the loops vectorise and carry no bounds checks per
+/// coefficient. Each state component still sums its terms in the tableau's order, so results
+/// are bit-identical to the component-by-component form.
 struct Dop853 {
-    k: Vec<Vec<f64>>,
+    n: usize,
+    /// The 16 stage derivatives.
+    k: Vec<f64>,
+    /// The stage argument, later the fifth-order error.
     tmp: Vec<f64>,
-    f: Vec<[f64; 7]>,
+    /// The third-order error.
+    err3: Vec<f64>,
+    /// The 7 rows of the continuous extension's coefficients.
+    f: Vec<f64>,
 }
 
 /// Transcribed digit for digit from the published tables, hence the excess precision.
@@ -935,7 +946,38 @@ mod dop853_tableau {
     ];
 }
 
+/// Where each row of the sparse `A` starts (the table is sorted by row).
+const DOP853_ROW_START: [usize; 17] = {
+    let a = dop853_tableau::A;
+    let mut starts = [a.len(); 17];
+    let mut i = a.len();
+    while i > 0 {
+        i -= 1;
+        starts[a[i].0] = i;
+    }
+    // Rows are all non-empty, so no start is left at the end except the sentinel.
+    starts
+};
+
+/// The nonzero entries `(row, column, a)` of row `s` of the DOP853 `A`.
+fn dop853_row(s: usize) -> &'static [(usize, usize, f64)] {
+    &dop853_tableau::A[DOP853_ROW_START[s]..DOP853_ROW_START[s + 1]]
+}
+
+/// `acc += c · row` over equal lengths.
+#[inline(always)]
+fn axpy(acc: &mut [f64], c: f64, row: &[f64]) {
+    for (a, r) in acc.iter_mut().zip(row) {
+        *a += c * r;
+    }
+}
+
 impl Dop853 {
+    /// Row `i` of K.
+    fn row(&self, i: usize) -> &[f64] {
+        &self.k[i * self.n..(i + 1) * self.n]
+    }
+
     /// Stage `s` from rows `0..s` of K: `tmp = x + h Σ a_si K_i`, then `K_s = f(t + c_s h, tmp)`.
     fn stage<S: OdeSystem>(
         &mut self,
@@ -945,31 +987,26 @@ impl Dop853 {
         h: f64,
         x: &[f64],
     ) -> Result<(), SolveError> {
-        use dop853_tableau::{A, C};
+        let n = self.n;
+        let (done, rest) = self.k.split_at_mut(s * n);
         self.tmp.copy_from_slice(x);
-        for &(row, col, a) in A.iter().filter(|e| e.0 == s) {
-            let _ = row;
-            let ha = h * a;
-            for (tj, kj) in self.tmp.iter_mut().zip(&self.k[col]) {
-                *tj += ha * kj;
-            }
+        for &(_, col, a) in dop853_row(s) {
+            axpy(&mut self.tmp, h * a, &done[col * n..(col + 1) * n]);
         }
-        let (head, tail) = self.k.split_at_mut(s);
-        let _ = head;
-        system.rhs(t + C[s] * h, &self.tmp, &mut tail[0])
+        system.rhs(t + dop853_tableau::C[s] * h, &self.tmp, &mut rest[..n])
     }
 }
 
-// The stage loops index several equally long rows at once; iterators would hide that.
-#[allow(clippy::needless_range_loop)]
 impl Scheme for Dop853 {
     const ESTIMATOR_ORDER: f64 = 7.0;
 
     fn new(n: usize) -> Self {
         Dop853 {
-            k: vec![vec![0.0; n]; 16],
+            n,
+            k: vec![0.0; 16 * n],
             tmp: vec![0.0; n],
-            f: vec![[0.0; 7]; n],
+            err3: vec![0.0; n],
+            f: vec![0.0; 7 * n],
         }
     }
 
@@ -986,40 +1023,43 @@ impl Scheme for Dop853 {
         atol: f64,
         evaluations: &mut u64,
     ) -> Result<f64, SolveError> {
-        use dop853_tableau::{A, E3_SHIFT, E5};
-        self.k[0].copy_from_slice(f0);
+        use dop853_tableau::{E3_SHIFT, E5};
+        let n = self.n;
+        self.k[..n].copy_from_slice(f0);
         for s in 1..12 {
             self.stage(system, s, t, h, x)?;
         }
         // x_new = x + h Σ b_i K_i with b = row 12 of A.
         x_new.copy_from_slice(x);
-        for &(_, col, b) in A.iter().filter(|e| e.0 == 12) {
-            let hb = h * b;
-            for (xj, kj) in x_new.iter_mut().zip(&self.k[col]) {
-                *xj += hb * kj;
-            }
+        for &(_, col, b) in dop853_row(12) {
+            axpy(x_new, h * b, self.row(col));
         }
         system.rhs(t + h, x_new, f_new)?;
         *evaluations += 12;
-        self.k[12].copy_from_slice(f_new);
-        let n = x.len();
+        self.k[12 * n..13 * n].copy_from_slice(f_new);
+        // The fifth- and third-order error estimates, component by component.
+        let (mut e5, mut e3) = (
+            std::mem::take(&mut self.tmp),
+            std::mem::take(&mut self.err3),
+        );
+        e5.fill(0.0);
+        e3.fill(0.0);
+        for &(i, c) in &E5 {
+            axpy(&mut e5, c, self.row(i));
+        }
+        for &(_, col, b) in dop853_row(12) {
+            axpy(&mut e3, b, self.row(col));
+        }
+        for &(i, c) in &E3_SHIFT {
+            axpy(&mut e3, -c, self.row(i));
+        }
         let (mut err5, mut err3) = (0.0, 0.0);
         for j in 0..n {
             let scale = atol + x[j].abs().max(x_new[j].abs()) * rtol;
-            let mut e5 = 0.0;
-            for &(i, c) in &E5 {
-                e5 += c * self.k[i][j];
-            }
-            let mut e3 = 0.0;
-            for &(_, col, b) in A.iter().filter(|e| e.0 == 12) {
-                e3 += b * self.k[col][j];
-            }
-            for &(i, c) in &E3_SHIFT {
-                e3 -= c * self.k[i][j];
-            }
-            err5 += (e5 / scale).powi(2);
-            err3 += (e3 / scale).powi(2);
+            err5 += (e5[j] / scale).powi(2);
+            err3 += (e3[j] / scale).powi(2);
         }
+        (self.tmp, self.err3) = (e5, e3);
         if err5 == 0.0 && err3 == 0.0 {
             return Ok(0.0);
         }
@@ -1044,33 +1084,52 @@ impl Scheme for Dop853 {
             self.stage(system, s, t, h, x)?;
         }
         *evaluations += 3;
-        for j in 0..x.len() {
+        let n = self.n;
+        let mut f = std::mem::take(&mut self.f);
+        let (head, tail) = f.split_at_mut(3 * n);
+        for j in 0..n {
             let dy = x_new[j] - x[j];
-            let f = &mut self.f[j];
-            f[0] = dy;
-            f[1] = h * f0[j] - dy;
-            f[2] = 2.0 * dy - h * (f_new[j] + f0[j]);
-            for (r, row) in D.iter().enumerate() {
-                let mut acc = 0.0;
-                for &(i, d) in row {
-                    acc += d * self.k[i][j];
-                }
-                f[3 + r] = h * acc;
+            head[j] = dy;
+            head[n + j] = h * f0[j] - dy;
+            head[2 * n + j] = 2.0 * dy - h * (f_new[j] + f0[j]);
+        }
+        for (r, row) in D.iter().enumerate() {
+            let acc = &mut tail[r * n..(r + 1) * n];
+            acc.fill(0.0);
+            for &(i, d) in row {
+                axpy(acc, d, self.row(i));
+            }
+            for a in acc.iter_mut() {
+                *a *= h;
             }
         }
+        self.f = f;
         Ok(())
     }
 
     fn interpolate(&self, theta: f64, x: &[f64], out: &mut [f64]) {
+        let n = self.n;
         let s = 1.0 - theta;
-        for ((o, f), x) in out.iter_mut().zip(&self.f).zip(x) {
+        let f = |i: usize| &self.f[i * n..(i + 1) * n];
+        let (f0, f1, f2, f3, f4, f5, f6) = (f(0), f(1), f(2), f(3), f(4), f(5), f(6));
+        for j in 0..n {
             // Horner form of Hairer's contd8: alternating factors θ and 1 − θ.
             let mut y = 0.0;
-            for (i, fi) in f.iter().rev().enumerate() {
-                y += fi;
-                y *= if i % 2 == 0 { theta } else { s };
-            }
-            *o = x + y;
+            y += f6[j];
+            y *= theta;
+            y += f5[j];
+            y *= s;
+            y += f4[j];
+            y *= theta;
+            y += f3[j];
+            y *= s;
+            y += f2[j];
+            y *= theta;
+            y += f1[j];
+            y *= s;
+            y += f0[j];
+            y *= theta;
+            out[j] = x[j] + y;
         }
     }
 }

@@ -88,6 +88,32 @@ fn simulate_reads_stdin_and_writes_csv_to_a_file() {
 }
 
 #[test]
+fn output_file_is_replaced_exactly_by_the_new_document() {
+    // `-o` overwrites in place and cuts to length; a longer file left from an earlier run must
+    // not leave its tail behind, and a shorter one must not cut the new document.
+    let path = std::env::temp_dir().join(format!("slosh-cli-{}.json", std::process::id()));
+    let scenario = reference_path("pub-roll-yaw-single-msd");
+    let expected = slosh(&["simulate", &scenario], None);
+    assert!(expected.status.success());
+    for previous in [vec![b'x'; 4 * expected.stdout.len()], b"{}".to_vec()] {
+        std::fs::write(&path, &previous).unwrap();
+        let out = slosh(&["simulate", &scenario, "-o", path.to_str().unwrap()], None);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let written = std::fs::read(&path).unwrap();
+        assert_eq!(written.len(), expected.stdout.len());
+        assert!(
+            written == expected.stdout,
+            "the file holds exactly the document"
+        );
+    }
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
 fn simulate_without_a_file_summarises_the_bundled_lander() {
     let out = slosh(&["simulate"], None);
     assert!(

@@ -205,6 +205,32 @@ pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
     x: &[T],
     scratch: &mut [ModeScratch<T>],
 ) -> Result<SVector<T, 6>, DynamicsError> {
+    condense_and_solve(system, terms, v, x, scratch, None)
+}
+
+/// One mode's share of the condensed vehicle system: `S_j = M_vv,j − M_vq,j M_qq⁻¹ M_qv` and
+/// `F_j = f_v,j − M_vq,j M_qq⁻¹ f_q`.
+///
+/// With the mode's accelerations back-substituted, `q̈ = M_qq⁻¹ (f_q − M_qv u̇_v)`, the mode's
+/// share of the vehicle residual is `M_vv,j u̇_v + M_vq,j q̈ − f_v,j = S_j u̇_v − F_j`: what the
+/// vehicle does to the slosh mass. The load of the mass on the vehicle is its opposite.
+#[derive(Clone, Copy, Debug)]
+struct ModeShare<T: nalgebra::Scalar> {
+    s: SMatrix<T, 6, 6>,
+    f: SVector<T, 6>,
+}
+
+/// Condenses every mode into the vehicle's 6×6 system, solves it and back-substitutes each
+/// mode. With `shares`, each mode's share is also kept there (eliminated into zeros, then added),
+/// for the loads; without, it is eliminated straight into the sum, the right-hand side's path.
+fn condense_and_solve<T: RealField + Copy, S: TermSource>(
+    system: &System,
+    terms: S,
+    v: &VehicleInputs<T>,
+    x: &[T],
+    scratch: &mut [ModeScratch<T>],
+    mut shares: Option<&mut [ModeShare<T>]>,
+) -> Result<SVector<T, 6>, DynamicsError> {
     let v = *v;
     // The condensed vehicle system: the vehicle's own blocks, then every mode eliminated into
     // them by the generated code (closed form for a named variant).
@@ -221,7 +247,17 @@ pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
             return Err(DynamicsError::RodHorizontal { mode: j });
         }
         let e = &mut s.elimination;
-        slosh::eliminate(mode.analogy, terms, &v, &md, &mut s_vv, &mut f_v, e);
+        match shares.as_deref_mut() {
+            None => slosh::eliminate(mode.analogy, terms, &v, &md, &mut s_vv, &mut f_v, e),
+            Some(shares) => {
+                let share = &mut shares[j];
+                share.s.fill(T::zero());
+                share.f.fill(T::zero());
+                slosh::eliminate(mode.analogy, terms, &v, &md, &mut share.s, &mut share.f, e);
+                s_vv += share.s;
+                f_v += share.f;
+            }
+        }
         if e.det.abs().partial_cmp(&tiny) != Some(Ordering::Greater) {
             return Err(DynamicsError::Singular);
         }
@@ -306,6 +342,8 @@ pub struct Dynamics<'a, S: TermSource> {
     system: &'a System,
     terms: S,
     scratch: Vec<ModeScratch<f64>>,
+    /// Each mode's share of the condensed system, kept by [`Dynamics::loads`].
+    shares: Vec<ModeShare<f64>>,
 }
 
 impl<'a, S: TermSource> Dynamics<'a, S> {
@@ -315,6 +353,13 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
             system,
             terms,
             scratch: vec![ModeScratch::default(); system.modes.len()],
+            shares: vec![
+                ModeShare {
+                    s: SMatrix::zeros(),
+                    f: SVector::zeros(),
+                };
+                system.modes.len()
+            ],
         }
     }
 
@@ -329,27 +374,32 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     }
 
     /// The per-mode loads on the vehicle at `(t, x)`: force (B, N) and moment about O (B, N·m).
+    ///
+    /// Each is minus the mode's share of the vehicle residual, `F_j − S_j u̇_v` (see
+    /// `ModeShare`), from the same elimination as the right-hand side: one solve per call.
     pub fn loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
         let n = self.system.modes.len();
         let r = rotation(&x[6..10]);
-        let u = accelerations(self.system, self.terms, t, x, &r, &mut self.scratch)?;
         let v = vehicle_inputs(self.system, t, x, &r);
-        let mut out = Vec::with_capacity(n);
-        for (j, mode) in self.system.modes.iter().enumerate() {
-            let md = mode_inputs(mode, x, j);
-            let mut m_vv = SMatrix::<f64, 6, 6>::zeros();
-            let mut f_v = SVector::<f64, 6>::zeros();
-            let cpl = slosh::mode(mode.analogy, self.terms, &v, &md, &mut m_vv, &mut f_v);
-            // The mode's share of the vehicle residual is m(a_j − g) and m ρ×(a_j − g): what the
-            // vehicle does to the mass. The mass does the opposite to the vehicle.
-            let qdd = self.scratch[j].qdd;
-            let share = m_vv * u + cpl.m_vq * SVector::<f64, 2>::new(qdd[0], qdd[1]) - f_v;
-            out.push(SloshLoad {
-                force: -Vector3::new(share[0], share[1], share[2]),
-                moment: -Vector3::new(share[3], share[4], share[5]),
-            });
-        }
-        Ok(out)
+        let shares = &mut self.shares[..n];
+        let u = condense_and_solve(
+            self.system,
+            self.terms,
+            &v,
+            x,
+            &mut self.scratch,
+            Some(&mut *shares),
+        )?;
+        Ok(shares
+            .iter()
+            .map(|share| {
+                let load = share.f - share.s * u;
+                SloshLoad {
+                    force: Vector3::new(load[0], load[1], load[2]),
+                    moment: Vector3::new(load[3], load[4], load[5]),
+                }
+            })
+            .collect())
     }
 }
 

@@ -300,3 +300,64 @@ fn every_named_term_matters_on_a_fast_manoeuvre() {
         );
     }
 }
+
+/// The slosh loads in a result are what the vehicle feels: at every sample of the bundled
+/// lander (thrust, torque profiles, a pitch slew, MSD and pendulum tanks), the rigid vehicle's
+/// own Newton–Euler residuals, evaluated by hand from the accelerations the model solved for,
+/// equal the sum of the modes' `force` and `moment` (about O, B).
+#[test]
+fn slosh_loads_balance_the_rigid_vehicles_own_equations() {
+    use eom_core::dynamics::{Dynamics, mode_offset, rotation};
+    use nalgebra::Vector3;
+    let system = Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER)
+        .unwrap()
+        .validate()
+        .unwrap();
+    let r = simulate(&system, None).unwrap();
+    let mut dynamics = Dynamics::new(&system, TermSet::ALL);
+    let n = system.modes.len();
+    let dim = 13 + 4 * n;
+    let scale = system.mass * system.gravity.norm();
+    let mut worst: f64 = 0.0;
+    for k in (0..r.t.len()).step_by(20) {
+        let t = r.t[k];
+        let mut x: Vec<f64> = [
+            &r.position[k][..],
+            &r.velocity[k][..],
+            &r.attitude[k][..],
+            &r.rates[k][..],
+        ]
+        .concat();
+        for s in &r.slosh {
+            x.extend_from_slice(&s.displacement[k]);
+            x.extend_from_slice(&s.velocity[k]);
+        }
+        assert_eq!(x.len(), dim);
+        assert_eq!(mode_offset(n), dim);
+        let mut dx = vec![0.0; dim];
+        dynamics.eval(t, &x, &mut dx).unwrap();
+        let rot = rotation(&x[6..10]);
+        let a_o = rot.transpose() * Vector3::new(dx[3], dx[4], dx[5]);
+        let omega_dot = Vector3::new(dx[10], dx[11], dx[12]);
+        let omega = Vector3::new(x[10], x[11], x[12]);
+        let g = rot.transpose() * system.gravity;
+        let (c0, j0, m0) = (system.cg, system.inertia, system.mass);
+        let thrust = system.thrust_direction * system.thrust.at(t);
+        let a_c0 = a_o + omega_dot.cross(&c0) + omega.cross(&omega.cross(&c0));
+        let translation = m0 * (a_c0 - g) - thrust;
+        let rotation_residual =
+            j0 * omega_dot + omega.cross(&(j0 * omega)) + m0 * c0.cross(&(a_c0 - g))
+                - system.thrust_point.cross(&thrust)
+                - Vector3::from(system.torque.at(t));
+        let force: Vector3<f64> = r.slosh.iter().map(|s| Vector3::from(s.force[k])).sum();
+        let moment: Vector3<f64> = r.slosh.iter().map(|s| Vector3::from(s.moment[k])).sum();
+        assert!(force.norm() > 1e-3 * scale, "the tanks do push at t = {t}");
+        worst = worst
+            .max((translation - force).norm() / scale)
+            .max((rotation_residual - moment).norm() / scale);
+    }
+    assert!(
+        worst < 1e-10,
+        "loads off the vehicle's balance by {worst:e} of m g"
+    );
+}

@@ -160,10 +160,70 @@ impl Graph {
             0 => self.zero(),
             1 => out[0],
             _ => {
+                if let Some(factored) = self.factor_common(&out) {
+                    return factored;
+                }
                 out.sort_unstable();
                 self.intern(Node::Add(out))
             }
         }
+    }
+
+    /// The non-constant factors of a term, as a sorted list (the term itself if not a product).
+    fn factors_of(&self, id: Id) -> Vec<Id> {
+        match &self.nodes[id] {
+            Node::Mul(fs) => fs
+                .iter()
+                .copied()
+                .filter(|&f| self.as_const(f).is_none())
+                .collect(),
+            _ => vec![id],
+        }
+    }
+
+    /// `m·a + m·b + m = m·(a + b + 1)`: a factor common to every term of a sum is taken out, so
+    /// that it can cancel against a reciprocal (a mass in `M_qq` against the same mass in
+    /// `M_qv`) and is multiplied once.
+    fn factor_common(&mut self, terms: &[Id]) -> Option<Id> {
+        let mut common = self.factors_of(terms[0]);
+        for &t in &terms[1..] {
+            if common.is_empty() {
+                return None;
+            }
+            let mut fs = self.factors_of(t);
+            common.retain(|c| match fs.iter().position(|f| f == c) {
+                Some(k) => {
+                    fs.swap_remove(k);
+                    true
+                }
+                None => false,
+            });
+        }
+        if common.is_empty() {
+            return None;
+        }
+        let rest: Vec<Id> = terms
+            .iter()
+            .map(|&t| {
+                let (c, _) = self.split_coefficient(t);
+                let mut fs = self.factors_of(t);
+                for f in &common {
+                    if let Some(k) = fs.iter().position(|x| x == f) {
+                        fs.swap_remove(k);
+                    }
+                }
+                let k = self.constant(c);
+                fs.push(k);
+                if fs.len() == 1 {
+                    fs[0]
+                } else {
+                    self.mul_all(&fs)
+                }
+            })
+            .collect();
+        let inner = self.add_all(&rest);
+        common.push(inner);
+        Some(self.mul_all(&common))
     }
 
     /// `c · x` for a constant `c`.
@@ -581,6 +641,31 @@ pub(crate) mod tests {
         let correction = g.mul_all(&[m, m, inv, m]);
         let difference = g.sub(m, correction);
         assert!(g.is_zero(difference));
+    }
+
+    #[test]
+    fn a_factor_common_to_every_term_is_taken_out_and_cancels() {
+        let mut g = Graph::default();
+        let (m, a, b) = (g.input(0), g.input(1), g.input(2));
+        let (ma, mb) = (g.mul(m, a), g.mul(m, b));
+        let three_mb = g.scale(3.0, mb);
+        let sum = g.add_all(&[ma, three_mb, m]);
+        let one = g.one();
+        let inner = {
+            let three_b = g.scale(3.0, b);
+            g.add_all(&[a, three_b, one])
+        };
+        assert_eq!(sum, g.mul(m, inner), "m·a + 3m·b + m = m·(a + 3b + 1)");
+        // A mass in every entry of a block cancels against the same mass in its determinant.
+        let mm = g.mul(m, m);
+        let inv = g.div(one, mm);
+        let quotient = g.mul_all(&[sum, m, inv]);
+        assert_eq!(quotient, inner, "(m·(a + 3b + 1))·m/(m·m): no mass left");
+        // Terms without a common factor are left alone.
+        let plain = g.add(ma, b);
+        assert!(matches!(g.node(plain), Node::Add(_)));
+        let values = [2.0, 5.0, 7.0];
+        assert!((eval(&g, sum, &values) - (10.0 + 42.0 + 2.0)).abs() < 1e-12);
     }
 
     #[test]

@@ -166,8 +166,11 @@ pub fn run_plant<P: Plant>(
         damping_power: Vec::with_capacity(samples),
         summary: None,
     };
-    let mut states: Vec<(f64, Vec<f64>)> = Vec::with_capacity(samples);
+    // The sampled states, one row of `dim` each (the loads need the plant after the solve).
     let x0 = initial_state(system);
+    let dim = x0.len();
+    let mut times: Vec<f64> = Vec::with_capacity(samples);
+    let mut states: Vec<f64> = Vec::with_capacity(samples * dim);
     let breakpoints = system.breakpoints();
     let stats: Stats = {
         let control = Control {
@@ -186,11 +189,12 @@ pub fn run_plant<P: Plant>(
             &system.settings,
             control,
             |_, t, x| {
-                states.push((t, x.to_vec()));
+                times.push(t);
+                states.extend_from_slice(x);
             },
         )?
     };
-    for (t, x) in &states {
+    for (t, x) in times.iter().zip(states.chunks_exact(dim)) {
         out.t.push((t * 1e12).round() / 1e12);
         out.position.push([x[0], x[1], x[2]]);
         out.velocity.push([x[3], x[4], x[5]]);

@@ -569,11 +569,15 @@ fn initial_step<S: OdeSystem>(
     Ok((100.0 * h0).min(h1).min(span))
 }
 
-/// Dormand–Prince 5(4).
+/// Dormand–Prince 5(4), with the same flat row storage as [`Dop853`].
 struct Dopri5 {
-    k: Vec<Vec<f64>>,
+    n: usize,
+    /// The 7 stage derivatives, row `i` at `k[i n..(i + 1) n]`.
+    k: Vec<f64>,
+    /// The stage argument, later the error estimate.
     tmp: Vec<f64>,
-    q: Vec<[f64; 4]>,
+    /// The 4 rows of the continuous extension's coefficients.
+    q: Vec<f64>,
     h: f64,
 }
 
@@ -655,15 +659,22 @@ const DP5_P: [[f64; 4]; 7] = [
     ],
 ];
 
-#[allow(clippy::needless_range_loop)]
+impl Dopri5 {
+    /// Row `i` of K.
+    fn row(&self, i: usize) -> &[f64] {
+        &self.k[i * self.n..(i + 1) * self.n]
+    }
+}
+
 impl Scheme for Dopri5 {
     const ESTIMATOR_ORDER: f64 = 4.0;
 
     fn new(n: usize) -> Self {
         Dopri5 {
-            k: vec![vec![0.0; n]; 7],
+            n,
+            k: vec![0.0; 7 * n],
             tmp: vec![0.0; n],
-            q: vec![[0.0; 4]; n],
+            q: vec![0.0; 4 * n],
             h: 0.0,
         }
     }
@@ -681,39 +692,42 @@ impl Scheme for Dopri5 {
         atol: f64,
         evaluations: &mut u64,
     ) -> Result<f64, SolveError> {
-        let n = x.len();
-        self.k[0].copy_from_slice(f0);
+        let n = self.n;
+        self.k[..n].copy_from_slice(f0);
         for s in 1..6 {
-            for j in 0..n {
-                let mut acc = 0.0;
-                for (i, a) in DP5_A[s][..s].iter().enumerate() {
-                    acc += a * self.k[i][j];
-                }
-                self.tmp[j] = x[j] + h * acc;
+            // tmp = x + h Σ a_si K_i, the sum taken first (in the tableau's order), as the
+            // published scheme does.
+            let (done, rest) = self.k.split_at_mut(s * n);
+            self.tmp.fill(0.0);
+            for (i, &a) in DP5_A[s][..s].iter().enumerate() {
+                axpy(&mut self.tmp, a, &done[i * n..(i + 1) * n]);
             }
-            let (head, tail) = self.k.split_at_mut(s);
-            let _ = head;
-            system.rhs(t + DP5_C[s] * h, &self.tmp, &mut tail[0])?;
+            for (tj, xj) in self.tmp.iter_mut().zip(x) {
+                *tj = xj + h * *tj;
+            }
+            system.rhs(t + DP5_C[s] * h, &self.tmp, &mut rest[..n])?;
         }
-        for j in 0..n {
-            let mut acc = 0.0;
-            for (i, b) in DP5_B.iter().enumerate() {
-                acc += b * self.k[i][j];
-            }
-            x_new[j] = x[j] + h * acc;
+        self.tmp.fill(0.0);
+        for (i, &b) in DP5_B.iter().enumerate() {
+            axpy(&mut self.tmp, b, &self.k[i * n..(i + 1) * n]);
+        }
+        for ((xn, xj), acc) in x_new.iter_mut().zip(x).zip(&self.tmp) {
+            *xn = xj + h * acc;
         }
         system.rhs(t + h, x_new, f_new)?;
         *evaluations += 6;
-        self.k[6].copy_from_slice(f_new);
+        self.k[6 * n..].copy_from_slice(f_new);
+        let mut e = std::mem::take(&mut self.tmp);
+        e.fill(0.0);
+        for (i, &c) in DP5_E.iter().enumerate() {
+            axpy(&mut e, c, self.row(i));
+        }
         let mut sum = 0.0;
         for j in 0..n {
-            let mut e = 0.0;
-            for (i, c) in DP5_E.iter().enumerate() {
-                e += c * self.k[i][j];
-            }
             let scale = atol + x[j].abs().max(x_new[j].abs()) * rtol;
-            sum += (h * e / scale).powi(2);
+            sum += (h * e[j] / scale).powi(2);
         }
+        self.tmp = e;
         Ok((sum / n as f64).sqrt())
     }
 
@@ -729,18 +743,25 @@ impl Scheme for Dopri5 {
         _evaluations: &mut u64,
     ) -> Result<(), SolveError> {
         self.h = h;
-        for (j, q) in self.q.iter_mut().enumerate() {
-            for (c, qc) in q.iter_mut().enumerate() {
-                *qc = (0..7).map(|i| self.k[i][j] * DP5_P[i][c]).sum();
+        let n = self.n;
+        let mut q = std::mem::take(&mut self.q);
+        q.fill(0.0);
+        for (i, p) in DP5_P.iter().enumerate() {
+            for (c, &pc) in p.iter().enumerate() {
+                axpy(&mut q[c * n..(c + 1) * n], pc, self.row(i));
             }
         }
+        self.q = q;
         Ok(())
     }
 
     fn interpolate(&self, theta: f64, x: &[f64], out: &mut [f64]) {
+        let n = self.n;
         let p = [theta, theta * theta, theta.powi(3), theta.powi(4)];
-        for ((o, q), x) in out.iter_mut().zip(&self.q).zip(x) {
-            *o = x + self.h * (q[0] * p[0] + q[1] * p[1] + q[2] * p[2] + q[3] * p[3]);
+        let q = |c: usize| &self.q[c * n..(c + 1) * n];
+        let (q0, q1, q2, q3) = (q(0), q(1), q(2), q(3));
+        for j in 0..n {
+            out[j] = x[j] + self.h * (q0[j] * p[0] + q1[j] * p[1] + q2[j] * p[2] + q3[j] * p[3]);
         }
     }
 }

@@ -659,13 +659,6 @@ const DP5_P: [[f64; 4]; 7] = [
     ],
 ];
 
-impl Dopri5 {
-    /// Row `i` of K.
-    fn row(&self, i: usize) -> &[f64] {
-        &self.k[i * self.n..(i + 1) * self.n]
-    }
-}
-
 impl Scheme for Dopri5 {
     const ESTIMATOR_ORDER: f64 = 4.0;
 
@@ -700,7 +693,7 @@ impl Scheme for Dopri5 {
             let (done, rest) = self.k.split_at_mut(s * n);
             self.tmp.fill(0.0);
             for (i, &a) in DP5_A[s][..s].iter().enumerate() {
-                axpy(&mut self.tmp, a, &done[i * n..(i + 1) * n]);
+                axpy(&mut self.tmp, a, row(done, n, i));
             }
             for (tj, xj) in self.tmp.iter_mut().zip(x) {
                 *tj = xj + h * *tj;
@@ -709,7 +702,7 @@ impl Scheme for Dopri5 {
         }
         self.tmp.fill(0.0);
         for (i, &b) in DP5_B.iter().enumerate() {
-            axpy(&mut self.tmp, b, &self.k[i * n..(i + 1) * n]);
+            axpy(&mut self.tmp, b, row(&self.k, n, i));
         }
         for ((xn, xj), acc) in x_new.iter_mut().zip(x).zip(&self.tmp) {
             *xn = xj + h * acc;
@@ -720,7 +713,7 @@ impl Scheme for Dopri5 {
         let mut e = std::mem::take(&mut self.tmp);
         e.fill(0.0);
         for (i, &c) in DP5_E.iter().enumerate() {
-            axpy(&mut e, c, self.row(i));
+            axpy(&mut e, c, row(&self.k, n, i));
         }
         let mut sum = 0.0;
         for j in 0..n {
@@ -748,7 +741,7 @@ impl Scheme for Dopri5 {
         q.fill(0.0);
         for (i, p) in DP5_P.iter().enumerate() {
             for (c, &pc) in p.iter().enumerate() {
-                axpy(&mut q[c * n..(c + 1) * n], pc, self.row(i));
+                axpy(&mut q[c * n..(c + 1) * n], pc, row(&self.k, n, i));
             }
         }
         self.q = q;
@@ -758,7 +751,7 @@ impl Scheme for Dopri5 {
     fn interpolate(&self, theta: f64, x: &[f64], out: &mut [f64]) {
         let n = self.n;
         let p = [theta, theta * theta, theta.powi(3), theta.powi(4)];
-        let q = |c: usize| &self.q[c * n..(c + 1) * n];
+        let q = |c| row(&self.q, n, c);
         let (q0, q1, q2, q3) = (q(0), q(1), q(2), q(3));
         for j in 0..n {
             out[j] = x[j] + self.h * (q0[j] * p[0] + q1[j] * p[1] + q2[j] * p[2] + q3[j] * p[3]);
@@ -976,13 +969,19 @@ const DOP853_ROW_START: [usize; 17] = {
         i -= 1;
         starts[a[i].0] = i;
     }
-    // Rows are all non-empty, so no start is left at the end except the sentinel.
+    // Row 0 (the first stage, f(t, x)) has no entries and is never asked for; every other row
+    // has at least one, so each start is followed by the next row's.
     starts
 };
 
 /// The nonzero entries `(row, column, a)` of row `s` of the DOP853 `A`.
 fn dop853_row(s: usize) -> &'static [(usize, usize, f64)] {
     &dop853_tableau::A[DOP853_ROW_START[s]..DOP853_ROW_START[s + 1]]
+}
+
+/// Row `i` of rows of length `n` stored flat.
+fn row(rows: &[f64], n: usize, i: usize) -> &[f64] {
+    &rows[i * n..(i + 1) * n]
 }
 
 /// `acc += c · row` over equal lengths.
@@ -994,11 +993,6 @@ fn axpy(acc: &mut [f64], c: f64, row: &[f64]) {
 }
 
 impl Dop853 {
-    /// Row `i` of K.
-    fn row(&self, i: usize) -> &[f64] {
-        &self.k[i * self.n..(i + 1) * self.n]
-    }
-
     /// Stage `s` from rows `0..s` of K: `tmp = x + h Σ a_si K_i`, then `K_s = f(t + c_s h, tmp)`.
     fn stage<S: OdeSystem>(
         &mut self,
@@ -1012,7 +1006,7 @@ impl Dop853 {
         let (done, rest) = self.k.split_at_mut(s * n);
         self.tmp.copy_from_slice(x);
         for &(_, col, a) in dop853_row(s) {
-            axpy(&mut self.tmp, h * a, &done[col * n..(col + 1) * n]);
+            axpy(&mut self.tmp, h * a, row(done, n, col));
         }
         system.rhs(t + dop853_tableau::C[s] * h, &self.tmp, &mut rest[..n])
     }
@@ -1053,7 +1047,7 @@ impl Scheme for Dop853 {
         // x_new = x + h Σ b_i K_i with b = row 12 of A.
         x_new.copy_from_slice(x);
         for &(_, col, b) in dop853_row(12) {
-            axpy(x_new, h * b, self.row(col));
+            axpy(x_new, h * b, row(&self.k, n, col));
         }
         system.rhs(t + h, x_new, f_new)?;
         *evaluations += 12;
@@ -1066,13 +1060,13 @@ impl Scheme for Dop853 {
         e5.fill(0.0);
         e3.fill(0.0);
         for &(i, c) in &E5 {
-            axpy(&mut e5, c, self.row(i));
+            axpy(&mut e5, c, row(&self.k, n, i));
         }
         for &(_, col, b) in dop853_row(12) {
-            axpy(&mut e3, b, self.row(col));
+            axpy(&mut e3, b, row(&self.k, n, col));
         }
         for &(i, c) in &E3_SHIFT {
-            axpy(&mut e3, -c, self.row(i));
+            axpy(&mut e3, -c, row(&self.k, n, i));
         }
         let (mut err5, mut err3) = (0.0, 0.0);
         for j in 0..n {
@@ -1114,11 +1108,11 @@ impl Scheme for Dop853 {
             head[n + j] = h * f0[j] - dy;
             head[2 * n + j] = 2.0 * dy - h * (f_new[j] + f0[j]);
         }
-        for (r, row) in D.iter().enumerate() {
+        for (r, coefficients) in D.iter().enumerate() {
             let acc = &mut tail[r * n..(r + 1) * n];
             acc.fill(0.0);
-            for &(i, d) in row {
-                axpy(acc, d, self.row(i));
+            for &(i, d) in coefficients {
+                axpy(acc, d, row(&self.k, n, i));
             }
             for a in acc.iter_mut() {
                 *a *= h;
@@ -1131,7 +1125,7 @@ impl Scheme for Dop853 {
     fn interpolate(&self, theta: f64, x: &[f64], out: &mut [f64]) {
         let n = self.n;
         let s = 1.0 - theta;
-        let f = |i: usize| &self.f[i * n..(i + 1) * n];
+        let f = |i| row(&self.f, n, i);
         let (f0, f1, f2, f3, f4, f5, f6) = (f(0), f(1), f(2), f(3), f(4), f(5), f(6));
         for j in 0..n {
             // Horner form of Hairer's contd8: alternating factors θ and 1 − θ.

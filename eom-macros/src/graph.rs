@@ -206,19 +206,10 @@ impl Graph {
             .iter()
             .map(|&t| {
                 let (c, _) = self.split_coefficient(t);
-                let mut fs = self.factors_of(t);
-                for f in &common {
-                    if let Some(k) = fs.iter().position(|x| x == f) {
-                        fs.swap_remove(k);
-                    }
-                }
-                let k = self.constant(c);
-                fs.push(k);
-                if fs.len() == 1 {
-                    fs[0]
-                } else {
-                    self.mul_all(&fs)
-                }
+                let mut fs = remove_all(&self.factors_of(t), &common)
+                    .expect("the common factors are in every term");
+                fs.push(self.constant(c));
+                self.mul_all(&fs)
             })
             .collect();
         let inner = self.add_all(&rest);

@@ -286,7 +286,10 @@ fn write_output(
                 .truncate(false)
                 .open(path)
                 .with_context(|| format!("creating {}", path.display()))?;
-            let regular = file.metadata().map(|m| m.is_file()).unwrap_or(false);
+            let regular = file
+                .metadata()
+                .with_context(|| format!("inspecting {}", path.display()))?
+                .is_file();
             let written = file.write_all(&bytes).and_then(|()| {
                 if regular {
                     file.set_len(bytes.len() as u64)

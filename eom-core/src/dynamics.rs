@@ -11,7 +11,9 @@
 //! then the 6×6 system is solved by LU and each mode is back-substituted. The elimination itself
 //! is generated (`slosh::eliminate`): for a named variant the macro has done it symbolically, so
 //! the MSD's diagonal `M_qq`, its half-empty `M_qv` and the entries that cancel exactly (its
-//! lateral rows) cost nothing; any other term set eliminates assembled blocks numerically.
+//! lateral rows) cost nothing, and a mode's share of the condensed matrix is one outer product
+//! (the mass pushes on the vehicle along its rod or tank axis only); any other term set
+//! eliminates assembled blocks numerically.
 //! Nothing is allocated per call: the per-mode elimination results live in a scratch buffer
 //! sized once.
 

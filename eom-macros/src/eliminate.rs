@@ -13,6 +13,11 @@
 //! simplification. Entries that are structurally zero (the MSD's `M_qq` is diagonal, its
 //! `M_qv` half empty) never produce an instruction, and the mode's `M_vv` share and its Schur
 //! correction become one expression per entry instead of two passes over a dense 6×6.
+//!
+//! Where the mode is a point mass on a surface of the body, the share is rank one: the mass
+//! pushes on the vehicle only along the surface normal. The generator builds that outer product
+//! from the blocks as a candidate and keeps it where it equals the general form at every probe
+//! point (see [`probe_points`]); otherwise the general form stays.
 
 use crate::graph::{Graph, Id};
 use crate::lower::Output;
@@ -92,9 +97,137 @@ fn dot(graph: &mut Graph, a: &[Id], b: &[Id]) -> Id {
     graph.add_all(&products)
 }
 
+/// Points at which the generator evaluates its graph to check an identity numerically: every
+/// input drawn from a fixed pseudo-random sequence, in `[1, 2]` for the knowns (masses, lengths,
+/// positions: positive and of order one) and in `[−0.2, 0.2]` for the coordinates and their rates
+/// (`small`), so that a pendulum's `sqrt(L² − y² − z²)` is real. Deterministic: the same model
+/// always expands to the same code.
+pub fn probe_points(small: &[bool]) -> Vec<Vec<f64>> {
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        // xorshift64*, mapped to [0, 1).
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..PROBES)
+        .map(|_| {
+            small
+                .iter()
+                .map(|&s| {
+                    let u = next();
+                    if s { 0.4 * u - 0.2 } else { 1.0 + u }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// How many points a numeric identity check evaluates.
+const PROBES: usize = 6;
+
+/// Relative agreement a numeric identity check demands at every probe point.
+const PROBE_TOLERANCE: f64 = 1e-10;
+
+/// The Schur share as a rank-one outer product, when the mode is a point mass on a two-dimensional
+/// surface of the body (every analogy here with the reaction on the vehicle switched on).
+///
+/// If the mode's rows are a point mass `m` whose acceleration is `Y u̇_v + J q̈ + …`, seen by the
+/// vehicle's equations through `Xᵀ` (moments about O), its blocks are `M_vv = m XᵀY`,
+/// `M_vq = m XᵀJ`, `M_qv = m JᵀY`, `M_qq = m JᵀJ`, and the Schur share is
+///
+/// ```text
+/// M_vv − M_vq M_qq⁻¹ M_qv = m Xᵀ (I − J (JᵀJ)⁻¹ Jᵀ) Y = m (Xᵀν)(Yᵀν)ᵀ / (ν·ν),   ν = J₁ × J₂:
+/// ```
+///
+/// the mass pushes on the vehicle only along the normal of its surface (the rod of a pendulum,
+/// the axis of an MSD tank), since across it the mass moves freely. Read off the blocks with the
+/// first three vehicle unknowns the acceleration of O (so that `Y` and `Xᵀ` start with `I`):
+/// `ν̃ = P₀ × P₁` from the rows of `M_qv[:, 0..3] = m Jᵀ`, `a = M_vv[:, 0..3] ν̃`,
+/// `b = M_vv[0..3, :]ᵀ ν̃`, `σ = ν̃ᵀ M_vv[0..3, 0..3] ν̃`, and the share is `a bᵀ / σ`: 36
+/// products instead of two passes through `M_qq⁻¹`. The construction is only a candidate;
+/// [`eliminate`] keeps it only where it equals the general Schur complement at every probe point.
+fn rank_one_candidate(graph: &mut Graph, b: &Blocks, nv: usize, nq: usize) -> Option<Vec<Vec<Id>>> {
+    if nq != 2 || nv < 3 {
+        return None;
+    }
+    let p = |k: usize| [b.m_qv[k][0], b.m_qv[k][1], b.m_qv[k][2]];
+    let (p0, p1) = (p(0), p(1));
+    let nu: Vec<Id> = (0..3)
+        .map(|i| {
+            let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+            let x = graph.mul(p0[j], p1[k]);
+            let y = graph.mul(p0[k], p1[j]);
+            graph.sub(x, y)
+        })
+        .collect();
+    let a: Vec<Id> = (0..nv).map(|r| dot(graph, &b.m_vv[r][..3], &nu)).collect();
+    let bv: Vec<Id> = (0..nv)
+        .map(|c| {
+            let column: Vec<Id> = (0..3).map(|k| b.m_vv[k][c]).collect();
+            dot(graph, &column, &nu)
+        })
+        .collect();
+    let sigma = dot(graph, &bv[..3], &nu);
+    if graph.is_zero(sigma) {
+        return None;
+    }
+    let one = graph.one();
+    let inv = graph.div(one, sigma);
+    Some(
+        (0..nv)
+            .map(|r| {
+                (0..nv)
+                    .map(|c| {
+                        let ab = graph.mul(a[r], bv[c]);
+                        graph.mul(ab, inv)
+                    })
+                    .collect()
+            })
+            .collect(),
+    )
+}
+
+/// True when `candidate` equals `general` entry by entry at every probe point, to
+/// [`PROBE_TOLERANCE`] of the mode's block scale, with every value finite.
+fn agrees(
+    graph: &Graph,
+    b: &Blocks,
+    candidate: &[Vec<Id>],
+    general: &[Vec<Id>],
+    probes: &[Vec<f64>],
+) -> bool {
+    probes.iter().all(|point| {
+        let values = graph.eval_all(point);
+        let scale = b
+            .m_vv
+            .iter()
+            .chain(&b.m_vq)
+            .flatten()
+            .map(|&id| values[id].abs())
+            .fold(1.0, f64::max);
+        candidate
+            .iter()
+            .flatten()
+            .zip(general.iter().flatten())
+            .all(|(&c, &g)| {
+                let (c, g) = (values[c], values[g]);
+                c.is_finite() && g.is_finite() && (c - g).abs() <= PROBE_TOLERANCE * scale
+            })
+    })
+}
+
 /// The eliminated mode as outputs: `s` (nv×nv) and `f` (nv) to add to the condensed vehicle
 /// system, `gain` (nq×nv), `free` (nq) and `det` (a scalar) to assign for back-substitution.
-pub fn eliminate(graph: &mut Graph, outputs: &[Output], nv: usize, nq: usize) -> Vec<Output> {
+/// The share `s` is the rank-one outer product of [`rank_one_candidate`] where that is exact.
+pub fn eliminate(
+    graph: &mut Graph,
+    outputs: &[Output],
+    nv: usize,
+    nq: usize,
+    probes: &[Vec<f64>],
+) -> Vec<Output> {
     let b = gather(graph, outputs, nv, nq);
     let (inv, det) = inverse(graph, &b.m_qq);
     let gain: Vec<Vec<Id>> = (0..nq)
@@ -121,11 +254,25 @@ pub fn eliminate(graph: &mut Graph, outputs: &[Output], nv: usize, nq: usize) ->
     let gain_columns: Vec<Vec<Id>> = (0..nv)
         .map(|c| gain.iter().map(|row| row[c]).collect())
         .collect();
-    for r in 0..nv {
-        for (c, column) in gain_columns.iter().enumerate() {
-            let correction = dot(graph, &b.m_vq[r], column);
-            let entry = graph.sub(b.m_vv[r][c], correction);
-            if !graph.expands_to_zero(entry, EXPANSION_LIMIT) {
+    let general: Vec<Vec<Id>> = (0..nv)
+        .map(|r| {
+            gain_columns
+                .iter()
+                .enumerate()
+                .map(|(c, column)| {
+                    let correction = dot(graph, &b.m_vq[r], column);
+                    graph.sub(b.m_vv[r][c], correction)
+                })
+                .collect()
+        })
+        .collect();
+    let share = match rank_one_candidate(graph, &b, nv, nq) {
+        Some(candidate) if agrees(graph, &b, &candidate, &general, probes) => candidate,
+        _ => general,
+    };
+    for (r, row) in share.iter().enumerate() {
+        for (c, &entry) in row.iter().enumerate() {
+            if !graph.is_zero(entry) && !graph.expands_to_zero(entry, EXPANSION_LIMIT) {
                 push("s", r, Some(c), entry);
             }
         }
@@ -150,6 +297,7 @@ pub fn eliminate(graph: &mut Graph, outputs: &[Output], nv: usize, nq: usize) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::graph::Node;
     use crate::graph::tests::eval;
 
     fn output(block: &'static str, row: usize, col: Option<usize>, node: Id) -> Output {
@@ -176,7 +324,7 @@ mod tests {
             output("f_v", 0, None, force),
             output("f_q", 0, None, f),
         ];
-        let e = eliminate(&mut g, &outputs, 1, 1);
+        let e = eliminate(&mut g, &outputs, 1, 1, &probe_points(&[false; 5]));
         let values = [10.0, 2.0, 4.0, 3.0, 5.0];
         let get = |block: &str| {
             let o = e.iter().find(|o| o.block == block).expect(block);
@@ -201,7 +349,7 @@ mod tests {
             output("m_qv", 0, Some(0), a),
             output("m_vq", 0, Some(0), a),
         ];
-        let e = eliminate(&mut g, &outputs, 2, 2);
+        let e = eliminate(&mut g, &outputs, 2, 2, &probe_points(&[false; 2]));
         let s: Vec<(usize, Option<usize>)> = e
             .iter()
             .filter(|o| o.block == "s")
@@ -213,5 +361,130 @@ mod tests {
             .filter(|o| o.block == "gain" && g.is_zero(o.node))
             .count();
         assert_eq!(zero_gains, 3);
+    }
+
+    /// The blocks of a point mass `m` at `ρ` on a surface with tangents `J₁`, `J₂` (all inputs),
+    /// seen by six vehicle unknowns `(a_O, ω̇)`: `C = [Y, J]`, `Y = [I, −[ρ]×]`, every block `m CᵀC`;
+    /// `extra` is added to `M_vv[4][4]` when given (an inertia of the vehicle rows of its own).
+    fn point_mass_blocks(g: &mut Graph, extra: Option<Id>) -> Vec<Output> {
+        let m = g.input(0);
+        let rho: Vec<Id> = (1..4).map(|i| g.input(i)).collect();
+        let jac: Vec<Vec<Id>> = (0..2)
+            .map(|k| (0..3).map(|i| g.input(4 + 3 * k + i)).collect())
+            .collect();
+        let (zero, one) = (g.zero(), g.one());
+        // Column c of C (a 3-vector): a_O's columns are the identity, ω̇'s are −[ρ]× eₖ = eₖ × ρ.
+        let column = |g: &mut Graph, c: usize| -> Vec<Id> {
+            match c {
+                0..3 => (0..3).map(|i| if i == c { one } else { zero }).collect(),
+                3..6 => {
+                    let k = c - 3;
+                    (0..3)
+                        .map(|i| {
+                            let (j, l) = ((i + 1) % 3, (i + 2) % 3);
+                            let e = |n: usize| if n == k { one } else { zero };
+                            let x = g.mul(e(j), rho[l]);
+                            let y = g.mul(e(l), rho[j]);
+                            g.sub(x, y)
+                        })
+                        .collect()
+                }
+                _ => jac[c - 6].clone(),
+            }
+        };
+        let columns: Vec<Vec<Id>> = (0..8).map(|c| column(g, c)).collect();
+        let mut outputs = Vec::new();
+        for r in 0..8 {
+            for c in 0..8 {
+                let d = dot(g, &columns[r], &columns[c]);
+                let mut entry = g.mul(m, d);
+                if let (Some(x), (4, 4)) = (extra, (r, c)) {
+                    entry = g.add(entry, x);
+                }
+                let (block, row, col) = match (r < 6, c < 6) {
+                    (true, true) => ("m_vv", r, c),
+                    (true, false) => ("m_vq", r, c - 6),
+                    (false, true) => ("m_qv", r - 6, c),
+                    (false, false) => ("m_qq", r - 6, c - 6),
+                };
+                outputs.push(output(block, row, Some(col), entry));
+            }
+        }
+        outputs
+    }
+
+    /// The Schur share of `point_mass_blocks` by plain arithmetic at one point.
+    fn numeric_share(g: &Graph, outputs: &[Output], values: &[f64]) -> [[f64; 6]; 6] {
+        let at = |block: &str, r: usize, c: usize| {
+            let o = outputs
+                .iter()
+                .find(|o| o.block == block && o.row == r && o.col == Some(c))
+                .unwrap();
+            eval(g, o.node, values)
+        };
+        let (a, b, c, d) = (
+            at("m_qq", 0, 0),
+            at("m_qq", 0, 1),
+            at("m_qq", 1, 0),
+            at("m_qq", 1, 1),
+        );
+        let det = a * d - b * c;
+        let inv = [[d / det, -b / det], [-c / det, a / det]];
+        let mut s = [[0.0; 6]; 6];
+        for (r, row) in s.iter_mut().enumerate() {
+            for (col, e) in row.iter_mut().enumerate() {
+                let mut correction = 0.0;
+                for (i, inv_row) in inv.iter().enumerate() {
+                    for (k, inv_ik) in inv_row.iter().enumerate() {
+                        correction += at("m_vq", r, i) * inv_ik * at("m_qv", k, col);
+                    }
+                }
+                *e = at("m_vv", r, col) - correction;
+            }
+        }
+        s
+    }
+
+    /// A point mass on a surface pushes on the vehicle along the surface normal only: its share
+    /// comes out as the rank-one outer product (every entry one product, no sum), and equals the
+    /// Schur complement. With an inertia of the vehicle rows added, the candidate no longer
+    /// matches at the probe points and the general form is kept, still exact.
+    #[test]
+    fn a_point_mass_share_is_rank_one_and_anything_else_keeps_the_general_form() {
+        let point = [2.0, 0.3, -0.7, 1.1, 0.4, 1.0, -0.2, 0.5, 0.1, 1.0, 3.0];
+        for extra in [false, true] {
+            let mut g = Graph::default();
+            let x = extra.then(|| g.input(10));
+            let outputs = point_mass_blocks(&mut g, x);
+            let e = eliminate(&mut g, &outputs, 6, 2, &probe_points(&[false; 11]));
+            let expected = numeric_share(&g, &outputs, &point);
+            let mut got = [[0.0; 6]; 6];
+            let mut products = 0;
+            let mut entries = 0;
+            for o in e.iter().filter(|o| o.block == "s") {
+                got[o.row][o.col.unwrap()] = eval(&g, o.node, &point);
+                products += usize::from(matches!(g.node(o.node), Node::Mul(_)));
+                entries += 1;
+            }
+            for r in 0..6 {
+                for c in 0..6 {
+                    let err = (got[r][c] - expected[r][c]).abs();
+                    assert!(
+                        err < 1e-12 * (1.0 + expected[r][c].abs()),
+                        "extra {extra}: S[{r}][{c}] {} vs {}",
+                        got[r][c],
+                        expected[r][c]
+                    );
+                }
+            }
+            if extra {
+                assert!(products < entries, "an inertia of its own is not rank one");
+            } else {
+                assert_eq!(
+                    products, entries,
+                    "every entry of the rank-one share is one product"
+                );
+            }
+        }
     }
 }

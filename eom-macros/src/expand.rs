@@ -107,9 +107,16 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     }
     let nv = tables.vehicle_unknowns;
     let nq = tables.coordinates.len();
+    let mut small = vec![false; tables.inputs.len()];
+    for &id in tables.coordinate_ids.iter().chain(&tables.rate_ids) {
+        if let crate::graph::Node::Input(i) = *graph.node(id) {
+            small[i] = true;
+        }
+    }
+    let probes = crate::eliminate::probe_points(&small);
     for (_, _, l) in &mut specialised {
         for a in &mut l.analogies {
-            a.elimination = crate::eliminate::eliminate(&mut graph, &a.outputs, nv, nq);
+            a.elimination = crate::eliminate::eliminate(&mut graph, &a.outputs, nv, nq, &probes);
         }
     }
     Ok(emit(

@@ -577,6 +577,29 @@ impl Graph {
         }
     }
 
+    /// The value of every node at one point (`inputs` by input index, unknowns at zero), in one
+    /// pass in id order: children are always older than their parents.
+    pub fn eval_all(&self, inputs: &[f64]) -> Vec<f64> {
+        let mut values: Vec<f64> = Vec::with_capacity(self.nodes.len());
+        for node in &self.nodes {
+            let value = match node {
+                Node::Const(bits) => f64::from_bits(*bits),
+                Node::Input(i) => inputs[*i],
+                Node::Unknown(_) => 0.0,
+                Node::Add(c) => c.iter().map(|&x| values[x]).sum(),
+                Node::Mul(c) => c.iter().map(|&x| values[x]).product(),
+                Node::Div(a, b) => values[*a] / values[*b],
+                Node::Call(f, a) => match f {
+                    Func::Sqrt => values[*a].sqrt(),
+                    Func::Sin => values[*a].sin(),
+                    Func::Cos => values[*a].cos(),
+                },
+            };
+            values.push(value);
+        }
+        values
+    }
+
     /// The direct children of a node.
     pub fn children(&self, id: Id) -> Vec<Id> {
         match &self.nodes[id] {
@@ -711,21 +734,6 @@ pub(crate) mod tests {
     }
 
     pub(crate) fn eval(g: &Graph, id: Id, inputs: &[f64]) -> f64 {
-        match g.node(id) {
-            Node::Const(bits) => f64::from_bits(*bits),
-            Node::Input(i) => inputs[*i],
-            Node::Unknown(_) => 0.0,
-            Node::Add(c) => c.iter().map(|&x| eval(g, x, inputs)).sum(),
-            Node::Mul(c) => c.iter().map(|&x| eval(g, x, inputs)).product(),
-            Node::Div(a, b) => eval(g, *a, inputs) / eval(g, *b, inputs),
-            Node::Call(f, a) => {
-                let x = eval(g, *a, inputs);
-                match f {
-                    Func::Sqrt => x.sqrt(),
-                    Func::Sin => x.sin(),
-                    Func::Cos => x.cos(),
-                }
-            }
-        }
+        g.eval_all(inputs)[id]
     }
 }

@@ -54,6 +54,7 @@ pub fn initial_state(system: &System) -> Vec<f64> {
 
 /// Rotation matrix `R(q)` (body → inertial) of a possibly unnormalised quaternion `[w, x, y, z]`:
 /// the rotation of `q/|q|`, computed with one division and no square root (`s = 2/|q|²`).
+#[inline(always)]
 pub fn rotation<T: RealField + Copy>(q: &[T]) -> Matrix3<T> {
     let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
     let one = T::one();
@@ -106,6 +107,7 @@ pub enum DynamicsError {
 }
 
 /// The generated inputs of mode `j` at state `x`.
+#[inline(always)]
 pub fn mode_inputs<T: RealField + Copy>(mode: &Mode, x: &[T], j: usize) -> ModeInputs<T> {
     let o = mode_offset(j);
     ModeInputs {
@@ -122,6 +124,7 @@ pub fn mode_inputs<T: RealField + Copy>(mode: &Mode, x: &[T], j: usize) -> ModeI
 }
 
 /// The generated vehicle inputs at time `t` and state `x`, `r` being [`rotation`] of its attitude.
+#[inline(always)]
 pub fn vehicle_inputs<T: RealField + Copy>(
     system: &System,
     t: f64,
@@ -145,6 +148,9 @@ pub fn vehicle_inputs<T: RealField + Copy>(
 /// Solves `m u = b` by LU without pivoting (the mass matrix is positive-definite in the full
 /// model and close to it in every reduced one), on plain arrays so that the loops unroll.
 /// Returns `None` on a vanishing pivot.
+// Inlined always, as the generated elimination is (see `eom_macros`' expansion): the blocks then
+// stay in registers between assembly, solve and back-substitution.
+#[inline(always)]
 pub(crate) fn solve6<T: RealField + Copy>(
     m: &SMatrix<T, 6, 6>,
     b: &SVector<T, 6>,
@@ -274,6 +280,7 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
 
 /// Writes `ẋ` from the solved accelerations: `ṗ = v`, `v̇ = R a_O`, `q̇ = ½ q ⊗ (0, ω)`,
 /// `ω̇`, and per mode `(ẏ, ż, ÿ, z̈)` — the kinematics every formulation shares.
+#[inline(always)]
 pub fn write_derivative<T: RealField + Copy>(
     x: &[T],
     r: &Matrix3<T>,

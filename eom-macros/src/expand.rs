@@ -261,6 +261,10 @@ fn emit(
     let mode_fields = fields(crate::lower::Owner::Mode);
 
     // The named variants' own code, and the dispatch that picks it whenever the set matches.
+    // The right-hand side's functions are `#[inline(always)]`: the dynamics calls them from two
+    // places (the right-hand side and the loads), and with two callers LLVM keeps them out of
+    // line, so the 6×6 blocks travel through memory and every `+=` is a load and a store.
+    // Inlined, the full two-mode right-hand side takes 144 ns instead of 194 (same run).
     let mut special_fns = Vec::new();
     let mut vehicle_dispatch = Vec::new();
     let mut mode_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
@@ -282,7 +286,7 @@ fn emit(
         special_fns.push(quote! {
             #[doc = #doc]
             #[doc(hidden)]
-            #[inline]
+            #[inline(always)]
             #[allow(unused_variables, unused_mut, clippy::all)]
             pub fn #vfn<T: #na::RealField + Copy>(
                 v: &VehicleInputs<T>,
@@ -350,7 +354,7 @@ fn emit(
             special_fns.push(quote! {
                 #[doc = #doc]
                 #[doc(hidden)]
-                #[inline]
+                #[inline(always)]
                 #[allow(unused_variables, unused_mut, clippy::all)]
                 pub fn #ename<T: #na::RealField + Copy>(
                     v: &VehicleInputs<T>,
@@ -454,7 +458,7 @@ fn emit(
         );
         analogy_fns.push(quote! {
             #[doc = #elim_doc]
-            #[inline]
+            #[inline(always)]
             #[allow(unused_variables, unused_mut, clippy::all)]
             pub fn #elim_name<T: #na::RealField + Copy, S: TermSource>(
                 terms: S,
@@ -700,7 +704,7 @@ fn emit(
                 }
 
                 /// The mode's accelerations once the vehicle's `u̇_v` is known.
-                #[inline]
+                #[inline(always)]
                 pub fn accelerations(&self, u: &#na::SVector<T, #nv>) -> #na::SVector<T, #nq> {
                     self.free - self.gain * u
                 }
@@ -725,7 +729,7 @@ fn emit(
 
             /// One mode eliminated into the vehicle rows, for the given analogy (see the
             /// analogy's `eliminate_*`).
-            #[inline]
+            #[inline(always)]
             pub fn eliminate<T: #na::RealField + Copy, S: TermSource>(
                 analogy: Analogy,
                 terms: S,
@@ -761,7 +765,7 @@ fn emit(
             }
 
             /// Mass-matrix block and forcing of the vehicle alone, added to `m_vv` and `f_v`.
-            #[inline]
+            #[inline(always)]
             #[allow(unused_variables, unused_mut, clippy::all)]
             pub fn vehicle<T: #na::RealField + Copy, S: TermSource>(
                 terms: S,

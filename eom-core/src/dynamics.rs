@@ -231,6 +231,7 @@ struct ModeShare<T: nalgebra::Scalar> {
 /// Condenses every mode into the vehicle's 6×6 system, solves it and back-substitutes each
 /// mode. With `shares`, each mode's share is also kept there (eliminated into zeros, then added),
 /// for the loads; without, it is eliminated straight into the sum, the right-hand side's path.
+#[inline(always)]
 fn condense_and_solve<T: RealField + Copy, S: TermSource>(
     system: &System,
     terms: S,

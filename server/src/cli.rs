@@ -266,21 +266,28 @@ fn read_input(file: &str) -> anyhow::Result<String> {
     }
 }
 
-/// Renders the output in memory, then writes it with one call: to `output`, or to stdout.
+/// Bytes the output is streamed in: small enough to stay in the cache and never fault in fresh
+/// pages, large enough that a multi-megabyte result takes a few dozen `write` calls.
+const OUTPUT_CHUNK: usize = 64 * 1024;
+
+/// Streams the output through a [`OUTPUT_CHUNK`] buffer: to `output`, or to stdout.
+///
+/// Streamed, not rendered whole first: a fresh buffer the size of the document faults in one
+/// page per 4 KiB on first touch — about 700 faults for the 2 MB three-tank result with the
+/// buffer's doubling growth, ~2 µs each on this project's machines, which cost more than
+/// formatting the numbers.
 ///
 /// A file is overwritten in place and then cut to the new length instead of being truncated
-/// first: on this project's machines (ext4 with `discard`) truncating a freshly written
-/// multi-megabyte file costs ~2 ms, more than writing it. If the write fails, the file is
-/// emptied, so it never holds a mix of the old and the new document.
+/// first: on these machines (ext4 with `discard`) truncating a freshly written multi-megabyte
+/// file costs ~2 ms, more than writing it. If rendering or writing fails, the file is emptied,
+/// so it never holds a mix of the old and the new document.
 fn write_output(
     output: Option<&PathBuf>,
-    render: impl FnOnce(&mut Vec<u8>) -> std::io::Result<()>,
+    render: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> anyhow::Result<()> {
-    let mut bytes = Vec::new();
-    render(&mut bytes).context("rendering the output")?;
     match output {
         Some(path) => {
-            let mut file = std::fs::OpenOptions::new()
+            let file = std::fs::OpenOptions::new()
                 .write(true)
                 .create(true)
                 .truncate(false)
@@ -290,25 +297,48 @@ fn write_output(
                 .metadata()
                 .with_context(|| format!("inspecting {}", path.display()))?
                 .is_file();
-            let written = file.write_all(&bytes).and_then(|()| {
+            let mut w = Counted {
+                inner: std::io::BufWriter::with_capacity(OUTPUT_CHUNK, &file),
+                bytes: 0,
+            };
+            let written = render(&mut w).and_then(|()| w.flush()).and_then(|()| {
                 if regular {
-                    file.set_len(bytes.len() as u64)
+                    file.set_len(w.bytes)
                 } else {
                     Ok(())
                 }
             });
+            // Whatever is still buffered after a failure is dropped, not written after the cut.
+            let _ = w.inner.into_parts();
             if written.is_err() && regular {
                 let _ = file.set_len(0);
             }
             written.with_context(|| format!("writing {}", path.display()))
         }
         None => {
-            let mut stdout = std::io::stdout().lock();
-            stdout
-                .write_all(&bytes)
-                .and_then(|()| stdout.flush())
+            let mut w = std::io::BufWriter::with_capacity(OUTPUT_CHUNK, std::io::stdout().lock());
+            render(&mut w)
+                .and_then(|()| w.flush())
                 .context("writing stdout")
         }
+    }
+}
+
+/// A writer that counts the bytes it passes on.
+struct Counted<W: Write> {
+    inner: W,
+    bytes: u64,
+}
+
+impl<W: Write> Write for Counted<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.bytes += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
     }
 }
 

@@ -11,7 +11,7 @@ use eom_core::danger::{self, DangerZoneError};
 use eom_core::eom::slosh;
 use eom_core::scenario::{InvalidDocument, Scenario};
 use eom_core::simulate::{SimulationError, SimulationResult, simulate};
-use std::io::{Read, Write};
+use std::io::{Read, Seek, Write};
 use std::path::PathBuf;
 
 /// `slosh`: full nonlinear propellant-slosh dynamics of a lunar lander.
@@ -270,7 +270,12 @@ fn read_input(file: &str) -> anyhow::Result<String> {
 /// pages, large enough that a multi-megabyte result takes a few dozen `write` calls.
 const OUTPUT_CHUNK: usize = 64 * 1024;
 
-/// Streams the output through a [`OUTPUT_CHUNK`] buffer: to `output`, or to stdout.
+/// Where the output is streamed: a [`OUTPUT_CHUNK`] buffer in front of the file or stdout.
+/// Concrete, so that the many small writes of the JSON formatter are inlined copies into the
+/// buffer; only a full buffer goes through the trait object.
+type Sink<'a> = std::io::BufWriter<Box<dyn Write + 'a>>;
+
+/// Streams the output through a [`Sink`]: to `output`, or to stdout.
 ///
 /// Streamed, not rendered whole first: a fresh buffer the size of the document faults in one
 /// page per 4 KiB on first touch — about 700 faults for the 2 MB three-tank result with the
@@ -283,7 +288,7 @@ const OUTPUT_CHUNK: usize = 64 * 1024;
 /// so it never holds a mix of the old and the new document.
 fn write_output(
     output: Option<&PathBuf>,
-    render: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    render: impl FnOnce(&mut Sink<'_>) -> std::io::Result<()>,
 ) -> anyhow::Result<()> {
     match output {
         Some(path) => {
@@ -297,48 +302,29 @@ fn write_output(
                 .metadata()
                 .with_context(|| format!("inspecting {}", path.display()))?
                 .is_file();
-            let mut w = Counted {
-                inner: std::io::BufWriter::with_capacity(OUTPUT_CHUNK, &file),
-                bytes: 0,
-            };
+            let mut w: Sink<'_> = std::io::BufWriter::with_capacity(OUTPUT_CHUNK, Box::new(&file));
             let written = render(&mut w).and_then(|()| w.flush()).and_then(|()| {
                 if regular {
-                    file.set_len(w.bytes)
+                    // Written from the start, so the position is the new length.
+                    file.set_len((&file).stream_position()?)
                 } else {
                     Ok(())
                 }
             });
             // Whatever is still buffered after a failure is dropped, not written after the cut.
-            let _ = w.inner.into_parts();
+            drop(w.into_parts());
             if written.is_err() && regular {
                 let _ = file.set_len(0);
             }
             written.with_context(|| format!("writing {}", path.display()))
         }
         None => {
-            let mut w = std::io::BufWriter::with_capacity(OUTPUT_CHUNK, std::io::stdout().lock());
+            let mut w: Sink<'_> =
+                std::io::BufWriter::with_capacity(OUTPUT_CHUNK, Box::new(std::io::stdout().lock()));
             render(&mut w)
                 .and_then(|()| w.flush())
                 .context("writing stdout")
         }
-    }
-}
-
-/// A writer that counts the bytes it passes on.
-struct Counted<W: Write> {
-    inner: W,
-    bytes: u64,
-}
-
-impl<W: Write> Write for Counted<W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.inner.write(buf)?;
-        self.bytes += n as u64;
-        Ok(n)
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush()
     }
 }
 

@@ -347,6 +347,14 @@ pub struct SloshLoad {
     pub moment: Vector3<f64>,
 }
 
+impl SloshLoad {
+    /// No force, no moment.
+    pub const ZERO: SloshLoad = SloshLoad {
+        force: Vector3::new(0.0, 0.0, 0.0),
+        moment: Vector3::new(0.0, 0.0, 0.0),
+    };
+}
+
 /// A [`System`] with a term source, as an [`OdeSystem`] on `f64`.
 pub struct Dynamics<'a, S: TermSource> {
     system: &'a System,
@@ -388,6 +396,18 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     /// Each is minus the mode's share of the vehicle residual, `F_j − S_j u̇_v` (see
     /// `ModeShare`), from the same elimination as the right-hand side: one solve per call.
     pub fn loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
+        let mut out = vec![SloshLoad::ZERO; self.system.modes.len()];
+        self.loads_into(t, x, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`Dynamics::loads`], written into `out` (one entry per mode), without allocating.
+    pub fn loads_into(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        out: &mut [SloshLoad],
+    ) -> Result<(), DynamicsError> {
         let n = self.system.modes.len();
         let r = rotation(&x[6..10]);
         let v = vehicle_inputs(self.system, t, x, &r);
@@ -400,29 +420,37 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
             &mut self.scratch,
             Some(&mut *shares),
         )?;
-        Ok(shares
-            .iter()
-            .map(|share| {
-                let load = share.f - share.s * u;
-                SloshLoad {
-                    force: Vector3::new(load[0], load[1], load[2]),
-                    moment: Vector3::new(load[3], load[4], load[5]),
-                }
-            })
-            .collect())
+        for (share, load) in shares.iter().zip(out) {
+            let l = share.f - share.s * u;
+            *load = SloshLoad {
+                force: Vector3::new(l[0], l[1], l[2]),
+                moment: Vector3::new(l[3], l[4], l[5]),
+            };
+        }
+        Ok(())
     }
 }
 
 /// A right-hand side that can also say what each slosh mode does to the vehicle: what
 /// [`crate::simulate`] runs (the multibody [`Dynamics`] or the integrated formulation).
 pub trait Plant: OdeSystem {
-    /// The per-mode loads on the vehicle at `(t, x)`.
-    fn slosh_loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError>;
+    /// The per-mode loads on the vehicle at `(t, x)`, written into `out` (one entry per mode).
+    fn slosh_loads(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        out: &mut [SloshLoad],
+    ) -> Result<(), DynamicsError>;
 }
 
 impl<S: TermSource> Plant for Dynamics<'_, S> {
-    fn slosh_loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
-        self.loads(t, x)
+    fn slosh_loads(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        out: &mut [SloshLoad],
+    ) -> Result<(), DynamicsError> {
+        self.loads_into(t, x, out)
     }
 }
 

@@ -214,19 +214,21 @@ impl<S: TermSource> OdeSystem for Integrated<'_, S> {
 impl<S: TermSource> Plant for Integrated<'_, S> {
     /// What each mode does to the vehicle in this formulation: minus its feedback residual (its
     /// lateral reaction at the attachment point and, with `offset_moment`, the k3 moment).
-    fn slosh_loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
+    fn slosh_loads(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        out: &mut [SloshLoad],
+    ) -> Result<(), DynamicsError> {
         let r = rotation(&x[6..10]);
         let u = self.accelerations(t, x, &r)?;
-        Ok(self
-            .rows
-            .iter()
-            .map(|fb| {
-                let share = fb.m_v * u + fb.m_q * fb.qdd - fb.f;
-                SloshLoad {
-                    force: -Vector3::new(share[0], share[1], share[2]),
-                    moment: -Vector3::new(share[3], share[4], share[5]),
-                }
-            })
-            .collect())
+        for (fb, load) in self.rows.iter().zip(out) {
+            let share = fb.m_v * u + fb.m_q * fb.qdd - fb.f;
+            *load = SloshLoad {
+                force: -Vector3::new(share[0], share[1], share[2]),
+                moment: -Vector3::new(share[3], share[4], share[5]),
+            };
+        }
+        Ok(())
     }
 }

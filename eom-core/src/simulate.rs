@@ -194,6 +194,7 @@ pub fn run_plant<P: Plant>(
             },
         )?
     };
+    let mut loads = vec![crate::dynamics::SloshLoad::ZERO; n];
     for (t, x) in times.iter().zip(states.chunks_exact(dim)) {
         out.t.push((t * 1e12).round() / 1e12);
         out.position.push([x[0], x[1], x[2]]);
@@ -205,8 +206,8 @@ pub fn run_plant<P: Plant>(
             out.slosh[j].displacement.push([x[o], x[o + 1]]);
             out.slosh[j].velocity.push([x[o + 2], x[o + 3]]);
         }
-        let loads = dynamics
-            .slosh_loads(*t, x)
+        dynamics
+            .slosh_loads(*t, x, &mut loads)
             .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
         for (track, load) in out.slosh.iter_mut().zip(&loads) {
             track.force.push(load.force.into());

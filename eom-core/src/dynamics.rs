@@ -213,7 +213,7 @@ pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
     x: &[T],
     scratch: &mut [ModeScratch<T>],
 ) -> Result<SVector<T, 6>, DynamicsError> {
-    condense_and_solve(system, terms, v, x, scratch, None)
+    condense_and_solve(system, terms, v, x, scratch, None, None)
 }
 
 /// One mode's share of the condensed vehicle system: `S_j = M_vv,j − M_vq,j M_qq⁻¹ M_qv` and
@@ -239,13 +239,24 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
     x: &[T],
     scratch: &mut [ModeScratch<T>],
     mut shares: Option<&mut [ModeShare<T>]>,
+    vehicle_mass: Option<&SMatrix<T, 6, 6>>,
 ) -> Result<SVector<T, 6>, DynamicsError> {
     let v = *v;
-    // The condensed vehicle system: the vehicle's own blocks, then every mode eliminated into
-    // them by the generated code (closed form for a named variant).
-    let mut s_vv = SMatrix::<T, 6, 6>::zeros();
+    // The condensed vehicle system: the vehicle's own blocks (its mass block as assembled once,
+    // when given), then every mode eliminated into them by the generated code (closed form for a
+    // named variant).
     let mut f_v = SVector::<T, 6>::zeros();
-    slosh::vehicle(terms, &v, &mut s_vv, &mut f_v);
+    let mut s_vv = match vehicle_mass {
+        Some(m) => {
+            slosh::vehicle_forcing(terms, &v, &mut f_v);
+            *m
+        }
+        None => {
+            let mut m = SMatrix::<T, 6, 6>::zeros();
+            slosh::vehicle(terms, &v, &mut m, &mut f_v);
+            m
+        }
+    };
     let tiny: T = convert(1e-300);
     for (j, (mode, s)) in system.modes.iter().zip(scratch.iter_mut()).enumerate() {
         let md = mode_inputs(mode, x, j);
@@ -362,12 +373,20 @@ pub struct Dynamics<'a, S: TermSource> {
     scratch: Vec<ModeScratch<f64>>,
     /// Each mode's share of the condensed system, kept by [`Dynamics::loads`].
     shares: Vec<ModeShare<f64>>,
+    /// The vehicle's own mass block, assembled once: it reads only the vehicle's mass, centre of
+    /// mass and inertia (`slosh::VEHICLE_MASS_READS`), which are constant over a run.
+    vehicle_mass: SMatrix<f64, 6, 6>,
 }
 
 impl<'a, S: TermSource> Dynamics<'a, S> {
     /// Prepares the right-hand side (allocates the scratch once).
     pub fn new(system: &'a System, terms: S) -> Self {
+        let x0 = initial_state(system);
+        let v0 = vehicle_inputs(system, 0.0, &x0, &rotation(&x0[6..10]));
+        let mut vehicle_mass = SMatrix::zeros();
+        slosh::vehicle(terms, &v0, &mut vehicle_mass, &mut SVector::zeros());
         Dynamics {
+            vehicle_mass,
             system,
             terms,
             scratch: vec![ModeScratch::default(); system.modes.len()],
@@ -388,7 +407,19 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
 
     /// `ẋ = f(t, x)`.
     pub fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), DynamicsError> {
-        derivative(self.system, self.terms, t, x, dx, &mut self.scratch)
+        let r = rotation(&x[6..10]);
+        let v = vehicle_inputs(self.system, t, x, &r);
+        let u = condense_and_solve(
+            self.system,
+            self.terms,
+            &v,
+            x,
+            &mut self.scratch,
+            None,
+            Some(&self.vehicle_mass),
+        )?;
+        write_derivative(x, &r, &u, self.scratch.iter().map(|s| s.qdd), dx);
+        Ok(())
     }
 
     /// The per-mode loads on the vehicle at `(t, x)`: force (B, N) and moment about O (B, N·m).
@@ -419,6 +450,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
             x,
             &mut self.scratch,
             Some(&mut *shares),
+            Some(&self.vehicle_mass),
         )?;
         for (share, load) in shares.iter().zip(out) {
             let l = share.f - share.s * u;
@@ -532,5 +564,18 @@ pub fn invariants(system: &System, x: &[f64]) -> Invariants {
         linear_momentum: vcm * total,
         damping_power,
         centre_of_mass: cm,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `Dynamics` assembles the vehicle's own mass block once per run. That is right only
+    /// because the block reads nothing that changes during a run: the vehicle's mass, centre of
+    /// mass and inertia, which a `System` holds constant.
+    #[test]
+    fn the_vehicle_mass_block_reads_only_what_a_run_holds_constant() {
+        assert_eq!(slosh::VEHICLE_MASS_READS, ["c0", "j0", "m0"]);
     }
 }

@@ -55,6 +55,7 @@ impl<V: Lerp> Profile<V> {
     /// assert_eq!(p.at(-1.0), 10.0); // held before the first knot
     /// assert_eq!(p.at(5.0), 20.0);  // and after the last
     /// ```
+    #[inline]
     pub fn at(&self, t: f64) -> V {
         match self {
             Profile::Constant(v) => *v,

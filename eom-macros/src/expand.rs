@@ -267,6 +267,7 @@ fn emit(
     // Inlined, the full two-mode right-hand side takes 144 ns instead of 194 (same run).
     let mut special_fns = Vec::new();
     let mut vehicle_dispatch = Vec::new();
+    let mut forcing_dispatch = Vec::new();
     let mut mode_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
     let mut eliminate_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
     for (vname, mask, l) in specialised {
@@ -298,6 +299,31 @@ fn emit(
             }
         });
         vehicle_dispatch.push(quote!(if selected == #mask { return #vfn(v, m_vv, f_v); }));
+        let ffn = format_ident!("vehicle_forcing_{}", vname);
+        let forcing: Vec<Output> = l
+            .vehicle_outputs
+            .iter()
+            .filter(|o| o.block == "f_v")
+            .cloned()
+            .collect();
+        let fbody = body(graph, &tables.inputs, &forcing, &|_| quote!(f_v));
+        let doc = format!(
+            "The vehicle's forcing alone in variant `{vname}`, with its disabled terms compiled out."
+        );
+        special_fns.push(quote! {
+            #[doc = #doc]
+            #[doc(hidden)]
+            #[inline(always)]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn #ffn<T: #na::RealField + Copy>(
+                v: &VehicleInputs<T>,
+                f_v: &mut #na::SVector<T, #nv>,
+            ) {
+                let terms = TermSet::ALL;
+                #fbody
+            }
+        });
+        forcing_dispatch.push(quote!(if selected == #mask { return #ffn(v, f_v); }));
         for a in &l.analogies {
             let fname = format_ident!("mode_{}_{}", a.name, vname);
             let mbody = body(graph, &tables.inputs, &a.outputs, &|block| match block {
@@ -383,6 +409,32 @@ fn emit(
             _ => quote!(f_v),
         },
     );
+    let vehicle_forcing: Vec<Output> = vehicle_outputs
+        .iter()
+        .filter(|o| o.block == "f_v")
+        .cloned()
+        .collect();
+    let forcing_body = body(graph, &tables.inputs, &vehicle_forcing, &|_| quote!(f_v));
+    // The inputs the vehicle's own mass block reads, in any term set: the dynamics assembles
+    // that block once per run, which is right only while these stay constant over a run.
+    let mut mass_reads = BTreeSet::new();
+    let mut stack: Vec<crate::graph::Id> = vehicle_outputs
+        .iter()
+        .chain(specialised.iter().flat_map(|(_, _, l)| &l.vehicle_outputs))
+        .filter(|o| o.block == "m_vv")
+        .map(|o| o.node)
+        .collect();
+    let mut seen = std::collections::HashSet::new();
+    while let Some(id) = stack.pop() {
+        if !seen.insert(id) {
+            continue;
+        }
+        if let crate::graph::Node::Input(i) = graph.node(id) {
+            mass_reads.insert(tables.inputs[*i].field.clone());
+        }
+        stack.extend(graph.children(id));
+    }
+    let mass_reads: Vec<String> = mass_reads.into_iter().collect();
 
     let mut analogy_fns = Vec::new();
     let mut analogy_idents = Vec::new();
@@ -777,6 +829,24 @@ fn emit(
                 #(#vehicle_dispatch)*
                 #vehicle_body
             }
+
+            /// The vehicle's forcing alone, added to `f_v`: what [`vehicle`] adds to `f_v`, for a
+            /// caller that keeps the vehicle's mass block (see [`VEHICLE_MASS_READS`]).
+            #[inline(always)]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn vehicle_forcing<T: #na::RealField + Copy, S: TermSource>(
+                terms: S,
+                v: &VehicleInputs<T>,
+                f_v: &mut #na::SVector<T, #nv>,
+            ) {
+                let selected = terms.bits();
+                #(#forcing_dispatch)*
+                #forcing_body
+            }
+
+            /// The vehicle inputs that the vehicle's own mass block reads, in any term set. A
+            /// caller may assemble that block once for as long as these do not change.
+            pub const VEHICLE_MASS_READS: &[&str] = &[#(#mass_reads),*];
 
             /// One mode's blocks, for the given analogy.
             #[inline]

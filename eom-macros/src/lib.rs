@@ -15,7 +15,12 @@
 //!    (`Σ ∂x/∂qₖ q̇ₖ + ∂x/∂q̇ₖ q̈ₖ`), `jacobian(x)` is `∂x/∂q`;
 //! 5. sorts every equation into mass-matrix blocks (`∂R/∂u̇`) and forcing (`−R(0)`);
 //! 6. emits Rust generic over `T: nalgebra::RealField + Copy` (so `f64` and dual numbers both run
-//!    it), with no heap allocation, each term group behind `if bits & MASK == MASK`.
+//!    it), with no heap allocation, each term group behind `if bits & MASK == MASK`;
+//! 7. for every named variant, also eliminates one mode into the vehicle rows symbolically
+//!    (`eliminate`: `M_qq⁻¹` in closed form, the mode's share of the condensed matrix as one
+//!    rank-one outer product where a numeric check at probe points shows that exact), and emits
+//!    the vehicle's forcing alone (`vehicle_forcing`) for a caller that assembles the vehicle's
+//!    mass block once (`VEHICLE_MASS_READS` lists what that block reads).
 //!
 //! ## Grammar
 //!

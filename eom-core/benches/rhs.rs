@@ -3,14 +3,17 @@
 //! * `rhs/generated-full/N`, `rhs/generated-launch-vehicle/N`: the generated dynamics with the
 //!   compile-time variants, N = 1, 2, 4, 8 modes (MSD and pendulum alternating);
 //! * `rhs/generated-runtime-set/N`: the full term set chosen at run time (`TermSet`);
-//! * `rhs/hand-dense-lu/N`: the baseline — the same physics written by hand without the
+//! * `rhs/hand-dense-lu/N`: the first baseline — the same physics written by hand without the
 //!   generator, assembled into the dense (6+2N)² mass matrix and solved with nalgebra's LU;
+//! * `rhs/hand-schur-cholesky/N`: the second baseline, the plain hand-written form of the
+//!   formulation the generated code implements (DESIGN.md): the same hand-written blocks, each
+//!   mode eliminated into the vehicle's 6×6 block, nalgebra's Cholesky, back-substitution;
 //! * `scenario/three-tanks-40s/{dop853,rk4}`: the 40 s three-tank reference end to end in
 //!   process (integration, loads, invariants, summary), DOP853 at its default tolerance and RK4
 //!   at 1 ms;
-//! * `scenario/integrate-only/{generated,hand-dense-lu}`: the same DOP853 integration alone
-//!   (no per-sample outputs) with the generated right-hand side and with the baseline's, so the
-//!   whole-run figure has its baseline from the same run too.
+//! * `scenario/integrate-only/{generated,hand-dense-lu,hand-schur-cholesky}`: the same DOP853
+//!   integration alone (no per-sample outputs) with the generated right-hand side and with the
+//!   baselines', so the whole-run figure has its baselines from the same run too.
 //!
 //! The baseline is measured in the same run, so the ratio is what to read.
 
@@ -24,7 +27,7 @@ use eom_core::integrate::{
 };
 use eom_core::scenario::{Scenario, System};
 use eom_core::simulate::simulate;
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -32,95 +35,112 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0)
 }
 
-/// The baseline: the full model by hand, dense assembly, LU. Writes ẋ.
-fn hand_dense_lu(sys: &System, t: f64, x: &[f64], dx: &mut [f64]) {
-    let n = sys.modes.len();
-    let dim = 6 + 2 * n;
-    let r = rotation(&x[6..10]);
-    let g = r.transpose() * sys.gravity;
-    let w = Vector3::new(x[10], x[11], x[12]);
+/// One mode's blocks of the full model, by hand: `M_vv` (6×6), `M_vq` (6×2), `M_qv` (2×6),
+/// `M_qq` (2×2), `f_v` (6) and `f_q` (2), for vehicle unknowns `(a_O, ω̇)` in B.
+struct HandBlocks {
+    m_vv: SMatrix<f64, 6, 6>,
+    m_vq: SMatrix<f64, 6, 2>,
+    m_qv: SMatrix<f64, 2, 6>,
+    m_qq: SMatrix<f64, 2, 2>,
+    f_v: SVector<f64, 6>,
+    f_q: SVector<f64, 2>,
+}
+
+/// The vehicle's own blocks by hand.
+fn hand_vehicle(
+    sys: &System,
+    t: f64,
+    g: &Vector3<f64>,
+    w: &Vector3<f64>,
+) -> (SMatrix<f64, 6, 6>, SVector<f64, 6>) {
     let f_t = sys.thrust_direction * sys.thrust.at(t);
     let tau = Vector3::from(sys.torque.at(t));
-    let mut m = DMatrix::<f64>::zeros(dim, dim);
-    let mut f = DVector::<f64>::zeros(dim);
     let (m0, c0, j0) = (sys.mass, sys.cg, sys.inertia);
     let sc = skew(&c0);
-    m.view_mut((0, 0), (3, 3))
+    let mut m = SMatrix::<f64, 6, 6>::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0)
         .copy_from(&(Matrix3::identity() * m0));
-    m.view_mut((0, 3), (3, 3)).copy_from(&(-sc * m0));
-    m.view_mut((3, 0), (3, 3)).copy_from(&(sc * m0));
-    m.view_mut((3, 3), (3, 3)).copy_from(&(j0 - sc * sc * m0));
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-sc * m0));
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&(sc * m0));
+    m.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(j0 - sc * sc * m0));
     let ft = f_t + g * m0 - w.cross(&w.cross(&c0)) * m0;
-    let fr = sys.thrust_point.cross(&f_t) + tau + c0.cross(&g) * m0
+    let fr = sys.thrust_point.cross(&f_t) + tau + c0.cross(g) * m0
         - w.cross(&(j0 * w))
         - c0.cross(&w.cross(&w.cross(&c0))) * m0;
-    f.rows_mut(0, 3).copy_from(&ft);
-    f.rows_mut(3, 3).copy_from(&fr);
-    for (j, mode) in sys.modes.iter().enumerate() {
-        let o = mode_offset(j);
-        let (y, z, yd, zd) = (x[o], x[o + 1], x[o + 2], x[o + 3]);
-        let (rho, jac, rho_dot, jdqd, force) = match mode.analogy {
-            Analogy::Msd => (
-                mode.anchor + Vector3::new(0.0, y, z),
-                SMatrix::<f64, 3, 2>::new(0.0, 0.0, 1.0, 0.0, 0.0, 1.0),
-                Vector3::new(0.0, yd, zd),
-                Vector3::zeros(),
-                -Vector3::new(0.0, y, z) * mode.stiffness
-                    - Vector3::new(0.0, yd, zd) * mode.damping,
-            ),
-            Analogy::Pendulum => {
-                let s = (mode.length * mode.length - y * y - z * z).sqrt();
-                let p = y * yd + z * zd;
-                let v = Vector3::new(p / s, yd, zd);
-                (
-                    mode.anchor + Vector3::new(-s, y, z),
-                    SMatrix::<f64, 3, 2>::new(y / s, z / s, 1.0, 0.0, 0.0, 1.0),
-                    v,
-                    Vector3::new((yd * yd + zd * zd) / s + p * p / (s * s * s), 0.0, 0.0),
-                    -v * (mode.damping / (mode.length * mode.length)),
-                )
-            }
-        };
-        let mm = mode.mass;
-        let sr = skew(&rho);
-        let q = 6 + 2 * j;
-        let mut add = |row: usize, col: usize, block: &dyn Fn(&mut DMatrix<f64>)| {
-            let _ = (row, col);
-            block(&mut m);
-        };
-        add(0, 0, &|m| {
-            let mut v = m.view_mut((0, 0), (3, 3));
-            v += Matrix3::identity() * mm;
-        });
-        add(0, 3, &|m| {
-            let mut v = m.view_mut((0, 3), (3, 3));
-            v -= sr * mm;
-        });
-        add(3, 0, &|m| {
-            let mut v = m.view_mut((3, 0), (3, 3));
-            v += sr * mm;
-        });
-        add(3, 3, &|m| {
-            let mut v = m.view_mut((3, 3), (3, 3));
-            v -= sr * sr * mm;
-        });
-        m.view_mut((0, q), (3, 2)).copy_from(&(jac * mm));
-        m.view_mut((3, q), (3, 2)).copy_from(&(sr * jac * mm));
-        m.view_mut((q, 0), (2, 3))
-            .copy_from(&(jac.transpose() * mm));
-        m.view_mut((q, 3), (2, 3))
-            .copy_from(&(-(jac.transpose() * sr) * mm));
-        m.view_mut((q, q), (2, 2))
-            .copy_from(&(jac.transpose() * jac * mm));
-        let free = (g - w.cross(&w.cross(&rho)) - w.cross(&rho_dot) * 2.0 - jdqd) * mm;
-        let mut ft = f.rows_mut(0, 3);
-        ft += free;
-        let mut fr = f.rows_mut(3, 3);
-        fr += rho.cross(&free);
-        f.rows_mut(q, 2)
-            .copy_from(&(jac.transpose() * (free + force)));
+    let mut f = SVector::<f64, 6>::zeros();
+    f.fixed_rows_mut::<3>(0).copy_from(&ft);
+    f.fixed_rows_mut::<3>(3).copy_from(&fr);
+    (m, f)
+}
+
+/// One mode's blocks by hand (MSD or exact pendulum).
+fn hand_mode(
+    mode: &eom_core::scenario::Mode,
+    x: &[f64],
+    j: usize,
+    g: &Vector3<f64>,
+    w: &Vector3<f64>,
+) -> HandBlocks {
+    let o = mode_offset(j);
+    let (y, z, yd, zd) = (x[o], x[o + 1], x[o + 2], x[o + 3]);
+    let (rho, jac, rho_dot, jdqd, force) = match mode.analogy {
+        Analogy::Msd => (
+            mode.anchor + Vector3::new(0.0, y, z),
+            SMatrix::<f64, 3, 2>::new(0.0, 0.0, 1.0, 0.0, 0.0, 1.0),
+            Vector3::new(0.0, yd, zd),
+            Vector3::zeros(),
+            -Vector3::new(0.0, y, z) * mode.stiffness - Vector3::new(0.0, yd, zd) * mode.damping,
+        ),
+        Analogy::Pendulum => {
+            let s = (mode.length * mode.length - y * y - z * z).sqrt();
+            let p = y * yd + z * zd;
+            let v = Vector3::new(p / s, yd, zd);
+            (
+                mode.anchor + Vector3::new(-s, y, z),
+                SMatrix::<f64, 3, 2>::new(y / s, z / s, 1.0, 0.0, 0.0, 1.0),
+                v,
+                Vector3::new((yd * yd + zd * zd) / s + p * p / (s * s * s), 0.0, 0.0),
+                -v * (mode.damping / (mode.length * mode.length)),
+            )
+        }
+    };
+    let mm = mode.mass;
+    let sr = skew(&rho);
+    let mut m_vv = SMatrix::<f64, 6, 6>::zeros();
+    m_vv.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(Matrix3::identity() * mm));
+    m_vv.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-sr * mm));
+    m_vv.fixed_view_mut::<3, 3>(3, 0).copy_from(&(sr * mm));
+    m_vv.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(-sr * sr * mm));
+    let mut m_vq = SMatrix::<f64, 6, 2>::zeros();
+    m_vq.fixed_view_mut::<3, 2>(0, 0).copy_from(&(jac * mm));
+    m_vq.fixed_view_mut::<3, 2>(3, 0)
+        .copy_from(&(sr * jac * mm));
+    let mut m_qv = SMatrix::<f64, 2, 6>::zeros();
+    m_qv.fixed_view_mut::<2, 3>(0, 0)
+        .copy_from(&(jac.transpose() * mm));
+    m_qv.fixed_view_mut::<2, 3>(0, 3)
+        .copy_from(&(-(jac.transpose() * sr) * mm));
+    let free = (g - w.cross(&w.cross(&rho)) - w.cross(&rho_dot) * 2.0 - jdqd) * mm;
+    let mut f_v = SVector::<f64, 6>::zeros();
+    f_v.fixed_rows_mut::<3>(0).copy_from(&free);
+    f_v.fixed_rows_mut::<3>(3).copy_from(&rho.cross(&free));
+    HandBlocks {
+        m_vv,
+        m_vq,
+        m_qv,
+        m_qq: jac.transpose() * jac * mm,
+        f_v,
+        f_q: jac.transpose() * (free + force),
     }
-    let u = m.lu().solve(&f).expect("regular mass matrix");
+}
+
+/// `ẋ` from the solved accelerations (the kinematics both baselines share).
+fn hand_derivative(x: &[f64], r: &Matrix3<f64>, u: &[f64], dx: &mut [f64]) {
+    let n = (x.len() - VEHICLE_STATE) / MODE_STATE;
+    let w = Vector3::new(x[10], x[11], x[12]);
     let a_n = r * Vector3::new(u[0], u[1], u[2]);
     let (qw, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
     dx[0..3].copy_from_slice(&x[3..6]);
@@ -129,7 +149,7 @@ fn hand_dense_lu(sys: &System, t: f64, x: &[f64], dx: &mut [f64]) {
     dx[7] = 0.5 * (qw * w[0] + qy * w[2] - qz * w[1]);
     dx[8] = 0.5 * (qw * w[1] + qz * w[0] - qx * w[2]);
     dx[9] = 0.5 * (qw * w[2] + qx * w[1] - qy * w[0]);
-    dx[10..13].copy_from_slice(&[u[3], u[4], u[5]]);
+    dx[10..13].copy_from_slice(&u[3..6]);
     for j in 0..n {
         let o = mode_offset(j);
         dx[o] = x[o + 2];
@@ -137,6 +157,66 @@ fn hand_dense_lu(sys: &System, t: f64, x: &[f64], dx: &mut [f64]) {
         dx[o + 2] = u[6 + 2 * j];
         dx[o + 3] = u[7 + 2 * j];
     }
+}
+
+/// The first baseline: the full model by hand, dense (6+2N)² assembly, nalgebra LU. Writes ẋ.
+fn hand_dense_lu(sys: &System, t: f64, x: &[f64], dx: &mut [f64]) {
+    let n = sys.modes.len();
+    let dim = 6 + 2 * n;
+    let r = rotation(&x[6..10]);
+    let g = r.transpose() * sys.gravity;
+    let w = Vector3::new(x[10], x[11], x[12]);
+    let mut m = DMatrix::<f64>::zeros(dim, dim);
+    let mut f = DVector::<f64>::zeros(dim);
+    let (m0, f0) = hand_vehicle(sys, t, &g, &w);
+    m.view_mut((0, 0), (6, 6)).copy_from(&m0);
+    f.rows_mut(0, 6).copy_from(&f0);
+    for (j, mode) in sys.modes.iter().enumerate() {
+        let b = hand_mode(mode, x, j, &g, &w);
+        let q = 6 + 2 * j;
+        let mut vv = m.view_mut((0, 0), (6, 6));
+        vv += b.m_vv;
+        m.view_mut((0, q), (6, 2)).copy_from(&b.m_vq);
+        m.view_mut((q, 0), (2, 6)).copy_from(&b.m_qv);
+        m.view_mut((q, q), (2, 2)).copy_from(&b.m_qq);
+        let mut fv = f.rows_mut(0, 6);
+        fv += b.f_v;
+        f.rows_mut(q, 2).copy_from(&b.f_q);
+    }
+    let u = m.lu().solve(&f).expect("regular mass matrix");
+    hand_derivative(x, &r, u.as_slice(), dx);
+}
+
+/// The second baseline, the plain hand-written form of DESIGN.md's formulation: the same blocks,
+/// each mode eliminated into the vehicle's 6×6 block (Schur complement, nalgebra's 2×2 inverse),
+/// the 6×6 system solved by nalgebra's Cholesky, each mode back-substituted. Writes ẋ.
+fn hand_schur_cholesky(sys: &System, t: f64, x: &[f64], dx: &mut [f64], u: &mut Vec<f64>) {
+    let r = rotation(&x[6..10]);
+    let g = r.transpose() * sys.gravity;
+    let w = Vector3::new(x[10], x[11], x[12]);
+    let (mut s, mut f) = hand_vehicle(sys, t, &g, &w);
+    let mut kept: [(SMatrix<f64, 2, 6>, SVector<f64, 2>); 8] =
+        [(SMatrix::zeros(), SVector::zeros()); 8];
+    for (j, mode) in sys.modes.iter().enumerate() {
+        let b = hand_mode(mode, x, j, &g, &w);
+        let inv = b.m_qq.try_inverse().expect("regular M_qq");
+        let gain = inv * b.m_qv;
+        let free = inv * b.f_q;
+        s += b.m_vv - b.m_vq * gain;
+        f += b.f_v - b.m_vq * free;
+        kept[j] = (gain, free);
+    }
+    let uv = s
+        .cholesky()
+        .expect("positive-definite condensed matrix")
+        .solve(&f);
+    u.clear();
+    u.extend_from_slice(uv.as_slice());
+    for (gain, free) in kept.iter().take(sys.modes.len()) {
+        let qdd = free - gain * uv;
+        u.extend_from_slice(qdd.as_slice());
+    }
+    hand_derivative(x, &r, u, dx);
 }
 
 /// A lander with `n` modes (MSD and pendulum alternating), in a generic moving state.
@@ -190,6 +270,14 @@ fn rhs(c: &mut Criterion) {
                 "baseline disagrees: {a} vs {b}"
             );
         }
+        let mut u = Vec::with_capacity(6 + 2 * n);
+        hand_schur_cholesky(&sys, 0.3, &x, &mut check, &mut u);
+        for (a, b) in dx.iter().zip(&check) {
+            assert!(
+                (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                "Schur baseline disagrees: {a} vs {b}"
+            );
+        }
         let mut full = Dynamics::new(&sys, slosh::Full::default());
         group.bench_with_input(BenchmarkId::new("generated-full", n), &n, |b, _| {
             b.iter(|| full.eval(black_box(0.3), black_box(&x), &mut dx).unwrap())
@@ -210,6 +298,9 @@ fn rhs(c: &mut Criterion) {
         });
         group.bench_with_input(BenchmarkId::new("hand-dense-lu", n), &n, |b, _| {
             b.iter(|| hand_dense_lu(&sys, black_box(0.3), black_box(&x), &mut dx))
+        });
+        group.bench_with_input(BenchmarkId::new("hand-schur-cholesky", n), &n, |b, _| {
+            b.iter(|| hand_schur_cholesky(&sys, black_box(0.3), black_box(&x), &mut dx, &mut u))
         });
     }
     group.finish();
@@ -247,6 +338,9 @@ fn scenario(c: &mut Criterion) {
     group.bench_function("integrate-only/hand-dense-lu", |b| {
         b.iter(|| integrate(&mut HandDenseLu(&base), run))
     });
+    group.bench_function("integrate-only/hand-schur-cholesky", |b| {
+        b.iter(|| integrate(&mut HandSchur(&base, Vec::with_capacity(12)), run))
+    });
     group.finish();
 }
 
@@ -271,6 +365,24 @@ impl OdeSystem for HandDenseLu<'_> {
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
         hand_dense_lu(self.0, t, x, dx);
+        Ok(())
+    }
+
+    fn project(&self, x: &mut [f64]) {
+        normalise_attitude(x);
+    }
+}
+
+/// The Schur baseline's right-hand side as an ODE system (with its buffer for `u̇`).
+struct HandSchur<'a>(&'a System, Vec<f64>);
+
+impl OdeSystem for HandSchur<'_> {
+    fn dim(&self) -> usize {
+        VEHICLE_STATE + MODE_STATE * self.0.modes.len()
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
+        hand_schur_cholesky(self.0, t, x, dx, &mut self.1);
         Ok(())
     }
 

@@ -691,19 +691,21 @@ impl Scheme for Dopri5 {
             // tmp = x + h Σ a_si K_i, the sum taken first (in the tableau's order), as the
             // published scheme does.
             let (done, rest) = self.k.split_at_mut(s * n);
-            self.tmp.fill(0.0);
+            let mut terms = Terms::new();
             for (i, &a) in DP5_A[s][..s].iter().enumerate() {
-                axpy(&mut self.tmp, a, row(done, n, i));
+                terms.push(a, i);
             }
+            combine(&mut self.tmp, None, terms.as_slice(), done);
             for (tj, xj) in self.tmp.iter_mut().zip(x) {
                 *tj = xj + h * *tj;
             }
             system.rhs(t + DP5_C[s] * h, &self.tmp, &mut rest[..n])?;
         }
-        self.tmp.fill(0.0);
+        let mut weights = Terms::new();
         for (i, &b) in DP5_B.iter().enumerate() {
-            axpy(&mut self.tmp, b, row(&self.k, n, i));
+            weights.push(b, i);
         }
+        combine(&mut self.tmp, None, weights.as_slice(), &self.k);
         for ((xn, xj), acc) in x_new.iter_mut().zip(x).zip(&self.tmp) {
             *xn = xj + h * acc;
         }
@@ -711,10 +713,11 @@ impl Scheme for Dopri5 {
         *evaluations += 6;
         self.k[6 * n..].copy_from_slice(f_new);
         let mut e = std::mem::take(&mut self.tmp);
-        e.fill(0.0);
+        let mut terms = Terms::new();
         for (i, &c) in DP5_E.iter().enumerate() {
-            axpy(&mut e, c, row(&self.k, n, i));
+            terms.push(c, i);
         }
+        combine(&mut e, None, terms.as_slice(), &self.k);
         let mut sum = 0.0;
         for j in 0..n {
             let scale = atol + x[j].abs().max(x_new[j].abs()) * rtol;
@@ -738,11 +741,12 @@ impl Scheme for Dopri5 {
         self.h = h;
         let n = self.n;
         let mut q = std::mem::take(&mut self.q);
-        q.fill(0.0);
-        for (i, p) in DP5_P.iter().enumerate() {
-            for (c, &pc) in p.iter().enumerate() {
-                axpy(&mut q[c * n..(c + 1) * n], pc, row(&self.k, n, i));
+        for (c, qc) in q.chunks_exact_mut(n).enumerate() {
+            let mut terms = Terms::new();
+            for (i, p) in DP5_P.iter().enumerate() {
+                terms.push(p[c], i);
             }
+            combine(qc, None, terms.as_slice(), &self.k);
         }
         self.q = q;
         Ok(())
@@ -984,11 +988,63 @@ fn row(rows: &[f64], n: usize, i: usize) -> &[f64] {
     &rows[i * n..(i + 1) * n]
 }
 
-/// `acc += c · row` over equal lengths.
+/// Most terms one DOP853 combination has (a stage row, the weights, an error estimate).
+const MAX_TERMS: usize = 16;
+
+/// Coefficient and row index of each term of one combination of the rows of K.
+struct Terms {
+    list: [(f64, usize); MAX_TERMS],
+    len: usize,
+}
+
+impl Terms {
+    fn new() -> Self {
+        Terms {
+            list: [(0.0, 0); MAX_TERMS],
+            len: 0,
+        }
+    }
+
+    fn push(&mut self, c: f64, row: usize) {
+        self.list[self.len] = (c, row);
+        self.len += 1;
+    }
+
+    fn as_slice(&self) -> &[(f64, usize)] {
+        &self.list[..self.len]
+    }
+}
+
+/// `out[j] = init[j] + Σ c · rows[i][j]` over `terms` in order (`init` zero when `None`), for
+/// every component `j`, the rows being of length `out.len()` and stored flat.
+///
+/// The same sums in the same order as one AXPY per term, so bit-identical to them, but each
+/// component of `out` is loaded and stored once instead of once per term, and the rows are read
+/// four components at a time, which the compiler turns into vector operations.
 #[inline(always)]
-fn axpy(acc: &mut [f64], c: f64, row: &[f64]) {
-    for (a, r) in acc.iter_mut().zip(row) {
-        *a += c * r;
+fn combine(out: &mut [f64], init: Option<&[f64]>, terms: &[(f64, usize)], rows: &[f64]) {
+    let n = out.len();
+    let mut j = 0;
+    while j + 4 <= n {
+        let mut acc = match init {
+            Some(x) => [x[j], x[j + 1], x[j + 2], x[j + 3]],
+            None => [0.0; 4],
+        };
+        for &(c, i) in terms {
+            let k = &rows[i * n + j..i * n + j + 4];
+            for (a, k) in acc.iter_mut().zip(k) {
+                *a += c * k;
+            }
+        }
+        out[j..j + 4].copy_from_slice(&acc);
+        j += 4;
+    }
+    for (j, o) in out.iter_mut().enumerate().skip(j) {
+        let mut a = init.map_or(0.0, |x| x[j]);
+        for &(c, i) in terms {
+            a += c * rows[i * n + j];
+        }
+        *o = a;
     }
 }
 
@@ -1004,10 +1060,11 @@ impl Dop853 {
     ) -> Result<(), SolveError> {
         let n = self.n;
         let (done, rest) = self.k.split_at_mut(s * n);
-        self.tmp.copy_from_slice(x);
+        let mut terms = Terms::new();
         for &(_, col, a) in dop853_row(s) {
-            axpy(&mut self.tmp, h * a, row(done, n, col));
+            terms.push(h * a, col);
         }
+        combine(&mut self.tmp, Some(x), terms.as_slice(), done);
         system.rhs(t + dop853_tableau::C[s] * h, &self.tmp, &mut rest[..n])
     }
 }
@@ -1045,10 +1102,11 @@ impl Scheme for Dop853 {
             self.stage(system, s, t, h, x)?;
         }
         // x_new = x + h Σ b_i K_i with b = row 12 of A.
-        x_new.copy_from_slice(x);
+        let mut weights = Terms::new();
         for &(_, col, b) in dop853_row(12) {
-            axpy(x_new, h * b, row(&self.k, n, col));
+            weights.push(h * b, col);
         }
+        combine(x_new, Some(x), weights.as_slice(), &self.k);
         system.rhs(t + h, x_new, f_new)?;
         *evaluations += 12;
         self.k[12 * n..13 * n].copy_from_slice(f_new);
@@ -1057,17 +1115,19 @@ impl Scheme for Dop853 {
             std::mem::take(&mut self.tmp),
             std::mem::take(&mut self.err3),
         );
-        e5.fill(0.0);
-        e3.fill(0.0);
+        let mut terms5 = Terms::new();
         for &(i, c) in &E5 {
-            axpy(&mut e5, c, row(&self.k, n, i));
+            terms5.push(c, i);
         }
+        combine(&mut e5, None, terms5.as_slice(), &self.k);
+        let mut terms3 = Terms::new();
         for &(_, col, b) in dop853_row(12) {
-            axpy(&mut e3, b, row(&self.k, n, col));
+            terms3.push(b, col);
         }
         for &(i, c) in &E3_SHIFT {
-            axpy(&mut e3, -c, row(&self.k, n, i));
+            terms3.push(-c, i);
         }
+        combine(&mut e3, None, terms3.as_slice(), &self.k);
         let (mut err5, mut err3) = (0.0, 0.0);
         for j in 0..n {
             let scale = atol + x[j].abs().max(x_new[j].abs()) * rtol;
@@ -1110,10 +1170,11 @@ impl Scheme for Dop853 {
         }
         for (r, coefficients) in D.iter().enumerate() {
             let acc = &mut tail[r * n..(r + 1) * n];
-            acc.fill(0.0);
+            let mut terms = Terms::new();
             for &(i, d) in coefficients {
-                axpy(acc, d, row(&self.k, n, i));
+                terms.push(d, i);
             }
+            combine(acc, None, terms.as_slice(), &self.k);
             for a in acc.iter_mut() {
                 *a *= h;
             }

@@ -389,7 +389,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             let format = format.unwrap_or(default_format);
             write_output(output.as_ref(), |w| match format {
                 Format::Json => {
-                    serde_json::to_writer(&mut *w, &result).map_err(std::io::Error::other)?;
+                    crate::render::write_result(&mut *w, &result)?;
                     writeln!(w)
                 }
                 Format::Csv => w.write_all(result.to_csv().as_bytes()),

@@ -17,7 +17,9 @@
 //! Nothing is allocated per call: the per-mode elimination results live in a scratch buffer
 //! sized once.
 
-use crate::eom::slosh::{self, Analogy, ModeElimination, ModeInputs, TermSource, VehicleInputs};
+use crate::eom::slosh::{
+    self, Analogy, ModeElimination, ModeInputs, ShareFactors, TermSource, VehicleInputs,
+};
 use crate::integrate::{OdeSystem, SolveError};
 use crate::scenario::{Mode, System};
 use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3, convert};
@@ -216,6 +218,34 @@ pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
     condense_and_solve(system, terms, v, x, scratch, None, None)
 }
 
+/// Mode `j`'s inputs at `x`, or why they are outside the model (a pendulum rod at or past the
+/// horizontal).
+#[inline(always)]
+fn checked_mode_inputs<T: RealField + Copy>(
+    mode: &Mode,
+    x: &[T],
+    j: usize,
+) -> Result<ModeInputs<T>, DynamicsError> {
+    let md = mode_inputs(mode, x, j);
+    let lateral = md.y * md.y + md.z * md.z;
+    if mode.analogy == Analogy::Pendulum
+        && lateral.partial_cmp(&(md.length * md.length)) != Some(Ordering::Less)
+    {
+        return Err(DynamicsError::RodHorizontal { mode: j });
+    }
+    Ok(md)
+}
+
+/// An error when a mode's `M_qq` is singular.
+#[inline(always)]
+fn check_regular<T: RealField + Copy>(e: &ModeElimination<T>) -> Result<(), DynamicsError> {
+    let tiny: T = convert(1e-300);
+    if e.det.abs().partial_cmp(&tiny) != Some(Ordering::Greater) {
+        return Err(DynamicsError::Singular);
+    }
+    Ok(())
+}
+
 /// One mode's share of the condensed vehicle system: `S_j = M_vv,j − M_vq,j M_qq⁻¹ M_qv` and
 /// `F_j = f_v,j − M_vq,j M_qq⁻¹ f_q`.
 ///
@@ -257,15 +287,8 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
             m
         }
     };
-    let tiny: T = convert(1e-300);
     for (j, (mode, s)) in system.modes.iter().zip(scratch.iter_mut()).enumerate() {
-        let md = mode_inputs(mode, x, j);
-        let lateral = md.y * md.y + md.z * md.z;
-        if mode.analogy == Analogy::Pendulum
-            && lateral.partial_cmp(&(md.length * md.length)) != Some(Ordering::Less)
-        {
-            return Err(DynamicsError::RodHorizontal { mode: j });
-        }
+        let md = checked_mode_inputs(mode, x, j)?;
         let e = &mut s.elimination;
         match shares.as_deref_mut() {
             None => slosh::eliminate(mode.analogy, terms, &v, &md, &mut s_vv, &mut f_v, e),
@@ -278,9 +301,7 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
                 f_v += share.f;
             }
         }
-        if e.det.abs().partial_cmp(&tiny) != Some(Ordering::Greater) {
-            return Err(DynamicsError::Singular);
-        }
+        check_regular(e)?;
     }
     let u = solve6(&s_vv, &f_v).ok_or(DynamicsError::Singular)?;
     for s in scratch.iter_mut().take(system.modes.len()) {
@@ -373,6 +394,8 @@ pub struct Dynamics<'a, S: TermSource> {
     scratch: Vec<ModeScratch<f64>>,
     /// Each mode's share of the condensed system, kept by [`Dynamics::loads`].
     shares: Vec<ModeShare<f64>>,
+    /// Each mode's share as factors, kept by [`Dynamics::loads`] for a named variant.
+    factors: Vec<ShareFactors<f64>>,
     /// The vehicle's own mass block, assembled once: it reads only the vehicle's mass, centre of
     /// mass and inertia (`slosh::VEHICLE_MASS_READS`), which are constant over a run.
     vehicle_mass: SMatrix<f64, 6, 6>,
@@ -387,6 +410,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         slosh::vehicle(terms, &v0, &mut vehicle_mass, &mut SVector::zeros());
         Dynamics {
             vehicle_mass,
+            factors: vec![ShareFactors::zeros(); system.modes.len()],
             system,
             terms,
             scratch: vec![ModeScratch::default(); system.modes.len()],
@@ -425,7 +449,9 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     /// The per-mode loads on the vehicle at `(t, x)`: force (B, N) and moment about O (B, N·m).
     ///
     /// Each is minus the mode's share of the vehicle residual, `F_j − S_j u̇_v` (see
-    /// `ModeShare`), from the same elimination as the right-hand side: one solve per call.
+    /// `ModeShare`), from the same elimination as the right-hand side: one solve per call. For a
+    /// named variant the generated elimination leaves each share as its factors,
+    /// `S_j = a bᵀ`, and a load costs `F_j − a (bᵀu̇_v)`; any other term set keeps the 6×6 shares.
     pub fn loads(&mut self, t: f64, x: &[f64]) -> Result<Vec<SloshLoad>, DynamicsError> {
         let mut out = vec![SloshLoad::ZERO; self.system.modes.len()];
         self.loads_into(t, x, &mut out)?;
@@ -439,14 +465,34 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         x: &[f64],
         out: &mut [SloshLoad],
     ) -> Result<(), DynamicsError> {
-        let n = self.system.modes.len();
         let r = rotation(&x[6..10]);
         let v = vehicle_inputs(self.system, t, x, &r);
+        if let Some(u) = self.factored(&v, x)? {
+            for (fac, load) in self.factors.iter().zip(out) {
+                let l = fac.load(&u);
+                *load = SloshLoad {
+                    force: Vector3::new(l[0], l[1], l[2]),
+                    moment: Vector3::new(l[3], l[4], l[5]),
+                };
+            }
+            return Ok(());
+        }
+        self.loads_from_shares(&v, x, out)
+    }
+
+    /// The loads from each mode's 6×6 share kept during the solve: any term set.
+    fn loads_from_shares(
+        &mut self,
+        v: &VehicleInputs<f64>,
+        x: &[f64],
+        out: &mut [SloshLoad],
+    ) -> Result<(), DynamicsError> {
+        let n = self.system.modes.len();
         let shares = &mut self.shares[..n];
         let u = condense_and_solve(
             self.system,
             self.terms,
-            &v,
+            v,
             x,
             &mut self.scratch,
             Some(&mut *shares),
@@ -460,6 +506,41 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
             };
         }
         Ok(())
+    }
+}
+
+impl<S: TermSource> Dynamics<'_, S> {
+    /// The condensed solve with every mode's share kept as factors (`factors`), when the term
+    /// set is a named variant whose shares are all rank one or zero: then a load is
+    /// `F_j − a (bᵀu̇)` instead of a product with a kept 6×6 share. `None` otherwise.
+    fn factored(
+        &mut self,
+        v: &VehicleInputs<f64>,
+        x: &[f64],
+    ) -> Result<Option<SVector<f64, 6>>, DynamicsError> {
+        let mut f_v = SVector::<f64, 6>::zeros();
+        slosh::vehicle_forcing(self.terms, v, &mut f_v);
+        let mut s_vv = self.vehicle_mass;
+        let modes = self.system.modes.iter().zip(&mut self.scratch);
+        for (j, ((mode, s), fac)) in modes.zip(&mut self.factors).enumerate() {
+            let md = checked_mode_inputs(mode, x, j)?;
+            let e = &mut s.elimination;
+            let kept = slosh::eliminate_factored(
+                mode.analogy,
+                self.terms,
+                v,
+                &md,
+                &mut s_vv,
+                &mut f_v,
+                e,
+                fac,
+            );
+            if !kept {
+                return Ok(None);
+            }
+            check_regular(e)?;
+        }
+        solve6(&s_vv, &f_v).ok_or(DynamicsError::Singular).map(Some)
     }
 }
 
@@ -577,5 +658,50 @@ mod tests {
     #[test]
     fn the_vehicle_mass_block_reads_only_what_a_run_holds_constant() {
         assert_eq!(slosh::VEHICLE_MASS_READS, ["c0", "j0", "m0"]);
+    }
+
+    /// For every named variant the loads come from the factored shares, and they equal the
+    /// loads from the kept 6×6 shares to rounding, on a moving, rotating lander with an MSD and
+    /// a pendulum displaced and swinging.
+    #[test]
+    fn factored_loads_equal_the_loads_from_kept_shares_in_every_variant() {
+        let doc = serde_json::json!({
+            "gravity": [0, 0, -1.625],
+            "vehicle": {"mass": 9000, "cg": [0.05, 0.02, -0.01], "inertia": [[12000, 100, 0], [100, 15000, 50], [0, 50, 14000]]},
+            "thrust": {"point": [-2, 0, 0], "magnitude": 30000},
+            "torque": [100, 2000, -300],
+            "slosh": [
+                {"type": "msd", "mass": 400, "position": [0.4, 1.1, 0.2], "stiffness": 2000, "damping": 10,
+                 "initial": {"displacement": [0.03, -0.02], "velocity": [0.05, 0.01]}},
+                {"type": "pendulum", "mass": 350, "hinge": [1.1, -1.1, -0.2], "length": 0.5, "damping": 3,
+                 "initial": {"displacement": [0.3, 0.2], "velocity": [-0.3, 0.2]}}
+            ],
+            "initial": {"position": [0, 0, 1500], "velocity": [10, 0, -30], "attitude": [0.7, 0.1, -0.7, 0.05], "rates": [0.1, 0.2, -0.05]},
+            "duration": 1.0, "output_interval": 0.1
+        });
+        let system = crate::scenario::Scenario::from_json(&doc.to_string())
+            .unwrap()
+            .validate()
+            .unwrap();
+        let x = initial_state(&system);
+        for variant in slosh::VARIANTS {
+            let mut d = Dynamics::new(&system, slosh::TermSet::from_bits(variant.bits));
+            let r = rotation(&x[6..10]);
+            let v = vehicle_inputs(&system, 0.3, &x, &r);
+            assert!(
+                d.factored(&v, &x).unwrap().is_some(),
+                "{}: factored",
+                variant.name
+            );
+            let mut fast = [SloshLoad::ZERO; 2];
+            let mut kept = [SloshLoad::ZERO; 2];
+            d.loads_into(0.3, &x, &mut fast).unwrap();
+            d.loads_from_shares(&v, &x, &mut kept).unwrap();
+            for (a, b) in fast.iter().zip(&kept) {
+                let scale = b.force.norm() + b.moment.norm() + 1.0;
+                let err = (a.force - b.force).norm() + (a.moment - b.moment).norm();
+                assert!(err <= 1e-13 * scale, "{}: {a:?} vs {b:?}", variant.name);
+            }
+        }
     }
 }

@@ -148,7 +148,7 @@ const PROBE_TOLERANCE: f64 = 1e-10;
 /// `b = M_vv[0..3, :]ᵀ ν̃`, `σ = ν̃ᵀ M_vv[0..3, 0..3] ν̃`, and the share is `a bᵀ / σ`: 36
 /// products instead of two passes through `M_qq⁻¹`. The construction is only a candidate;
 /// [`eliminate`] keeps it only where it equals the general Schur complement at every probe point.
-fn rank_one_candidate(graph: &mut Graph, b: &Blocks, nv: usize, nq: usize) -> Option<Vec<Vec<Id>>> {
+fn rank_one_candidate(graph: &mut Graph, b: &Blocks, nv: usize, nq: usize) -> Option<RankOne> {
     if nq != 2 || nv < 3 {
         return None;
     }
@@ -175,19 +175,34 @@ fn rank_one_candidate(graph: &mut Graph, b: &Blocks, nv: usize, nq: usize) -> Op
     }
     let one = graph.one();
     let inv = graph.div(one, sigma);
-    Some(
-        (0..nv)
-            .map(|r| {
-                (0..nv)
-                    .map(|c| {
-                        let ab = graph.mul(a[r], bv[c]);
-                        graph.mul(ab, inv)
-                    })
-                    .collect()
-            })
-            .collect(),
-    )
+    let share = (0..nv)
+        .map(|r| {
+            (0..nv)
+                .map(|c| {
+                    let ab = graph.mul(a[r], bv[c]);
+                    graph.mul(ab, inv)
+                })
+                .collect()
+        })
+        .collect();
+    let left = a.iter().map(|&x| graph.mul(x, inv)).collect();
+    Some(RankOne {
+        share,
+        left,
+        right: bv,
+    })
 }
+
+/// A rank-one share `S = left rightᵀ`, entry by entry and as its two factors.
+struct RankOne {
+    share: Vec<Vec<Id>>,
+    left: Vec<Id>,
+    right: Vec<Id>,
+}
+
+/// Output blocks of the factored share, written only by the loads' copy of the elimination:
+/// `S_j = share_left share_rightᵀ` and `F_j = share_f` (see [`eliminate`]).
+pub const FACTOR_BLOCKS: &[&str] = &["share_left", "share_right", "share_f"];
 
 /// True when `candidate` equals `general` entry by entry at every probe point, to
 /// [`PROBE_TOLERANCE`] of the mode's block scale, with every value finite.
@@ -227,7 +242,7 @@ pub fn eliminate(
     nv: usize,
     nq: usize,
     probes: &[Vec<f64>],
-) -> Vec<Output> {
+) -> Elimination {
     let b = gather(graph, outputs, nv, nq);
     let (inv, det) = inverse(graph, &b.m_qq);
     let gain: Vec<Vec<Id>> = (0..nq)
@@ -266,20 +281,42 @@ pub fn eliminate(
                 .collect()
         })
         .collect();
-    let share = match rank_one_candidate(graph, &b, nv, nq) {
-        Some(candidate) if agrees(graph, &b, &candidate, &general, probes) => candidate,
-        _ => general,
+    let (share, factors) = match rank_one_candidate(graph, &b, nv, nq) {
+        Some(candidate) if agrees(graph, &b, &candidate.share, &general, probes) => {
+            (candidate.share, Some((candidate.left, candidate.right)))
+        }
+        _ => (general, None),
     };
+    let mut share_entries = 0;
+    let mut f_entries = Vec::new();
     for (r, row) in share.iter().enumerate() {
         for (c, &entry) in row.iter().enumerate() {
             if !graph.is_zero(entry) && !graph.expands_to_zero(entry, EXPANSION_LIMIT) {
                 push("s", r, Some(c), entry);
+                share_entries += 1;
             }
         }
         let correction = dot(graph, &b.m_vq[r], &free);
         let entry = graph.sub(b.f_v[r], correction);
         if !graph.expands_to_zero(entry, EXPANSION_LIMIT) {
             push("f", r, None, entry);
+            f_entries.push((r, entry));
+        }
+    }
+    // The share's factors, for a caller that wants each mode's `F_j − S_j u̇` (the loads):
+    // rank one as found above, or zero when no entry of the share survived.
+    let factored = factors.is_some() || share_entries == 0;
+    if factored {
+        for (r, node) in f_entries {
+            push("share_f", r, None, node);
+        }
+        if let Some((left, right)) = factors {
+            for (r, &x) in left.iter().enumerate() {
+                push("share_left", r, None, x);
+            }
+            for (c, &x) in right.iter().enumerate() {
+                push("share_right", c, None, x);
+            }
         }
     }
     for (i, row) in gain.iter().enumerate() {
@@ -291,7 +328,17 @@ pub fn eliminate(
         push("free", i, None, w);
     }
     push("det", 0, None, det);
-    out
+    Elimination {
+        outputs: out,
+        factored,
+    }
+}
+
+/// One mode eliminated: its outputs, and whether they include the share's factors
+/// ([`FACTOR_BLOCKS`]; a zero share has no factor outputs but is factored all the same).
+pub struct Elimination {
+    pub outputs: Vec<Output>,
+    pub factored: bool,
 }
 
 #[cfg(test)]
@@ -324,7 +371,7 @@ mod tests {
             output("f_v", 0, None, force),
             output("f_q", 0, None, f),
         ];
-        let e = eliminate(&mut g, &outputs, 1, 1, &probe_points(&[false; 5]));
+        let e = eliminate(&mut g, &outputs, 1, 1, &probe_points(&[false; 5])).outputs;
         let values = [10.0, 2.0, 4.0, 3.0, 5.0];
         let get = |block: &str| {
             let o = e.iter().find(|o| o.block == block).expect(block);
@@ -349,7 +396,7 @@ mod tests {
             output("m_qv", 0, Some(0), a),
             output("m_vq", 0, Some(0), a),
         ];
-        let e = eliminate(&mut g, &outputs, 2, 2, &probe_points(&[false; 2]));
+        let e = eliminate(&mut g, &outputs, 2, 2, &probe_points(&[false; 2])).outputs;
         let s: Vec<(usize, Option<usize>)> = e
             .iter()
             .filter(|o| o.block == "s")
@@ -456,7 +503,7 @@ mod tests {
             let mut g = Graph::default();
             let x = extra.then(|| g.input(10));
             let outputs = point_mass_blocks(&mut g, x);
-            let e = eliminate(&mut g, &outputs, 6, 2, &probe_points(&[false; 11]));
+            let e = eliminate(&mut g, &outputs, 6, 2, &probe_points(&[false; 11])).outputs;
             let expected = numeric_share(&g, &outputs, &point);
             let mut got = [[0.0; 6]; 6];
             let mut products = 0;

@@ -21,6 +21,8 @@ struct AnalogyExpansion {
     jacobian: Vec<crate::graph::Id>,
     /// The mode eliminated into the vehicle rows (named variants only; see `eliminate`).
     elimination: Vec<Output>,
+    /// Whether `elimination` includes the share's factors (see `eliminate::Elimination`).
+    factored: bool,
 }
 
 /// Expands one `eom!` invocation.
@@ -116,7 +118,9 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     let probes = crate::eliminate::probe_points(&small);
     for (_, _, l) in &mut specialised {
         for a in &mut l.analogies {
-            a.elimination = crate::eliminate::eliminate(&mut graph, &a.outputs, nv, nq, &probes);
+            let e = crate::eliminate::eliminate(&mut graph, &a.outputs, nv, nq, &probes);
+            a.elimination = e.outputs;
+            a.factored = e.factored;
         }
     }
     Ok(emit(
@@ -270,6 +274,7 @@ fn emit(
     let mut forcing_dispatch = Vec::new();
     let mut mode_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
     let mut eliminate_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
+    let mut factored_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
     for (vname, mask, l) in specialised {
         let vfn = format_ident!("vehicle_{}", vname);
         let vbody = body(
@@ -360,10 +365,68 @@ fn emit(
                 .or_default()
                 .push(quote!(if selected == #mask { return #fname(v, md, m_vv, f_v); }));
             let ename = format_ident!("eliminate_{}_{}", a.name, vname);
+            let plain: Vec<Output> = a
+                .elimination
+                .iter()
+                .filter(|o| !crate::eliminate::FACTOR_BLOCKS.contains(&o.block))
+                .cloned()
+                .collect();
+            if a.factored {
+                let xname = format_ident!("eliminate_factored_{}_{}", a.name, vname);
+                let xbody = body_assigning(
+                    graph,
+                    &tables.inputs,
+                    &a.elimination,
+                    &|block| match block {
+                        "s" => quote!(s),
+                        "f" => quote!(f),
+                        "gain" => quote!(e.gain),
+                        "free" => quote!(e.free),
+                        "share_left" => quote!(fac.left),
+                        "share_right" => quote!(fac.right),
+                        "share_f" => quote!(fac.f),
+                        _ => quote!(e.det),
+                    },
+                    &[
+                        "gain",
+                        "free",
+                        "det",
+                        "share_left",
+                        "share_right",
+                        "share_f",
+                    ],
+                );
+                let doc =
+                    format!("As `{ename}`, also leaving the mode's share in `fac` as factors.",);
+                special_fns.push(quote! {
+                    #[doc = #doc]
+                    #[doc(hidden)]
+                    #[inline(always)]
+                    #[allow(unused_variables, unused_mut, clippy::all)]
+                    pub fn #xname<T: #na::RealField + Copy>(
+                        v: &VehicleInputs<T>,
+                        md: &ModeInputs<T>,
+                        s: &mut #na::SMatrix<T, #nv, #nv>,
+                        f: &mut #na::SVector<T, #nv>,
+                        e: &mut ModeElimination<T>,
+                        fac: &mut ShareFactors<T>,
+                    ) {
+                        let terms = TermSet::ALL;
+                        *fac = ShareFactors::zeros();
+                        #xbody
+                    }
+                });
+                factored_dispatch
+                    .entry(a.name.to_string())
+                    .or_default()
+                    .push(
+                        quote!(if selected == #mask { #xname(v, md, s, f, e, fac); return true; }),
+                    );
+            }
             let ebody = body_assigning(
                 graph,
                 &tables.inputs,
-                &a.elimination,
+                &plain,
                 &|block| match block {
                     "s" => quote!(s),
                     "f" => quote!(f),
@@ -441,6 +504,7 @@ fn emit(
     let mut analogy_strs = Vec::new();
     let mut analogy_fn_names = Vec::new();
     let mut elim_fn_names = Vec::new();
+    let mut x_fn_names = Vec::new();
     let mut kin_fn_names = Vec::new();
     let mut analogy_docs = Vec::new();
     for AnalogyExpansion {
@@ -526,6 +590,33 @@ fn emit(
                 eliminate_blocks(&coupling, s, f, e);
             }
         });
+        let x_dispatch = factored_dispatch
+            .get(&ident.to_string())
+            .cloned()
+            .unwrap_or_default();
+        let x_name = format_ident!("eliminate_factored_{}", ident);
+        let x_doc = format!(
+            "As `{elim_name}`, also leaving the mode's share of the condensed system in `fac` as factors, `S_j = left rightᵀ` and `F_j = f`, when the term set is a named variant whose share is rank one (or zero); returns whether it did. Otherwise it does nothing and returns false."
+        );
+        analogy_fns.push(quote! {
+            #[doc = #x_doc]
+            #[inline(always)]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn #x_name<T: #na::RealField + Copy, S: TermSource>(
+                terms: S,
+                v: &VehicleInputs<T>,
+                md: &ModeInputs<T>,
+                s: &mut #na::SMatrix<T, #nv, #nv>,
+                f: &mut #na::SVector<T, #nv>,
+                e: &mut ModeElimination<T>,
+                fac: &mut ShareFactors<T>,
+            ) -> bool {
+                let selected = terms.bits();
+                #(#x_dispatch)*
+                false
+            }
+        });
+        x_fn_names.push(x_name);
         let fn_doc = format!(
             "Mass-matrix blocks and forcing of one `{ident}` mode: adds its share of the vehicle rows to `m_vv`/`f_v` and returns its coupling blocks. {doc}"
         );
@@ -792,6 +883,48 @@ fn emit(
                 e: &mut ModeElimination<T>,
             ) {
                 match analogy { #(Analogy::#analogy_idents => #elim_fn_names(terms, v, md, s, f, e),)* }
+            }
+
+            /// A mode's share of the condensed vehicle system as factors:
+            /// `S_j = left rightᵀ`, `F_j = f` (see [`eliminate_factored`]).
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct ShareFactors<T: #na::Scalar> {
+                /// Left factor of `S_j`.
+                pub left: #na::SVector<T, #nv>,
+                /// Right factor of `S_j`.
+                pub right: #na::SVector<T, #nv>,
+                /// `F_j = f_v − M_vq M_qq⁻¹ f_q`.
+                pub f: #na::SVector<T, #nv>,
+            }
+
+            impl<T: #na::RealField + Copy> ShareFactors<T> {
+                /// All zero.
+                pub fn zeros() -> Self {
+                    ShareFactors { left: #na::SVector::zeros(), right: #na::SVector::zeros(), f: #na::SVector::zeros() }
+                }
+
+                /// What the mode does to the vehicle once `u̇_v` is known: `F_j − S_j u̇_v`.
+                #[inline(always)]
+                pub fn load(&self, u: &#na::SVector<T, #nv>) -> #na::SVector<T, #nv> {
+                    self.f - self.left * self.right.dot(u)
+                }
+            }
+
+            /// As [`eliminate`], also leaving the mode's share in `fac` as factors when the term
+            /// set is a named variant whose share is rank one or zero; returns whether it did
+            /// (otherwise nothing is written).
+            #[inline(always)]
+            pub fn eliminate_factored<T: #na::RealField + Copy, S: TermSource>(
+                analogy: Analogy,
+                terms: S,
+                v: &VehicleInputs<T>,
+                md: &ModeInputs<T>,
+                s: &mut #na::SMatrix<T, #nv, #nv>,
+                f: &mut #na::SVector<T, #nv>,
+                e: &mut ModeElimination<T>,
+                fac: &mut ShareFactors<T>,
+            ) -> bool {
+                match analogy { #(Analogy::#analogy_idents => #x_fn_names(terms, v, md, s, f, e, fac),)* }
             }
 
             /// A mode's kinematics in B.
@@ -1110,6 +1243,7 @@ fn lower_model(
             velocity: rho_dot,
             jacobian: jac,
             elimination: Vec::new(),
+            factored: false,
         });
     }
     Lowered {

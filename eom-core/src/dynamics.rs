@@ -193,21 +193,9 @@ pub(crate) fn solve6<T: RealField + Copy>(
     Some(SVector::<T, 6>::from(x))
 }
 
-/// Solves the coupled equations at `(t, x)`: returns `u̇_v = (a_O, ω̇)` (B) and leaves each mode's
-/// `q̈` in its scratch entry. `r` is [`rotation`] of the state's attitude.
-pub fn accelerations<T: RealField + Copy, S: TermSource>(
-    system: &System,
-    terms: S,
-    t: f64,
-    x: &[T],
-    r: &Matrix3<T>,
-    scratch: &mut [ModeScratch<T>],
-) -> Result<SVector<T, 6>, DynamicsError> {
-    accelerations_from(system, terms, &vehicle_inputs(system, t, x, r), x, scratch)
-}
-
-/// As [`accelerations`], with the vehicle inputs given (e.g. a thrust direction that a control
-/// law computes from the state, in dual numbers for an exact linearisation).
+/// Solves the coupled equations for the given vehicle inputs (from [`vehicle_inputs`], or e.g. with
+/// a thrust direction that a control law computes from the state, in dual numbers for an exact
+/// linearisation): returns `u̇_v = (a_O, ω̇)` (B) and leaves each mode's `q̈` in its scratch entry.
 pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
     system: &System,
     terms: S,
@@ -238,12 +226,36 @@ fn checked_mode_inputs<T: RealField + Copy>(
 
 /// An error when a mode's `M_qq` is singular.
 #[inline(always)]
-fn check_regular<T: RealField + Copy>(e: &ModeElimination<T>) -> Result<(), DynamicsError> {
+pub(crate) fn check_regular<T: RealField + Copy>(
+    e: &ModeElimination<T>,
+) -> Result<(), DynamicsError> {
     let tiny: T = convert(1e-300);
     if e.det.abs().partial_cmp(&tiny) != Some(Ordering::Greater) {
         return Err(DynamicsError::Singular);
     }
     Ok(())
+}
+
+/// The vehicle's own blocks `(M_vv, f_v)`, its mass block as assembled once when given.
+#[inline(always)]
+fn vehicle_system<T: RealField + Copy, S: TermSource>(
+    terms: S,
+    v: &VehicleInputs<T>,
+    vehicle_mass: Option<&SMatrix<T, 6, 6>>,
+) -> (SMatrix<T, 6, 6>, SVector<T, 6>) {
+    let mut f_v = SVector::<T, 6>::zeros();
+    let s_vv = match vehicle_mass {
+        Some(m) => {
+            slosh::vehicle_forcing(terms, v, &mut f_v);
+            *m
+        }
+        None => {
+            let mut m = SMatrix::<T, 6, 6>::zeros();
+            slosh::vehicle(terms, v, &mut m, &mut f_v);
+            m
+        }
+    };
+    (s_vv, f_v)
 }
 
 /// One mode's share of the condensed vehicle system: `S_j = M_vv,j − M_vq,j M_qq⁻¹ M_qv` and
@@ -272,21 +284,9 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
     vehicle_mass: Option<&SMatrix<T, 6, 6>>,
 ) -> Result<SVector<T, 6>, DynamicsError> {
     let v = *v;
-    // The condensed vehicle system: the vehicle's own blocks (its mass block as assembled once,
-    // when given), then every mode eliminated into them by the generated code (closed form for a
-    // named variant).
-    let mut f_v = SVector::<T, 6>::zeros();
-    let mut s_vv = match vehicle_mass {
-        Some(m) => {
-            slosh::vehicle_forcing(terms, &v, &mut f_v);
-            *m
-        }
-        None => {
-            let mut m = SMatrix::<T, 6, 6>::zeros();
-            slosh::vehicle(terms, &v, &mut m, &mut f_v);
-            m
-        }
-    };
+    // The vehicle's own blocks, then every mode eliminated into them by the generated code
+    // (closed form for a named variant).
+    let (mut s_vv, mut f_v) = vehicle_system(terms, &v, vehicle_mass);
     for (j, (mode, s)) in system.modes.iter().zip(scratch.iter_mut()).enumerate() {
         let md = checked_mode_inputs(mode, x, j)?;
         let e = &mut s.elimination;
@@ -355,21 +355,6 @@ pub fn normalise_attitude(x: &mut [f64]) {
     }
 }
 
-/// Writes `ẋ = f(t, x)`.
-pub fn derivative<T: RealField + Copy, S: TermSource>(
-    system: &System,
-    terms: S,
-    t: f64,
-    x: &[T],
-    dx: &mut [T],
-    scratch: &mut [ModeScratch<T>],
-) -> Result<(), DynamicsError> {
-    let r = rotation(&x[6..10]);
-    let u = accelerations(system, terms, t, x, &r, scratch)?;
-    write_derivative(x, &r, &u, scratch.iter().map(|s| s.qdd), dx);
-    Ok(())
-}
-
 /// What one slosh mode does to the vehicle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SloshLoad {
@@ -385,6 +370,14 @@ impl SloshLoad {
         force: Vector3::new(0.0, 0.0, 0.0),
         moment: Vector3::new(0.0, 0.0, 0.0),
     };
+
+    /// A load from the six vehicle rows `(force; moment)`.
+    pub fn from_rows(rows: &SVector<f64, 6>) -> Self {
+        SloshLoad {
+            force: rows.fixed_rows::<3>(0).into(),
+            moment: rows.fixed_rows::<3>(3).into(),
+        }
+    }
 }
 
 /// A [`System`] with a term source, as an [`OdeSystem`] on `f64`.
@@ -469,11 +462,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         let v = vehicle_inputs(self.system, t, x, &r);
         if let Some(u) = self.factored(&v, x)? {
             for (fac, load) in self.factors.iter().zip(out) {
-                let l = fac.load(&u);
-                *load = SloshLoad {
-                    force: Vector3::new(l[0], l[1], l[2]),
-                    moment: Vector3::new(l[3], l[4], l[5]),
-                };
+                *load = SloshLoad::from_rows(&fac.load(&u));
             }
             return Ok(());
         }
@@ -499,17 +488,11 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
             Some(&self.vehicle_mass),
         )?;
         for (share, load) in shares.iter().zip(out) {
-            let l = share.f - share.s * u;
-            *load = SloshLoad {
-                force: Vector3::new(l[0], l[1], l[2]),
-                moment: Vector3::new(l[3], l[4], l[5]),
-            };
+            *load = SloshLoad::from_rows(&(share.f - share.s * u));
         }
         Ok(())
     }
-}
 
-impl<S: TermSource> Dynamics<'_, S> {
     /// The condensed solve with every mode's share kept as factors (`factors`), when the term
     /// set is a named variant whose shares are all rank one or zero: then a load is
     /// `F_j − a (bᵀu̇)` instead of a product with a kept 6×6 share. `None` otherwise.
@@ -518,9 +501,7 @@ impl<S: TermSource> Dynamics<'_, S> {
         v: &VehicleInputs<f64>,
         x: &[f64],
     ) -> Result<Option<SVector<f64, 6>>, DynamicsError> {
-        let mut f_v = SVector::<f64, 6>::zeros();
-        slosh::vehicle_forcing(self.terms, v, &mut f_v);
-        let mut s_vv = self.vehicle_mass;
+        let (mut s_vv, mut f_v) = vehicle_system(self.terms, v, Some(&self.vehicle_mass));
         let modes = self.system.modes.iter().zip(&mut self.scratch);
         for (j, ((mode, s), fac)) in modes.zip(&mut self.factors).enumerate() {
             let md = checked_mode_inputs(mode, x, j)?;

@@ -26,8 +26,8 @@
 //! `slosh_reaction` off removes the feedback altogether.
 
 use crate::dynamics::{
-    DynamicsError, MODE_STATE, Plant, SloshLoad, VEHICLE_STATE, mode_inputs, normalise_attitude,
-    rotation, solve6, vehicle_inputs, write_derivative,
+    DynamicsError, MODE_STATE, Plant, SloshLoad, VEHICLE_STATE, check_regular, mode_inputs,
+    normalise_attitude, rotation, solve6, vehicle_inputs, write_derivative,
 };
 use crate::eom::slosh::{self, Analogy, ModeElimination, Term, TermSet, TermSource};
 use crate::integrate::{OdeSystem, SolveError};
@@ -172,9 +172,7 @@ impl<'a, S: TermSource> Integrated<'a, S> {
             };
             let (mut s, mut f) = (fb.m_v, fb.f);
             slosh::eliminate_blocks(&coupling, &mut s, &mut f, &mut fb.elimination);
-            if fb.elimination.det.abs().partial_cmp(&1e-300) != Some(Ordering::Greater) {
-                return Err(DynamicsError::Singular);
-            }
+            check_regular(&fb.elimination)?;
             m_vv += s;
             f_v += f;
         }
@@ -223,11 +221,7 @@ impl<S: TermSource> Plant for Integrated<'_, S> {
         let r = rotation(&x[6..10]);
         let u = self.accelerations(t, x, &r)?;
         for (fb, load) in self.rows.iter().zip(out) {
-            let share = fb.m_v * u + fb.m_q * fb.qdd - fb.f;
-            *load = SloshLoad {
-                force: -Vector3::new(share[0], share[1], share[2]),
-                moment: -Vector3::new(share[3], share[4], share[5]),
-            };
+            *load = SloshLoad::from_rows(&-(fb.m_v * u + fb.m_q * fb.qdd - fb.f));
         }
         Ok(())
     }

@@ -691,20 +691,18 @@ impl Scheme for Dopri5 {
             // tmp = x + h Σ a_si K_i, the sum taken first (in the tableau's order), as the
             // published scheme does.
             let (done, rest) = self.k.split_at_mut(s * n);
-            let mut terms = Terms::new();
-            for (i, &a) in DP5_A[s][..s].iter().enumerate() {
-                terms.push(a, i);
-            }
+            let terms: Terms = DP5_A[s][..s]
+                .iter()
+                .enumerate()
+                .map(|(i, &a)| (a, i))
+                .collect();
             combine(&mut self.tmp, None, terms.as_slice(), done);
             for (tj, xj) in self.tmp.iter_mut().zip(x) {
                 *tj = xj + h * *tj;
             }
             system.rhs(t + DP5_C[s] * h, &self.tmp, &mut rest[..n])?;
         }
-        let mut weights = Terms::new();
-        for (i, &b) in DP5_B.iter().enumerate() {
-            weights.push(b, i);
-        }
+        let weights: Terms = DP5_B.iter().enumerate().map(|(i, &b)| (b, i)).collect();
         combine(&mut self.tmp, None, weights.as_slice(), &self.k);
         for ((xn, xj), acc) in x_new.iter_mut().zip(x).zip(&self.tmp) {
             *xn = xj + h * acc;
@@ -713,10 +711,7 @@ impl Scheme for Dopri5 {
         *evaluations += 6;
         self.k[6 * n..].copy_from_slice(f_new);
         let mut e = std::mem::take(&mut self.tmp);
-        let mut terms = Terms::new();
-        for (i, &c) in DP5_E.iter().enumerate() {
-            terms.push(c, i);
-        }
+        let terms: Terms = DP5_E.iter().enumerate().map(|(i, &c)| (c, i)).collect();
         combine(&mut e, None, terms.as_slice(), &self.k);
         let mut sum = 0.0;
         for j in 0..n {
@@ -742,10 +737,7 @@ impl Scheme for Dopri5 {
         let n = self.n;
         let mut q = std::mem::take(&mut self.q);
         for (c, qc) in q.chunks_exact_mut(n).enumerate() {
-            let mut terms = Terms::new();
-            for (i, p) in DP5_P.iter().enumerate() {
-                terms.push(p[c], i);
-            }
+            let terms: Terms = DP5_P.iter().enumerate().map(|(i, p)| (p[c], i)).collect();
             combine(qc, None, terms.as_slice(), &self.k);
         }
         self.q = q;
@@ -766,9 +758,8 @@ impl Scheme for Dopri5 {
 /// DOP853: Dormand–Prince 8(5,3).
 ///
 /// Rows are stored flat (row `i` of `k` is `k[i n..(i + 1) n]`) and every combination of rows is
-/// a sequence of contiguous AXPYs, so the loops vectorise and carry no bounds checks per
-/// coefficient. Each state component still sums its terms in the tableau's order, so results
-/// are bit-identical to the component-by-component form.
+/// one pass of [`combine`] over the components. Each state component still sums its terms in the
+/// tableau's order, so results are bit-identical to the component-by-component form.
 struct Dop853 {
     n: usize,
     /// The 16 stage derivatives.
@@ -1015,6 +1006,16 @@ impl Terms {
     }
 }
 
+impl FromIterator<(f64, usize)> for Terms {
+    fn from_iter<I: IntoIterator<Item = (f64, usize)>>(iter: I) -> Self {
+        let mut terms = Terms::new();
+        for (c, row) in iter {
+            terms.push(c, row);
+        }
+        terms
+    }
+}
+
 /// `out[j] = init[j] + Σ c · rows[i][j]` over `terms` in order (`init` zero when `None`), for
 /// every component `j`, the rows being of length `out.len()` and stored flat.
 ///
@@ -1060,10 +1061,10 @@ impl Dop853 {
     ) -> Result<(), SolveError> {
         let n = self.n;
         let (done, rest) = self.k.split_at_mut(s * n);
-        let mut terms = Terms::new();
-        for &(_, col, a) in dop853_row(s) {
-            terms.push(h * a, col);
-        }
+        let terms: Terms = dop853_row(s)
+            .iter()
+            .map(|&(_, col, a)| (h * a, col))
+            .collect();
         combine(&mut self.tmp, Some(x), terms.as_slice(), done);
         system.rhs(t + dop853_tableau::C[s] * h, &self.tmp, &mut rest[..n])
     }
@@ -1102,10 +1103,10 @@ impl Scheme for Dop853 {
             self.stage(system, s, t, h, x)?;
         }
         // x_new = x + h Σ b_i K_i with b = row 12 of A.
-        let mut weights = Terms::new();
-        for &(_, col, b) in dop853_row(12) {
-            weights.push(h * b, col);
-        }
+        let weights: Terms = dop853_row(12)
+            .iter()
+            .map(|&(_, col, b)| (h * b, col))
+            .collect();
         combine(x_new, Some(x), weights.as_slice(), &self.k);
         system.rhs(t + h, x_new, f_new)?;
         *evaluations += 12;
@@ -1115,18 +1116,13 @@ impl Scheme for Dop853 {
             std::mem::take(&mut self.tmp),
             std::mem::take(&mut self.err3),
         );
-        let mut terms5 = Terms::new();
-        for &(i, c) in &E5 {
-            terms5.push(c, i);
-        }
+        let terms5: Terms = E5.iter().map(|&(i, c)| (c, i)).collect();
         combine(&mut e5, None, terms5.as_slice(), &self.k);
-        let mut terms3 = Terms::new();
-        for &(_, col, b) in dop853_row(12) {
-            terms3.push(b, col);
-        }
-        for &(i, c) in &E3_SHIFT {
-            terms3.push(-c, i);
-        }
+        let terms3: Terms = dop853_row(12)
+            .iter()
+            .map(|&(_, col, b)| (b, col))
+            .chain(E3_SHIFT.iter().map(|&(i, c)| (-c, i)))
+            .collect();
         combine(&mut e3, None, terms3.as_slice(), &self.k);
         let (mut err5, mut err3) = (0.0, 0.0);
         for j in 0..n {
@@ -1170,10 +1166,7 @@ impl Scheme for Dop853 {
         }
         for (r, coefficients) in D.iter().enumerate() {
             let acc = &mut tail[r * n..(r + 1) * n];
-            let mut terms = Terms::new();
-            for &(i, d) in coefficients {
-                terms.push(d, i);
-            }
+            let terms: Terms = coefficients.iter().map(|&(i, d)| (d, i)).collect();
             combine(acc, None, terms.as_slice(), &self.k);
             for a in acc.iter_mut() {
                 *a *= h;

@@ -7,7 +7,7 @@
 //! with a run-time `TermSet` the very same code runs with a real branch — hence the two give
 //! bit-identical numbers.
 
-use crate::graph::{Graph, Id, Node};
+use crate::graph::{Graph, Id, Node, remove_all};
 use crate::lower::{InputScalar, Output, Owner};
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -59,20 +59,6 @@ struct Emitter<'a> {
     products: Vec<(Id, &'a [Id], Use)>,
 }
 
-/// `sub ⊂ of` as multisets of sorted ids; returns `of − sub`.
-fn remove_sub(of: &[Id], sub: &[Id]) -> Option<Vec<Id>> {
-    let mut rest = Vec::with_capacity(of.len());
-    let mut j = 0;
-    for &f in of {
-        if j < sub.len() && sub[j] == f {
-            j += 1;
-        } else {
-            rest.push(f);
-        }
-    }
-    (j == sub.len()).then_some(rest)
-}
-
 impl Emitter<'_> {
     fn reference(&mut self, id: Id) -> TokenStream {
         match self.graph.node(id) {
@@ -108,7 +94,7 @@ impl Emitter<'_> {
                 .filter(|(p, fs, u)| {
                     *p < id && fs.len() < rest.len() && (*u == Use::Shared || *u == scope)
                 })
-                .filter_map(|(p, fs, _)| remove_sub(&rest, fs).map(|r| (*p, fs.len(), r)))
+                .filter_map(|(p, fs, _)| remove_all(&rest, fs).map(|r| (*p, fs.len(), r)))
                 .max_by_key(|(p, len, _)| (*len, std::cmp::Reverse(*p)));
             match best {
                 Some((p, _, r)) => {

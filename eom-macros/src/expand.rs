@@ -371,31 +371,29 @@ fn emit(
                 .filter(|o| !crate::eliminate::FACTOR_BLOCKS.contains(&o.block))
                 .cloned()
                 .collect();
+            // Where each elimination block goes, for both copies (the plain one has no factors).
+            let target = |block: &str| match block {
+                "s" => quote!(s),
+                "f" => quote!(f),
+                "gain" => quote!(e.gain),
+                "free" => quote!(e.free),
+                "share_left" => quote!(fac.left),
+                "share_right" => quote!(fac.right),
+                "share_f" => quote!(fac.f),
+                _ => quote!(e.det),
+            };
+            let assigned = [
+                "gain",
+                "free",
+                "det",
+                "share_left",
+                "share_right",
+                "share_f",
+            ];
             if a.factored {
                 let xname = format_ident!("eliminate_factored_{}_{}", a.name, vname);
-                let xbody = body_assigning(
-                    graph,
-                    &tables.inputs,
-                    &a.elimination,
-                    &|block| match block {
-                        "s" => quote!(s),
-                        "f" => quote!(f),
-                        "gain" => quote!(e.gain),
-                        "free" => quote!(e.free),
-                        "share_left" => quote!(fac.left),
-                        "share_right" => quote!(fac.right),
-                        "share_f" => quote!(fac.f),
-                        _ => quote!(e.det),
-                    },
-                    &[
-                        "gain",
-                        "free",
-                        "det",
-                        "share_left",
-                        "share_right",
-                        "share_f",
-                    ],
-                );
+                let xbody =
+                    body_assigning(graph, &tables.inputs, &a.elimination, &target, &assigned);
                 let doc =
                     format!("As `{ename}`, also leaving the mode's share in `fac` as factors.",);
                 special_fns.push(quote! {
@@ -423,19 +421,7 @@ fn emit(
                         quote!(if selected == #mask { #xname(v, md, s, f, e, fac); return true; }),
                     );
             }
-            let ebody = body_assigning(
-                graph,
-                &tables.inputs,
-                &plain,
-                &|block| match block {
-                    "s" => quote!(s),
-                    "f" => quote!(f),
-                    "gain" => quote!(e.gain),
-                    "free" => quote!(e.free),
-                    _ => quote!(e.det),
-                },
-                &["gain", "free", "det"],
-            );
+            let ebody = body_assigning(graph, &tables.inputs, &plain, &target, &assigned);
             let doc = format!(
                 "One `{}` mode eliminated into the vehicle rows in variant `{vname}`, in closed form: its structural zeros cost nothing.",
                 a.name

@@ -611,8 +611,8 @@ impl Graph {
     }
 }
 
-/// `of − sub` as multisets, when `sub ⊂ of`.
-fn remove_all(of: &[Id], sub: &[Id]) -> Option<Vec<Id>> {
+/// `of − sub` as multisets, when `sub ⊂ of` (the rest in `of`'s order).
+pub(crate) fn remove_all(of: &[Id], sub: &[Id]) -> Option<Vec<Id>> {
     let mut rest = of.to_vec();
     for s in sub {
         let k = rest.iter().position(|r| r == s)?;

@@ -2,6 +2,10 @@
 
 use std::fmt::Write;
 
+/// The reference scenarios the project holds (`tests/reference/scenarios`): a file deleted or
+/// added by mistake changes the count, and the build says so instead of silently dropping tests.
+const EXPECTED_SCENARIOS: usize = 7;
+
 fn main() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("reference")
@@ -18,6 +22,12 @@ fn main() {
         })
         .collect();
     names.sort();
+    assert_eq!(
+        names.len(),
+        EXPECTED_SCENARIOS,
+        "tests/reference/scenarios holds {} scenarios ({names:?}), expected {EXPECTED_SCENARIOS}: update EXPECTED_SCENARIOS with the shared references",
+        names.len()
+    );
     let mut code = String::new();
     for name in names {
         let ident = name.replace('-', "_");

@@ -499,34 +499,34 @@ pub fn compare_json(
 
 /// The ablation of a scenario: the full model, then every fidelity term switched off alone —
 /// all but the structural `relative` (the mass's own inertia) and `slosh_reaction` (which takes
-/// the slosh masses out of the vehicle altogether). Returns the compare document (results
-/// left out).
+/// the slosh masses out of the vehicle altogether). A rotating-frame term is switched off in the
+/// slosh equations (`no euler`, the launch-vehicle practice) and, in a second row, everywhere
+/// (`no euler anywhere`: its reaction in the vehicle equations too). Returns the compare document
+/// (results left out).
 pub fn ablation(scenario: &Scenario) -> CompareDocument {
-    let mut variants = vec![CompareVariant {
-        label: "full".into(),
-        baseline: true,
+    use crate::eom::slosh::Term;
+    let variant = |label: String, off: &[&str]| CompareVariant {
+        label,
+        baseline: false,
         model: Some(ModelOptions {
             variant: Some("full".into()),
+            terms: off.iter().map(|t| (t.to_string(), false)).collect(),
             ..ModelOptions::default()
         }),
         analogy: None,
         formulation: None,
+    };
+    let mut variants = vec![CompareVariant {
+        baseline: true,
+        ..variant("full".into(), &[])
     }];
-    for term in crate::eom::slosh::Term::ALL {
-        use crate::eom::slosh::Term;
+    for term in Term::ALL {
         if matches!(term, Term::Relative | Term::SloshReaction) {
             continue;
         }
-        variants.push(CompareVariant {
-            label: format!("no {}", term.name()),
-            baseline: false,
-            model: Some(ModelOptions {
-                variant: Some("full".into()),
-                terms: [(term.name().to_string(), false)].into_iter().collect(),
-                ..ModelOptions::default()
-            }),
-            analogy: None,
-            formulation: None,
+        variants.push(match term.info().part_of {
+            Some(base) => variant(format!("no {base} anywhere"), &[base, term.name()]),
+            None => variant(format!("no {}", term.name()), &[term.name()]),
         });
     }
     CompareDocument {

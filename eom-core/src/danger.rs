@@ -38,8 +38,8 @@
 //! fixed, and reports where the largest real part of the closed-loop eigenvalues is positive.
 
 use crate::dynamics::{
-    ModeScratch, VEHICLE_STATE, accelerations_from, mode_offset, normalise_attitude, rotation,
-    vehicle_inputs, write_derivative,
+    ModeScratch, accelerations_from, dynamic_len, mode_offset, normalise_attitude, rest_state,
+    rotation, state_len, vehicle_inputs, write_derivative,
 };
 use crate::eom::slosh::{self, Analogy, VehicleInputs};
 use crate::integrate::{Control as LoopControl, OdeSystem, Sampling, Settings, SolveError, solve};
@@ -782,7 +782,7 @@ pub fn state_matrix(system: &System, gains: Gains) -> Option<DMatrix<f64>> {
             .collect();
         let half = Dual64::from_re(0.5);
         let theta = s[0];
-        let mut x = vec![Dual64::from_re(0.0); VEHICLE_STATE + 4 * n];
+        let mut x = rest_state::<Dual64>(n);
         x[6] = (theta * half).cos();
         x[8] = (theta * half).sin();
         x[11] = s[1];
@@ -1011,7 +1011,11 @@ fn pitch(x: &[f64]) -> f64 {
 
 impl OdeSystem for ClosedLoop<'_> {
     fn dim(&self) -> usize {
-        VEHICLE_STATE + 4 * self.system.modes.len()
+        state_len(self.system.modes.len())
+    }
+
+    fn dynamic_dim(&self) -> usize {
+        dynamic_len(self.system.modes.len())
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
@@ -1046,8 +1050,7 @@ pub fn closed_loop_response(
 ) -> Result<Vec<(f64, Vec<f64>)>, SolveError> {
     let system = planar.system(Analogy::Msd);
     let n = system.modes.len();
-    let mut x0 = vec![0.0; VEHICLE_STATE + 4 * n];
-    x0[6] = 1.0;
+    let mut x0 = rest_state::<f64>(n);
     for j in 0..n {
         x0[mode_offset(j) + 1] = z0;
     }

@@ -1,7 +1,8 @@
 //! The coupled vehicle-plus-slosh dynamics: state layout, right-hand side and derived quantities.
 //!
-//! The state is `[p_N (3), v_N (3), q = (w, x, y, z) (4), ω (3)]` followed by `[y, z, ẏ, ż]` per mode.
-//! Each call assembles the generated vehicle blocks (see [`crate::eom`]) and solves `M u̇ = f`
+//! The state is `[p_N (3), v_N (3), q = (w, x, y, z) (4), ω (3)]`, then `[y, z, ẏ, ż]` per mode,
+//! then one *chart* quaternion per mode (see below). Each call assembles the generated vehicle
+//! blocks (see [`crate::eom`]) and solves `M u̇ = f`
 //! in O(N): every mode's 2×2 block is eliminated into the vehicle's 6×6 block (Schur complement),
 //!
 //! ```text
@@ -16,42 +17,175 @@
 //! eliminates assembled blocks numerically.
 //! Nothing is allocated per call: the per-mode elimination results live in a scratch buffer
 //! sized once.
+//!
+//! ## The pendulum's chart: a rod that may point anywhere
+//!
+//! A spherical pendulum has two degrees of freedom on the sphere of rod directions, and no two
+//! coordinates cover a sphere without a singularity (the lateral offset `(y, z)` of MODEL.md is
+//! singular where the rod is horizontal). So a pendulum's `(y, z)` are taken on a *chart*: the
+//! bob sits at `h + C (−√(L² − y² − z²), y, z)`, `C` a rotation from the chart's frame to B
+//! stored as a unit quaternion in the state. Over a step `C` is constant (its derivative is zero,
+//! and it is left out of the error norm: [`OdeSystem::dynamic_dim`]). After every accepted step
+//! whose `|(y, z)|` passed [`RECENTRE_AT`]`·L` (44° from the chart's centre), the chart is
+//! re-centred on the rod, like a multiplicative attitude error: `C ← C R`, `R` the smallest
+//! rotation taking `−x` to the rod's direction in the chart, so `(y, z) = 0` and `(ẏ, ż)` are
+//! the velocity's components in the new chart ([`recentre_charts`]). The physics is unchanged by
+//! a re-centring, only its coordinates; the integrator then restarts its first stage there as it
+//! does at a profile knot. A chart is valid up to 90° from its centre, so each step has 46° of
+//! margin. An MSD's chart is the identity and is never read.
+//!
+//! The outputs are MODEL.md's, defined everywhere: the lateral part of (bob − hinge) in B and its
+//! rate, from the generated kinematics.
 
 use crate::eom::slosh::{
     self, Analogy, ModeElimination, ModeInputs, ShareFactors, TermSource, VehicleInputs,
 };
 use crate::integrate::{OdeSystem, SolveError};
 use crate::scenario::{Mode, System};
-use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3, convert};
+use nalgebra::{Matrix3, RealField, SMatrix, SVector, UnitQuaternion, Vector3, convert};
 use std::cmp::Ordering;
 
 /// State entries of the vehicle.
 pub const VEHICLE_STATE: usize = 13;
-/// State entries of one mode.
+/// State entries of one mode's motion (`y, z, ẏ, ż`).
 pub const MODE_STATE: usize = 4;
+/// State entries of one mode's chart (a unit quaternion, constant over a step).
+pub const CHART_STATE: usize = 4;
+/// A pendulum's chart is re-centred after a step that left its `|(y, z)|` above this fraction
+/// of the rod length (sin 44.4°).
+pub const RECENTRE_AT: f64 = 0.7;
 
 /// Index of the first state entry of mode `j`.
 pub const fn mode_offset(j: usize) -> usize {
     VEHICLE_STATE + MODE_STATE * j
 }
 
-/// The initial state of a system.
-pub fn initial_state(system: &System) -> Vec<f64> {
-    let q = system.attitude.quaternion();
-    let mut x = Vec::with_capacity(VEHICLE_STATE + MODE_STATE * system.modes.len());
-    x.extend_from_slice(system.position.as_slice());
-    x.extend_from_slice(system.velocity.as_slice());
-    x.extend_from_slice(&[q.w, q.i, q.j, q.k]);
-    x.extend_from_slice(system.rates.as_slice());
-    for m in &system.modes {
-        x.extend_from_slice(&[
-            m.displacement[0],
-            m.displacement[1],
-            m.velocity[0],
-            m.velocity[1],
-        ]);
+/// Length of the state of a system of `modes` modes.
+pub const fn state_len(modes: usize) -> usize {
+    VEHICLE_STATE + (MODE_STATE + CHART_STATE) * modes
+}
+
+/// The entries that are integrated (the charts follow them, constant over a step).
+pub const fn dynamic_len(modes: usize) -> usize {
+    VEHICLE_STATE + MODE_STATE * modes
+}
+
+/// Index of the chart quaternion of mode `j` in a system of `modes` modes.
+pub const fn chart_offset(modes: usize, j: usize) -> usize {
+    dynamic_len(modes) + CHART_STATE * j
+}
+
+/// Number of modes of a state of length `len`.
+#[inline(always)]
+pub const fn modes_of(len: usize) -> usize {
+    (len - VEHICLE_STATE) / (MODE_STATE + CHART_STATE)
+}
+
+/// A state at rest for `modes` modes: identity attitude and charts, everything else zero.
+pub fn rest_state<T: RealField + Copy>(modes: usize) -> Vec<T> {
+    let mut x = vec![T::zero(); state_len(modes)];
+    x[6] = T::one();
+    for j in 0..modes {
+        x[chart_offset(modes, j)] = T::one();
     }
     x
+}
+
+/// The initial state of a system: a pendulum's chart is the identity (the lateral offset as
+/// given) unless the rod starts beyond [`RECENTRE_AT`] or its direction is given, in which case
+/// the chart is centred on the rod.
+pub fn initial_state(system: &System) -> Vec<f64> {
+    let q = system.attitude.quaternion();
+    let n = system.modes.len();
+    let mut x = rest_state::<f64>(n);
+    x[..3].copy_from_slice(system.position.as_slice());
+    x[3..6].copy_from_slice(system.velocity.as_slice());
+    x[6..10].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+    x[10..13].copy_from_slice(system.rates.as_slice());
+    for (j, m) in system.modes.iter().enumerate() {
+        let o = mode_offset(j);
+        match (m.analogy, m.rod) {
+            (Analogy::Pendulum, Some(rod)) => {
+                let (chart, qd) = chart_on(&rod, &m.initial_rod_velocity());
+                x[chart_offset(n, j)..chart_offset(n, j) + 4].copy_from_slice(&chart);
+                x[o + 2..o + 4].copy_from_slice(&qd);
+            }
+            _ => x[o..o + 4].copy_from_slice(&[
+                m.displacement[0],
+                m.displacement[1],
+                m.velocity[0],
+                m.velocity[1],
+            ]),
+        }
+    }
+    x
+}
+
+/// A chart centred on the unit rod direction `rod` (B), as a quaternion `[w, x, y, z]`, and the
+/// coordinate rates `(ẏ, ż)` there of the bob's velocity `rod_velocity` relative to B.
+pub fn chart_on(rod: &Vector3<f64>, rod_velocity: &Vector3<f64>) -> ([f64; 4], [f64; 2]) {
+    let centre = -Vector3::x();
+    let r = UnitQuaternion::rotation_between(&centre, rod).unwrap_or_else(|| {
+        // Straight up: half a turn about z_b.
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    });
+    let local = r.inverse_transform_vector(rod_velocity);
+    let q = r.quaternion();
+    ([q.w, q.i, q.j, q.k], [local[1], local[2]])
+}
+
+/// Re-centres every pendulum chart of `x` whose `|(y, z)|` is above [`RECENTRE_AT`]`·L` on the
+/// rod (see the module documentation); `true` if any was. The bob's position and velocity in B
+/// are unchanged.
+pub fn recentre_charts(system: &System, x: &mut [f64]) -> bool {
+    let n = system.modes.len();
+    let mut any = false;
+    for (j, mode) in system.modes.iter().enumerate() {
+        if mode.analogy != Analogy::Pendulum {
+            continue;
+        }
+        let o = mode_offset(j);
+        let (y, z) = (x[o], x[o + 1]);
+        let limit = RECENTRE_AT * mode.length;
+        if y * y + z * z <= limit * limit {
+            continue;
+        }
+        let c = chart_offset(n, j);
+        let md = mode_inputs(mode, x, j);
+        let kin = slosh::kinematics(Analogy::Pendulum, &md);
+        let rod = (kin.position - mode.anchor) / mode.length;
+        let chart = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            x[c],
+            x[c + 1],
+            x[c + 2],
+            x[c + 3],
+        ));
+        // The rod and the velocity in the chart's own frame, re-centred there.
+        let (local, qd) = chart_on(
+            &chart.inverse_transform_vector(&rod).normalize(),
+            &chart.inverse_transform_vector(&kin.velocity),
+        );
+        let r = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            local[0], local[1], local[2], local[3],
+        ));
+        let q = (chart * r).into_inner();
+        x[c..c + 4].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        x[o..o + 4].copy_from_slice(&[0.0, 0.0, qd[0], qd[1]]);
+        any = true;
+    }
+    any
+}
+
+/// The lateral displacement `(y, z)` of MODEL.md (MSD: offset from `position`; pendulum: bob −
+/// hinge, in B) and its rate, of mode `j` at state `x`: defined for every rod direction.
+pub fn lateral(mode: &Mode, x: &[f64], j: usize) -> ([f64; 2], [f64; 2]) {
+    let md = mode_inputs(mode, x, j);
+    if mode.analogy == Analogy::Msd {
+        return ([md.y, md.z], [md.y_dot, md.z_dot]);
+    }
+    let kin = slosh::kinematics(mode.analogy, &md);
+    let d = kin.position - mode.anchor;
+    ([d[1], d[2]], [kin.velocity[1], kin.velocity[2]])
 }
 
 /// Rotation matrix `R(q)` (body → inertial) of a possibly unnormalised quaternion `[w, x, y, z]`:
@@ -95,11 +229,10 @@ impl<T: RealField + Copy> Default for ModeScratch<T> {
 /// Why the right-hand side could not be evaluated.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum DynamicsError {
-    /// A pendulum rod reached the horizontal: the lateral parametrisation is singular there.
-    #[error(
-        "the rod of pendulum mode {mode} reached the horizontal (lateral displacement ≥ length)"
-    )]
-    RodHorizontal {
+    /// A trial state took a pendulum 90° or more from the centre of its chart (a step too long
+    /// for the swing; the integrator shortens it).
+    #[error("pendulum mode {mode} left its chart (90° from the chart's centre within one step)")]
+    OffChart {
         /// Mode index.
         mode: usize,
     },
@@ -108,11 +241,19 @@ pub enum DynamicsError {
     Singular,
 }
 
-/// The generated inputs of mode `j` at state `x`.
+/// The generated inputs of mode `j` at state `x` (a pendulum's chart read from the state).
 #[inline(always)]
 pub fn mode_inputs<T: RealField + Copy>(mode: &Mode, x: &[T], j: usize) -> ModeInputs<T> {
     let o = mode_offset(j);
+    let chart = match mode.analogy {
+        Analogy::Pendulum => {
+            let c = chart_offset(modes_of(x.len()), j);
+            rotation(&x[c..c + 4])
+        }
+        Analogy::Msd => Matrix3::identity(),
+    };
     ModeInputs {
+        chart,
         m: convert(mode.mass),
         k: convert(mode.stiffness),
         c: convert(mode.damping),
@@ -206,10 +347,10 @@ pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
     condense_and_solve(system, terms, v, x, scratch, None, None)
 }
 
-/// Mode `j`'s inputs at `x`, or why they are outside the model (a pendulum rod at or past the
-/// horizontal).
+/// Mode `j`'s inputs at `x`, or why they are outside the model (a pendulum 90° or more from
+/// the centre of its chart).
 #[inline(always)]
-fn checked_mode_inputs<T: RealField + Copy>(
+pub(crate) fn checked_mode_inputs<T: RealField + Copy>(
     mode: &Mode,
     x: &[T],
     j: usize,
@@ -219,7 +360,7 @@ fn checked_mode_inputs<T: RealField + Copy>(
     if mode.analogy == Analogy::Pendulum
         && lateral.partial_cmp(&(md.length * md.length)) != Some(Ordering::Less)
     {
-        return Err(DynamicsError::RodHorizontal { mode: j });
+        return Err(DynamicsError::OffChart { mode: j });
     }
     Ok(md)
 }
@@ -312,7 +453,8 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
 }
 
 /// Writes `ẋ` from the solved accelerations: `ṗ = v`, `v̇ = R a_O`, `q̇ = ½ q ⊗ (0, ω)`,
-/// `ω̇`, and per mode `(ẏ, ż, ÿ, z̈)` — the kinematics every formulation shares.
+/// `ω̇`, per mode `(ẏ, ż, ÿ, z̈)` and zero for the charts — the kinematics every formulation
+/// shares.
 #[inline(always)]
 pub fn write_derivative<T: RealField + Copy>(
     x: &[T],
@@ -344,6 +486,11 @@ pub fn write_derivative<T: RealField + Copy>(
         dx[o + 1] = x[o + 3];
         dx[o + 2] = qdd[0];
         dx[o + 3] = qdd[1];
+    }
+    // The charts are constant over a step.
+    let n = modes_of(x.len());
+    for d in &mut dx[dynamic_len(n)..] {
+        *d = T::zero();
     }
 }
 
@@ -550,7 +697,11 @@ impl<S: TermSource> Plant for Dynamics<'_, S> {
 
 impl<S: TermSource> OdeSystem for Dynamics<'_, S> {
     fn dim(&self) -> usize {
-        VEHICLE_STATE + MODE_STATE * self.system.modes.len()
+        state_len(self.system.modes.len())
+    }
+
+    fn dynamic_dim(&self) -> usize {
+        dynamic_len(self.system.modes.len())
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
@@ -560,6 +711,10 @@ impl<S: TermSource> OdeSystem for Dynamics<'_, S> {
 
     fn project(&self, x: &mut [f64]) {
         normalise_attitude(x);
+    }
+
+    fn recentre(&mut self, x: &mut [f64]) -> bool {
+        recentre_charts(self.system, x)
     }
 }
 
@@ -641,7 +796,8 @@ mod tests {
         assert_eq!(slosh::VEHICLE_MASS_READS, ["c0", "j0", "m0"]);
     }
 
-    /// For every named variant the loads come from the factored shares, and they equal the
+    /// For every named variant with a rank-one share the loads come from the factored shares, and
+    /// they equal the
     /// loads from the kept 6×6 shares to rounding, on a moving, rotating lander with an MSD and
     /// a pendulum displaced and swinging.
     #[test]
@@ -669,8 +825,11 @@ mod tests {
             let mut d = Dynamics::new(&system, slosh::TermSet::from_bits(variant.bits));
             let r = rotation(&x[6..10]);
             let v = vehicle_inputs(&system, 0.3, &x, &r);
-            assert!(
+            // Rank one where the slosh and vehicle rows keep the same terms; `launch-vehicle`
+            // drops terms from the slosh rows only, so its share is general and kept 6×6.
+            assert_eq!(
                 d.factored(&v, &x).unwrap().is_some(),
+                variant.name != "launch-vehicle",
                 "{}: factored",
                 variant.name
             );

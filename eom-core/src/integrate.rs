@@ -155,8 +155,20 @@ pub trait OdeSystem {
     fn dim(&self) -> usize;
     /// Writes `f(t, x)` into `dx`.
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError>;
+    /// How many leading entries of the state are integrated and measured by the error norm; the
+    /// rest are parameters of the coordinates (e.g. a pendulum's chart) whose derivative the
+    /// system writes as zero, so they stay exactly constant over a step.
+    fn dynamic_dim(&self) -> usize {
+        self.dim()
+    }
     /// Projects the state after an accepted step (e.g. renormalises a quaternion).
     fn project(&self, _x: &mut [f64]) {}
+    /// After an accepted step (and [`OdeSystem::project`]), may express the state in new
+    /// coordinates of the same physical state (e.g. re-centre a chart); returns `true` if it did,
+    /// and the integrator then evaluates its first stage anew there.
+    fn recentre(&mut self, _x: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// Loop controls: the step budget and an optional cancellation flag.
@@ -328,6 +340,7 @@ fn rk4<S: OdeSystem>(
                     x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
                 }
                 system.project(&mut x);
+                system.recentre(&mut x);
                 stats.steps += 1;
                 stats.evaluations += 4;
                 if !all_finite(&x) {
@@ -348,8 +361,8 @@ fn rk4<S: OdeSystem>(
 trait Scheme {
     /// Order of the error estimator (the step-size exponent is `−1/(q+1)`).
     const ESTIMATOR_ORDER: f64;
-    /// Stage storage (rows of length n).
-    fn new(n: usize) -> Self;
+    /// Stage storage (rows of length n), the error norm taken over the first `m` entries.
+    fn new(n: usize, m: usize) -> Self;
     /// One trial step from `(t, x)` with `f0 = f(t, x)`; writes `x_new` and `f_new = f(t+h, x_new)`,
     /// returns the scaled error norm (≤ 1 accepts).
     #[allow(clippy::too_many_arguments)]
@@ -399,7 +412,7 @@ fn adaptive<S: OdeSystem, M: Scheme>(
     const MIN_FACTOR: f64 = 0.2;
     const MAX_FACTOR: f64 = 10.0;
     let n = system.dim();
-    let mut scheme = M::new(n);
+    let mut scheme = M::new(n, system.dynamic_dim());
     let mut stats = Stats::default();
     let mut x = x0.to_vec();
     let mut f0 = vec![0.0; n];
@@ -498,6 +511,10 @@ fn adaptive<S: OdeSystem, M: Scheme>(
                     std::mem::swap(&mut x, &mut x_new);
                     system.project(&mut x);
                     std::mem::swap(&mut f0, &mut f_new);
+                    if system.recentre(&mut x) {
+                        system.rhs(t_new, &x, &mut f0)?;
+                        stats.evaluations += 1;
+                    }
                     if !all_finite(&x) {
                         return Err(SolveError::NonFinite(t_new));
                     }
@@ -547,8 +564,9 @@ fn initial_step<S: OdeSystem>(
     span: f64,
     stats: &mut Stats,
 ) -> Result<f64, SolveError> {
-    let d0 = rms_scaled(x, x, settings);
-    let d1 = rms_scaled(f0, x, settings);
+    let m = system.dynamic_dim();
+    let d0 = rms_scaled(&x[..m], x, settings);
+    let d1 = rms_scaled(&f0[..m], x, settings);
     let h0 = if d0 < 1e-5 || d1 < 1e-5 {
         1e-6
     } else {
@@ -559,7 +577,7 @@ fn initial_step<S: OdeSystem>(
     let mut f1 = vec![0.0; x.len()];
     system.rhs(h0, &x1, &mut f1)?;
     stats.evaluations += 1;
-    let diff: Vec<f64> = f1.iter().zip(f0).map(|(a, b)| a - b).collect();
+    let diff: Vec<f64> = f1[..m].iter().zip(f0).map(|(a, b)| a - b).collect();
     let d2 = rms_scaled(&diff, x, settings) / h0;
     let h1 = if d1.max(d2) <= 1e-15 {
         (h0 * 1e-3).max(1e-6)
@@ -572,6 +590,8 @@ fn initial_step<S: OdeSystem>(
 /// Dormand–Prince 5(4), with the same flat row storage as [`Dop853`].
 struct Dopri5 {
     n: usize,
+    /// Entries in the error norm.
+    m: usize,
     /// The 7 stage derivatives, row `i` at `k[i n..(i + 1) n]`.
     k: Vec<f64>,
     /// The stage argument, later the error estimate.
@@ -662,9 +682,10 @@ const DP5_P: [[f64; 4]; 7] = [
 impl Scheme for Dopri5 {
     const ESTIMATOR_ORDER: f64 = 4.0;
 
-    fn new(n: usize) -> Self {
+    fn new(n: usize, m: usize) -> Self {
         Dopri5 {
             n,
+            m,
             k: vec![0.0; 7 * n],
             tmp: vec![0.0; n],
             q: vec![0.0; 4 * n],
@@ -719,7 +740,7 @@ impl Scheme for Dopri5 {
             sum += (h * e[j] / scale).powi(2);
         }
         self.tmp = e;
-        Ok((sum / n as f64).sqrt())
+        Ok((sum / self.m as f64).sqrt())
     }
 
     fn prepare_dense<S: OdeSystem>(
@@ -762,6 +783,8 @@ impl Scheme for Dopri5 {
 /// tableau's order, so results are bit-identical to the component-by-component form.
 struct Dop853 {
     n: usize,
+    /// Entries in the error norm.
+    m: usize,
     /// The 16 stage derivatives.
     k: Vec<f64>,
     /// The stage argument, later the fifth-order error.
@@ -1073,9 +1096,10 @@ impl Dop853 {
 impl Scheme for Dop853 {
     const ESTIMATOR_ORDER: f64 = 7.0;
 
-    fn new(n: usize) -> Self {
+    fn new(n: usize, m: usize) -> Self {
         Dop853 {
             n,
+            m,
             k: vec![0.0; 16 * n],
             tmp: vec![0.0; n],
             err3: vec![0.0; n],
@@ -1135,7 +1159,7 @@ impl Scheme for Dop853 {
             return Ok(0.0);
         }
         let denominator = err5 + 0.01 * err3;
-        Ok(h.abs() * err5 / (denominator * n as f64).sqrt())
+        Ok(h.abs() * err5 / (denominator * self.m as f64).sqrt())
     }
 
     fn prepare_dense<S: OdeSystem>(

@@ -26,14 +26,14 @@
 //! `slosh_reaction` off removes the feedback altogether.
 
 use crate::dynamics::{
-    DynamicsError, MODE_STATE, Plant, SloshLoad, VEHICLE_STATE, check_regular, mode_inputs,
-    normalise_attitude, rotation, solve6, vehicle_inputs, write_derivative,
+    DynamicsError, Plant, SloshLoad, check_regular, checked_mode_inputs, dynamic_len,
+    normalise_attitude, recentre_charts, rotation, solve6, state_len, vehicle_inputs,
+    write_derivative,
 };
-use crate::eom::slosh::{self, Analogy, ModeElimination, Term, TermSet, TermSource};
+use crate::eom::slosh::{self, ModeElimination, Term, TermSet, TermSource};
 use crate::integrate::{OdeSystem, SolveError};
 use crate::scenario::System;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
-use std::cmp::Ordering;
 
 /// The integrated formulation of a [`System`] with a term source, as an [`OdeSystem`].
 pub struct Integrated<'a, S: TermSource> {
@@ -113,13 +113,7 @@ impl<'a, S: TermSource> Integrated<'a, S> {
             .zip(self.rows.iter_mut())
             .enumerate()
         {
-            let md = mode_inputs(mode, x, j);
-            if mode.analogy == Analogy::Pendulum
-                && (md.y * md.y + md.z * md.z).partial_cmp(&(md.length * md.length))
-                    != Some(Ordering::Less)
-            {
-                return Err(DynamicsError::RodHorizontal { mode: j });
-            }
+            let md = checked_mode_inputs(mode, x, j)?;
             let (mut share_m, mut share_f) = (SMatrix::<f64, 6, 6>::zeros(), SVector::zeros());
             let cpl = slosh::mode(
                 mode.analogy,
@@ -186,7 +180,11 @@ impl<'a, S: TermSource> Integrated<'a, S> {
 
 impl<S: TermSource> OdeSystem for Integrated<'_, S> {
     fn dim(&self) -> usize {
-        VEHICLE_STATE + MODE_STATE * self.system.modes.len()
+        state_len(self.system.modes.len())
+    }
+
+    fn dynamic_dim(&self) -> usize {
+        dynamic_len(self.system.modes.len())
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
@@ -206,6 +204,10 @@ impl<S: TermSource> OdeSystem for Integrated<'_, S> {
 
     fn project(&self, x: &mut [f64]) {
         normalise_attitude(x);
+    }
+
+    fn recentre(&mut self, x: &mut [f64]) -> bool {
+        recentre_charts(self.system, x)
     }
 }
 

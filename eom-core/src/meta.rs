@@ -10,8 +10,13 @@ pub struct TermInfo {
     pub name: &'static str,
     /// The term as an equation, in the paper's notation.
     pub equation: &'static str,
-    /// The equations it enters (`translation`, `rotation`, `generalized`).
+    /// The equations it enters (`translation`, `rotation`, `generalized`): the ones switching
+    /// it off changes.
     pub enters: &'static [&'static str],
+    /// For a second switch of a term: that term. `euler_reaction` is part of `euler`, switching
+    /// it in the vehicle equations; both off remove the term from every equation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub part_of: Option<&'static str>,
     /// One-line description.
     pub description: &'static str,
 }

@@ -19,9 +19,6 @@ pub const MAX_SAMPLES: usize = 2_000_000;
 pub const MAX_DURATION: f64 = 3_600.0;
 /// Most slosh modes in one scenario.
 pub const MAX_MODES: usize = 64;
-/// Largest pendulum deflection the model accepts at the start, as a fraction of the rod length
-/// (sin 80°): beyond it the lateral parametrisation nears its singularity at the horizontal.
-pub const MAX_PENDULUM_DEFLECTION: f64 = 0.984_807_753_012_208;
 
 /// A scenario: one run of the lander with its slosh modes.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -213,6 +210,7 @@ impl AnalogyMap {
             length,
             displacement: [0.0; 2],
             velocity: [0.0; 2],
+            rod: None,
         }
     }
 
@@ -242,6 +240,13 @@ pub enum Formulation {
 }
 
 /// Initial lateral displacement `(y, z)` and velocity `(ẏ, ż)` of a mode, relative to B.
+///
+/// A pendulum's displacement may be anything up to the rod length (the rod then hangs in the lower
+/// hemisphere, `x ≤ 0` from the hinge); `direction` instead gives the whole rod direction, so a
+/// run can start with the bob above its hinge. The lateral rate `(ẏ, ż)` fixes the bob's
+/// velocity with its axial part from the rod's length being constant; with the rod exactly
+/// horizontal that part is free and taken as zero, so the lateral rate must then be along the
+/// swing.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -252,6 +257,10 @@ pub struct ModeInitial {
     /// `(ẏ, ż)` (m/s).
     #[serde(default)]
     pub velocity: [f64; 2],
+    /// Pendulum only: the rod's direction from hinge to bob in B (normalised on use); then
+    /// `displacement` is left out (or agrees with it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<[f64; 3]>,
 }
 
 /// Initial state of the vehicle.
@@ -538,6 +547,10 @@ pub struct Mode {
     pub displacement: [f64; 2],
     /// Initial `(ẏ, ż)`.
     pub velocity: [f64; 2],
+    /// A pendulum's initial rod direction (unit, B) when its chart must be centred on it: the rod
+    /// starts beyond [`crate::dynamics::RECENTRE_AT`] or its direction was given. `None`: the
+    /// identity chart, with `displacement` as its coordinates.
+    pub rod: Option<Vector3<f64>>,
 }
 
 /// A validated scenario, ready to simulate.
@@ -584,6 +597,19 @@ pub struct System {
 }
 
 impl Mode {
+    /// The bob's initial velocity relative to B (pendulum with a `rod`): the lateral rate, and
+    /// the axial part that keeps the rod's length (zero at the horizontal).
+    pub fn initial_rod_velocity(&self) -> Vector3<f64> {
+        let n = self.rod.unwrap_or(-Vector3::x());
+        let [vy, vz] = self.velocity;
+        let vx = if n.x.abs() > 1e-9 {
+            -(n.y * vy + n.z * vz) / n.x
+        } else {
+            0.0
+        };
+        Vector3::new(vx, vy, vz)
+    }
+
     /// The mass's neutral point in B (the MSD's `position`, a pendulum's `h − L x_b`): the
     /// generated kinematics at `q = 0`.
     pub fn neutral(&self) -> Vector3<f64> {
@@ -593,6 +619,7 @@ impl Mode {
             c: self.damping,
             anchor: self.anchor,
             length: self.length,
+            chart: Matrix3::identity(),
             y: 0.0,
             z: 0.0,
             y_dot: 0.0,
@@ -723,6 +750,65 @@ pub fn resolve_terms(
         );
     }
     (terms, variant)
+}
+
+/// A pendulum's initial rod direction when its chart must be centred on it (see [`Mode::rod`]),
+/// or `None` for the identity chart; problems reported under `base/initial`.
+fn initial_rod(
+    p: &mut Problems,
+    base: &str,
+    length: f64,
+    displacement: [f64; 2],
+    velocity: [f64; 2],
+    direction: Option<[f64; 3]>,
+) -> Option<Vector3<f64>> {
+    let at = |f: &str| format!("{base}/initial/{f}");
+    let r = displacement[0].hypot(displacement[1]);
+    let rod = match direction {
+        None if r > length * (1.0 + 1e-12) => {
+            p.push(
+                at("displacement"),
+                format!("lateral displacement {r} m is longer than the rod ({length} m); give `direction` for a rod above its hinge"),
+            );
+            return None;
+        }
+        None if r <= crate::dynamics::RECENTRE_AT * length => return None,
+        None => {
+            let axial = (length * length - r * r).max(0.0).sqrt();
+            Vector3::new(-axial, displacement[0], displacement[1]) / length
+        }
+        Some(d) => {
+            if !p.finite(&at("direction"), &d) {
+                return None;
+            }
+            let v = Vector3::from(d);
+            if v.norm() < 1e-12 {
+                p.push(at("direction"), "must be a non-zero vector");
+                return None;
+            }
+            let n = v.normalize();
+            let lateral = [n.y * length, n.z * length];
+            if r > 0.0
+                && (lateral[0] - displacement[0]).hypot(lateral[1] - displacement[1])
+                    > 1e-9 * length
+            {
+                p.push(
+                    at("displacement"),
+                    format!("disagrees with `direction`, whose lateral offset is [{}, {}] m: leave it out", lateral[0], lateral[1]),
+                );
+                return None;
+            }
+            n
+        }
+    };
+    let speed = velocity[0].hypot(velocity[1]);
+    if rod.x.abs() <= 1e-9 && (rod.y * velocity[0] + rod.z * velocity[1]).abs() > 1e-9 * speed {
+        p.push(
+            at("velocity"),
+            "with the rod horizontal the lateral rate must be along the swing (perpendicular to the rod)",
+        );
+    }
+    Some(rod)
 }
 
 fn check_inertia(p: &mut Problems, pointer: &str, j: &[[f64; 3]; 3]) -> bool {
@@ -936,25 +1022,22 @@ impl Scenario {
             };
             p.positive(&format!("{base}/mass"), mass);
             p.non_negative(&format!("{base}/damping"), damping);
-            let (displacement, velocity) = initial
+            let (displacement, velocity, direction) = initial
                 .as_ref()
-                .map(|i| (i.displacement, i.velocity))
-                .unwrap_or(([0.0; 2], [0.0; 2]));
+                .map(|i| (i.displacement, i.velocity, i.direction))
+                .unwrap_or(([0.0; 2], [0.0; 2], None));
             let d_ok = p.finite(&format!("{base}/initial/displacement"), &displacement);
-            p.finite(&format!("{base}/initial/velocity"), &velocity);
-            if analogy == Analogy::Pendulum && d_ok && length.is_finite() && length > 0.0 {
-                let r = displacement[0].hypot(displacement[1]);
-                if r >= length {
+            let v_ok = p.finite(&format!("{base}/initial/velocity"), &velocity);
+            let mut rod = None;
+            if analogy != Analogy::Pendulum {
+                if direction.is_some() {
                     p.push(
-                        format!("{base}/initial/displacement"),
-                        format!("lateral displacement {r} m must be smaller than the rod length {length} m"),
-                    );
-                } else if r > MAX_PENDULUM_DEFLECTION * length {
-                    p.push(
-                        format!("{base}/initial/displacement"),
-                        format!("lateral displacement {r} m is beyond 80° of deflection of the {length} m rod"),
+                        format!("{base}/initial/direction"),
+                        "only a pendulum has a rod direction",
                     );
                 }
+            } else if d_ok && v_ok && length.is_finite() && length > 0.0 {
+                rod = initial_rod(&mut p, &base, length, displacement, velocity, direction);
             }
             modes.push(Mode {
                 analogy,
@@ -965,6 +1048,7 @@ impl Scenario {
                 length,
                 displacement,
                 velocity,
+                rod,
             });
         }
 

@@ -1,6 +1,6 @@
 //! Running a scenario: integrate the coupled system and sample the result document.
 
-use crate::dynamics::{Dynamics, Plant, initial_state, invariants, mode_offset};
+use crate::dynamics::{Dynamics, Plant, initial_state, invariants, lateral};
 use crate::eom::slosh::{self, TermSource};
 use crate::integrate::{Control, Sampling, SolveError, Stats, solve};
 use crate::integrated::Integrated;
@@ -201,10 +201,10 @@ pub fn run_plant<P: Plant>(
         out.velocity.push([x[3], x[4], x[5]]);
         out.attitude.push([x[6], x[7], x[8], x[9]]);
         out.rates.push([x[10], x[11], x[12]]);
-        for j in 0..n {
-            let o = mode_offset(j);
-            out.slosh[j].displacement.push([x[o], x[o + 1]]);
-            out.slosh[j].velocity.push([x[o + 2], x[o + 3]]);
+        for (j, (mode, track)) in system.modes.iter().zip(&mut out.slosh).enumerate() {
+            let (d, v) = lateral(mode, x, j);
+            track.displacement.push(d);
+            track.velocity.push(v);
         }
         dynamics
             .slosh_loads(*t, x, &mut loads)

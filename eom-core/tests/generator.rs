@@ -36,16 +36,18 @@ fn oracle_kinematics(
             )
         }
         Analogy::Pendulum => {
+            // On the chart C: ρ = h + C (−s, y, z).
             let s = (md.length * md.length - y * y - z * z).sqrt();
             let j = SMatrix::<f64, 3, 2>::new(y / s, z / s, 1.0, 0.0, 0.0, 1.0);
             let p = y * yd + z * zd;
             // ẍ of x = −s at q̈ = 0: (ẏ² + ż²)/s + (y ẏ + z ż)²/s³
             let curvature = (yd * yd + zd * zd) / s + p * p / (s * s * s);
+            let c = md.chart;
             (
-                md.anchor + Vector3::new(-s, y, z),
-                j,
-                Vector3::new(p / s, yd, zd),
-                Vector3::new(curvature, 0.0, 0.0),
+                md.anchor + c * Vector3::new(-s, y, z),
+                c * j,
+                c * Vector3::new(p / s, yd, zd),
+                c * Vector3::new(curvature, 0.0, 0.0),
             )
         }
     }
@@ -95,19 +97,30 @@ fn oracle_mode(
         Analogy::Pendulum => md.anchor - Vector3::new(md.length, 0.0, 0.0),
     };
     let delta = rho - neutral;
-    let arm = neutral + on(terms, Term::DisplacedArm) * delta;
+    // Arms from the vehicle's own centre of mass, whose acceleration a_c0 carries the frame.
+    let arm = (neutral - v.c0) + on(terms, Term::DisplacedArm) * delta;
     let rho_ddot = jac * qdd + jdot_qdot;
-    let a_rel = on(terms, Term::Euler) * wd.cross(&arm)
-        + on(terms, Term::Centrifugal) * w.cross(&w.cross(&arm))
-        + on(terms, Term::Coriolis) * 2.0 * w.cross(&rho_dot)
-        + on(terms, Term::Relative) * rho_ddot;
-    let proper = a_o - v.g;
+    // The rotating-frame terms as the slosh equations see them, and as the vehicle's do.
+    let a_rel_with = |euler: Term, centrifugal: Term, coriolis: Term| {
+        on(terms, euler) * wd.cross(&arm)
+            + on(terms, centrifugal) * w.cross(&w.cross(&arm))
+            + on(terms, coriolis) * 2.0 * w.cross(&rho_dot)
+            + on(terms, Term::Relative) * rho_ddot
+    };
+    let a_rel = a_rel_with(Term::Euler, Term::Centrifugal, Term::Coriolis);
+    let a_rel_v = a_rel_with(
+        Term::EulerReaction,
+        Term::CentrifugalReaction,
+        Term::CoriolisReaction,
+    );
+    let a_c0 = a_o + wd.cross(&v.c0) + w.cross(&w.cross(&v.c0));
+    let proper = a_c0 - v.g;
     let sr = on(terms, Term::SloshReaction);
-    let translation = sr * md.m * (proper + a_rel);
+    let translation = sr * md.m * (proper + a_rel_v);
     let rotation = sr
         * (md.m
-            * (neutral.cross(&(proper + a_rel))
-                + on(terms, Term::DisplacedArm) * delta.cross(&a_rel))
+            * (neutral.cross(&(proper + a_rel_v))
+                + on(terms, Term::DisplacedArm) * delta.cross(&a_rel_v))
             + on(terms, Term::OffsetMoment) * md.m * delta.cross(&proper));
     let (spring, damping) = match analogy {
         Analogy::Msd => (-md.k * delta, -md.c * rho_dot),
@@ -193,9 +206,12 @@ prop_compose! {
     fn mode_inputs()(
         m in 10.0..2_000.0f64, k in 0.0..5_000.0f64, c in 0.0..50.0f64, anchor in vec3(2.0),
         length in 0.2..2.0f64, ry in -0.7..0.7f64, rz in -0.7..0.7f64, rates in (-1.0..1.0f64, -1.0..1.0f64),
+        tilt in vec3(3.0),
     ) -> ModeInputs<f64> {
-        // Coordinates as a fraction of the rod length keep the pendulum below 82° of deflection.
-        ModeInputs { m, k, c, anchor, length, y: ry * length, z: rz * length, y_dot: rates.0, z_dot: rates.1 }
+        // Coordinates as a fraction of the rod length keep the pendulum below 82° of deflection
+        // from its chart's centre; the chart itself is any rotation.
+        let chart = nalgebra::Rotation3::new(tilt).into_inner();
+        ModeInputs { m, k, c, anchor, length, chart, y: ry * length, z: rz * length, y_dot: rates.0, z_dot: rates.1 }
     }
 }
 
@@ -276,7 +292,7 @@ proptest! {
             |q: SVector<DualSVec64<2>, 2>| {
                 let dual = ModeInputs::<DualSVec64<2>> {
                     m: md.m.into(), k: md.k.into(), c: md.c.into(), anchor: md.anchor.map(Into::into),
-                    length: md.length.into(), y: q[0], z: q[1], y_dot: md.y_dot.into(), z_dot: md.z_dot.into(),
+                    length: md.length.into(), chart: md.chart.map(Into::into), y: q[0], z: q[1], y_dot: md.y_dot.into(), z_dot: md.z_dot.into(),
                 };
                 slosh::kinematics_pendulum(&dual).position
             },
@@ -337,6 +353,7 @@ fn switching_any_term_off_changes_the_blocks() {
             c: 15.0,
             anchor: Vector3::new(0.8, 1.2, 0.3),
             length: 0.55,
+            chart: nalgebra::Rotation3::new(Vector3::new(0.2, -0.4, 0.3)).into_inner(),
             y: 0.12,
             z: -0.08,
             y_dot: 0.3,
@@ -385,16 +402,82 @@ fn switching_any_term_off_changes_the_blocks() {
     }
 }
 
+/// Euler, centrifugal and Coriolis off change the mode's own rows only, their reactions the
+/// vehicle rows only: the generator gates one tagged piece per equation.
+#[test]
+fn a_rotating_frame_term_and_its_reaction_switch_different_equations() {
+    let v = VehicleInputs {
+        omega: Vector3::new(0.3, -0.2, 0.25),
+        g: Vector3::new(-1.0, 0.4, -1.2),
+        m0: 9000.0,
+        c0: Vector3::new(0.1, 0.05, -0.08),
+        j0: Matrix3::new(
+            12000.0, 150.0, -80.0, 150.0, 15000.0, 60.0, -80.0, 60.0, 14000.0,
+        ),
+        thrust: Vector3::new(30000.0, 200.0, -100.0),
+        thrust_point: Vector3::new(-2.0, 0.1, 0.0),
+        torque: Vector3::new(100.0, 3000.0, -500.0),
+    };
+    let md = ModeInputs {
+        m: 600.0,
+        k: 2400.0,
+        c: 15.0,
+        anchor: Vector3::new(0.8, 1.2, 0.3),
+        length: 0.55,
+        chart: Matrix3::identity(),
+        y: 0.12,
+        z: -0.08,
+        y_dot: 0.3,
+        z_dot: 0.2,
+    };
+    for analogy in [Analogy::Msd, Analogy::Pendulum] {
+        // Two run-time sets no variant names, so both take the generic path.
+        let base = TermSet::ALL.without(Term::Gyroscopic);
+        let eval = |terms: TermSet| {
+            let (mut m, mut f) = (M6::zeros(), V6::zeros());
+            let c = slosh::mode(analogy, terms, &v, &md, &mut m, &mut f);
+            (m, f, c)
+        };
+        let (m0, f0, c0) = eval(base);
+        for (slosh_side, vehicle_side) in [
+            (Term::Euler, Term::EulerReaction),
+            (Term::Centrifugal, Term::CentrifugalReaction),
+            (Term::Coriolis, Term::CoriolisReaction),
+        ] {
+            let (m, f, c) = eval(base.without(slosh_side));
+            assert_eq!(
+                (m, f, c.m_vq),
+                (m0, f0, c0.m_vq),
+                "{analogy:?} {slosh_side:?}"
+            );
+            assert_ne!(
+                (c.m_qv, c.f_q),
+                (c0.m_qv, c0.f_q),
+                "{analogy:?} {slosh_side:?}"
+            );
+            let (m, f, c) = eval(base.without(vehicle_side));
+            assert_eq!((c.m_qv, c.m_qq, c.f_q), (c0.m_qv, c0.m_qq, c0.f_q));
+            assert_ne!((m, f), (m0, f0), "{analogy:?} {vehicle_side:?}");
+        }
+    }
+}
+
 #[test]
 fn term_metadata_names_the_equations_each_term_enters() {
     let enters = |t: Term| t.info().enters;
     assert_eq!(enters(Term::Gyroscopic), &["rotation"]);
     assert_eq!(enters(Term::Spring), &["generalized"]);
     assert_eq!(enters(Term::OffsetMoment), &["rotation"]);
-    assert_eq!(
-        enters(Term::Coriolis),
-        &["generalized", "rotation", "translation"]
-    );
+    // The rotating-frame terms are switched in the slosh equations, their reactions in the
+    // vehicle's.
+    for (slosh_side, vehicle_side) in [
+        (Term::Euler, Term::EulerReaction),
+        (Term::Centrifugal, Term::CentrifugalReaction),
+        (Term::Coriolis, Term::CoriolisReaction),
+    ] {
+        assert_eq!(enters(slosh_side), &["generalized"]);
+        assert_eq!(enters(vehicle_side), &["rotation", "translation"]);
+    }
     for t in Term::ALL {
         assert_eq!(Term::from_name(t.name()), Some(t));
         assert!(!t.info().equation.is_empty() && !t.info().description.is_empty());

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! model      := attr* vis "mod" ident ";" terms variants vehicle mode
-//! terms      := "terms" "{" (doc* ident string ",")* "}"
+//! terms      := "terms" "{" (doc* ident ("=" ident)? string ("in" "[" ident,+ "]")? ",")* "}"
 //! variants   := "variants" "{" (doc* ident "=" "all" ("-" "[" ident,* "]")? ";")* "}"
 //! vehicle    := "vehicle" "{" decl* stmt* "}"
 //! mode       := "mode" "{" decl* "coordinates" ident,+ ";" analogy+ stmt* "}"
@@ -45,10 +45,18 @@ pub struct Model {
 }
 
 /// One named, toggleable term.
+///
+/// `name "text" in [eq, …]` gates the term's pieces only in the listed equations (elsewhere they
+/// are always on); `name = base "text" in [eq, …]` is a second switch for the pieces of `base` in
+/// the listed equations. Together they let one wrapper in the physics be switched per equation.
 pub struct TermDecl {
     pub doc: String,
     pub name: Ident,
+    /// For a second switch: the term whose pieces it gates.
+    pub base: Option<Ident>,
     pub equation: LitStr,
+    /// The equations the term gates; `None`: every one it reaches.
+    pub scope: Option<Vec<Ident>>,
 }
 
 /// A compile-time model variant: every term but the listed ones.
@@ -143,11 +151,31 @@ impl Parse for Model {
         while !content.is_empty() {
             let doc = doc_of(&content.call(Attribute::parse_outer)?)?;
             let name: Ident = content.parse()?;
+            let base = if content.peek(Token![=]) {
+                content.parse::<Token![=]>()?;
+                Some(content.parse::<Ident>()?)
+            } else {
+                None
+            };
             let equation: LitStr = content.parse()?;
+            let scope = if content.peek(Token![in]) {
+                content.parse::<Token![in]>()?;
+                let list;
+                bracketed!(list in content);
+                Some(
+                    Punctuated::<Ident, Token![,]>::parse_terminated(&list)?
+                        .into_iter()
+                        .collect(),
+                )
+            } else {
+                None
+            };
             terms.push(TermDecl {
                 doc,
                 name,
+                base,
                 equation,
+                scope,
             });
             if content.is_empty() {
                 break;

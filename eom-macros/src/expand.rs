@@ -5,7 +5,9 @@ use crate::ast::{Model, ShapeKw};
 use crate::codegen::{body, body_assigning, camel};
 use crate::ctxt::Ctxt;
 use crate::graph::Graph;
-use crate::lower::{Equation, Lowerer, Output, Scope, Tables, Target, build_tables, extract};
+use crate::lower::{
+    Equation, Lowerer, Output, Scope, Tables, Target, TermScope, build_tables, extract,
+};
 use proc_macro2::{Span, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::{BTreeMap, BTreeSet};
@@ -65,7 +67,7 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     }
 
     let mut graph = Graph::default();
-    let (tables, vehicle_scope, mode_scope) = build_tables(
+    let (mut tables, vehicle_scope, mode_scope) = build_tables(
         &mut graph,
         &cx,
         &model.vehicle,
@@ -73,6 +75,7 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         term_names.clone(),
     );
 
+    tables.scopes = term_scopes(&model, &term_names, &cx);
     if let Some(extra) = tables.coordinates.get(2) {
         cx.error_spanned(
             extra,
@@ -133,6 +136,85 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         nv,
         nq,
     ))
+}
+
+/// Where each term gates its pieces, from its `in [...]` and `= base`; errors at their spans for
+/// an unknown equation or base, a second switch of a second switch, one without `in`, and two
+/// switches of the same pieces in the same equation.
+fn term_scopes(model: &Model, term_names: &[String], cx: &Ctxt) -> Vec<TermScope> {
+    let equations: Vec<String> = model
+        .vehicle
+        .stmts
+        .iter()
+        .chain(&model.mode.stmts)
+        .filter_map(|s| match s {
+            crate::ast::Stmt::Equation {
+                name,
+                accumulate: false,
+                ..
+            } => Some(name.to_string()),
+            _ => None,
+        })
+        .collect();
+    let mut scopes = Vec::new();
+    for term in &model.terms {
+        let only = term.scope.as_ref().map(|list| {
+            for eq in list {
+                if !equations.contains(&eq.to_string()) {
+                    cx.error_spanned(
+                        eq,
+                        format!(
+                            "unknown equation `{eq}`; the equations are: {}",
+                            equations.join(", ")
+                        ),
+                    );
+                }
+            }
+            list.iter().map(ToString::to_string).collect::<Vec<_>>()
+        });
+        let base = term.base.as_ref().and_then(|b| {
+            let found = term_names.iter().position(|n| b == n);
+            match found {
+                None => cx.error_spanned(b, format!("unknown term `{b}`")),
+                Some(i) if model.terms[i].base.is_some() => cx.error_spanned(
+                    b,
+                    format!("`{b}` is itself a second switch; name the term it switches"),
+                ),
+                Some(_) if only.is_none() => cx.error_spanned(
+                    &term.name,
+                    "a second switch of a term needs the equations it gates: `in [...]`",
+                ),
+                Some(_) => {}
+            }
+            found
+        });
+        scopes.push(TermScope { only, base });
+    }
+    // No two switches may gate the same pieces in the same equation.
+    let claimed = |t: &TermScope| t.only.clone().unwrap_or_else(|| equations.clone());
+    for (base, b) in scopes.iter().enumerate() {
+        let mut owner: BTreeMap<String, usize> =
+            claimed(b).into_iter().map(|eq| (eq, base)).collect();
+        for (i, s) in scopes
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.base == Some(base))
+        {
+            for eq in claimed(s) {
+                if let Some(&j) = owner.get(&eq) {
+                    cx.error_spanned(
+                        &model.terms[i].name,
+                        format!(
+                            "`{}` and `{}` both switch the pieces of `{}` in equation `{eq}`",
+                            model.terms[i].name, model.terms[j].name, model.terms[base].name
+                        ),
+                    );
+                }
+                owner.insert(eq, i);
+            }
+        }
+    }
+    scopes
 }
 
 /// The term mask of every declared variant.
@@ -203,6 +285,17 @@ fn emit(
         .collect();
     let term_docs: Vec<String> = model.terms.iter().map(|t| t.doc.clone()).collect();
     let term_eqs: Vec<String> = model.terms.iter().map(|t| t.equation.value()).collect();
+    let term_part_of: Vec<TokenStream> = model
+        .terms
+        .iter()
+        .map(|t| match &t.base {
+            Some(b) => {
+                let b = b.to_string();
+                quote!(Some(#b))
+            }
+            None => quote!(None),
+        })
+        .collect();
     let term_bits: Vec<u64> = (0..term_names.len()).map(|b| 1u64 << b).collect();
     let term_enters: Vec<TokenStream> = (0..term_names.len())
         .map(|b| {
@@ -720,7 +813,7 @@ fn emit(
 
             /// Metadata of every term: name, equation, the equations it enters, description.
             pub const TERMS: [#meta::TermInfo; #term_count] = [
-                #( #meta::TermInfo { name: #term_names, equation: #term_eqs, enters: #term_enters, description: #term_docs }, )*
+                #( #meta::TermInfo { name: #term_names, equation: #term_eqs, enters: #term_enters, part_of: #term_part_of, description: #term_docs }, )*
             ];
 
             /// A run-time set of enabled terms (one bit per [`Term`]).

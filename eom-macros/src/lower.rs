@@ -74,6 +74,45 @@ pub struct Tables {
     pub coordinate_ids: Vec<Id>,
     pub rate_ids: Vec<Id>,
     pub terms: Vec<String>,
+    /// Where each term (by bit) gates its pieces; empty: every term everywhere.
+    pub scopes: Vec<TermScope>,
+}
+
+/// Where one term gates the pieces it tags (see `ast::TermDecl`).
+#[derive(Clone, Debug, Default)]
+pub struct TermScope {
+    /// `None`: every equation the pieces reach; `Some`: only these.
+    pub only: Option<Vec<String>>,
+    /// For a second switch: the bit of the term whose pieces it gates (in `only`).
+    pub base: Option<usize>,
+}
+
+impl Tables {
+    /// Whether a term's wrapper must tag its pieces even when the mask is fixed: it is gated in
+    /// some equations only, or another term gates its pieces elsewhere. Its pieces are then
+    /// resolved per equation, by [`Tables::gate`].
+    fn gated_per_equation(&self, bit: usize) -> bool {
+        self.scopes.get(bit).is_some_and(|s| s.only.is_some())
+            || self.scopes.iter().any(|s| s.base == Some(bit))
+    }
+
+    /// A piece's mask as it lands in `equation`: a scoped term's bit is cleared outside its
+    /// equations, and each second switch's bit is set where it gates its base's pieces.
+    fn gate(&self, mask: u64, equation: &str) -> u64 {
+        let mut out = mask;
+        for (bit, scope) in self.scopes.iter().enumerate() {
+            let here = scope
+                .only
+                .as_ref()
+                .is_none_or(|eqs| eqs.iter().any(|e| e == equation));
+            match scope.base {
+                None if mask & (1u64 << bit) != 0 && !here => out &= !(1u64 << bit),
+                Some(base) if mask & (1u64 << base) != 0 && here => out |= 1u64 << bit,
+                _ => {}
+            }
+        }
+        out
+    }
 }
 
 #[derive(Clone)]
@@ -213,6 +252,7 @@ pub fn build_tables(
         coordinate_ids,
         rate_ids,
         terms,
+        scopes: Vec::new(),
     };
     (tables, vehicle_scope, mode_scope)
 }
@@ -270,6 +310,21 @@ impl<'a> Lowerer<'a> {
         }
     }
 
+    /// The value as it lands in `equation`: every piece's mask gated for that equation
+    /// ([`Tables::gate`]); with a fixed mask, the pieces it disables dropped and the rest untagged.
+    fn gated(&mut self, value: Value, equation: &str) -> Value {
+        let mut pieces = BTreeMap::new();
+        for (mask, ids) in &value.pieces {
+            let mask = self.tables.gate(*mask, equation);
+            match self.fixed {
+                None => add_piece(self.graph, &mut pieces, mask, ids),
+                Some(fixed) if mask & !fixed == 0 => add_piece(self.graph, &mut pieces, 0, ids),
+                Some(_) => {}
+            }
+        }
+        Value { pieces, ..value }
+    }
+
     /// Runs the block's statements, returning its equations in order.
     pub fn run(&mut self, stmts: &[Stmt]) -> Vec<(Equation, bool, Ident)> {
         let mut equations = Vec::new();
@@ -284,6 +339,7 @@ impl<'a> Lowerer<'a> {
                     expr,
                 } => {
                     if let Some(value) = self.lower(expr) {
+                        let value = self.gated(value, &name.to_string());
                         if value.cols != 1 {
                             self.cx.error_spanned(
                                 expr,
@@ -524,8 +580,18 @@ impl<'a> Lowerer<'a> {
             if !arity(1, self.cx) {
                 return None;
             }
+            if let Some(base) = self.tables.scopes.get(bit).and_then(|s| s.base) {
+                self.cx.error_spanned(
+                    call,
+                    format!(
+                        "`{name}` switches the pieces of `{}` in some equations; it has no wrapper of its own: write `{}(…)`",
+                        self.tables.terms[base], self.tables.terms[base]
+                    ),
+                );
+                return None;
+            }
             let arg = &args[0];
-            if let Some(mask) = self.fixed {
+            if let Some(mask) = self.fixed.filter(|_| !self.tables.gated_per_equation(bit)) {
                 return Some(if mask & (1u64 << bit) != 0 {
                     arg.clone()
                 } else {

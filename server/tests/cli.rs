@@ -289,9 +289,15 @@ fn compare_prints_the_answer_and_the_ablation_table() {
     );
     let table = String::from_utf8(out.stdout).unwrap();
     assert!(table.starts_with("| rank | variant |"));
-    assert_eq!(table.lines().count(), 2 + 8, "{table}");
+    assert_eq!(table.lines().count(), 2 + 11, "{table}");
     for term in ["coriolis", "centrifugal", "euler", "offset_moment"] {
-        assert!(table.contains(&format!("no {term}")), "{table}");
+        assert!(table.contains(&format!("| no {term} |")), "{table}");
+    }
+    for term in ["coriolis", "centrifugal", "euler"] {
+        assert!(
+            table.contains(&format!("| no {term} anywhere |")),
+            "{table}"
+        );
     }
 }
 

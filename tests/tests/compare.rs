@@ -154,7 +154,7 @@ fn results_are_included_and_down_sampled_on_request() {
     assert_eq!(result.t.len(), 301);
     assert!((result.t[1] - 0.1).abs() < 1e-12);
     assert_eq!(result.slosh[0].displacement.len(), 301);
-    assert_eq!(label(&answer, "lv").terms.len(), 7);
+    assert_eq!(label(&answer, "lv").terms.len(), 10);
 }
 
 #[test]

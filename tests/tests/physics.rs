@@ -316,7 +316,7 @@ fn slosh_loads_balance_the_rigid_vehicles_own_equations() {
     let r = simulate(&system, None).unwrap();
     let mut dynamics = Dynamics::new(&system, TermSet::ALL);
     let n = system.modes.len();
-    let dim = 13 + 4 * n;
+    let dim = 13 + 8 * n;
     let scale = system.mass * system.gravity.norm();
     let mut worst: f64 = 0.0;
     for k in (0..r.t.len()).step_by(20) {
@@ -332,8 +332,13 @@ fn slosh_loads_balance_the_rigid_vehicles_own_equations() {
             x.extend_from_slice(&s.displacement[k]);
             x.extend_from_slice(&s.velocity[k]);
         }
+        assert_eq!(mode_offset(n), x.len());
+        // The bundled pendulum swings well inside its first chart, the identity, on which the
+        // coordinates are the lateral offsets the result reports.
+        for _ in 0..n {
+            x.extend_from_slice(&[1.0, 0.0, 0.0, 0.0]);
+        }
         assert_eq!(x.len(), dim);
-        assert_eq!(mode_offset(n), dim);
         let mut dx = vec![0.0; dim];
         dynamics.eval(t, &x, &mut dx).unwrap();
         let rot = rotation(&x[6..10]);

@@ -111,7 +111,43 @@ fn every_class_of_bad_field_is_named() {
             "displacement beyond the rod",
             Box::new(|d| set(d, "/slosh/1/initial/displacement", json!([0.5, 0.3]))),
             "/slosh/1/initial/displacement",
-            "smaller than the rod length",
+            "longer than the rod",
+        ),
+        (
+            "rod direction and a disagreeing displacement",
+            Box::new(|d| {
+                set(
+                    d,
+                    "/slosh/1/initial",
+                    json!({"displacement": [0.1, 0.0], "direction": [1, 0, 0]}),
+                )
+            }),
+            "/slosh/1/initial/displacement",
+            "disagrees with `direction`",
+        ),
+        (
+            "zero rod direction",
+            Box::new(|d| set(d, "/slosh/1/initial", json!({"direction": [0, 0, 0]}))),
+            "/slosh/1/initial/direction",
+            "non-zero",
+        ),
+        (
+            "horizontal rod with a lateral rate along it",
+            Box::new(|d| {
+                set(
+                    d,
+                    "/slosh/1/initial",
+                    json!({"direction": [0, 1, 0], "velocity": [0.2, 0.0]}),
+                )
+            }),
+            "/slosh/1/initial/velocity",
+            "along the swing",
+        ),
+        (
+            "a rod direction on an msd",
+            Box::new(|d| set(d, "/slosh/0/initial", json!({"direction": [0, 1, 0]}))),
+            "/slosh/0/initial/direction",
+            "only a pendulum",
         ),
         (
             "zero interval",

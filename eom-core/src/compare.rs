@@ -14,7 +14,7 @@
 //! | attitude | rotation angle between the attitudes | baseline's largest angle from its initial attitude | 0.1 rad |
 //! | slosh displacement | norm of the (y, z) difference | baseline's peak displacement norm | 1 mm |
 //! | slosh force | norm of the force difference | baseline's peak force norm | 1 N |
-//! | slosh moment | norm of the moment difference (about O) | baseline's peak moment norm | 1 N·m |
+//! | slosh moment | norm of the moment difference (about the vehicle's centre of mass `c0`) | baseline's peak moment norm | 1 N·m |
 
 use crate::scenario::{
     AnalogyMap, FieldError, Formulation, InvalidDocument, ModelOptions, Problems, Scenario,
@@ -100,7 +100,7 @@ pub struct SloshDifference {
     pub displacement: Difference,
     /// Of the slosh force on the vehicle (N).
     pub force: Difference,
-    /// Of the slosh moment on the vehicle about O (N·m).
+    /// Of the slosh moment on the vehicle about its centre of mass `c0` (N·m).
     pub moment: Difference,
 }
 
@@ -124,7 +124,7 @@ pub struct Peaks {
     pub rate: f64,
     /// Largest lateral slosh displacement per mode (m).
     pub slosh_displacement: Vec<f64>,
-    /// Largest slosh moment norm on the vehicle per mode (N·m).
+    /// Largest slosh moment norm on the vehicle, about its centre of mass `c0`, per mode (N·m).
     pub slosh_moment: Vec<f64>,
 }
 
@@ -337,8 +337,36 @@ fn peak<const N: usize>(xs: &[[f64; N]]) -> f64 {
     xs.iter().map(|x| norm(x)).fold(0.0, f64::max)
 }
 
-/// The differences of `result` from `baseline` (same grid).
-pub fn differences(result: &SimulationResult, baseline: &SimulationResult) -> Differences {
+/// A slosh moment (about O, as the result carries it) taken about the point `c0` instead:
+/// `M − c0 × F`. About the vehicle's centre of mass it is a physical quantity, the same wherever
+/// O is put.
+fn about(c0: &[f64; 3], force: &[f64; 3], moment: &[f64; 3]) -> [f64; 3] {
+    let [cx, cy, cz] = *c0;
+    let [fx, fy, fz] = *force;
+    [
+        moment[0] - (cy * fz - cz * fy),
+        moment[1] - (cz * fx - cx * fz),
+        moment[2] - (cx * fy - cy * fx),
+    ]
+}
+
+/// The slosh moments of one track about `c0`.
+fn moments_about(c0: &[f64; 3], track: &crate::simulate::SloshTrack) -> Vec<[f64; 3]> {
+    track
+        .force
+        .iter()
+        .zip(&track.moment)
+        .map(|(f, m)| about(c0, f, m))
+        .collect()
+}
+
+/// The differences of `result` from `baseline` (same grid), slosh moments taken about the
+/// vehicle's centre of mass `c0` (B).
+pub fn differences(
+    result: &SimulationResult,
+    baseline: &SimulationResult,
+    c0: &[f64; 3],
+) -> Differences {
     let rates = difference(
         result
             .rates
@@ -380,11 +408,14 @@ pub fn differences(result: &SimulationResult, baseline: &SimulationResult) -> Di
                 peak(&b.force),
                 1.0,
             ),
-            moment: difference(
-                r.moment.iter().zip(&b.moment).map(|(x, y)| diff_norm(x, y)),
-                peak(&b.moment),
-                1.0,
-            ),
+            moment: {
+                let (rm, bm) = (moments_about(c0, r), moments_about(c0, b));
+                difference(
+                    rm.iter().zip(&bm).map(|(x, y)| diff_norm(x, y)),
+                    peak(&bm),
+                    1.0,
+                )
+            },
         })
         .collect();
     Differences {
@@ -455,11 +486,16 @@ pub fn compare(
     let baseline = runs[base].1.clone();
     let mut variants = Vec::with_capacity(runs.len());
     for (i, (system, mut result)) in runs.into_iter().enumerate() {
-        let differences = differences(&result, &baseline);
+        let c0 = system.cg.into();
+        let differences = differences(&result, &baseline, &c0);
         let peaks = Peaks {
             rate: peak(&result.rates),
             slosh_displacement: result.slosh.iter().map(|s| peak(&s.displacement)).collect(),
-            slosh_moment: result.slosh.iter().map(|s| peak(&s.moment)).collect(),
+            slosh_moment: result
+                .slosh
+                .iter()
+                .map(|s| peak(&moments_about(&c0, s)))
+                .collect(),
         };
         if every > 1 {
             downsample(&mut result, every);

@@ -223,7 +223,7 @@ impl From<DangerZoneError> for Failure {
 /// difference from the baseline, ranked.
 pub fn ablation_table(answer: &CompareAnswer) -> String {
     let mut s = String::from(
-        "| rank | variant | score | rates | attitude | slosh displacement (worst mode) | slosh moment (worst mode) |\n|---|---|---|---|---|---|---|\n",
+        "| rank | variant | score | rates | attitude | slosh displacement (worst mode) | slosh moment about c0 (worst mode) |\n|---|---|---|---|---|---|---|\n",
     );
     for (rank, label) in answer.ranking.iter().enumerate() {
         let Some(v) = answer.variants.iter().find(|v| &v.label == label) else {

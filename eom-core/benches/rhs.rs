@@ -19,7 +19,8 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use eom_core::dynamics::{
-    Dynamics, MODE_STATE, VEHICLE_STATE, initial_state, mode_offset, normalise_attitude, rotation,
+    Dynamics, dynamic_len, initial_state, mode_offset, modes_of, normalise_attitude, rotation,
+    state_len,
 };
 use eom_core::eom::slosh::{self, Analogy, TermSet};
 use eom_core::integrate::{
@@ -139,7 +140,7 @@ fn hand_mode(
 
 /// `ẋ` from the solved accelerations (the kinematics both baselines share).
 fn hand_derivative(x: &[f64], r: &Matrix3<f64>, u: &[f64], dx: &mut [f64]) {
-    let n = (x.len() - VEHICLE_STATE) / MODE_STATE;
+    let n = modes_of(x.len());
     let w = Vector3::new(x[10], x[11], x[12]);
     let a_n = r * Vector3::new(u[0], u[1], u[2]);
     let (qw, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
@@ -157,6 +158,8 @@ fn hand_derivative(x: &[f64], r: &Matrix3<f64>, u: &[f64], dx: &mut [f64]) {
         dx[o + 2] = u[6 + 2 * j];
         dx[o + 3] = u[7 + 2 * j];
     }
+    // The charts (identity here: these baselines are written on the lateral offsets).
+    dx[dynamic_len(n)..].fill(0.0);
 }
 
 /// The first baseline: the full model by hand, dense (6+2N)² assembly, nalgebra LU. Writes ẋ.
@@ -360,7 +363,11 @@ struct HandDenseLu<'a>(&'a System);
 
 impl OdeSystem for HandDenseLu<'_> {
     fn dim(&self) -> usize {
-        VEHICLE_STATE + MODE_STATE * self.0.modes.len()
+        state_len(self.0.modes.len())
+    }
+
+    fn dynamic_dim(&self) -> usize {
+        dynamic_len(self.0.modes.len())
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
@@ -378,7 +385,11 @@ struct HandSchur<'a>(&'a System, Vec<f64>);
 
 impl OdeSystem for HandSchur<'_> {
     fn dim(&self) -> usize {
-        VEHICLE_STATE + MODE_STATE * self.0.modes.len()
+        state_len(self.0.modes.len())
+    }
+
+    fn dynamic_dim(&self) -> usize {
+        dynamic_len(self.0.modes.len())
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {

@@ -306,6 +306,35 @@ pub enum DangerZoneError {
 }
 
 impl DangerZoneDocument {
+    /// What the answer should say about the document itself (call after [`Self::validate`]): a
+    /// scenario read at a time when the axial acceleration is not what it was at t = 0 gives an
+    /// MSD the frequency of its fixed stiffness, `√(k/m)`, while a pendulum's follows the
+    /// acceleration, `√(a/L)`: the same tank written both ways then gets two different `ζ_req`.
+    pub fn notes(&self) -> Vec<String> {
+        let (Some(s), Some(t)) = (&self.scenario, self.time) else {
+            return Vec::new();
+        };
+        let Ok(system) = s.validate() else {
+            return Vec::new();
+        };
+        let total = system.total_mass();
+        let (now, start) = (system.thrust.at(t) / total, system.thrust.at(0.0) / total);
+        let msd: Vec<String> = system
+            .modes
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.analogy == Analogy::Msd)
+            .map(|(i, _)| i.to_string())
+            .collect();
+        if msd.is_empty() || (now - start).abs() <= 1e-9 * start.abs().max(now.abs()) {
+            return Vec::new();
+        }
+        vec![format!(
+            "at t = {t} s the axial acceleration is {now:.6} m/s², {start:.6} at t = 0: MSD mode(s) {} keep the frequency of their fixed stiffness, while a pendulum's follows the acceleration, so the same tank described both ways gets different required damping; tank parameters that follow the acceleration are not yet modelled",
+            msd.join(", ")
+        )]
+    }
+
     /// Parses a danger-zone document strictly.
     pub fn from_json(json: &str) -> Result<Self, InvalidDocument> {
         parse_document(json)
@@ -982,7 +1011,9 @@ pub fn danger_zone_json(
 ) -> Result<DangerZoneAnswer, DangerZoneError> {
     let doc = DangerZoneDocument::from_json(json)?;
     let (planar, gains, plan) = doc.validate()?;
-    analyse(&planar, gains, plan, cancel)
+    let mut answer = analyse(&planar, gains, plan, cancel)?;
+    answer.notes.extend(doc.notes());
+    Ok(answer)
 }
 
 /// The nonlinear closed loop: the full model with the PD gimbal law, for checking the linear

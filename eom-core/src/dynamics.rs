@@ -38,7 +38,7 @@
 //! rate, from the generated kinematics.
 
 use crate::eom::slosh::{
-    self, Analogy, ModeElimination, ModeInputs, ShareFactors, TermSource, VehicleInputs,
+    self, Analogy, ModeElimination, ModeInputs, ShareFactors, Term, TermSource, VehicleInputs,
 };
 use crate::integrate::{OdeSystem, SolveError};
 use crate::scenario::{Mode, System};
@@ -719,6 +719,9 @@ impl<S: TermSource> OdeSystem for Dynamics<'_, S> {
 }
 
 /// Mechanical invariants of one state.
+///
+/// Kinetic energy and momenta are those of the state's motion, whatever the model; the spring
+/// energy and the damping power follow the system's term set (`spring` or `damping` off: none).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Invariants {
     /// Kinetic energy about the system centre of mass plus spring energy (J).
@@ -756,12 +759,15 @@ pub fn invariants(system: &System, x: &[f64]) -> Invariants {
             v_o + r * (omega.cross(&kin.position) + kin.velocity),
         ));
         let rel2 = kin.velocity.norm_squared();
-        match mode.analogy {
-            Analogy::Msd => {
-                spring += 0.5 * mode.stiffness * (md.y * md.y + md.z * md.z);
-                damping_power -= mode.damping * rel2;
-            }
-            Analogy::Pendulum => damping_power -= mode.damping / (mode.length * mode.length) * rel2,
+        let coefficient = match mode.analogy {
+            Analogy::Msd => mode.damping,
+            Analogy::Pendulum => mode.damping / (mode.length * mode.length),
+        };
+        if mode.analogy == Analogy::Msd && system.terms.contains(Term::Spring) {
+            spring += 0.5 * mode.stiffness * (md.y * md.y + md.z * md.z);
+        }
+        if system.terms.contains(Term::Damping) {
+            damping_power -= coefficient * rel2;
         }
     }
     let total: f64 = points.iter().map(|p| p.0).sum();

@@ -52,6 +52,10 @@ struct Feedback {
     m_v: SMatrix<f64, 6, 6>,
     m_q: SMatrix<f64, 6, 2>,
     f: SVector<f64, 6>,
+    /// The rigid rows of the mode's mass lumped at its neutral point (`M u̇ − f`), which the
+    /// lumped body carries: with the feedback, the whole load of the mode on the vehicle.
+    rigid_m: SMatrix<f64, 6, 6>,
+    rigid_f: SVector<f64, 6>,
     elimination: ModeElimination<f64>,
     qdd: Vector2<f64>,
 }
@@ -62,6 +66,8 @@ impl Default for Feedback {
             m_v: SMatrix::zeros(),
             m_q: SMatrix::zeros(),
             f: SVector::zeros(),
+            rigid_m: SMatrix::zeros(),
+            rigid_f: SVector::zeros(),
             elimination: ModeElimination::zeros(),
             qdd: Vector2::zeros(),
         }
@@ -139,6 +145,7 @@ impl<'a, S: TermSource> Integrated<'a, S> {
                 };
                 let (mut rig_m, mut rig_f) = (SMatrix::<f64, 6, 6>::zeros(), SVector::zeros());
                 slosh::vehicle(self.terms, &point, &mut rig_m, &mut rig_f);
+                (fb.rigid_m, fb.rigid_f) = (rig_m, rig_f);
                 let (arm, at_r) = (skew(&mode.anchor), skew(&rn));
                 let t_m = share_m.fixed_rows::<3>(0);
                 let t_q = cpl.m_vq.fixed_rows::<3>(0);
@@ -212,8 +219,10 @@ impl<S: TermSource> OdeSystem for Integrated<'_, S> {
 }
 
 impl<S: TermSource> Plant for Integrated<'_, S> {
-    /// What each mode does to the vehicle in this formulation: minus its feedback residual (its
-    /// lateral reaction at the attachment point and, with `offset_moment`, the k3 moment).
+    /// What each mode does to the vehicle in this formulation, the same quantity as the
+    /// multibody load so that a compare sets like beside like: the reaction of its mass lumped at
+    /// the neutral point (the rigid rows the lumped body carries) plus its feedback (the lateral
+    /// reaction at the attachment point and, with `offset_moment`, the k3 moment).
     fn slosh_loads(
         &mut self,
         t: f64,
@@ -223,7 +232,9 @@ impl<S: TermSource> Plant for Integrated<'_, S> {
         let r = rotation(&x[6..10]);
         let u = self.accelerations(t, x, &r)?;
         for (fb, load) in self.rows.iter().zip(out) {
-            *load = SloshLoad::from_rows(&-(fb.m_v * u + fb.m_q * fb.qdd - fb.f));
+            let feedback = fb.m_v * u + fb.m_q * fb.qdd - fb.f;
+            let rigid = fb.rigid_m * u - fb.rigid_f;
+            *load = SloshLoad::from_rows(&-(feedback + rigid));
         }
         Ok(())
     }

@@ -952,6 +952,17 @@ impl Scenario {
             .as_ref()
             .and_then(|m| m.analogy)
             .unwrap_or_default();
+        if self.model.as_ref().is_some_and(|m| m.analogy.is_some())
+            && !self
+                .slosh
+                .iter()
+                .any(|m| matches!(m, SloshMode::Mode { .. }))
+        {
+            p.push(
+                at("/model/analogy"),
+                "maps analogy-neutral `mode` entries, and the scenario has none: its msd and pendulum entries are analogies already (leave `analogy` out, or write the tanks as `mode` entries)",
+            );
+        }
         let nominal = self.nominal_axial_acceleration(&at, thrust_ok, &mut p);
         let mut modes = Vec::new();
         for (i, mode) in self.slosh.iter().enumerate() {

@@ -610,9 +610,13 @@ async fn danger_zone_handler(
         .into());
     }
     let (planar, gains, plan) = doc.validate().map_err(Problem::invalid)?;
+    let notes = doc.notes();
     let seconds = limits.deadline_seconds;
     let answer = run_job(&state, move |cancel| {
-        danger::analyse(&planar, gains, plan, Some(cancel))
+        danger::analyse(&planar, gains, plan, Some(cancel)).map(|mut a| {
+            a.notes.extend(notes);
+            a
+        })
     })
     .await?;
     let answer = answer.map_err(|e| match e {

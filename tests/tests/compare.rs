@@ -114,6 +114,21 @@ fn integrated_formulation_double_counts_k3_with_a_pendulum_only() {
     );
 }
 
+/// The integrated formulation reports the same quantity as the multibody one — the whole load of
+/// each mode on the vehicle, its lumped mass's rigid-body reaction included — so the two are set
+/// side by side: for an MSD they agree to second order, as the rates do, while the lateral
+/// feedback alone would be off by the mass's whole weight under thrust.
+#[test]
+fn integrated_loads_are_the_same_quantity_as_the_multibody_loads() {
+    let answer = run(r#"[
+        {"label": "multibody"},
+        {"label": "integrated", "formulation": "integrated"}
+    ]"#);
+    let d = &label(&answer, "integrated").differences.slosh[0];
+    assert!(d.force.max_relative < 1e-3, "{:?}", d.force);
+    assert!(d.moment.max_relative < 1e-3, "{:?}", d.moment);
+}
+
 #[test]
 fn ablation_of_the_bundled_scenario_ranks_every_term() {
     let scenario =
@@ -192,6 +207,22 @@ fn bad_compare_documents_name_the_field() {
         let err = compare_json(&doc, None).unwrap_err().to_string();
         assert!(err.contains(pointer), "{variants}: {err}");
     }
+    // An analogy for a scenario whose tanks are analogies already is refused, not ignored.
+    let explicit = scenario("").replace(
+        r#"{"type": "mode", "mass": 1000, "frequency": 1.8, "damping_ratio": 0.002,
+              "position": [1.2, 0, 0]"#,
+        r#"{"type": "msd", "mass": 1000, "stiffness": 3240, "damping": 7.2,
+              "position": [1.2, 0, 0]"#,
+    );
+    assert!(explicit.contains(r#""type": "msd""#));
+    let doc = format!(
+        r#"{{"scenario": {explicit}, "variants": [{{"label": "a"}}, {{"label": "p", "analogy": "pendulum-mass-aligned"}}]}}"#
+    );
+    let err = compare_json(&doc, None).unwrap_err().to_string();
+    assert!(
+        err.contains("/variants/1/analogy") && err.contains("has none"),
+        "{err}"
+    );
     // A pendulum mapping without thrust has no nominal axial acceleration.
     let no_thrust = scenario("").replace(r#""magnitude": 17875"#, r#""magnitude": 0"#);
     let doc = format!(

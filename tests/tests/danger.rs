@@ -317,6 +317,37 @@ fn bad_documents_name_the_field() {
     );
 }
 
+/// A scenario read after a throttle change: the MSD keeps the frequency of its stiffness while
+/// a pendulum's follows the acceleration, and the answer says so.
+#[test]
+fn a_later_time_with_another_acceleration_says_that_msd_frequencies_are_fixed() {
+    let at = |t: f64| {
+        let doc = format!(
+            r#"{{"scenario": {}, "time": {t}, "plane": "pitch"}}"#,
+            eom_core::bundled::LANDER_PITCHOVER
+        );
+        danger_zone_json(&doc, None).unwrap()
+    };
+    assert!(at(0.0).notes.iter().all(|n| !n.contains("fixed stiffness")));
+    let system = eom_core::scenario::Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER)
+        .unwrap()
+        .validate()
+        .unwrap();
+    let later = (1..300)
+        .map(|k| k as f64 * 0.1)
+        .find(|&t| (system.thrust.at(t) - system.thrust.at(0.0)).abs() > 1.0)
+        .expect("the bundled burn throttles");
+    let answer = at(later);
+    assert!(
+        answer
+            .notes
+            .iter()
+            .any(|n| n.contains("fixed stiffness") && n.contains("MSD mode(s) 0, 1")),
+        "{:?}",
+        answer.notes
+    );
+}
+
 #[test]
 fn the_bundled_scenario_gives_its_zone() {
     let doc = format!(

@@ -88,6 +88,142 @@ fn undamped_unforced_motion_conserves_energy_and_angular_momentum_for_100_s() {
     }
 }
 
+/// A coast in which two pendulums whirl round their hinges, through the horizontal and over
+/// the top again and again (one starts with its rod above the hinge): energy and angular momentum
+/// about the CG are conserved to 1e-9 over 100 s, across every re-centring of their charts, and
+/// each rod visits both hemispheres.
+#[test]
+fn pendulums_tumbling_through_every_orientation_conserve_energy_and_angular_momentum() {
+    use eom_core::dynamics::{Dynamics, initial_state, mode_inputs};
+    use eom_core::eom::slosh::{self, Analogy};
+    use eom_core::integrate::{Control, Sampling, solve};
+    let doc = json!({
+        "gravity": [0.3, -0.2, -1.625],
+        "vehicle": {"mass": 6000, "cg": [0.1, -0.05, 0.08], "inertia": [[9000, 300, -200], [300, 11000, 150], [-200, 150, 10500]]},
+        "slosh": [
+            {"type": "pendulum", "mass": 400, "hinge": [1.0, 0.3, -0.2], "length": 0.5, "damping": 0,
+             "initial": {"displacement": [0.1, 0.05], "velocity": [1.2, -0.6]}},
+            {"type": "pendulum", "mass": 300, "hinge": [-0.8, -0.5, 0.4], "length": 0.4, "damping": 0,
+             "initial": {"direction": [0.6, 0.0, 0.8], "velocity": [0.9, 0.0]}},
+            {"type": "msd", "mass": 350, "position": [0.5, -1.0, -0.2], "stiffness": 900, "damping": 0,
+             "initial": {"displacement": [-0.03, 0.04]}}
+        ],
+        "initial": {"position": [0, 0, 1500], "velocity": [1, 2, -30], "attitude": [0.9, 0.1, -0.3, 0.2], "rates": [0.05, 0.1, -0.08]},
+        "duration": 100.0,
+        "output_interval": 0.05
+    });
+    // Drift of energy and angular momentum (relative) at a tolerance.
+    let drift = |tol: f64| {
+        let mut sys = system(&doc);
+        sys.settings = Settings {
+            rtol: tol,
+            atol: tol,
+            ..Settings::for_method(Method::Dop853)
+        };
+        let r = simulate(&sys, None).unwrap();
+        let (e0, h0) = (r.energy[0], r.angular_momentum[0]);
+        let e = r
+            .energy
+            .iter()
+            .map(|e| ((e - e0) / e0).abs())
+            .fold(0.0, f64::max);
+        let h = r
+            .angular_momentum
+            .iter()
+            .map(|h| norm(&[h[0] - h0[0], h[1] - h0[1], h[2] - h0[2]]) / norm(&h0))
+            .fold(0.0, f64::max);
+        (e, h, r)
+    };
+    // The whirl is fast (energy 551 J, mostly the bobs'), so DOP853 needs 1e-13 to hold 1e-9
+    // over 100 s; the drift falls tenfold per decade of tolerance (1.8e-9 at 1e-12), so it is
+    // the integrator's, not a floor left by the re-centrings.
+    let (worst_e, worst_h, r) = drift(1e-13);
+    assert!(worst_e < 1e-9, "energy drift {worst_e:e} relative");
+    assert!(
+        worst_h < 1e-9,
+        "angular momentum drift {worst_h:e} relative"
+    );
+    let (looser_e, _, _) = drift(1e-12);
+    assert!(
+        looser_e > 5.0 * worst_e,
+        "drift {looser_e:e} at 1e-12 against {worst_e:e} at 1e-13: a floor that is not the integrator's"
+    );
+    let sys = tight(system(&doc));
+    // The rods' axial components from the states themselves (the result reports the lateral
+    // part only): each rod points both forward and aft of its hinge during the run.
+    let mut axial = [(f64::MAX, f64::MIN); 2];
+    let samples = sys.sample_count();
+    let mut dynamics = Dynamics::new(&sys, TermSet::ALL);
+    solve(
+        &mut dynamics,
+        &initial_state(&sys),
+        &Sampling {
+            interval: sys.output_interval,
+            samples,
+            breakpoints: &[],
+        },
+        &sys.settings,
+        Control {
+            max_steps: 5_000_000,
+            cancel: None,
+        },
+        |_, _, x| {
+            for (j, range) in axial.iter_mut().enumerate() {
+                let mode = &sys.modes[j];
+                let kin = slosh::kinematics(Analogy::Pendulum, &mode_inputs(mode, x, j));
+                let a = (kin.position - mode.anchor)[0] / mode.length;
+                *range = (range.0.min(a), range.1.max(a));
+            }
+        },
+    )
+    .unwrap();
+    for (j, (lo, hi)) in axial.iter().enumerate() {
+        assert!(
+            *lo < -0.9 && *hi > 0.9,
+            "pendulum {j}: the rod stayed within axial {lo}..{hi} of its length"
+        );
+    }
+    let (lo, hi) = (
+        r.slosh[0]
+            .displacement
+            .iter()
+            .map(|d| d[0].hypot(d[1]))
+            .fold(f64::MAX, f64::min),
+        r.slosh[0]
+            .displacement
+            .iter()
+            .map(|d| d[0].hypot(d[1]))
+            .fold(0.0, f64::max),
+    );
+    assert!(lo < 0.1 * 0.5 && hi > 0.99 * 0.5, "lateral {lo}..{hi}");
+}
+
+/// The energy and damping power a result reports follow its term set: with `spring` off there is
+/// no spring energy, with `damping` off no damping power; the kinetic part is the state's.
+#[test]
+fn reported_energy_and_damping_power_follow_the_term_set() {
+    let with = |terms: &str| {
+        let mut doc = coast(2.0, 20.0, 0.5);
+        doc["model"] = serde_json::from_str(terms).unwrap();
+        simulate(&system(&doc), None).unwrap()
+    };
+    let full = with(r#"{}"#);
+    let no_spring = with(r#"{"terms": {"spring": false}}"#);
+    let no_damping = with(r#"{"terms": {"damping": false}}"#);
+    // At t = 0 the states agree: the energies differ by the initial spring energy exactly.
+    let sys = system(&coast(2.0, 20.0, 0.5));
+    let spring: f64 = sys
+        .modes
+        .iter()
+        .filter(|m| m.stiffness > 0.0)
+        .map(|m| 0.5 * m.stiffness * (m.displacement[0].powi(2) + m.displacement[1].powi(2)))
+        .sum();
+    assert!(spring > 1.0);
+    assert!((full.energy[0] - no_spring.energy[0] - spring).abs() < 1e-9 * full.energy[0]);
+    assert!(full.damping_power.iter().skip(1).all(|p| *p < 0.0));
+    assert!(no_damping.damping_power.iter().all(|p| *p == 0.0));
+}
+
 #[test]
 fn with_damping_energy_never_increases_and_falls_at_the_damping_power() {
     let dt = 0.002;

@@ -103,7 +103,7 @@ eom_macros::eom! {
     }
 
     mode {
-        known m: scalar, k: scalar, c: scalar, anchor: vec3, length: scalar, chart: mat3;
+        known m: scalar, k: scalar, c: scalar, anchor: vec3, length: scalar, chart: mat3 = identity;
         coordinates y, z;
 
         /// Lateral mass–spring–damper: the mass slides in the tank's lateral plane at `anchor + (0, y, z)`.

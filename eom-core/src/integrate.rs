@@ -706,8 +706,11 @@ impl Scheme for Dopri5 {
         atol: f64,
         evaluations: &mut u64,
     ) -> Result<f64, SolveError> {
-        let n = self.n;
+        let (n, m) = (self.n, self.m);
         self.k[..n].copy_from_slice(f0);
+        // The parameters past the dynamic part stay as they are over the step.
+        self.tmp[m..].copy_from_slice(&x[m..]);
+        x_new[m..].copy_from_slice(&x[m..]);
         for s in 1..6 {
             // tmp = x + h Σ a_si K_i, the sum taken first (in the tableau's order), as the
             // published scheme does.
@@ -717,15 +720,15 @@ impl Scheme for Dopri5 {
                 .enumerate()
                 .map(|(i, &a)| (a, i))
                 .collect();
-            combine(&mut self.tmp, None, terms.as_slice(), done);
-            for (tj, xj) in self.tmp.iter_mut().zip(x) {
+            combine(&mut self.tmp[..m], None, terms.as_slice(), done, n);
+            for (tj, xj) in self.tmp[..m].iter_mut().zip(x) {
                 *tj = xj + h * *tj;
             }
             system.rhs(t + DP5_C[s] * h, &self.tmp, &mut rest[..n])?;
         }
         let weights: Terms = DP5_B.iter().enumerate().map(|(i, &b)| (b, i)).collect();
-        combine(&mut self.tmp, None, weights.as_slice(), &self.k);
-        for ((xn, xj), acc) in x_new.iter_mut().zip(x).zip(&self.tmp) {
+        combine(&mut self.tmp[..m], None, weights.as_slice(), &self.k, n);
+        for ((xn, xj), acc) in x_new[..m].iter_mut().zip(x).zip(&self.tmp) {
             *xn = xj + h * acc;
         }
         system.rhs(t + h, x_new, f_new)?;
@@ -733,9 +736,9 @@ impl Scheme for Dopri5 {
         self.k[6 * n..].copy_from_slice(f_new);
         let mut e = std::mem::take(&mut self.tmp);
         let terms: Terms = DP5_E.iter().enumerate().map(|(i, &c)| (c, i)).collect();
-        combine(&mut e, None, terms.as_slice(), &self.k);
+        combine(&mut e[..m], None, terms.as_slice(), &self.k, n);
         let mut sum = 0.0;
-        for j in 0..n {
+        for j in 0..m {
             let scale = atol + x[j].abs().max(x_new[j].abs()) * rtol;
             sum += (h * e[j] / scale).powi(2);
         }
@@ -755,11 +758,11 @@ impl Scheme for Dopri5 {
         _evaluations: &mut u64,
     ) -> Result<(), SolveError> {
         self.h = h;
-        let n = self.n;
+        let (n, m) = (self.n, self.m);
         let mut q = std::mem::take(&mut self.q);
         for (c, qc) in q.chunks_exact_mut(n).enumerate() {
             let terms: Terms = DP5_P.iter().enumerate().map(|(i, p)| (p[c], i)).collect();
-            combine(qc, None, terms.as_slice(), &self.k);
+            combine(&mut qc[..m], None, terms.as_slice(), &self.k, n);
         }
         self.q = q;
         Ok(())
@@ -770,9 +773,11 @@ impl Scheme for Dopri5 {
         let p = [theta, theta * theta, theta.powi(3), theta.powi(4)];
         let q = |c| row(&self.q, n, c);
         let (q0, q1, q2, q3) = (q(0), q(1), q(2), q(3));
-        for j in 0..n {
+        let m = self.m;
+        for j in 0..m {
             out[j] = x[j] + self.h * (q0[j] * p[0] + q1[j] * p[1] + q2[j] * p[2] + q3[j] * p[3]);
         }
+        out[m..n].copy_from_slice(&x[m..n]);
     }
 }
 
@@ -1040,14 +1045,21 @@ impl FromIterator<(f64, usize)> for Terms {
 }
 
 /// `out[j] = init[j] + Σ c · rows[i][j]` over `terms` in order (`init` zero when `None`), for
-/// every component `j`, the rows being of length `out.len()` and stored flat.
+/// every component `j < out.len()`, the rows stored flat with `stride` entries each (a state's
+/// parameters past its dynamic part are left out: their derivative is zero).
 ///
 /// The same sums in the same order as one AXPY per term, so bit-identical to them, but each
 /// component of `out` is loaded and stored once instead of once per term, and the rows are read
 /// four components at a time, which the compiler turns into vector operations.
 #[inline(always)]
-fn combine(out: &mut [f64], init: Option<&[f64]>, terms: &[(f64, usize)], rows: &[f64]) {
-    let n = out.len();
+fn combine(
+    out: &mut [f64],
+    init: Option<&[f64]>,
+    terms: &[(f64, usize)],
+    rows: &[f64],
+    stride: usize,
+) {
+    let (n, w) = (out.len(), stride);
     let mut j = 0;
     while j + 4 <= n {
         let mut acc = match init {
@@ -1055,7 +1067,7 @@ fn combine(out: &mut [f64], init: Option<&[f64]>, terms: &[(f64, usize)], rows: 
             None => [0.0; 4],
         };
         for &(c, i) in terms {
-            let k = &rows[i * n + j..i * n + j + 4];
+            let k = &rows[i * w + j..i * w + j + 4];
             for (a, k) in acc.iter_mut().zip(k) {
                 *a += c * k;
             }
@@ -1066,7 +1078,7 @@ fn combine(out: &mut [f64], init: Option<&[f64]>, terms: &[(f64, usize)], rows: 
     for (j, o) in out.iter_mut().enumerate().skip(j) {
         let mut a = init.map_or(0.0, |x| x[j]);
         for &(c, i) in terms {
-            a += c * rows[i * n + j];
+            a += c * rows[i * w + j];
         }
         *o = a;
     }
@@ -1082,13 +1094,13 @@ impl Dop853 {
         h: f64,
         x: &[f64],
     ) -> Result<(), SolveError> {
-        let n = self.n;
+        let (n, m) = (self.n, self.m);
         let (done, rest) = self.k.split_at_mut(s * n);
         let terms: Terms = dop853_row(s)
             .iter()
             .map(|&(_, col, a)| (h * a, col))
             .collect();
-        combine(&mut self.tmp, Some(x), terms.as_slice(), done);
+        combine(&mut self.tmp[..m], Some(x), terms.as_slice(), done, n);
         system.rhs(t + dop853_tableau::C[s] * h, &self.tmp, &mut rest[..n])
     }
 }
@@ -1121,8 +1133,11 @@ impl Scheme for Dop853 {
         evaluations: &mut u64,
     ) -> Result<f64, SolveError> {
         use dop853_tableau::{E3_SHIFT, E5};
-        let n = self.n;
+        let (n, m) = (self.n, self.m);
         self.k[..n].copy_from_slice(f0);
+        // The parameters past the dynamic part stay as they are over the step.
+        self.tmp[m..].copy_from_slice(&x[m..]);
+        x_new[m..].copy_from_slice(&x[m..]);
         for s in 1..12 {
             self.stage(system, s, t, h, x)?;
         }
@@ -1131,7 +1146,7 @@ impl Scheme for Dop853 {
             .iter()
             .map(|&(_, col, b)| (h * b, col))
             .collect();
-        combine(x_new, Some(x), weights.as_slice(), &self.k);
+        combine(&mut x_new[..m], Some(x), weights.as_slice(), &self.k, n);
         system.rhs(t + h, x_new, f_new)?;
         *evaluations += 12;
         self.k[12 * n..13 * n].copy_from_slice(f_new);
@@ -1141,15 +1156,15 @@ impl Scheme for Dop853 {
             std::mem::take(&mut self.err3),
         );
         let terms5: Terms = E5.iter().map(|&(i, c)| (c, i)).collect();
-        combine(&mut e5, None, terms5.as_slice(), &self.k);
+        combine(&mut e5[..m], None, terms5.as_slice(), &self.k, n);
         let terms3: Terms = dop853_row(12)
             .iter()
             .map(|&(_, col, b)| (b, col))
             .chain(E3_SHIFT.iter().map(|&(i, c)| (-c, i)))
             .collect();
-        combine(&mut e3, None, terms3.as_slice(), &self.k);
+        combine(&mut e3[..m], None, terms3.as_slice(), &self.k, n);
         let (mut err5, mut err3) = (0.0, 0.0);
-        for j in 0..n {
+        for j in 0..m {
             let scale = atol + x[j].abs().max(x_new[j].abs()) * rtol;
             err5 += (e5[j] / scale).powi(2);
             err3 += (e3[j] / scale).powi(2);
@@ -1179,19 +1194,19 @@ impl Scheme for Dop853 {
             self.stage(system, s, t, h, x)?;
         }
         *evaluations += 3;
-        let n = self.n;
+        let (n, m) = (self.n, self.m);
         let mut f = std::mem::take(&mut self.f);
         let (head, tail) = f.split_at_mut(3 * n);
-        for j in 0..n {
+        for j in 0..m {
             let dy = x_new[j] - x[j];
             head[j] = dy;
             head[n + j] = h * f0[j] - dy;
             head[2 * n + j] = 2.0 * dy - h * (f_new[j] + f0[j]);
         }
         for (r, coefficients) in D.iter().enumerate() {
-            let acc = &mut tail[r * n..(r + 1) * n];
+            let acc = &mut tail[r * n..r * n + m];
             let terms: Terms = coefficients.iter().map(|&(i, d)| (d, i)).collect();
-            combine(acc, None, terms.as_slice(), &self.k);
+            combine(acc, None, terms.as_slice(), &self.k, n);
             for a in acc.iter_mut() {
                 *a *= h;
             }
@@ -1205,7 +1220,8 @@ impl Scheme for Dop853 {
         let s = 1.0 - theta;
         let f = |i| row(&self.f, n, i);
         let (f0, f1, f2, f3, f4, f5, f6) = (f(0), f(1), f(2), f(3), f(4), f(5), f(6));
-        for j in 0..n {
+        let m = self.m;
+        for j in 0..m {
             // Horner form of Hairer's contd8: alternating factors θ and 1 − θ.
             let mut y = 0.0;
             y += f6[j];
@@ -1224,6 +1240,7 @@ impl Scheme for Dop853 {
             y *= theta;
             out[j] = x[j] + y;
         }
+        out[m..n].copy_from_slice(&x[m..n]);
     }
 }
 

@@ -488,3 +488,82 @@ fn term_metadata_names_the_equations_each_term_enters() {
         .unwrap();
     assert_eq!(lv.disabled, &["coriolis", "centrifugal", "euler"]);
 }
+
+/// The copy the generator emits with the pendulum's chart folded to its usual value (the
+/// identity) computes what the general copy computes with that chart, in every named variant.
+#[test]
+fn the_usual_chart_copy_equals_the_general_copy_at_the_identity() {
+    let v = VehicleInputs {
+        omega: Vector3::new(0.3, -0.2, 0.25),
+        g: Vector3::new(-1.0, 0.4, -1.2),
+        m0: 9000.0,
+        c0: Vector3::new(0.1, 0.05, -0.08),
+        j0: Matrix3::new(
+            12000.0, 150.0, -80.0, 150.0, 15000.0, 60.0, -80.0, 60.0, 14000.0,
+        ),
+        thrust: Vector3::new(30000.0, 200.0, -100.0),
+        thrust_point: Vector3::new(-2.0, 0.1, 0.0),
+        torque: Vector3::new(100.0, 3000.0, -500.0),
+    };
+    let md = ModeInputs {
+        m: 600.0,
+        k: 0.0,
+        c: 15.0,
+        anchor: Vector3::new(0.8, 1.2, 0.3),
+        length: 0.55,
+        chart: Matrix3::identity(),
+        y: 0.12,
+        z: -0.08,
+        y_dot: 0.3,
+        z_dot: 0.2,
+    };
+    type Elim = fn(
+        &VehicleInputs<f64>,
+        &ModeInputs<f64>,
+        &mut M6,
+        &mut V6,
+        &mut slosh::ModeElimination<f64>,
+    );
+    let pairs: [(&str, Elim, Elim); 4] = [
+        (
+            "full",
+            slosh::eliminate_pendulum_full,
+            slosh::eliminate_pendulum_full_usual,
+        ),
+        (
+            "launch-vehicle",
+            slosh::eliminate_pendulum_launch_vehicle,
+            slosh::eliminate_pendulum_launch_vehicle_usual,
+        ),
+        (
+            "one-way",
+            slosh::eliminate_pendulum_one_way,
+            slosh::eliminate_pendulum_one_way_usual,
+        ),
+        (
+            "neutral-arms",
+            slosh::eliminate_pendulum_neutral_arms,
+            slosh::eliminate_pendulum_neutral_arms_usual,
+        ),
+    ];
+    for (name, general, usual) in pairs {
+        let run = |f: Elim| {
+            let (mut s, mut fv, mut e) =
+                (M6::zeros(), V6::zeros(), slosh::ModeElimination::zeros());
+            f(&v, &md, &mut s, &mut fv, &mut e);
+            (s, fv, e)
+        };
+        let (a, b) = (run(general), run(usual));
+        let scale = a.0.amax().max(a.1.amax()).max(1.0);
+        assert!((a.0 - b.0).amax() <= 1e-13 * scale, "{name}: S");
+        assert!((a.1 - b.1).amax() <= 1e-13 * scale, "{name}: f");
+        assert!(
+            (a.2.gain - b.2.gain).amax() <= 1e-13 * a.2.gain.amax().max(1.0),
+            "{name}: gain"
+        );
+        assert!(
+            (a.2.free - b.2.free).amax() <= 1e-13 * a.2.free.amax().max(1.0),
+            "{name}: free"
+        );
+    }
+}

@@ -6,7 +6,7 @@
 //! variants   := "variants" "{" (doc* ident "=" "all" ("-" "[" ident,* "]")? ";")* "}"
 //! vehicle    := "vehicle" "{" decl* stmt* "}"
 //! mode       := "mode" "{" decl* "coordinates" ident,+ ";" analogy+ stmt* "}"
-//! decl       := ("known" | "unknown") (ident ":" shape),+ ";"
+//! decl       := ("known" | "unknown") (ident ":" shape ("=" "identity")?),+ ";"
 //! shape      := "scalar" | "vec3" | "mat3"
 //! analogy    := doc* "analogy" ident "{" ("let" ident "=" expr ";")* "}"
 //! stmt       := "let" ident "=" expr ";"
@@ -78,6 +78,9 @@ pub enum ShapeKw {
 pub struct SymbolDecl {
     pub name: Ident,
     pub shape: ShapeKw,
+    /// `= identity` on a known `mat3`: the value it usually has, for which the generator emits
+    /// a copy of the named variants' code with it folded in.
+    pub usual: Option<Ident>,
 }
 
 /// A statement inside a block.
@@ -306,7 +309,20 @@ fn parse_decls(input: ParseStream) -> syn::Result<(Vec<SymbolDecl>, Vec<SymbolDe
                     ));
                 }
             };
-            target.push(SymbolDecl { name, shape });
+            let usual = if input.peek(Token![=]) {
+                input.parse::<Token![=]>()?;
+                let value: Ident = input.parse()?;
+                if value != "identity" || shape != ShapeKw::Mat3 {
+                    return Err(syn::Error::new_spanned(
+                        value,
+                        "a usual value is `identity`, for a `mat3`",
+                    ));
+                }
+                Some(value)
+            } else {
+                None
+            };
+            target.push(SymbolDecl { name, shape, usual });
             if input.peek(Token![;]) {
                 input.parse::<Token![;]>()?;
                 break;

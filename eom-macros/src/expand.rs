@@ -92,23 +92,31 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         None,
     );
     cx.check()?;
-    // Each named variant again with its mask fixed: code with nothing split by term.
+    // Each named variant again with its mask fixed: code with nothing split by term; and, when
+    // the mode declares usual values (`chart: mat3 = identity`), once more with them folded in.
+    let usual = usual_values(&model, &mut graph, &mode_scope);
     let bits = variant_bits(&model, &term_names);
-    let mut specialised = Vec::new();
+    let mut specialised: Vec<Specialised> = Vec::new();
     for (variant, &mask) in model.variants.iter().zip(&bits) {
         let quiet = Ctxt::default();
-        let l = lower_model(
-            &model,
-            &mut graph,
-            &quiet,
-            &tables,
-            &vehicle_scope,
-            &mode_scope,
-            Some(mask),
-        );
+        let lower = |graph: &mut Graph, scope: &Scope| {
+            lower_model(
+                &model,
+                graph,
+                &quiet,
+                &tables,
+                &vehicle_scope,
+                scope,
+                Some(mask),
+            )
+        };
+        let l = lower(&mut graph, &mode_scope);
+        let u = usual
+            .as_ref()
+            .map(|(check, scope)| (check.clone(), lower(&mut graph, scope)));
         // Removing terms cannot create an error the tagged pass did not report.
         quiet.check()?;
-        specialised.push((variant.name.clone(), mask, l));
+        specialised.push((variant.name.clone(), mask, l, u));
     }
     let nv = tables.vehicle_unknowns;
     let nq = tables.coordinates.len();
@@ -119,11 +127,14 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         }
     }
     let probes = crate::eliminate::probe_points(&small);
-    for (_, _, l) in &mut specialised {
-        for a in &mut l.analogies {
-            let e = crate::eliminate::eliminate(&mut graph, &a.outputs, nv, nq, &probes);
-            a.elimination = e.outputs;
-            a.factored = e.factored;
+    for (_, _, l, u) in &mut specialised {
+        let usual = u.as_mut().map(|(_, l)| l);
+        for l in std::iter::once(l).chain(usual) {
+            for a in &mut l.analogies {
+                let e = crate::eliminate::eliminate(&mut graph, &a.outputs, nv, nq, &probes);
+                a.elimination = e.outputs;
+                a.factored = e.factored;
+            }
         }
     }
     Ok(emit(
@@ -136,6 +147,45 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         nv,
         nq,
     ))
+}
+
+/// The mode scope with every known input that declares a usual value bound to that value, and
+/// the run-time check that the inputs have it; `None` if none declares one.
+fn usual_values(
+    model: &Model,
+    graph: &mut Graph,
+    mode_scope: &Scope,
+) -> Option<(TokenStream, Scope)> {
+    let na = quote!(::eom_core::__private::nalgebra);
+    let usual: Vec<&crate::ast::SymbolDecl> = model
+        .mode
+        .known
+        .iter()
+        .filter(|d| d.usual.is_some())
+        .collect();
+    if usual.is_empty() {
+        return None;
+    }
+    let mut scope = mode_scope.clone();
+    let mut checks = Vec::new();
+    for decl in usual {
+        let name = decl.name.to_string();
+        let (one, zero) = (graph.constant(1.0), graph.zero());
+        let ids = (0..9)
+            .map(|k| if k % 4 == 0 { one } else { zero })
+            .collect();
+        let value = crate::lower::Value {
+            rows: 3,
+            cols: 3,
+            pieces: [(0u64, ids)].into_iter().collect(),
+        };
+        for entry in scope.iter_mut().filter(|(n, _)| *n == name) {
+            entry.1 = value.clone();
+        }
+        let field = &decl.name;
+        checks.push(quote!(md.#field == #na::Matrix3::<T>::identity()));
+    }
+    Some((quote!(#(#checks)&&*), scope))
 }
 
 /// Where each term gates its pieces, from its `in [...]` and `= base`; errors at their spans for
@@ -253,6 +303,139 @@ fn note_enters(
     }
 }
 
+/// A named variant's closed-form code: its name, mask, lowering, and the lowering with the mode's
+/// usual inputs at their usual values together with the check that they are (`None` when the
+/// model declares no usual value).
+type Specialised = (Ident, u64, Lowered, Option<(TokenStream, Lowered)>);
+
+/// The names of one analogy's closed-form functions in one variant.
+struct SpecialNames {
+    mode: Ident,
+    eliminate: Ident,
+    /// The elimination that also leaves the share's factors, where the share is rank one.
+    factored: Option<Ident>,
+}
+
+/// Emits one analogy's closed-form functions for variant `vname` (blocks, elimination, and the
+/// factored elimination where the share is rank one) into `out`; returns their names.
+fn emit_special_analogy(
+    graph: &Graph,
+    tables: &Tables,
+    a: &AnalogyExpansion,
+    vname: &str,
+    nv: usize,
+    out: &mut Vec<TokenStream>,
+) -> SpecialNames {
+    let na = quote!(::eom_core::__private::nalgebra);
+    let fname = format_ident!("mode_{}_{}", a.name, vname);
+    let mbody = body(graph, &tables.inputs, &a.outputs, &|block| match block {
+        "m_vv" => quote!(m_vv),
+        "f_v" => quote!(f_v),
+        "m_vq" => quote!(out.m_vq),
+        "m_qv" => quote!(out.m_qv),
+        "m_qq" => quote!(out.m_qq),
+        _ => quote!(out.f_q),
+    });
+    let doc = format!(
+        "One `{}` mode's blocks in variant `{vname}`, with its disabled terms compiled out.",
+        a.name
+    );
+    out.push(quote! {
+        #[doc = #doc]
+        #[doc(hidden)]
+        #[inline]
+        #[allow(unused_variables, unused_mut, clippy::all)]
+        pub fn #fname<T: #na::RealField + Copy>(
+            v: &VehicleInputs<T>,
+            md: &ModeInputs<T>,
+            m_vv: &mut #na::SMatrix<T, #nv, #nv>,
+            f_v: &mut #na::SVector<T, #nv>,
+        ) -> ModeCoupling<T> {
+            let terms = TermSet::ALL;
+            let mut out = ModeCoupling::<T>::zeros();
+            #mbody
+            out
+        }
+    });
+    let ename = format_ident!("eliminate_{}_{}", a.name, vname);
+    let plain: Vec<Output> = a
+        .elimination
+        .iter()
+        .filter(|o| !crate::eliminate::FACTOR_BLOCKS.contains(&o.block))
+        .cloned()
+        .collect();
+    // Where each elimination block goes, for both copies (the plain one has no factors).
+    let target = |block: &str| match block {
+        "s" => quote!(s),
+        "f" => quote!(f),
+        "gain" => quote!(e.gain),
+        "free" => quote!(e.free),
+        "share_left" => quote!(fac.left),
+        "share_right" => quote!(fac.right),
+        "share_f" => quote!(fac.f),
+        _ => quote!(e.det),
+    };
+    let assigned = [
+        "gain",
+        "free",
+        "det",
+        "share_left",
+        "share_right",
+        "share_f",
+    ];
+    let mut factored = None;
+    if a.factored {
+        let xname = format_ident!("eliminate_factored_{}_{}", a.name, vname);
+        let xbody = body_assigning(graph, &tables.inputs, &a.elimination, &target, &assigned);
+        let doc = format!("As `{ename}`, also leaving the mode's share in `fac` as factors.");
+        out.push(quote! {
+            #[doc = #doc]
+            #[doc(hidden)]
+            #[inline(always)]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn #xname<T: #na::RealField + Copy>(
+                v: &VehicleInputs<T>,
+                md: &ModeInputs<T>,
+                s: &mut #na::SMatrix<T, #nv, #nv>,
+                f: &mut #na::SVector<T, #nv>,
+                e: &mut ModeElimination<T>,
+                fac: &mut ShareFactors<T>,
+            ) {
+                let terms = TermSet::ALL;
+                *fac = ShareFactors::zeros();
+                #xbody
+            }
+        });
+        factored = Some(xname);
+    }
+    let ebody = body_assigning(graph, &tables.inputs, &plain, &target, &assigned);
+    let doc = format!(
+        "One `{}` mode eliminated into the vehicle rows in variant `{vname}`, in closed form: its structural zeros cost nothing.",
+        a.name
+    );
+    out.push(quote! {
+        #[doc = #doc]
+        #[doc(hidden)]
+        #[inline(always)]
+        #[allow(unused_variables, unused_mut, clippy::all)]
+        pub fn #ename<T: #na::RealField + Copy>(
+            v: &VehicleInputs<T>,
+            md: &ModeInputs<T>,
+            s: &mut #na::SMatrix<T, #nv, #nv>,
+            f: &mut #na::SVector<T, #nv>,
+            e: &mut ModeElimination<T>,
+        ) {
+            let terms = TermSet::ALL;
+            #ebody
+        }
+    });
+    SpecialNames {
+        mode: fname,
+        eliminate: ename,
+        factored,
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn emit(
     model: &Model,
@@ -260,7 +443,7 @@ fn emit(
     tables: &crate::lower::Tables,
     term_names: &[String],
     lowered: &Lowered,
-    specialised: &[(Ident, u64, Lowered)],
+    specialised: &[Specialised],
     nv: usize,
     nq: usize,
 ) -> TokenStream {
@@ -368,7 +551,7 @@ fn emit(
     let mut mode_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
     let mut eliminate_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
     let mut factored_dispatch: BTreeMap<String, Vec<TokenStream>> = BTreeMap::new();
-    for (vname, mask, l) in specialised {
+    for (vname, mask, l, usual) in specialised {
         let vfn = format_ident!("vehicle_{}", vname);
         let vbody = body(
             graph,
@@ -422,123 +605,68 @@ fn emit(
             }
         });
         forcing_dispatch.push(quote!(if selected == #mask { return #ffn(v, f_v); }));
-        for a in &l.analogies {
-            let fname = format_ident!("mode_{}_{}", a.name, vname);
-            let mbody = body(graph, &tables.inputs, &a.outputs, &|block| match block {
-                "m_vv" => quote!(m_vv),
-                "f_v" => quote!(f_v),
-                "m_vq" => quote!(out.m_vq),
-                "m_qv" => quote!(out.m_qv),
-                "m_qq" => quote!(out.m_qq),
-                _ => quote!(out.f_q),
-            });
-            let doc = format!(
-                "One `{}` mode's blocks in variant `{vname}`, with its disabled terms compiled out.",
-                a.name
-            );
-            special_fns.push(quote! {
-                #[doc = #doc]
-                #[doc(hidden)]
-                #[inline]
-                #[allow(unused_variables, unused_mut, clippy::all)]
-                pub fn #fname<T: #na::RealField + Copy>(
-                    v: &VehicleInputs<T>,
-                    md: &ModeInputs<T>,
-                    m_vv: &mut #na::SMatrix<T, #nv, #nv>,
-                    f_v: &mut #na::SVector<T, #nv>,
-                ) -> ModeCoupling<T> {
-                    let terms = TermSet::ALL;
-                    let mut out = ModeCoupling::<T>::zeros();
-                    #mbody
-                    out
-                }
-            });
-            mode_dispatch
-                .entry(a.name.to_string())
-                .or_default()
-                .push(quote!(if selected == #mask { return #fname(v, md, m_vv, f_v); }));
-            let ename = format_ident!("eliminate_{}_{}", a.name, vname);
-            let plain: Vec<Output> = a
-                .elimination
-                .iter()
-                .filter(|o| !crate::eliminate::FACTOR_BLOCKS.contains(&o.block))
-                .cloned()
-                .collect();
-            // Where each elimination block goes, for both copies (the plain one has no factors).
-            let target = |block: &str| match block {
-                "s" => quote!(s),
-                "f" => quote!(f),
-                "gain" => quote!(e.gain),
-                "free" => quote!(e.free),
-                "share_left" => quote!(fac.left),
-                "share_right" => quote!(fac.right),
-                "share_f" => quote!(fac.f),
-                _ => quote!(e.det),
-            };
-            let assigned = [
-                "gain",
-                "free",
-                "det",
-                "share_left",
-                "share_right",
-                "share_f",
-            ];
-            if a.factored {
-                let xname = format_ident!("eliminate_factored_{}_{}", a.name, vname);
-                let xbody =
-                    body_assigning(graph, &tables.inputs, &a.elimination, &target, &assigned);
-                let doc =
-                    format!("As `{ename}`, also leaving the mode's share in `fac` as factors.",);
-                special_fns.push(quote! {
-                    #[doc = #doc]
-                    #[doc(hidden)]
-                    #[inline(always)]
-                    #[allow(unused_variables, unused_mut, clippy::all)]
-                    pub fn #xname<T: #na::RealField + Copy>(
-                        v: &VehicleInputs<T>,
-                        md: &ModeInputs<T>,
-                        s: &mut #na::SMatrix<T, #nv, #nv>,
-                        f: &mut #na::SVector<T, #nv>,
-                        e: &mut ModeElimination<T>,
-                        fac: &mut ShareFactors<T>,
-                    ) {
-                        let terms = TermSet::ALL;
-                        *fac = ShareFactors::zeros();
-                        #xbody
-                    }
+        for (index, a) in l.analogies.iter().enumerate() {
+            let general =
+                emit_special_analogy(graph, tables, a, &vname.to_string(), nv, &mut special_fns);
+            // The copy with the usual inputs at their usual values, where it differs.
+            let usual_copy = usual
+                .as_ref()
+                .map(|(check, u)| (check, &u.analogies[index]))
+                .filter(|(_, ua)| {
+                    ua.outputs
+                        .iter()
+                        .map(|o| o.node)
+                        .ne(a.outputs.iter().map(|o| o.node))
                 });
-                factored_dispatch
-                    .entry(a.name.to_string())
-                    .or_default()
-                    .push(
-                        quote!(if selected == #mask { #xname(v, md, s, f, e, fac); return true; }),
+            let key = a.name.to_string();
+            let (m, e) = (&general.mode, &general.eliminate);
+            let general_factored = match &general.factored {
+                Some(x) => quote!(#x(v, md, s, f, e, fac); return true;),
+                None => quote!(return false;),
+            };
+            let (mode_call, elim_call, factored_call) = match usual_copy {
+                None => (
+                    quote!(if selected == #mask { return #m(v, md, m_vv, f_v); }),
+                    quote!(if selected == #mask { return #e(v, md, s, f, e); }),
+                    general
+                        .factored
+                        .as_ref()
+                        .map(|_| quote!(if selected == #mask { #general_factored })),
+                ),
+                Some((check, ua)) => {
+                    let special = emit_special_analogy(
+                        graph,
+                        tables,
+                        ua,
+                        &format!("{vname}_usual"),
+                        nv,
+                        &mut special_fns,
                     );
-            }
-            let ebody = body_assigning(graph, &tables.inputs, &plain, &target, &assigned);
-            let doc = format!(
-                "One `{}` mode eliminated into the vehicle rows in variant `{vname}`, in closed form: its structural zeros cost nothing.",
-                a.name
-            );
-            special_fns.push(quote! {
-                #[doc = #doc]
-                #[doc(hidden)]
-                #[inline(always)]
-                #[allow(unused_variables, unused_mut, clippy::all)]
-                pub fn #ename<T: #na::RealField + Copy>(
-                    v: &VehicleInputs<T>,
-                    md: &ModeInputs<T>,
-                    s: &mut #na::SMatrix<T, #nv, #nv>,
-                    f: &mut #na::SVector<T, #nv>,
-                    e: &mut ModeElimination<T>,
-                ) {
-                    let terms = TermSet::ALL;
-                    #ebody
+                    let (um, ue) = (&special.mode, &special.eliminate);
+                    let usual_factored = match &special.factored {
+                        Some(x) => quote!(#x(v, md, s, f, e, fac); return true;),
+                        None => quote!(return false;),
+                    };
+                    (
+                        quote!(if selected == #mask { if #check { return #um(v, md, m_vv, f_v); } return #m(v, md, m_vv, f_v); }),
+                        quote!(if selected == #mask { if #check { return #ue(v, md, s, f, e); } return #e(v, md, s, f, e); }),
+                        Some(
+                            quote!(if selected == #mask { if #check { #usual_factored } #general_factored }),
+                        ),
+                    )
                 }
-            });
-            eliminate_dispatch
-                .entry(a.name.to_string())
+            };
+            mode_dispatch
+                .entry(key.clone())
                 .or_default()
-                .push(quote!(if selected == #mask { return #ename(v, md, s, f, e); }));
+                .push(mode_call);
+            eliminate_dispatch
+                .entry(key.clone())
+                .or_default()
+                .push(elim_call);
+            if let Some(call) = factored_call {
+                factored_dispatch.entry(key).or_default().push(call);
+            }
         }
     }
 
@@ -562,7 +690,11 @@ fn emit(
     let mut mass_reads = BTreeSet::new();
     let mut stack: Vec<crate::graph::Id> = vehicle_outputs
         .iter()
-        .chain(specialised.iter().flat_map(|(_, _, l)| &l.vehicle_outputs))
+        .chain(
+            specialised
+                .iter()
+                .flat_map(|(_, _, l, _)| &l.vehicle_outputs),
+        )
         .filter(|o| o.block == "m_vv")
         .map(|o| o.node)
         .collect();

@@ -26,17 +26,29 @@
 //!
 //! ```text
 //! model      := doc* vis "mod" NAME ";" terms variants vehicle mode
-//! terms      := "terms" "{" (doc* TERM "equation text",)* "}"
+//! terms      := "terms" "{" (doc* TERM ("=" TERM)? "equation text" ("in" "[" EQ,+ "]")?,)* "}"
 //! variants   := "variants" "{" (doc* NAME "=" "all" ("-" "[" TERM,* "]")? ";")* "}"
 //! vehicle    := "vehicle" "{" decl* stmt* "}"
 //! mode       := "mode" "{" decl* "coordinates" NAME,+ ";" analogy+ stmt* "}"
-//! decl       := ("known" | "unknown") (NAME ":" ("scalar" | "vec3" | "mat3")),+ ";"
+//! decl       := ("known" | "unknown") (NAME ":" ("scalar" | "vec3" | "mat3") ("=" "identity")?),+ ";"
 //! analogy    := doc* "analogy" NAME "{" ("let" NAME "=" expr ";")* "}"
 //! stmt       := "let" NAME "=" expr ";" | "equation" NAME ("=" | "+=") expr ";"
 //! expr       := number | NAME | expr ("+" | "-" | "*" | "/") expr | "-" expr | "(" expr ")"
 //!             | expr ".cross(" expr ")" | expr ".dot(" expr ")" | expr ".transpose()"
 //!             | ("vec3" | "skew" | "sqrt" | "sin" | "cos" | "dt" | "jacobian" | TERM) "(" expr,* ")"
 //! ```
+//!
+//! **Where a term acts.** `name "text" in [eq, …]` makes the term's wrapper gate its pieces only in
+//! the listed equations (elsewhere they are always on); `name2 = name "text" in [eq, …]` is a
+//! second switch for the same pieces in other equations. One wrapper in the physics can so be
+//! switched per equation — the rotating-frame terms of a slosh mass in its own equations, and
+//! separately their reaction in the vehicle's — without writing the physics twice. Overlapping
+//! switches, unknown equations and a second switch used as a wrapper are errors at their spans.
+//!
+//! **Usual values.** `known chart: mat3 = identity` declares the value an input usually has: every
+//! named variant then also gets a copy of its mode code with the input folded to that value (its
+//! zeros and ones simplify away), run whenever the input equals it exactly. The pendulum's chart is
+//! the identity until the rod swings past 44°, so most of its calls run the simpler copy.
 //!
 //! `*` is scalar multiplication when either side is a scalar, matrix multiplication otherwise.
 //! A vehicle equation `=` declares residual rows (one per vehicle unknown scalar, in order); in the

@@ -203,10 +203,14 @@ fn every_reduced_model_is_the_same_wherever_the_body_origin_is() {
     let mut worst_seen: f64 = 0.0;
     for other in &answers[1..] {
         for ((label, a), (_, b)) in answers[0].iter().zip(other) {
-            let rel = (a - b).abs() / a.abs().max(b.abs()).max(1e-300);
-            worst_seen = worst_seen.max(rel);
+            // Relative, above the rounding noise of a number that is zero in exact arithmetic
+            // (the baseline against itself: its attitude angle is ~1e-17).
+            let scale = a.abs().max(b.abs());
+            if scale > 1e-12 {
+                worst_seen = worst_seen.max((a - b).abs() / scale);
+            }
             assert!(
-                rel < 1e-9,
+                (a - b).abs() <= 1e-9 * scale + 1e-15,
                 "{label}: {a:e} with O at the gimbal, {b:e} elsewhere"
             );
         }

@@ -17,7 +17,7 @@
 //! | slosh moment | norm of the moment difference (about the vehicle's centre of mass `c0`) | baseline's peak moment norm | 1 N·m |
 
 use crate::scenario::{
-    AnalogyMap, FieldError, Formulation, InvalidDocument, ModelOptions, Problems, Scenario,
+    AnalogyMap, FieldError, Formulation, InvalidDocument, ModelOptions, Problems, Scenario, System,
     parse_document,
 };
 use crate::simulate::{SimulationError, SimulationResult, simulate};
@@ -217,6 +217,31 @@ impl CompareDocument {
         }
         scenario.model = Some(model);
         scenario
+    }
+
+    /// Whether the answer returns results, and every how many samples it keeps.
+    pub fn output_choice(&self) -> (bool, usize) {
+        match &self.output {
+            Some(out) => (
+                out.results,
+                out.interval
+                    .map(|i| (i / self.scenario.output_interval).round().max(1.0) as usize)
+                    .unwrap_or(1),
+            ),
+            None => (true, 1),
+        }
+    }
+
+    /// The results the work holds at most at once, in whole results: the baseline and the
+    /// variant being compared, plus the down-sampled results the answer returns.
+    pub fn results_held(&self) -> f64 {
+        let (results, every) = self.output_choice();
+        let returned = if results {
+            self.variants.len() as f64 / every as f64
+        } else {
+            0.0
+        };
+        2.0 + returned
     }
 
     /// Checks the document; every problem is reported, each with its pointer.
@@ -459,35 +484,29 @@ fn downsample(result: &mut SimulationResult, k: usize) {
 }
 
 /// Runs every variant and compares it with the baseline.
+///
+/// The baseline runs first; every other variant is compared with it as soon as it has run, and
+/// its result is kept only if the answer returns results (down-sampled at once): at any time
+/// the work holds the baseline, one full result and the results it will return
+/// ([`CompareDocument::results_held`]).
 pub fn compare(
     doc: &CompareDocument,
     cancel: Option<&AtomicBool>,
 ) -> Result<CompareAnswer, CompareError> {
     doc.validate()?;
     let base = doc.baseline();
-    let mut runs = Vec::with_capacity(doc.variants.len());
-    for (i, v) in doc.variants.iter().enumerate() {
+    let (results, every) = doc.output_choice();
+    let run = |i: usize| -> Result<(System, SimulationResult), CompareError> {
         let system = doc.variant_scenario(i).validate()?;
         let result = simulate(&system, cancel).map_err(|error| CompareError::Simulation {
-            label: v.label.clone(),
+            label: doc.variants[i].label.clone(),
             error,
         })?;
-        runs.push((system, result));
-    }
-    let (results, every) = match &doc.output {
-        Some(out) => (
-            out.results,
-            out.interval
-                .map(|i| (i / doc.scenario.output_interval).round() as usize)
-                .unwrap_or(1),
-        ),
-        None => (true, 1),
+        Ok((system, result))
     };
-    let baseline = runs[base].1.clone();
-    let mut variants = Vec::with_capacity(runs.len());
-    for (i, (system, mut result)) in runs.into_iter().enumerate() {
+    let answer = |i: usize, system: &System, result: &SimulationResult, baseline| {
         let c0 = system.cg.into();
-        let differences = differences(&result, &baseline, &c0);
+        let differences = differences(result, baseline, &c0);
         let peaks = Peaks {
             rate: peak(&result.rates),
             slosh_displacement: result.slosh.iter().map(|s| peak(&s.displacement)).collect(),
@@ -497,10 +516,7 @@ pub fn compare(
                 .map(|s| peak(&moments_about(&c0, s)))
                 .collect(),
         };
-        if every > 1 {
-            downsample(&mut result, every);
-        }
-        variants.push(VariantAnswer {
+        VariantAnswer {
             label: doc.variants[i].label.clone(),
             baseline: i == base,
             model: system.variant.to_string(),
@@ -509,12 +525,30 @@ pub fn compare(
             score: differences.score(),
             differences,
             peaks,
-            result: results.then(|| {
-                result.name = doc.scenario.name.clone();
-                result
-            }),
-        });
+            result: None,
+        }
+    };
+    let kept = |mut result: SimulationResult| {
+        results.then(|| {
+            if every > 1 {
+                downsample(&mut result, every);
+            }
+            result.name = doc.scenario.name.clone();
+            result
+        })
+    };
+    let (base_system, baseline) = run(base)?;
+    let mut slots: Vec<Option<VariantAnswer>> = (0..doc.variants.len()).map(|_| None).collect();
+    for i in (0..doc.variants.len()).filter(|&i| i != base) {
+        let (system, result) = run(i)?;
+        let mut a = answer(i, &system, &result, &baseline);
+        a.result = kept(result);
+        slots[i] = Some(a);
     }
+    let mut a = answer(base, &base_system, &baseline, &baseline);
+    a.result = kept(baseline);
+    slots[base] = Some(a);
+    let variants: Vec<VariantAnswer> = slots.into_iter().flatten().collect();
     let mut ranking: Vec<&VariantAnswer> = variants.iter().filter(|v| !v.baseline).collect();
     ranking.sort_by(|a, b| b.score.total_cmp(&a.score));
     let ranking = ranking.iter().map(|v| v.label.clone()).collect();

@@ -836,11 +836,22 @@ pub fn state_matrix(system: &System, gains: Gains) -> Option<DMatrix<f64>> {
     Some(a)
 }
 
-/// Closed-loop eigenvalues `(re, im)` of a planar system with MSD or pendulum modes.
+/// Most QR sweeps the Schur decomposition may take (nalgebra's own default, 0, is unbounded).
+/// A state matrix of a few dozen rows converges in tens; one that does not is refused.
+pub const MAX_SCHUR_ITERATIONS: usize = 10_000;
+
+/// Closed-loop eigenvalues `(re, im)` of a planar system with MSD or pendulum modes; `None` when
+/// the linear model cannot be built (a vanishing pivot, a rigid part with no inertia left) or its
+/// Schur decomposition does not converge within [`MAX_SCHUR_ITERATIONS`].
 pub fn eigenvalues(planar: &Planar, gains: Gains, analogy: Analogy) -> Option<Vec<(f64, f64)>> {
+    if planar.rigid_part().inertia[(0, 0)] <= 0.0 {
+        return None;
+    }
     let a = state_matrix(&planar.system(analogy), gains)?;
+    let schur = nalgebra::linalg::Schur::try_new(a, f64::EPSILON, MAX_SCHUR_ITERATIONS)?;
     Some(
-        a.complex_eigenvalues()
+        schur
+            .complex_eigenvalues()
             .iter()
             .map(|c| (c.re, c.im))
             .collect(),
@@ -928,18 +939,33 @@ pub fn analyse(
         max_real_part(&planar.with_station(plan.mode, station), gains)
             .ok_or(DangerZoneError::Singular { station })
     };
+    // Stations where moving the mode would leave the rigid vehicle no inertia of its own (the
+    // total inertia is held) have no physical model: they are skipped, and the answer says so.
+    let physical =
+        |station: f64| planar.with_station(plan.mode, station).rigid_part().inertia[(0, 0)] > 0.0;
     let mut curve = Vec::with_capacity(plan.points);
+    let mut skipped: Vec<f64> = Vec::new();
     for i in 0..plan.points {
         if cancelled() {
             return Err(DangerZoneError::Cancelled);
         }
         let station = plan.from + (plan.to - plan.from) * i as f64 / (plan.points - 1) as f64;
+        if !physical(station) {
+            skipped.push(station);
+            continue;
+        }
         curve.push([station, growth(station)?]);
     }
     // Unstable runs of the sweep, their ends refined by bisection on the sign.
     let refine = |mut stable: f64, mut unstable: f64| -> Result<f64, DangerZoneError> {
         while (stable - unstable).abs() > 1e-7 {
+            if cancelled() {
+                return Err(DangerZoneError::Cancelled);
+            }
             let mid = 0.5 * (stable + unstable);
+            if !physical(mid) {
+                break; // across a skipped stretch: the bound is as close as the sweep got
+            }
             if growth(mid)? > NEUTRAL {
                 unstable = mid;
             } else {
@@ -976,6 +1002,12 @@ pub fn analyse(
         .copied()
         .max_by(|a, b| (a[1] - a[0]).total_cmp(&(b[1] - b[0])));
     let mut notes = Vec::new();
+    if let (Some(first), Some(last)) = (skipped.first(), skipped.last()) {
+        notes.push(format!(
+            "{} sweep stations between {first} m and {last} m skipped: with the mode there the rigid vehicle would have no pitch inertia left (the total inertia is held)",
+            skipped.len()
+        ));
+    }
     if planar.modes.len() > 1 {
         notes.push(format!(
             "{} modes: the analytic bounds and required damping treat each mode alone with the vehicle; only the numerical sweep (mode {} moving, the others held) accounts for their coupling",

@@ -97,6 +97,15 @@ pub enum SimulationError {
     Solve(#[from] SolveError),
 }
 
+/// The bytes a run of `modes` modes and `samples` samples holds while it runs and once done:
+/// the sampled states (`13 + 8N` numbers a sample) and the result (`22 + 10N`: time, position,
+/// velocity, attitude, rates, energy, momenta, damping power; per mode displacement, velocity,
+/// force, moment). What a service checks against its work budget before any work starts.
+pub fn result_bytes(modes: usize, samples: usize) -> u64 {
+    let per_sample = (crate::dynamics::state_len(modes) + 22 + 10 * modes) as u64;
+    per_sample * samples as u64 * 8
+}
+
 /// Parses, validates and simulates a scenario JSON document.
 pub fn simulate_json(
     json: &str,

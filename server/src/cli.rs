@@ -100,24 +100,67 @@ pub struct ServeArgs {
     /// Deadline of one request, queueing included (s).
     #[arg(long, default_value_t = Limits::default().deadline_seconds)]
     pub deadline: f64,
+    /// Work budget of one request: the bytes of results it may hold at once, estimated from the
+    /// document before any work starts (samples × numbers per sample × results held).
+    #[arg(long, default_value_t = Limits::default().max_result_bytes)]
+    pub max_result_bytes: u64,
 }
 
 impl ServeArgs {
     /// The service configuration these options ask for.
     pub fn config(&self) -> Result<Config, Failure> {
-        let bad = |what: &str| Failure {
-            code: 2,
-            message: format!("--{what} must be positive"),
+        let range = |what: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(Failure {
+                    code: 2,
+                    message: format!("--{what} must be between {lo} and {hi}, found {v}"),
+                })
+            }
         };
-        if !(self.deadline.is_finite() && self.deadline > 0.0) {
-            return Err(bad("deadline"));
-        }
-        if !(self.max_duration.is_finite() && self.max_duration > 0.0) {
-            return Err(bad("max-duration"));
-        }
-        if self.workers == Some(0) {
-            return Err(bad("workers"));
-        }
+        // Each flag within what the service can honour: a deadline that a `Duration` holds,
+        // counts the core's own limits allow, a budget that fits in memory.
+        range("deadline", self.deadline, 1e-3, 86_400.0)?;
+        range(
+            "max-duration",
+            self.max_duration,
+            1e-3,
+            eom_core::scenario::MAX_DURATION,
+        )?;
+        range("workers", self.workers.unwrap_or(1) as f64, 1.0, 1024.0)?;
+        range("queue", self.queue.unwrap_or(0) as f64, 0.0, 65_536.0)?;
+        range(
+            "body-limit",
+            self.body_limit as f64,
+            1024.0,
+            (1u64 << 30) as f64,
+        )?;
+        range(
+            "max-samples",
+            self.max_samples as f64,
+            2.0,
+            eom_core::scenario::MAX_SAMPLES as f64,
+        )?;
+        range("max-steps", self.max_steps as f64, 1.0, 1e9)?;
+        range(
+            "max-variants",
+            self.max_variants as f64,
+            1.0,
+            eom_core::compare::MAX_VARIANTS as f64,
+        )?;
+        range(
+            "max-sweep-points",
+            self.max_sweep_points as f64,
+            2.0,
+            eom_core::danger::MAX_SWEEP_POINTS as f64,
+        )?;
+        range(
+            "max-result-bytes",
+            self.max_result_bytes as f64,
+            (1u64 << 20) as f64,
+            (1u64 << 36) as f64,
+        )?;
         let defaults = Config::default();
         let workers = self.workers.unwrap_or(defaults.workers);
         Ok(Config {
@@ -131,6 +174,7 @@ impl ServeArgs {
                 max_variants: self.max_variants,
                 max_sweep_points: self.max_sweep_points,
                 deadline_seconds: self.deadline,
+                max_result_bytes: self.max_result_bytes,
             },
         })
     }

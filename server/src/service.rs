@@ -59,6 +59,9 @@ pub struct Limits {
     pub max_sweep_points: usize,
     /// Deadline of one request, queueing included (s).
     pub deadline_seconds: f64,
+    /// Work budget: the bytes of results one request may hold at once, estimated before any
+    /// work starts ([`result_bytes`]).
+    pub max_result_bytes: u64,
 }
 
 impl Default for Limits {
@@ -71,6 +74,7 @@ impl Default for Limits {
             max_variants: 16,
             max_sweep_points: 2_001,
             deadline_seconds: 30.0,
+            max_result_bytes: 256 << 20,
         }
     }
 }
@@ -339,12 +343,29 @@ fn document<T: serde::de::DeserializeOwned>(
     parse_document(text).map_err(Problem::invalid)
 }
 
-/// Decrements the admission count when a job is done (or abandoned before it started).
+/// Decrements the admission count when a job is done (or abandoned before it started, or its
+/// worker unwound from a panic).
 struct Admission(AppState);
 
 impl Drop for Admission {
     fn drop(&mut self) {
         self.0.0.admitted.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Counts a worker busy while it lives: released when the job returns and when it panics.
+struct Busy(AppState);
+
+impl Busy {
+    fn start(state: AppState) -> Self {
+        state.0.busy.fetch_add(1, Ordering::SeqCst);
+        Busy(state)
+    }
+}
+
+impl Drop for Busy {
+    fn drop(&mut self) {
+        self.0.0.busy.fetch_sub(1, Ordering::SeqCst);
     }
 }
 
@@ -373,12 +394,12 @@ where
     let flag = cancel.clone();
     let busy = state.clone();
     let handle = tokio::task::spawn_blocking(move || {
-        busy.0.busy.fetch_add(1, Ordering::SeqCst);
-        let out = job(&flag);
-        busy.0.busy.fetch_sub(1, Ordering::SeqCst);
-        drop(permit);
-        drop(admission);
-        out
+        // Guards, so that a panicking job still gives back its worker, its permit and its
+        // place in the queue (they drop as the worker unwinds).
+        let _busy = Busy::start(busy);
+        let _permit = permit;
+        let _admission = admission;
+        job(&flag)
     });
     match tokio::time::timeout_at(deadline, handle).await {
         Ok(Ok(out)) => Ok(out),
@@ -474,6 +495,38 @@ fn check_scenario_limits(
     Ok(())
 }
 
+/// Refuses a request whose results would not fit the work budget, from the document alone:
+/// `held` whole results held at once while it runs, `returned` rendered into the answer.
+fn check_budget(
+    scenario: &Scenario,
+    held: f64,
+    returned: f64,
+    limits: &Limits,
+    pointer: &str,
+) -> Result<(), Problem> {
+    let (d, dt) = (scenario.duration, scenario.output_interval);
+    if !(d.is_finite() && dt.is_finite() && d > 0.0 && dt > 0.0) {
+        return Ok(()); // validation names these fields
+    }
+    let samples = eom_core::scenario::sample_count(d, dt);
+    let modes = scenario.slosh.len();
+    // Rendered: ~24 bytes a number in JSON, 22 + 10N numbers a sample.
+    let rendered = returned * samples as f64 * (22 + 10 * modes) as f64 * 24.0;
+    let bytes = eom_core::simulate::result_bytes(modes, samples) as f64 * held + rendered;
+    if bytes > limits.max_result_bytes as f64 {
+        let mib = |b: f64| b / (1u64 << 20) as f64;
+        return Err(Problem::limit(
+            pointer,
+            format!(
+                "the request would hold about {:.0} MiB of results ({samples} samples × {modes} modes, {held} results at once, {returned} returned), over the work budget of {:.0} MiB (--max-result-bytes)",
+                mib(bytes),
+                mib(limits.max_result_bytes as f64)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Caps a validated system's step budget at the service's.
 fn cap_steps(system: &mut eom_core::scenario::System, limits: &Limits) {
     system.settings.max_steps = system.settings.max_steps.min(limits.max_steps);
@@ -512,24 +565,29 @@ async fn simulate_handler(
     let limits = state.0.config.limits;
     let scenario: Scenario = document(&headers, body)?;
     check_scenario_limits(&scenario, &limits, "")?;
+    check_budget(&scenario, 1.0, 1.0, &limits, "/output_interval")?;
     let mut system = scenario.validate().map_err(Problem::invalid)?;
     cap_steps(&mut system, &limits);
     let name = scenario.name.clone();
     let seconds = limits.deadline_seconds;
-    let result = run_job(&state, move |cancel| simulate(&system, Some(cancel))).await?;
-    let mut result = result.map_err(|e| match e {
+    // The answer is rendered inside the job: under the same worker, permit and deadline.
+    let rendered = run_job(&state, move |cancel| {
+        let mut result = simulate(&system, Some(cancel))?;
+        result.name = name;
+        Ok::<_, SimulationError>(match format.format {
+            OutputFormat::Json => (
+                serde_json::to_vec(&result).unwrap_or_default(),
+                "application/json",
+            ),
+            OutputFormat::Csv => (result.to_csv().into_bytes(), "text/csv; charset=utf-8"),
+        })
+    })
+    .await?;
+    let (body, content_type) = rendered.map_err(|e| match e {
         SimulationError::Invalid(e) => Problem::invalid(e),
         SimulationError::Solve(e) => Problem::solve(&e, seconds),
     })?;
-    result.name = name;
-    Ok(match format.format {
-        OutputFormat::Json => Json(result).into_response(),
-        OutputFormat::Csv => (
-            [(header::CONTENT_TYPE, "text/csv; charset=utf-8")],
-            result.to_csv(),
-        )
-            .into_response(),
-    })
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
 /// Compare model variants on one scenario.
@@ -556,6 +614,14 @@ async fn compare_handler(
         .into());
     }
     check_scenario_limits(&doc.scenario, &limits, "/scenario")?;
+    let returned = doc.results_held() - 2.0;
+    check_budget(
+        &doc.scenario,
+        doc.results_held(),
+        returned,
+        &limits,
+        "/scenario/output_interval",
+    )?;
     doc.validate().map_err(Problem::invalid)?;
     // Cap every variant's step budget: the service's limit applies to each run.
     let integrator = doc.scenario.integrator.get_or_insert_with(Default::default);
@@ -566,7 +632,10 @@ async fn compare_handler(
             .min(limits.max_steps),
     );
     let seconds = limits.deadline_seconds;
-    let answer = run_job(&state, move |cancel| compare::compare(&doc, Some(cancel))).await?;
+    let answer = run_job(&state, move |cancel| {
+        compare::compare(&doc, Some(cancel)).map(|a| serde_json::to_vec(&a).unwrap_or_default())
+    })
+    .await?;
     let answer = answer.map_err(|e| match e {
         CompareError::Invalid(e) => Problem::invalid(e),
         CompareError::Simulation { label, error } => match error {
@@ -578,7 +647,7 @@ async fn compare_handler(
             }
         },
     })?;
-    Ok(Json(answer).into_response())
+    Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
 }
 
 /// The slosh danger zone, required damping and the numerical sweep.
@@ -615,7 +684,7 @@ async fn danger_zone_handler(
     let answer = run_job(&state, move |cancel| {
         danger::analyse(&planar, gains, plan, Some(cancel)).map(|mut a| {
             a.notes.extend(notes);
-            a
+            serde_json::to_vec(&a).unwrap_or_default()
         })
     })
     .await?;
@@ -629,7 +698,7 @@ async fn danger_zone_handler(
             other.to_string(),
         ),
     })?;
-    Ok(Json(answer).into_response())
+    Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
 }
 
 /// The term catalogue of the generated model.

@@ -906,3 +906,40 @@ pub async fn shutdown_signal() {
     }
     tracing::info!("shutdown signal: finishing requests in flight");
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A job that panics inside its worker gives back everything it held: the busy count, its
+    /// worker permit and its admission, so the service does not lose capacity to panics.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_job_that_panics_in_its_worker_releases_its_worker_and_its_place() {
+        let state = AppState::new(Config {
+            workers: 1,
+            queue: 0,
+            limits: Limits::default(),
+        });
+        for _ in 0..3 {
+            let out = run_job(&state, |_| -> u32 {
+                panic!("a job that fails inside the worker")
+            })
+            .await;
+            assert!(matches!(out, Err(Failure::Problem(p)) if p.status == 500));
+            assert_eq!(state.busy(), 0, "busy count leaked");
+            assert_eq!(
+                state.0.admitted.load(Ordering::SeqCst),
+                0,
+                "admission leaked"
+            );
+            assert_eq!(
+                state.0.workers.available_permits(),
+                1,
+                "worker permit leaked"
+            );
+        }
+        // With one worker and no queue, a leak would make this a 503.
+        let out = run_job(&state, |_| 7u32).await;
+        assert!(matches!(out, Ok(7)));
+    }
+}

@@ -309,3 +309,26 @@ fn compare_bad_input_exits_2_naming_the_field() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/scenario/vehicle"), "{err}");
 }
+
+/// Every `slosh serve` flag is range-checked before the server starts: exit 2 and one line that
+/// names the flag (a deadline of 1e300 s once panicked in `Duration::from_secs_f64`).
+#[test]
+fn serve_flags_out_of_range_exit_2_naming_the_flag() {
+    for (flag, value) in [
+        ("--deadline", "1e300"),
+        ("--deadline", "0"),
+        ("--max-duration", "-1"),
+        ("--workers", "0"),
+        ("--max-samples", "1"),
+        ("--max-result-bytes", "10"),
+        ("--max-sweep-points", "1"),
+        ("--body-limit", "0"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let out = slosh(&["serve", "--addr", "127.0.0.1:0", &arg], None);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(stderr.contains(flag), "{flag}: {stderr}");
+    }
+}

@@ -371,3 +371,36 @@ fn the_bundled_scenario_gives_its_zone() {
             .all(|m| m.required_damping_ratio.is_some())
     );
 }
+
+/// A sweep wide enough that, with the mode at its ends, the rigid vehicle would have no pitch
+/// inertia left (the total inertia is held): those stations are skipped with a note, never
+/// reported as numbers. For the worked lander that is |station| ≥ √(I / (m (1 + m/m_r))) = 4.894 m.
+#[test]
+fn sweep_stations_without_rigid_inertia_are_skipped_with_a_note() {
+    let doc = WORKED.replace(
+        r#""control": {"kp": 0.8205, "kd": 1.1487}"#,
+        r#""control": {"kp": 0.8205, "kd": 1.1487}, "sweep": {"from": -6, "to": 6, "points": 121}"#,
+    );
+    let answer = danger_zone_json(&doc, None).unwrap();
+    let (m, m_r, i) = (1503.0_f64, 15000.0 - 1503.0, 40000.0);
+    let edge = (i / (m * (1.0 + m / m_r))).sqrt();
+    assert!((edge - 4.894).abs() < 1e-3, "{edge}");
+    let curve = &answer.sweep.max_real_part;
+    assert!(curve.iter().all(|[s, g]| s.abs() < edge && g.is_finite()));
+    // 0.1 m apart from −6 to 6: the stations at |s| ≥ 4.9 are gone, 2 × 12 of them.
+    assert_eq!(curve.len(), 121 - 24, "{:?}", curve.first());
+    assert!(
+        answer
+            .notes
+            .iter()
+            .any(|n| n.contains("24 sweep stations") && n.contains("no pitch inertia")),
+        "{:?}",
+        answer.notes
+    );
+    // The analytic bounds are unaffected, and the sweep still finds them.
+    let [a, b] = answer.sweep.unstable_interval.unwrap();
+    assert!(
+        (a + 0.4926245).abs() < 1e-6 && (b - 1.3333333).abs() < 1e-6,
+        "[{a}, {b}]"
+    );
+}

@@ -299,6 +299,22 @@ fn rhs(c: &mut Criterion) {
                     .unwrap()
             })
         });
+        // A set no named variant has: the generic run-time path, every term behind its mask.
+        let mut unnamed = Dynamics::new(
+            &sys,
+            black_box(TermSet::ALL.without(slosh::Term::Gyroscopic)),
+        );
+        group.bench_with_input(
+            BenchmarkId::new("generated-runtime-unnamed", n),
+            &n,
+            |b, _| {
+                b.iter(|| {
+                    unnamed
+                        .eval(black_box(0.3), black_box(&x), &mut dx)
+                        .unwrap()
+                })
+            },
+        );
         group.bench_with_input(BenchmarkId::new("hand-dense-lu", n), &n, |b, _| {
             b.iter(|| hand_dense_lu(&sys, black_box(0.3), black_box(&x), &mut dx))
         });

@@ -1305,12 +1305,65 @@ mod tests {
         assert!(run(Method::Rk4, 0.0) < 1e-10, "{}", run(Method::Rk4, 0.0));
     }
 
+    /// The error at t = 8 of the oscillator integrated with fixed steps `h` of scheme `M`
+    /// (every step taken, whatever its error estimate).
+    fn fixed_step_error<M: Scheme>(h: f64) -> f64 {
+        let mut system = Oscillator;
+        let mut scheme = M::new(2, 2);
+        let (mut x, mut x_new, mut f0, mut f_new) =
+            (vec![1.0, 0.0], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
+        system.rhs(0.0, &x, &mut f0).unwrap();
+        let steps = (8.0 / h).round() as usize;
+        let mut evaluations = 0;
+        for i in 0..steps {
+            let t = i as f64 * h;
+            scheme
+                .step(
+                    &mut system,
+                    t,
+                    h,
+                    &x,
+                    &f0,
+                    &mut x_new,
+                    &mut f_new,
+                    1.0,
+                    1.0,
+                    &mut evaluations,
+                )
+                .unwrap();
+            std::mem::swap(&mut x, &mut x_new);
+            std::mem::swap(&mut f0, &mut f_new);
+        }
+        let t = steps as f64 * h;
+        (x[0] - t.cos()).hypot(x[1] + t.sin())
+    }
+
+    /// The observed order of accuracy, from halving the step: log₂(e(h) / e(h/2)).
+    fn observed_order<M: Scheme>(h: f64) -> f64 {
+        (fixed_step_error::<M>(h) / fixed_step_error::<M>(h / 2.0)).log2()
+    }
+
     #[test]
-    fn dense_output_converges_at_the_method_order() {
-        // Tightening the tolerance 100× must shrink the worst sample error substantially.
+    fn each_scheme_converges_at_its_order() {
+        let dop853 = observed_order::<Dop853>(0.4);
+        assert!(
+            (dop853 - 8.0).abs() < 0.3,
+            "DOP853: observed order {dop853}"
+        );
+        let dopri5 = observed_order::<Dopri5>(0.1);
+        assert!(
+            (dopri5 - 5.0).abs() < 0.2,
+            "DP5(4): observed order {dopri5}"
+        );
+    }
+
+    #[test]
+    fn dense_output_is_as_accurate_as_the_steps() {
+        // Tightening the tolerance 100× must shrink the worst sample error (interpolated between
+        // steps) in proportion: the dense output is not the accuracy floor.
         let coarse = run(Method::Dop853, 1e-6);
         let fine = run(Method::Dop853, 1e-8);
-        assert!(fine < coarse / 10.0, "coarse {coarse}, fine {fine}");
+        assert!(fine < coarse / 30.0, "coarse {coarse}, fine {fine}");
     }
 
     #[test]

@@ -5,9 +5,7 @@
 //! `J̇ q̇` derived by hand; it evaluates the residuals `R(u̇)` for a term set, from which
 //! `M = ∂R/∂u̇` (columns `R(eᵢ) − R(0)`, exact because R is linear in u̇) and `f = −R(0)`.
 
-use eom_core::eom::slosh::{
-    self, Analogy, ModeCoupling, ModeInputs, Static, Term, TermSet, VehicleInputs,
-};
+use eom_core::eom::slosh::{self, Analogy, ModeCoupling, ModeInputs, Term, TermSet, VehicleInputs};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 use num_dual::DualSVec64;
 use proptest::prelude::*;
@@ -303,31 +301,42 @@ proptest! {
         close("velocity = J q̇", &symbolic.velocity, &(jac * Vector2::new(md.y_dot, md.z_dot)))?;
     }
 
+    /// Every named variant's closed-form code (the generator's specialised copy, and its copy
+    /// with the chart folded to the identity) against the genuinely generic run-time path on
+    /// the same term set — `mode_*_generic`, every term behind its mask test — to rounding.
     #[test]
-    fn compile_time_variants_and_run_time_sets_are_bit_identical(v in vehicle_inputs(), md in mode_inputs(), pendulum in any::<bool>()) {
+    fn specialised_copies_match_the_generic_run_time_path(v in vehicle_inputs(), md in mode_inputs(), pendulum in any::<bool>(), usual_chart in any::<bool>()) {
         let analogy = if pendulum { Analogy::Pendulum } else { Analogy::Msd };
-        fn both<S: slosh::TermSource>(s: S, rt: TermSet, analogy: Analogy, v: &VehicleInputs<f64>, md: &ModeInputs<f64>) -> Result<(), TestCaseError> {
+        let md = if usual_chart { ModeInputs { chart: Matrix3::identity(), ..md } } else { md };
+        for variant in slosh::VARIANTS {
+            let terms = TermSet::from_bits(variant.bits);
             let (mut a, mut fa, mut b, mut fb) = (M6::zeros(), V6::zeros(), M6::zeros(), V6::zeros());
-            slosh::vehicle(s, v, &mut a, &mut fa);
-            slosh::vehicle(rt, v, &mut b, &mut fb);
-            let ca = slosh::mode(analogy, s, v, md, &mut a, &mut fa);
-            let cb = slosh::mode(analogy, rt, v, md, &mut b, &mut fb);
-            prop_assert_eq!(a, b);
-            prop_assert_eq!(fa, fb);
-            prop_assert_eq!(ca, cb);
-            let (mut ea, mut eb) = (slosh::ModeElimination::zeros(), slosh::ModeElimination::zeros());
-            slosh::eliminate(analogy, s, v, md, &mut a, &mut fa, &mut ea);
-            slosh::eliminate(analogy, rt, v, md, &mut b, &mut fb, &mut eb);
-            prop_assert_eq!(a, b);
-            prop_assert_eq!(fa, fb);
-            prop_assert_eq!(ea, eb);
-            Ok(())
+            let special = slosh::mode(analogy, terms, &v, &md, &mut a, &mut fa);
+            let generic = match analogy {
+                Analogy::Msd => slosh::mode_msd_generic(terms, &v, &md, &mut b, &mut fb),
+                Analogy::Pendulum => slosh::mode_pendulum_generic(terms, &v, &md, &mut b, &mut fb),
+            };
+            let label = format!("{} {analogy:?}", variant.name);
+            let within = |what: &str, err: f64, scale: f64| {
+                prop_assert!(err <= 1e-12 * scale.max(1.0), "{label} {what}: {err:e} at {scale:e}");
+                Ok(())
+            };
+            within("m_vv", (a - b).amax(), b.amax())?;
+            within("f_v", (fa - fb).amax(), fb.amax())?;
+            within("m_qq", (special.m_qq - generic.m_qq).amax(), generic.m_qq.amax())?;
+            within("m_qv", (special.m_qv - generic.m_qv).amax(), generic.m_qv.amax())?;
+            within("m_vq", (special.m_vq - generic.m_vq).amax(), generic.m_vq.amax())?;
+            within("f_q", (special.f_q - generic.f_q).amax(), generic.f_q.amax())?;
+            // The closed-form elimination against the numeric one of the generic blocks.
+            let (mut s1, mut f1, mut e1) = (M6::zeros(), V6::zeros(), slosh::ModeElimination::zeros());
+            slosh::eliminate(analogy, terms, &v, &md, &mut s1, &mut f1, &mut e1);
+            // The mode's own vehicle-row share (in `b`, `fb`) and its Schur complement.
+            let (mut s2, mut f2, mut e2) = (b, fb, slosh::ModeElimination::zeros());
+            slosh::eliminate_blocks(&generic, &mut s2, &mut f2, &mut e2);
+            let scale = (b.amax() + generic.m_vq.amax()).max(1.0);
+            within("S", (s1 - s2).amax(), 10.0 * scale)?;
+            within("f", (f1 - f2).amax(), 10.0 * (fb.amax() + scale))?;
         }
-        both(slosh::Full::default(), TermSet::ALL, analogy, &v, &md)?;
-        both(slosh::LaunchVehicle::default(), TermSet::ALL.without(Term::Coriolis).without(Term::Centrifugal).without(Term::Euler), analogy, &v, &md)?;
-        both(slosh::OneWay::default(), TermSet::ALL.without(Term::SloshReaction), analogy, &v, &md)?;
-        const NO_K3: u64 = TermSet::ALL.without(Term::OffsetMoment).bits();
-        both(Static::<NO_K3>, TermSet::from_bits(NO_K3), analogy, &v, &md)?;
     }
 }
 

@@ -834,6 +834,10 @@ fn emit(
         let kin_doc = format!(
             "Kinematics of one `{ident}` mode: position ρ(q), velocity ρ̇ relative to B and ∂ρ/∂q."
         );
+        let generic_name = format_ident!("{}_generic", fn_name);
+        let generic_doc = format!(
+            "As `{fn_name}`, always on the run-time path (every term behind its mask test, no named variant's copy): what a test compares the specialised copies with."
+        );
         analogy_fns.push(quote! {
             #[doc = #fn_doc]
             #[inline]
@@ -847,6 +851,21 @@ fn emit(
             ) -> ModeCoupling<T> {
                 let selected = terms.bits();
                 #(#dispatch)*
+                #generic_name(terms, v, md, m_vv, f_v)
+            }
+
+            #[doc = #generic_doc]
+            #[doc(hidden)]
+            #[inline]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            pub fn #generic_name<T: #na::RealField + Copy, S: TermSource>(
+                terms: S,
+                v: &VehicleInputs<T>,
+                md: &ModeInputs<T>,
+                m_vv: &mut #na::SMatrix<T, #nv, #nv>,
+                f_v: &mut #na::SVector<T, #nv>,
+            ) -> ModeCoupling<T> {
+                let selected = terms.bits();
                 let mut out = ModeCoupling::<T>::zeros();
                 #mode_body
                 out

@@ -141,12 +141,65 @@ fn ablation_of_the_bundled_scenario_ranks_every_term() {
         assert!(v.score > 0.0, "{}: no difference", v.label);
         assert!(v.result.is_none(), "results were not asked for");
     }
-    let scores: Vec<f64> = answer
-        .ranking
-        .iter()
-        .map(|l| label(&answer, l).score)
-        .collect();
-    assert!(scores.windows(2).all(|w| w[0] >= w[1]), "{scores:?}");
+    // Each score again, independently of compare.rs: every variant simulated on its own and its
+    // largest difference from the full model taken here (rates and slosh displacement by vector
+    // norm, attitude by the rotation angle, each over the full model's peak or its floor).
+    use eom_core::simulate::simulate;
+    let run = |i: usize| simulate(&doc.variant_scenario(i).validate().unwrap(), None).unwrap();
+    let full = run(0);
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let worst = |a: &[Vec<f64>], b: &[Vec<f64>], floor: f64| {
+        let peak = b.iter().map(|v| norm(v)).fold(0.0, f64::max).max(floor);
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| norm(&x.iter().zip(y).map(|(p, q)| p - q).collect::<Vec<_>>()))
+            .fold(0.0, f64::max)
+            / peak
+    };
+    let angle = |a: &[f64; 4], b: &[f64; 4]| {
+        let qa = nalgebra::Quaternion::new(a[0], a[1], a[2], a[3]);
+        let qb = nalgebra::Quaternion::new(b[0], b[1], b[2], b[3]);
+        let d = qa.conjugate() * qb;
+        2.0 * d.imag().norm().atan2(d.w.abs())
+    };
+    let rows = |xs: &[[f64; 3]]| xs.iter().map(|x| x.to_vec()).collect::<Vec<_>>();
+    let mut independent: Vec<(f64, String)> = Vec::new();
+    for (i, v) in doc.variants.iter().enumerate().skip(1) {
+        let r = run(i);
+        let mut score = worst(&rows(&r.rates), &rows(&full.rates), 0.01);
+        let turn = full
+            .attitude
+            .iter()
+            .map(|q| angle(q, &full.attitude[0]))
+            .fold(0.0, f64::max)
+            .max(0.1);
+        let att = r
+            .attitude
+            .iter()
+            .zip(&full.attitude)
+            .map(|(a, b)| angle(a, b))
+            .fold(0.0, f64::max);
+        score = score.max(att / turn);
+        for (a, b) in r.slosh.iter().zip(&full.slosh) {
+            let d = |t: &eom_core::simulate::SloshTrack| {
+                t.displacement
+                    .iter()
+                    .map(|x| x.to_vec())
+                    .collect::<Vec<_>>()
+            };
+            score = score.max(worst(&d(a), &d(b), 1e-3));
+        }
+        let reported = label(&answer, &v.label).score;
+        assert!(
+            (score - reported).abs() <= 1e-9 * score,
+            "{}: {score} here, {reported} in the answer",
+            v.label
+        );
+        independent.push((score, v.label.clone()));
+    }
+    independent.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let order: Vec<String> = independent.into_iter().map(|(_, l)| l).collect();
+    assert_eq!(answer.ranking, order);
     // The fast-manoeuvre terms matter beyond the reference tolerance (1e-6 of the peak).
     for term in ["coriolis", "centrifugal", "euler", "offset_moment"] {
         let v = label(&answer, &format!("no {term}"));

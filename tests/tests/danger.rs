@@ -98,8 +98,10 @@ fn bounds_do_not_depend_on_the_gains() {
         let other = danger_zone_json(&doc, None).unwrap();
         assert_ne!(other.control, answer.control);
         let [aft, fwd] = other.sweep.unstable_interval.unwrap();
+        // The README's claim: the analytic bounds to 1e-7 m, whatever the gains (the
+        // bisection stops within 1e-7 m of the sign change).
         assert!(
-            (aft - zone[0]).abs() < 0.01 && (fwd - zone[1]).abs() < 0.01,
+            (aft - zone[0]).abs() < 1e-7 && (fwd - zone[1]).abs() < 1e-7,
             "gains ({bandwidth}, {damping}): [{aft}, {fwd}] vs {zone:?}"
         );
     }

@@ -348,14 +348,23 @@ fn small_amplitude_pendulum_frequency_matches_the_coupled_linear_result_under_th
 #[test]
 fn under_steady_thrust_the_pendulum_hangs_below_its_hinge_and_the_msd_stays_centred() {
     // Thrust through the composite CG: from rest at the neutral points nothing moves relative to B,
-    // and a damped, displaced pendulum on a heavy vehicle settles back to h − L x_b.
+    // and a damped, displaced pendulum on a heavy vehicle settles back to h − L x_b. The tanks sit
+    // off the axis, on both sides, the dry CG offset to balance them and the inertia has products:
+    // every lateral coupling is exercised, and only their exact balance keeps the lander still.
+    let (m0, m1, m2) = (9000.0, 500.0, 400.0);
+    let (r1, h2) = ([0.8, 1.1, 0.3], [1.2, -0.9, -0.4]);
+    let cg = [
+        0.05,
+        -(m1 * r1[1] + m2 * h2[1]) / m0,
+        -(m1 * r1[2] + m2 * h2[2]) / m0,
+    ];
     let sys = tight(system(&json!({
         "gravity": [0, 0, -1.625],
-        "vehicle": {"mass": 9000, "cg": [0, 0, 0], "inertia": [[12000, 0, 0], [0, 15000, 0], [0, 0, 15000]]},
+        "vehicle": {"mass": m0, "cg": cg, "inertia": [[12000, 150, -90], [150, 15000, 60], [-90, 60, 14500]]},
         "thrust": {"point": [-2, 0, 0], "magnitude": 30000},
         "slosh": [
-            {"type": "msd", "mass": 500, "position": [0.8, 0, 0], "stiffness": 2000, "damping": 10},
-            {"type": "pendulum", "mass": 400, "hinge": [1.2, 0, 0], "length": 0.6, "damping": 2}
+            {"type": "msd", "mass": m1, "position": r1, "stiffness": 2000, "damping": 10},
+            {"type": "pendulum", "mass": m2, "hinge": h2, "length": 0.6, "damping": 2}
         ],
         "initial": {"position": [0, 0, 1500], "velocity": [0, 0, -30], "attitude": [FRAC_1_SQRT_2, 0, -FRAC_1_SQRT_2, 0], "rates": [0, 0, 0]},
         "duration": 20.0, "output_interval": 0.5

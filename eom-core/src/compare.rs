@@ -483,6 +483,12 @@ fn downsample(result: &mut SimulationResult, k: usize) {
     }
 }
 
+impl crate::parse::Checked for CompareDocument {
+    fn problems(&self) -> Vec<FieldError> {
+        self.validate().err().map(|e| e.errors).unwrap_or_default()
+    }
+}
+
 /// Runs every variant and compares it with the baseline.
 ///
 /// The baseline runs first; every other variant is compared with it as soon as it has run, and

@@ -305,6 +305,12 @@ pub enum DangerZoneError {
     Cancelled,
 }
 
+impl crate::parse::Checked for DangerZoneDocument {
+    fn problems(&self) -> Vec<crate::scenario::FieldError> {
+        self.validate().err().map(|e| e.errors).unwrap_or_default()
+    }
+}
+
 impl DangerZoneDocument {
     /// What the answer should say about the document itself (call after [`Self::validate`]): a
     /// scenario read at a time when the axial acceleration is not what it was at t = 0 gives an

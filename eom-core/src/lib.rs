@@ -48,6 +48,7 @@ pub mod eom;
 pub mod integrate;
 pub mod integrated;
 pub mod meta;
+pub mod parse;
 pub mod profile;
 pub mod scenario;
 pub mod simulate;

@@ -93,8 +93,11 @@ fn x_axis() -> [f64; 3] {
 }
 
 /// One slosh mode.
+///
+/// Read by hand ([`SloshMode`]'s `Deserialize`): serde's internally tagged enums lose the path
+/// inside an entry, and a wrong `"mass"` must be named `/slosh/0/mass`, not `/slosh/0`.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum SloshMode {
     /// Lateral mass–spring–damper.
@@ -141,6 +144,103 @@ pub enum SloshMode {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         initial: Option<ModeInitial>,
     },
+}
+
+/// The fields of each kind of slosh entry, read with their paths (see [`SloshMode`]).
+mod entry {
+    use super::ModeInitial;
+    use serde::Deserialize;
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Msd {
+        pub mass: f64,
+        pub position: [f64; 3],
+        pub stiffness: f64,
+        pub damping: f64,
+        #[serde(default)]
+        pub initial: Option<ModeInitial>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Pendulum {
+        pub mass: f64,
+        pub hinge: [f64; 3],
+        pub length: f64,
+        pub damping: f64,
+        #[serde(default)]
+        pub initial: Option<ModeInitial>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Mode {
+        pub mass: f64,
+        pub frequency: f64,
+        #[serde(default)]
+        pub damping_ratio: f64,
+        pub position: [f64; 3],
+        #[serde(default)]
+        pub initial: Option<ModeInitial>,
+    }
+}
+
+impl<'de> Deserialize<'de> for SloshMode {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use crate::parse::{nested, read_nested};
+        use serde::de::Error;
+        let mut map = serde_json::Map::<String, serde_json::Value>::deserialize(d)?;
+        let kind = match map.remove("type") {
+            Some(serde_json::Value::String(kind)) => kind,
+            Some(other) => {
+                return Err(nested(
+                    "/type",
+                    format!("must be \"msd\", \"pendulum\" or \"mode\", found {other}"),
+                ));
+            }
+            None => return Err(D::Error::missing_field("type")),
+        };
+        let fields = serde_json::Value::Object(map);
+        Ok(match kind.as_str() {
+            "msd" => {
+                let e: entry::Msd = read_nested(fields)?;
+                SloshMode::Msd {
+                    mass: e.mass,
+                    position: e.position,
+                    stiffness: e.stiffness,
+                    damping: e.damping,
+                    initial: e.initial,
+                }
+            }
+            "pendulum" => {
+                let e: entry::Pendulum = read_nested(fields)?;
+                SloshMode::Pendulum {
+                    mass: e.mass,
+                    hinge: e.hinge,
+                    length: e.length,
+                    damping: e.damping,
+                    initial: e.initial,
+                }
+            }
+            "mode" => {
+                let e: entry::Mode = read_nested(fields)?;
+                SloshMode::Mode {
+                    mass: e.mass,
+                    frequency: e.frequency,
+                    damping_ratio: e.damping_ratio,
+                    position: e.position,
+                    initial: e.initial,
+                }
+            }
+            other => {
+                return Err(nested(
+                    "/type",
+                    format!("unknown variant `{other}`, expected one of `msd`, `pendulum`, `mode`"),
+                ));
+            }
+        })
+    }
 }
 
 /// How an analogy-neutral [`SloshMode::Mode`] becomes a mechanical analogy. With `a` the nominal
@@ -369,59 +469,12 @@ impl InvalidDocument {
     }
 }
 
-/// Converts serde_path_to_error's path (`slosh[1].length`) to a JSON pointer (`/slosh/1/length`).
-fn pointer_of(path: &serde_path_to_error::Path) -> String {
-    use serde_path_to_error::Segment;
-    let mut out = String::new();
-    for segment in path.iter() {
-        out.push('/');
-        match segment {
-            Segment::Seq { index } => out.push_str(&index.to_string()),
-            Segment::Map { key } => out.push_str(&key.replace('~', "~0").replace('/', "~1")),
-            Segment::Enum { variant } => out.push_str(variant),
-            Segment::Unknown => out.push('?'),
-        }
-    }
-    out
-}
+pub use crate::parse::parse_document;
 
-/// Parses a JSON document strictly into `T`, naming the offending field on failure.
-pub fn parse_document<T: serde::de::DeserializeOwned>(json: &str) -> Result<T, InvalidDocument> {
-    let mut de = serde_json::Deserializer::from_str(json);
-    let value: T = match serde_path_to_error::deserialize(&mut de) {
-        Ok(v) => v,
-        Err(e) => {
-            let mut pointer = pointer_of(e.path());
-            let inner = e.into_inner();
-            let mut message = inner.to_string();
-            // serde's "unknown field `x`" points at the parent; name the field itself.
-            if let Some(rest) = message.strip_prefix("unknown field `")
-                && let Some(end) = rest.find('`')
-            {
-                let field = &rest[..end];
-                if !pointer.ends_with(&format!("/{field}")) {
-                    pointer = format!("{pointer}/{field}");
-                }
-            }
-            if let Some(rest) = message.strip_prefix("missing field `")
-                && let Some(end) = rest.find('`')
-            {
-                pointer = format!("{pointer}/{}", &rest[..end]);
-                message = "is required".into();
-            }
-            if message.contains("did not match any variant of untagged enum Profile") {
-                message = "expected a number (or 3-vector) held constant, or {\"t\": [...], \"value\": [...]}".into();
-            }
-            // Strip serde_json's " at line L column C": the pointer says where.
-            if let Some(i) = message.find(" at line ") {
-                message.truncate(i);
-            }
-            return Err(InvalidDocument::single(pointer, message));
-        }
-    };
-    de.end()
-        .map_err(|e| InvalidDocument::single("", e.to_string()))?;
-    Ok(value)
+impl crate::parse::Checked for Scenario {
+    fn problems(&self) -> Vec<FieldError> {
+        self.validate().err().map(|e| e.errors).unwrap_or_default()
+    }
 }
 
 /// Accumulates field errors during validation.
@@ -1032,7 +1085,11 @@ impl Scenario {
                 }
             };
             p.positive(&format!("{base}/mass"), mass);
-            p.non_negative(&format!("{base}/damping"), damping);
+            // An analogy-neutral mode's damping is derived from its damping ratio, checked
+            // above: only a field the user wrote is reported.
+            if !matches!(mode, SloshMode::Mode { .. }) {
+                p.non_negative(&format!("{base}/damping"), damping);
+            }
             let (displacement, velocity, direction) = initial
                 .as_ref()
                 .map(|i| (i.displacement, i.velocity, i.direction))

@@ -288,7 +288,7 @@ impl IntoResponse for Failure {
 
 /// Reads a JSON document body: 415 unless `application/json`, 413 over the limit, 400 unless
 /// UTF-8 JSON, 422 unless a valid `T` (every field error named).
-fn document<T: serde::de::DeserializeOwned>(
+fn document<T: serde::de::DeserializeOwned + eom_core::parse::Checked>(
     headers: &HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<T, Problem> {

@@ -419,3 +419,89 @@ proptest! {
         }
     }
 }
+
+/// A wrong type inside a slosh entry is named at its own field, not at the entry.
+#[test]
+fn a_type_error_inside_a_slosh_entry_names_its_field() {
+    let mut doc = base();
+    set(&mut doc, "/slosh/0/mass", json!("1000"));
+    let errs = errors(&doc);
+    assert_eq!(errs[0].pointer, "/slosh/0/mass", "{errs:?}");
+    assert!(errs[0].message.contains("expected f64"), "{errs:?}");
+    let mut doc = base();
+    set(
+        &mut doc,
+        "/slosh/1/initial/displacement",
+        json!([0.0, 0.02, 0.0]),
+    );
+    let errs = errors(&doc);
+    assert_eq!(errs[0].pointer, "/slosh/1/initial/displacement", "{errs:?}");
+    assert!(
+        errs[0].message.contains("more than its fixed length"),
+        "{errs:?}"
+    );
+    assert_eq!(errs.len(), 1, "{errs:?}");
+}
+
+/// Unknown fields, wrong types and wrong values, all in one answer: reading goes on past each
+/// problem, and the values a placeholder stood in for are not reported a second time.
+#[test]
+fn problems_of_every_kind_come_in_one_answer() {
+    let mut doc = base();
+    doc.as_object_mut()
+        .unwrap()
+        .insert("torqeu".into(), json!([0, 0, 0]));
+    set(&mut doc, "/slosh/0/mass", json!("1000"));
+    set(&mut doc, "/vehicle/cg", json!([0, 0]));
+    set(&mut doc, "/slosh/1/length", json!(-0.5));
+    set(&mut doc, "/duration", json!(-3));
+    doc["slosh"][0]["colour"] = json!("red");
+    let errs = errors(&doc);
+    let pointers: Vec<&str> = errs.iter().map(|e| e.pointer.as_str()).collect();
+    for p in [
+        "/torqeu",
+        "/slosh/0/mass",
+        "/vehicle/cg",
+        "/slosh/1/length",
+        "/duration",
+        "/slosh/0/colour",
+    ] {
+        assert!(pointers.contains(&p), "{p} missing from {errs:?}");
+    }
+    // The placeholder given to /slosh/0/mass and /vehicle/cg raised nothing of its own.
+    assert_eq!(
+        pointers
+            .iter()
+            .filter(|p| p.starts_with("/slosh/0/mass"))
+            .count(),
+        1,
+        "{errs:?}"
+    );
+    assert_eq!(errs.len(), 6, "{errs:?}");
+}
+
+/// An analogy-neutral mode's damping is derived from its ratio: a bad ratio is reported there,
+/// not also as a damping the user never wrote.
+#[test]
+fn a_bad_damping_ratio_is_reported_once_at_the_field_written() {
+    let doc = json!({
+        "gravity": [0, 0, -1.625],
+        "vehicle": {"mass": 9000, "cg": [0, 0, 0], "inertia": [[12000, 0, 0], [0, 15000, 0], [0, 0, 15000]]},
+        "thrust": {"magnitude": 15000},
+        "slosh": [{"type": "mode", "mass": 1000, "frequency": 2.1, "damping_ratio": -0.1, "position": [1, 0, 0]}],
+        "initial": {"position": [0, 0, 1500], "velocity": [0, 0, 0], "attitude": [1, 0, 0, 0], "rates": [0, 0, 0]},
+        "duration": 1, "output_interval": 0.1
+    });
+    let errs = errors(&doc);
+    assert_eq!(errs.len(), 1, "{errs:?}");
+    assert_eq!(errs[0].pointer, "/slosh/0/damping_ratio");
+}
+
+/// A text that is not JSON says where it stopped being JSON.
+#[test]
+fn a_text_that_is_not_json_gives_its_line_and_column() {
+    let err = Scenario::from_json("{\n  \"gravity\": [0, 0, -1.625],\n  oops\n}").unwrap_err();
+    assert_eq!(err.errors.len(), 1);
+    let message = &err.errors[0].message;
+    assert!(message.contains("line 3 column 3"), "{message}");
+}

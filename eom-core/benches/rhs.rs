@@ -242,7 +242,7 @@ fn system_with(n: usize) -> (System, Vec<f64>) {
         "thrust": {"point": [-2, 0, 0], "magnitude": 30000},
         "torque": [100, 2000, -300],
         "slosh": slosh,
-        "initial": {"position": [0, 0, 1500], "velocity": [10, 0, -30], "attitude": [0.7, 0.1, -0.7, 0.05], "rates": [0.1, 0.2, -0.05]},
+        "initial": {"position": [0, 0, 1500], "velocity": [10, 0, -30], "attitude": [0.7026398585198939, 0.10037712264569913, -0.7026398585198939, 0.050188561322849566], "rates": [0.1, 0.2, -0.05]},
         "duration": 1.0, "output_interval": 0.1
     });
     let sys = Scenario::from_json(&doc.to_string())

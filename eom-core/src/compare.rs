@@ -163,6 +163,10 @@ pub struct CompareAnswer {
     pub variants: Vec<VariantAnswer>,
     /// Labels of the non-baseline variants, largest `score` first.
     pub ranking: Vec<String>,
+    /// What the answer should say about the document (the variants' scenario notes, each
+    /// once; see [`crate::scenario::System::notes`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// Why a comparison failed.
@@ -558,10 +562,19 @@ pub fn compare(
     let mut ranking: Vec<&VariantAnswer> = variants.iter().filter(|v| !v.baseline).collect();
     ranking.sort_by(|a, b| b.score.total_cmp(&a.score));
     let ranking = ranking.iter().map(|v| v.label.clone()).collect();
+    let mut notes: Vec<String> = Vec::new();
+    for i in 0..doc.variants.len() {
+        for note in doc.variant_scenario(i).validate()?.notes() {
+            if !notes.contains(&note) {
+                notes.push(note);
+            }
+        }
+    }
     Ok(CompareAnswer {
         baseline: doc.variants[base].label.clone(),
         variants,
         ranking,
+        notes,
     })
 }
 

@@ -532,6 +532,13 @@ fn planar_from_scenario(s: &Scenario, t: f64, plane: Plane, p: &mut Problems) ->
         p.push("/time", "must be a finite number ≥ 0");
         return None;
     }
+    if s.duration.is_finite() && t > s.duration {
+        p.push(
+            "/time",
+            format!("is after the scenario's end ({} s)", s.duration),
+        );
+        return None;
+    }
     let system = match s.validate_at("/scenario") {
         Ok(sys) => sys,
         Err(e) => {

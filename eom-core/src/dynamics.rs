@@ -819,7 +819,7 @@ mod tests {
                 {"type": "pendulum", "mass": 350, "hinge": [1.1, -1.1, -0.2], "length": 0.5, "damping": 3,
                  "initial": {"displacement": [0.3, 0.2], "velocity": [-0.3, 0.2]}}
             ],
-            "initial": {"position": [0, 0, 1500], "velocity": [10, 0, -30], "attitude": [0.7, 0.1, -0.7, 0.05], "rates": [0.1, 0.2, -0.05]},
+            "initial": {"position": [0, 0, 1500], "velocity": [10, 0, -30], "attitude": [0.7026398585198939, 0.10037712264569913, -0.7026398585198939, 0.050188561322849566], "rates": [0.1, 0.2, -0.05]},
             "duration": 1.0, "output_interval": 0.1
         });
         let system = crate::scenario::Scenario::from_json(&doc.to_string())

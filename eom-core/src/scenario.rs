@@ -19,6 +19,12 @@ pub const MAX_SAMPLES: usize = 2_000_000;
 pub const MAX_DURATION: f64 = 3_600.0;
 /// Most slosh modes in one scenario.
 pub const MAX_MODES: usize = 64;
+/// A mode above this natural frequency (Hz) gets a note: propellant slosh in a lander's tanks is
+/// well below it.
+pub const SLOSH_FREQUENCY_NOTE: f64 = 20.0;
+/// How far from 1 the norm of a document's attitude quaternion may be to be normalised silently;
+/// beyond it the quaternion is refused (a norm of 3.8 is a mistake, not a rounding).
+pub const ATTITUDE_NORM_TOLERANCE: f64 = 1e-3;
 
 /// A scenario: one run of the lander with its slosh modes.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -712,6 +718,27 @@ impl System {
         MassProperties { mass, cg, inertia }
     }
 
+    /// What a result should say about this valid system: a mode whose natural frequency is
+    /// above [`SLOSH_FREQUENCY_NOTE`] is no propellant slosh and sets the integrator's step for
+    /// the whole run.
+    pub fn notes(&self) -> Vec<String> {
+        let a = self.thrust.at(0.0) / self.total_mass();
+        self.modes
+            .iter()
+            .enumerate()
+            .filter_map(|(j, m)| {
+                let omega = match m.analogy {
+                    Analogy::Msd => (m.stiffness / m.mass).sqrt(),
+                    Analogy::Pendulum => (a.max(0.0) / m.length).sqrt(),
+                };
+                let hz = omega / std::f64::consts::TAU;
+                (hz > SLOSH_FREQUENCY_NOTE).then(|| {
+                    format!("mode {j}: its natural frequency is {hz:.1} Hz, far above any propellant slosh (≤ {SLOSH_FREQUENCY_NOTE} Hz); it sets the step size of the whole run")
+                })
+            })
+            .collect()
+    }
+
     /// Total mass `m0 + Σ m` (kg).
     pub fn total_mass(&self) -> f64 {
         self.mass + self.modes.iter().map(|m| m.mass).sum::<f64>()
@@ -1127,10 +1154,18 @@ impl Scenario {
         if p.finite(&at("/initial/attitude"), &self.initial.attitude) {
             let [w, x, y, z] = self.initial.attitude;
             let q = Quaternion::new(w, x, y, z);
-            if q.norm() > 1e-12 {
-                attitude = UnitQuaternion::from_quaternion(q);
-            } else {
+            if q.norm() <= 1e-12 {
                 p.push(at("/initial/attitude"), "must be a non-zero quaternion");
+            } else if (q.norm() - 1.0).abs() > ATTITUDE_NORM_TOLERANCE {
+                p.push(
+                    at("/initial/attitude"),
+                    format!(
+                        "must be a unit quaternion: its norm is {}, and only within {ATTITUDE_NORM_TOLERANCE} of 1 is it normalised",
+                        q.norm()
+                    ),
+                );
+            } else {
+                attitude = UnitQuaternion::from_quaternion(q);
             }
         }
         let duration_ok = p.positive(&at("/duration"), self.duration);
@@ -1150,6 +1185,19 @@ impl Scenario {
         }
         let (terms, variant) = resolve_terms(self.model.as_ref(), &at("/model"), &mut p);
         let settings = Settings::from_options(self.integrator.as_ref(), &at("/integrator"), &mut p);
+        if settings.method == Method::Rk4
+            && interval_ok
+            && self.integrator.as_ref().and_then(|i| i.step).is_some()
+            && settings.step > self.output_interval
+        {
+            p.push(
+                at("/integrator/step"),
+                format!(
+                    "must not exceed the output interval ({} s): RK4 steps land on every sample, so a longer step would silently become the interval",
+                    self.output_interval
+                ),
+            );
+        }
         p.into_result()?;
 
         let thrust = self.thrust.as_ref();

@@ -42,6 +42,10 @@ pub struct SimulationResult {
     /// Peaks, drift and cost of the run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub summary: Option<Summary>,
+    /// What the answer should say about a valid document that is probably not what was meant
+    /// (every answer kind has `notes`; see [`crate::scenario::System::notes`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// The samples of one slosh mode.
@@ -174,6 +178,7 @@ pub fn run_plant<P: Plant>(
         linear_momentum: Vec::with_capacity(samples),
         damping_power: Vec::with_capacity(samples),
         summary: None,
+        notes: system.notes(),
     };
     // The sampled states, one row of `dim` each (the loads need the plant after the solve).
     let x0 = initial_state(system);

@@ -57,6 +57,10 @@ pub fn write_result(w: &mut impl Write, result: &SimulationResult) -> std::io::R
         out.key(&mut first, "summary");
         out.serde(summary)?;
     }
+    if !result.notes.is_empty() {
+        out.key(&mut first, "notes");
+        out.serde(&result.notes)?;
+    }
     out.raw(b"}");
     out.flush()
 }
@@ -177,6 +181,7 @@ mod tests {
         let scenario = Scenario::from_json(&doc.to_string()).unwrap();
         let mut result = simulate(&scenario.validate().unwrap(), None).unwrap();
         result.name = Some("with \"quotes\", ünïcode and a \\ backslash".into());
+        result.notes = vec!["a note with \"quotes\"".into()];
         assert!(!result.slosh.is_empty() && result.summary.is_some());
         let mut bare = result.clone();
         bare.slosh.clear();

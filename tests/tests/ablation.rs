@@ -392,6 +392,7 @@ impl Hand {
             linear_momentum: Vec::new(),
             damping_power: Vec::new(),
             summary: None,
+            notes: Vec::new(),
         };
         let mut x = x0;
         let axpy = |x: &[f64], k: &[f64], c: f64| -> Vec<f64> {

@@ -45,7 +45,7 @@ fn coast(duration: f64, damping: f64, interval: f64) -> Value {
             {"type": "pendulum", "mass": 300, "hinge": [-1.4, 0.0, 0.0], "length": 0.5, "damping": damping * 0.02,
              "initial": {"displacement": [0.1, 0.05], "velocity": [0.05, -0.03]}}
         ],
-        "initial": {"position": [0, 0, 1500], "velocity": [1, 2, -30], "attitude": [0.9, 0.1, -0.3, 0.2], "rates": [0.04, 0.3, -0.25]},
+        "initial": {"position": [0, 0, 1500], "velocity": [1, 2, -30], "attitude": [0.9233805168766387, 0.10259783520851541, -0.3077935056255462, 0.20519567041703082], "rates": [0.04, 0.3, -0.25]},
         "duration": duration,
         "output_interval": interval
     })
@@ -108,7 +108,7 @@ fn pendulums_tumbling_through_every_orientation_conserve_energy_and_angular_mome
             {"type": "msd", "mass": 350, "position": [0.5, -1.0, -0.2], "stiffness": 900, "damping": 0,
              "initial": {"displacement": [-0.03, 0.04]}}
         ],
-        "initial": {"position": [0, 0, 1500], "velocity": [1, 2, -30], "attitude": [0.9, 0.1, -0.3, 0.2], "rates": [0.05, 0.1, -0.08]},
+        "initial": {"position": [0, 0, 1500], "velocity": [1, 2, -30], "attitude": [0.9233805168766387, 0.10259783520851541, -0.3077935056255462, 0.20519567041703082], "rates": [0.05, 0.1, -0.08]},
         "duration": 100.0,
         "output_interval": 0.05
     });

@@ -505,3 +505,65 @@ fn a_text_that_is_not_json_gives_its_line_and_column() {
     let message = &err.errors[0].message;
     assert!(message.contains("line 3 column 3"), "{message}");
 }
+
+/// What was once quietly accepted: a far-from-unit attitude quaternion, an RK4 step longer than
+/// the samples it must land on, a danger zone read after the run's end — each refused at its
+/// field; and a mode far above any slosh frequency, which is valid but noted in the result.
+#[test]
+fn what_was_quietly_accepted_is_refused_or_noted() {
+    let mut doc = base();
+    set(&mut doc, "/initial/attitude", json!([3.8, 0, 0, 0]));
+    rejects(&doc, "/initial/attitude", "unit quaternion");
+    // Within the tolerance it is normalised, as before.
+    let mut doc = base();
+    set(
+        &mut doc,
+        "/initial/attitude",
+        json!([0.7075, 0, -0.7071067811865476, 0]),
+    );
+    assert!(
+        Scenario::from_json(&doc.to_string())
+            .unwrap()
+            .validate()
+            .is_ok()
+    );
+
+    let mut doc = base();
+    doc["integrator"] = json!({"method": "rk4", "step": 0.05});
+    rejects(&doc, "/integrator/step", "output interval");
+
+    let zone = json!({"scenario": base(), "time": 31.0});
+    let err = eom_core::danger::danger_zone_json(&zone.to_string(), None).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("/time: is after the scenario's end"),
+        "{err}"
+    );
+
+    // A 500 Hz MSD is valid, and the result says what it is.
+    let mut doc = base();
+    set(
+        &mut doc,
+        "/slosh/0/stiffness",
+        json!(600.0 * (500.0 * std::f64::consts::TAU).powi(2)),
+    );
+    set(&mut doc, "/duration", json!(0.1));
+    let system = Scenario::from_json(&doc.to_string())
+        .unwrap()
+        .validate()
+        .unwrap();
+    let result = eom_core::simulate::simulate(&system, None).unwrap();
+    assert!(
+        result
+            .notes
+            .iter()
+            .any(|n| n.starts_with("mode 0") && n.contains("500.0 Hz")),
+        "{:?}",
+        result.notes
+    );
+    let plain = Scenario::from_json(&base().to_string())
+        .unwrap()
+        .validate()
+        .unwrap();
+    assert!(plain.notes().is_empty());
+}

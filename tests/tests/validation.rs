@@ -519,7 +519,7 @@ fn what_was_quietly_accepted_is_refused_or_noted() {
     set(
         &mut doc,
         "/initial/attitude",
-        json!([0.7075, 0, -0.7071, 0]),
+        json!([0.7075, 0, -0.7068, 0]),
     );
     assert!(
         Scenario::from_json(&doc.to_string())

@@ -294,8 +294,11 @@ pub enum DangerZoneError {
     /// The document is invalid.
     #[error("{0}")]
     Invalid(#[from] InvalidDocument),
-    /// The linear model could not be built at some station.
-    #[error("the linearised model is singular at station {station} m")]
+    /// The linear model could not be built at some station, or its eigenvalues did not
+    /// converge within [`MAX_SCHUR_ITERATIONS`].
+    #[error(
+        "the linearised model at station {station} m is singular, or its eigenvalues did not converge"
+    )]
     Singular {
         /// The station.
         station: f64,

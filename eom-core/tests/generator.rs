@@ -340,9 +340,9 @@ proptest! {
     }
 }
 
-#[test]
-fn switching_any_term_off_changes_the_blocks() {
-    // A generic state where every term is nonzero: rotating, accelerating, displaced, moving.
+/// A vehicle and a mode in a generic state: every term is nonzero (rotating, accelerating,
+/// displaced, moving); the mode's chart is the identity.
+fn generic_state() -> (VehicleInputs<f64>, ModeInputs<f64>) {
     let v = VehicleInputs {
         omega: Vector3::new(0.3, -0.2, 0.25),
         g: Vector3::new(-1.0, 0.4, -1.2),
@@ -355,19 +355,31 @@ fn switching_any_term_off_changes_the_blocks() {
         thrust_point: Vector3::new(-2.0, 0.1, 0.0),
         torque: Vector3::new(100.0, 3000.0, -500.0),
     };
+    let md = ModeInputs {
+        m: 600.0,
+        k: 2400.0,
+        c: 15.0,
+        anchor: Vector3::new(0.8, 1.2, 0.3),
+        length: 0.55,
+        chart: Matrix3::identity(),
+        y: 0.12,
+        z: -0.08,
+        y_dot: 0.3,
+        z_dot: 0.2,
+    };
+    (v, md)
+}
+
+#[test]
+fn switching_any_term_off_changes_the_blocks() {
+    // A generic state where every term is nonzero: rotating, accelerating, displaced, moving,
+    // the pendulum on a chart that is not the identity.
+    let (v, md) = generic_state();
+    let md = ModeInputs {
+        chart: nalgebra::Rotation3::new(Vector3::new(0.2, -0.4, 0.3)).into_inner(),
+        ..md
+    };
     for analogy in [Analogy::Msd, Analogy::Pendulum] {
-        let md = ModeInputs {
-            m: 600.0,
-            k: 2400.0,
-            c: 15.0,
-            anchor: Vector3::new(0.8, 1.2, 0.3),
-            length: 0.55,
-            chart: nalgebra::Rotation3::new(Vector3::new(0.2, -0.4, 0.3)).into_inner(),
-            y: 0.12,
-            z: -0.08,
-            y_dot: 0.3,
-            z_dot: 0.2,
-        };
         let eval = |terms: TermSet| {
             let (mut m, mut f) = (M6::zeros(), V6::zeros());
             slosh::vehicle(terms, &v, &mut m, &mut f);
@@ -415,30 +427,7 @@ fn switching_any_term_off_changes_the_blocks() {
 /// vehicle rows only: the generator gates one tagged piece per equation.
 #[test]
 fn a_rotating_frame_term_and_its_reaction_switch_different_equations() {
-    let v = VehicleInputs {
-        omega: Vector3::new(0.3, -0.2, 0.25),
-        g: Vector3::new(-1.0, 0.4, -1.2),
-        m0: 9000.0,
-        c0: Vector3::new(0.1, 0.05, -0.08),
-        j0: Matrix3::new(
-            12000.0, 150.0, -80.0, 150.0, 15000.0, 60.0, -80.0, 60.0, 14000.0,
-        ),
-        thrust: Vector3::new(30000.0, 200.0, -100.0),
-        thrust_point: Vector3::new(-2.0, 0.1, 0.0),
-        torque: Vector3::new(100.0, 3000.0, -500.0),
-    };
-    let md = ModeInputs {
-        m: 600.0,
-        k: 2400.0,
-        c: 15.0,
-        anchor: Vector3::new(0.8, 1.2, 0.3),
-        length: 0.55,
-        chart: Matrix3::identity(),
-        y: 0.12,
-        z: -0.08,
-        y_dot: 0.3,
-        z_dot: 0.2,
-    };
+    let (v, md) = generic_state();
     for analogy in [Analogy::Msd, Analogy::Pendulum] {
         // Two run-time sets no variant names, so both take the generic path.
         let base = TermSet::ALL.without(Term::Gyroscopic);
@@ -502,30 +491,8 @@ fn term_metadata_names_the_equations_each_term_enters() {
 /// identity) computes what the general copy computes with that chart, in every named variant.
 #[test]
 fn the_usual_chart_copy_equals_the_general_copy_at_the_identity() {
-    let v = VehicleInputs {
-        omega: Vector3::new(0.3, -0.2, 0.25),
-        g: Vector3::new(-1.0, 0.4, -1.2),
-        m0: 9000.0,
-        c0: Vector3::new(0.1, 0.05, -0.08),
-        j0: Matrix3::new(
-            12000.0, 150.0, -80.0, 150.0, 15000.0, 60.0, -80.0, 60.0, 14000.0,
-        ),
-        thrust: Vector3::new(30000.0, 200.0, -100.0),
-        thrust_point: Vector3::new(-2.0, 0.1, 0.0),
-        torque: Vector3::new(100.0, 3000.0, -500.0),
-    };
-    let md = ModeInputs {
-        m: 600.0,
-        k: 0.0,
-        c: 15.0,
-        anchor: Vector3::new(0.8, 1.2, 0.3),
-        length: 0.55,
-        chart: Matrix3::identity(),
-        y: 0.12,
-        z: -0.08,
-        y_dot: 0.3,
-        z_dot: 0.2,
-    };
+    let (v, md) = generic_state();
+    let md = ModeInputs { k: 0.0, ..md };
     type Elim = fn(
         &VehicleInputs<f64>,
         &ModeInputs<f64>,

@@ -767,6 +767,7 @@ impl Planar {
             variant: "full",
             formulation: crate::scenario::Formulation::Multibody,
             settings: Settings::default(),
+            control: None,
         }
     }
 

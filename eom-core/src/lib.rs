@@ -42,6 +42,7 @@ extern crate self as eom_core;
 
 pub mod bundled;
 pub mod compare;
+pub mod control;
 pub mod danger;
 pub mod dynamics;
 pub mod eom;

@@ -60,6 +60,9 @@ pub struct Scenario {
     /// Integration method and tolerances (absent: DOP853 at the defaults).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub integrator: Option<IntegratorOptions>,
+    /// Attitude control (CAMPAIGNS.md; absent: thrust direction and torque are open loop).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<crate::control::ControlSection>,
 }
 
 /// The rigid part: dry structure plus all non-sloshing propellant.
@@ -653,6 +656,8 @@ pub struct System {
     pub formulation: Formulation,
     /// Integration settings.
     pub settings: Settings,
+    /// The attitude control law (`None`: open loop).
+    pub control: Option<crate::control::Control>,
 }
 
 impl Mode {
@@ -746,11 +751,13 @@ impl System {
 
     /// Every profile knot strictly inside `(0, duration)`, sorted: integration breakpoints.
     pub fn breakpoints(&self) -> Vec<f64> {
+        let command = self.control.as_ref().map_or(&[][..], |c| c.command.knots());
         let mut knots: Vec<f64> = self
             .thrust
             .knots()
             .iter()
             .chain(self.torque.knots())
+            .chain(command)
             .copied()
             .filter(|&t| t > 0.0 && t < self.duration)
             .collect();
@@ -1183,6 +1190,28 @@ impl Scenario {
                 );
             }
         }
+        let initial_attitude = attitude.quaternion();
+        let control = self.control.as_ref().and_then(|c| {
+            crate::control::Control::from_section(
+                c,
+                [
+                    initial_attitude.w,
+                    initial_attitude.i,
+                    initial_attitude.j,
+                    initial_attitude.k,
+                ],
+                &at,
+                &mut p,
+            )
+        });
+        if control.as_ref().is_some_and(|c| c.gimbal.is_some())
+            && (direction - Vector3::x()).norm() > 1e-12
+        {
+            p.push(
+                at("/thrust/direction"),
+                "with control.gimbal the thrust axis is x_b, [1, 0, 0]: the gimbal turns the engine from it",
+            );
+        }
         let (terms, variant) = resolve_terms(self.model.as_ref(), &at("/model"), &mut p);
         let settings = Settings::from_options(self.integrator.as_ref(), &at("/integrator"), &mut p);
         if settings.method == Method::Rk4
@@ -1227,6 +1256,7 @@ impl Scenario {
                 .and_then(|m| m.formulation)
                 .unwrap_or_default(),
             settings,
+            control,
         })
     }
 }

@@ -39,6 +39,12 @@ pub struct SimulationResult {
     /// Power of the slosh dampers, ≤ 0 (W).
     #[serde(default)]
     pub damping_power: Vec<f64>,
+    /// With `control.gimbal`: the gimbal angles `[δ_pitch, δ_yaw]` (rad) per sample.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gimbal: Vec<[f64; 2]>,
+    /// With `control`: the attitude error `θ` (B, rad) per sample.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub attitude_error: Vec<[f64; 3]>,
     /// Peaks, drift and cost of the run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub summary: Option<Summary>,
@@ -177,6 +183,8 @@ pub fn run_plant<P: Plant>(
         angular_momentum: Vec::with_capacity(samples),
         linear_momentum: Vec::with_capacity(samples),
         damping_power: Vec::with_capacity(samples),
+        gimbal: Vec::new(),
+        attitude_error: Vec::new(),
         summary: None,
         notes: system.notes(),
     };
@@ -215,6 +223,14 @@ pub fn run_plant<P: Plant>(
         out.velocity.push([x[3], x[4], x[5]]);
         out.attitude.push([x[6], x[7], x[8], x[9]]);
         out.rates.push([x[10], x[11], x[12]]);
+        if let Some(control) = &system.control {
+            let omega = nalgebra::Vector3::new(x[10], x[11], x[12]);
+            out.attitude_error
+                .push(control.attitude_error(*t, &x[6..10]).into());
+            if let Some(angles) = control.gimbal_angles(*t, &x[6..10], &omega) {
+                out.gimbal.push(angles);
+            }
+        }
         for (j, (mode, track)) in system.modes.iter().zip(&mut out.slosh).enumerate() {
             let (d, v) = lateral(mode, x, j);
             track.displacement.push(d);

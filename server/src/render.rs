@@ -53,6 +53,14 @@ pub fn write_result(w: &mut impl Write, result: &SimulationResult) -> std::io::R
     out.rows(&result.linear_momentum)?;
     out.key(&mut first, "damping_power");
     out.scalars(&result.damping_power)?;
+    if !result.gimbal.is_empty() {
+        out.key(&mut first, "gimbal");
+        out.rows(&result.gimbal)?;
+    }
+    if !result.attitude_error.is_empty() {
+        out.key(&mut first, "attitude_error");
+        out.rows(&result.attitude_error)?;
+    }
     if let Some(summary) = &result.summary {
         out.key(&mut first, "summary");
         out.serde(summary)?;
@@ -182,6 +190,8 @@ mod tests {
         let mut result = simulate(&scenario.validate().unwrap(), None).unwrap();
         result.name = Some("with \"quotes\", ünïcode and a \\ backslash".into());
         result.notes = vec!["a note with \"quotes\"".into()];
+        result.gimbal = vec![[0.01, -0.02]; result.t.len()];
+        result.attitude_error = vec![[1e-3, 0.0, -2e-3]; result.t.len()];
         assert!(!result.slosh.is_empty() && result.summary.is_some());
         let mut bare = result.clone();
         bare.slosh.clear();

@@ -17,8 +17,11 @@ pub fn reference_dir() -> PathBuf {
 }
 
 /// The scenario and result JSON texts of one reference.
+///
+/// `name` may name a folder of the references first (`closed-loop/pub-closed-loop-gimbal`).
 pub fn load_reference(name: &str) -> (String, String) {
-    let dir = reference_dir();
+    let (folder, name) = name.rsplit_once('/').unwrap_or(("", name));
+    let dir = reference_dir().join(folder);
     let scenario = std::fs::read_to_string(dir.join("scenarios").join(format!("{name}.json")))
         .expect("reference scenario");
     let result = std::fs::read_to_string(dir.join("results").join(format!("{name}.json")))

@@ -391,6 +391,8 @@ impl Hand {
             angular_momentum: Vec::new(),
             linear_momentum: Vec::new(),
             damping_power: Vec::new(),
+            gimbal: Vec::new(),
+            attitude_error: Vec::new(),
             summary: None,
             notes: Vec::new(),
         };

@@ -205,7 +205,9 @@ impl Control {
     }
 
     /// The thrust direction in B the gimbal gives, `(cos δ_p cos δ_y, −cos δ_p sin δ_y, sin δ_p)`.
-    #[inline]
+    // Out of line: inlined into every right-hand side, its trigonometry slowed the open-loop
+    // call measurably even where it never runs (the README's performance section).
+    #[inline(never)]
     pub fn thrust_direction<T: RealField + Copy>(
         &self,
         t: f64,

@@ -276,20 +276,23 @@ pub fn vehicle_inputs<T: RealField + Copy>(
 ) -> VehicleInputs<T> {
     let g_b = r.transpose() * system.gravity.map(convert::<f64, T>);
     let omega = Vector3::new(x[10], x[11], x[12]);
-    let magnitude: T = convert(system.thrust.at(t));
+    let magnitude = system.thrust.at(t);
     // Closed loop: the gimbal turns the engine by the PD law of the state (crate::control).
-    let direction = system
+    let thrust = match system
         .control
         .as_ref()
         .and_then(|c| c.thrust_direction(t, &x[6..10], &omega))
-        .unwrap_or_else(|| system.thrust_direction.map(convert));
+    {
+        Some(direction) => direction * convert::<f64, T>(magnitude),
+        None => (system.thrust_direction * magnitude).map(convert),
+    };
     VehicleInputs {
         omega,
         g: g_b,
         m0: convert(system.mass),
         c0: system.cg.map(convert),
         j0: system.inertia.map(convert),
-        thrust: direction * magnitude,
+        thrust,
         thrust_point: system.thrust_point.map(convert),
         torque: Vector3::from(system.torque.at(t)).map(convert),
     }

@@ -406,3 +406,51 @@ fn sweep_stations_without_rigid_inertia_are_skipped_with_a_note() {
         "[{a}, {b}]"
     );
 }
+
+/// The scenario's closed loop (`control.gimbal`, CAMPAIGNS.md) and the danger-zone analysis are
+/// the same law: the worked lander written as a scenario with the analysis's gains, started
+/// with 1 cm of slosh, grows inside the zone and decays outside it at the rate the linearised
+/// model's `max_real_part` predicts — the slope of ln(peak |z|) against time, fitted over the
+/// run's peaks, within 5 %.
+#[test]
+fn a_scenario_under_gimbal_control_grows_and_decays_at_the_predicted_rate() {
+    use eom_core::control::Control;
+    use eom_core::profile::Profile;
+    let (planar, gains) = worked();
+    let fitted_rate = |station: f64| {
+        let p = planar.with_station(0, station);
+        let mut system = p.system(Analogy::Msd);
+        system.control = Some(Control {
+            command: Profile::Constant([1.0, 0.0, 0.0, 0.0]),
+            gimbal: Some((gains.kp, gains.kd)),
+        });
+        system.modes[0].displacement = [0.0, 0.01];
+        system.duration = 120.0;
+        system.output_interval = 0.01;
+        let r = eom_core::simulate::simulate(&system, None).unwrap();
+        let z: Vec<f64> = r.slosh[0].displacement.iter().map(|d| d[1].abs()).collect();
+        // Local peaks of |z| after the first 20 s (the other roots' transients gone).
+        let peaks: Vec<(f64, f64)> = (1..z.len() - 1)
+            .filter(|&k| r.t[k] > 20.0 && z[k] > z[k - 1] && z[k] >= z[k + 1])
+            .map(|k| (r.t[k], z[k].ln()))
+            .collect();
+        assert!(peaks.len() > 20, "{} peaks", peaks.len());
+        let n = peaks.len() as f64;
+        let (mt, my) = (
+            peaks.iter().map(|p| p.0).sum::<f64>() / n,
+            peaks.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let slope = peaks.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum::<f64>()
+            / peaks.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+        (slope, max_real_part(&p, gains).unwrap())
+    };
+    for station in [0.5, 2.0] {
+        let (fitted, predicted) = fitted_rate(station);
+        assert!(
+            (fitted - predicted).abs() < 0.05 * predicted.abs(),
+            "station {station}: fitted {fitted}, predicted {predicted}"
+        );
+        // Inside the zone it grows, forward of the centre of percussion it decays.
+        assert_eq!(fitted > 0.0, station < 1.0, "station {station}: {fitted}");
+    }
+}

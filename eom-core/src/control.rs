@@ -43,7 +43,7 @@ pub struct ControlSection {
 #[serde(deny_unknown_fields)]
 pub struct Command {
     /// Quaternion profile `[w, x, y, z]`, body → inertial; shortest arc between knots.
-    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
+    #[cfg_attr(feature = "openapi", schema(value_type = crate::profile::QuaternionProfile))]
     pub attitude: Profile<[f64; 4]>,
 }
 

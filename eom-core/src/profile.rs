@@ -106,3 +106,25 @@ pub struct VectorTable {
     /// Values at the knots, one per time.
     pub value: Vec<[f64; 3]>,
 }
+
+/// The OpenAPI shape of a quaternion profile (`Profile<[f64; 4]>`): a constant `[w, x, y, z]`,
+/// or knots and values.
+#[cfg(feature = "openapi")]
+#[derive(Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum QuaternionProfile {
+    /// Held constant.
+    Constant([f64; 4]),
+    /// Piecewise between knots (shortest arc for attitudes).
+    Table(QuaternionTable),
+}
+
+/// Knots and quaternion values of a profile.
+#[cfg(feature = "openapi")]
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct QuaternionTable {
+    /// Strictly increasing times (s).
+    pub t: Vec<f64>,
+    /// One quaternion `[w, x, y, z]` per knot.
+    pub value: Vec<[f64; 4]>,
+}

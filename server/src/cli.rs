@@ -63,6 +63,22 @@ pub enum Command {
     },
     /// List the term catalogue and the compile-time variants (JSON).
     Terms,
+    /// A complete example of a document, ready to run (`slosh example scenario | slosh simulate
+    /// -`); `--comments` puts each field's description above it (for reading, not running).
+    Example {
+        /// Which document.
+        #[arg(value_enum)]
+        kind: crate::documents::Kind,
+        /// Each field preceded by a `//` line saying what it is (JSON with comments).
+        #[arg(long)]
+        comments: bool,
+    },
+    /// The JSON Schema (2020-12) of a document, from the types that parse it.
+    Schema {
+        /// Which document.
+        #[arg(value_enum)]
+        kind: crate::documents::Kind,
+    },
     /// Serve the HTTP API (simulate, compare, danger-zone, terms, models, openapi.json, healthz).
     Serve(ServeArgs),
 }
@@ -501,6 +517,25 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                     .context("serving")?;
                 Ok::<(), anyhow::Error>(())
             })?;
+            Ok(())
+        }
+        Command::Example { kind, comments } => {
+            let text = if comments {
+                crate::documents::commented(kind)
+            } else {
+                let mut t = kind.example().to_string();
+                t = serde_json::to_string_pretty(&kind.example()).unwrap_or(t);
+                t.push('\n');
+                t
+            };
+            write_output(None, |w| w.write_all(text.as_bytes()))?;
+            Ok(())
+        }
+        Command::Schema { kind } => {
+            let mut text = serde_json::to_string_pretty(&kind.schema())
+                .unwrap_or_else(|_| kind.schema().to_string());
+            text.push('\n');
+            write_output(None, |w| w.write_all(text.as_bytes()))?;
             Ok(())
         }
         Command::Terms => {

@@ -4,6 +4,7 @@
 //! codes — and nothing else: the physics and the analyses are `eom-core`'s.
 
 pub mod cli;
+pub mod documents;
 pub mod plot;
 pub mod render;
 pub mod service;

@@ -332,3 +332,80 @@ fn serve_flags_out_of_range_exit_2_naming_the_flag() {
         assert!(stderr.contains(flag), "{flag}: {stderr}");
     }
 }
+
+/// `slosh example KIND` is a complete document the tools run as it is; `--comments` is the same
+/// document with a description above each field; `slosh schema KIND` is a JSON Schema whose
+/// fields and references are those the example uses.
+#[test]
+fn example_and_schema_describe_every_document() {
+    for kind in ["scenario", "compare", "danger-zone"] {
+        let out = slosh(&["example", kind], None);
+        assert!(out.status.success(), "{kind}");
+        let example: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        // The tools take it as it is.
+        let command = if kind == "scenario" { "simulate" } else { kind };
+        let run = slosh(&[command, "-"], Some(&example.to_string()));
+        assert!(
+            run.status.success(),
+            "{kind}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        // With comments: the same document once the `//` lines are taken out, and every
+        // top-level field described.
+        let out = slosh(&["example", kind, "--comments"], None);
+        let text = String::from_utf8(out.stdout).unwrap();
+        let stripped: String = text
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert_eq!(
+            serde_json::from_str::<serde_json::Value>(&stripped).unwrap(),
+            example
+        );
+        let comments = text
+            .lines()
+            .filter(|l| l.trim_start().starts_with("// "))
+            .count();
+        assert!(
+            comments >= example.as_object().unwrap().len(),
+            "{kind}: {comments} comments"
+        );
+        // The schema: every field of the example is a property, every required one is there,
+        // and every reference resolves.
+        let out = slosh(&["schema", kind], None);
+        let schema: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(
+            schema["$schema"],
+            "https://json-schema.org/draft/2020-12/schema"
+        );
+        let properties = schema["properties"].as_object().unwrap();
+        for key in example.as_object().unwrap().keys() {
+            assert!(
+                properties.contains_key(key),
+                "{kind}: {key} not in the schema"
+            );
+        }
+        for required in schema["required"].as_array().into_iter().flatten() {
+            assert!(
+                example.get(required.as_str().unwrap()).is_some(),
+                "{kind}: {required}"
+            );
+        }
+        let text = schema.to_string();
+        for name in text
+            .split("\"#/$defs/")
+            .skip(1)
+            .map(|r| &r[..r.find('"').unwrap()])
+        {
+            assert!(
+                schema["$defs"].get(name).is_some(),
+                "{kind}: dangling $ref {name}"
+            );
+        }
+        assert!(
+            !text.contains("#/components/"),
+            "{kind}: an OpenAPI reference left"
+        );
+    }
+}

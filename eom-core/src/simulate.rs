@@ -284,44 +284,129 @@ pub fn run_plant<P: Plant>(
     Ok(out)
 }
 
+/// One CSV column: its name (with its unit) and the value at sample `k`.
+type Column<'a> = (String, Box<dyn Fn(usize) -> f64 + 'a>);
+
+/// The columns `{prefix}{axis}_{unit}` of a 3-vector field.
+fn vector<'a>(
+    cols: &mut Vec<Column<'a>>,
+    prefix: &str,
+    axes: &[&str],
+    unit: &str,
+    rows: &'a [[f64; 3]],
+) {
+    for (i, axis) in axes.iter().enumerate() {
+        cols.push((
+            format!("{prefix}{axis}_{unit}"),
+            Box::new(move |k| rows[k][i]),
+        ));
+    }
+}
+
 impl SimulationResult {
-    /// The result as CSV: one row per sample, columns `t`, position, velocity, attitude, rates,
-    /// then `(y, z, ẏ, ż)` of every mode and the energy. Floats are written shortest-round-trip.
-    pub fn to_csv(&self) -> String {
-        let mut header = vec![
-            "t", "x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "p", "q", "r",
-        ]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>();
-        for j in 0..self.slosh.len() {
-            for c in ["y", "z", "y_dot", "z_dot"] {
-                header.push(format!("slosh{j}_{c}"));
+    /// The CSV columns: every per-sample field of the result document, each column named with
+    /// its unit (`t_s`, `p_rad_per_s`, `slosh0_force_y_n`, …), and the sample's value of it.
+    fn columns(&self) -> Vec<Column<'_>> {
+        let mut cols: Vec<Column<'_>> = vec![("t_s".into(), Box::new(|k| self.t[k]))];
+        vector(&mut cols, "", &["x", "y", "z"], "m", &self.position);
+        vector(
+            &mut cols,
+            "",
+            &["vx", "vy", "vz"],
+            "m_per_s",
+            &self.velocity,
+        );
+        for (i, n) in ["qw", "qx", "qy", "qz"].iter().enumerate() {
+            cols.push((n.to_string(), Box::new(move |k| self.attitude[k][i])));
+        }
+        vector(&mut cols, "", &["p", "q", "r"], "rad_per_s", &self.rates);
+        for (j, s) in self.slosh.iter().enumerate() {
+            let prefix = format!("slosh{j}_");
+            for (i, c) in ["y", "z"].iter().enumerate() {
+                cols.push((
+                    format!("{prefix}{c}_m"),
+                    Box::new(move |k| s.displacement[k][i]),
+                ));
+            }
+            for (i, c) in ["y_dot", "z_dot"].iter().enumerate() {
+                cols.push((
+                    format!("{prefix}{c}_m_per_s"),
+                    Box::new(move |k| s.velocity[k][i]),
+                ));
+            }
+            if !s.force.is_empty() {
+                let axes = ["x", "y", "z"];
+                vector(&mut cols, &format!("{prefix}force_"), &axes, "n", &s.force);
+                vector(
+                    &mut cols,
+                    &format!("{prefix}moment_"),
+                    &axes,
+                    "n_m",
+                    &s.moment,
+                );
             }
         }
-        header.push("energy".into());
-        let mut out = header.join(",");
+        if !self.energy.is_empty() {
+            let axes = ["x", "y", "z"];
+            cols.push(("energy_j".into(), Box::new(|k| self.energy[k])));
+            vector(
+                &mut cols,
+                "angular_momentum_",
+                &axes,
+                "n_m_s",
+                &self.angular_momentum,
+            );
+            vector(
+                &mut cols,
+                "linear_momentum_",
+                &axes,
+                "n_s",
+                &self.linear_momentum,
+            );
+            cols.push((
+                "damping_power_w".into(),
+                Box::new(|k| self.damping_power[k]),
+            ));
+        }
+        for (i, n) in ["gimbal_pitch_rad", "gimbal_yaw_rad"].iter().enumerate() {
+            if !self.gimbal.is_empty() {
+                cols.push((n.to_string(), Box::new(move |k| self.gimbal[k][i])));
+            }
+        }
+        if !self.attitude_error.is_empty() {
+            let axes = ["x", "y", "z"];
+            vector(
+                &mut cols,
+                "attitude_error_",
+                &axes,
+                "rad",
+                &self.attitude_error,
+            );
+        }
+        cols
+    }
+
+    /// The result as CSV: a header row, then one row per sample, with every per-sample field of
+    /// the JSON document (the slosh force and moment, energy, momenta and damping power, and with
+    /// control the gimbal angles and attitude error), each column named with its unit. Floats are
+    /// written shortest-round-trip.
+    pub fn to_csv(&self) -> String {
+        let columns = self.columns();
+        let mut out = columns
+            .iter()
+            .map(|(name, _)| name.as_str())
+            .collect::<Vec<_>>()
+            .join(",");
         out.push('\n');
         let mut buffer = ryu::Buffer::new();
-        let mut push = |out: &mut String, v: f64, last: bool| {
-            out.push_str(buffer.format(v));
-            out.push(if last { '\n' } else { ',' });
-        };
         for k in 0..self.t.len() {
-            let mut row = vec![self.t[k]];
-            row.extend_from_slice(&self.position[k]);
-            row.extend_from_slice(&self.velocity[k]);
-            row.extend_from_slice(&self.attitude[k]);
-            row.extend_from_slice(&self.rates[k]);
-            for s in &self.slosh {
-                row.extend_from_slice(&s.displacement[k]);
-                row.extend_from_slice(&s.velocity[k]);
+            for (i, (_, value)) in columns.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                out.push_str(buffer.format(value(k)));
             }
-            row.push(self.energy.get(k).copied().unwrap_or(f64::NAN));
-            let n = row.len();
-            for (i, v) in row.into_iter().enumerate() {
-                push(&mut out, v, i + 1 == n);
-            }
+            out.push('\n');
         }
         out
     }

@@ -74,11 +74,11 @@ fn simulate_reads_stdin_and_writes_csv_to_a_file() {
     std::fs::remove_file(&path).ok();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header[0], "t");
+    assert_eq!(header[0], "t_s");
     assert_eq!(
         header.len(),
-        14 + 4 * 4 + 1,
-        "vehicle columns, 4 per mode, energy"
+        14 + 4 * 10 + 8,
+        "vehicle columns, 10 per mode, energy, momenta and damping power"
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
@@ -407,5 +407,77 @@ fn example_and_schema_describe_every_document() {
             !text.contains("#/components/"),
             "{kind}: an OpenAPI reference left"
         );
+    }
+}
+
+/// The CSV carries every per-sample field of the JSON result, each column named with its unit:
+/// for the closed-loop reference (two modes, control) the values of each column are the JSON's.
+#[test]
+fn csv_has_every_column_of_the_json_with_units() {
+    let (scenario, _) = tests::load_reference("closed-loop/pub-closed-loop-gimbal");
+    let json = slosh(&["simulate", "-"], Some(&scenario));
+    let csv = slosh(&["simulate", "-", "--format", "csv"], Some(&scenario));
+    assert!(json.status.success() && csv.status.success());
+    let result: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let text = String::from_utf8(csv.stdout).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), result["t"].as_array().unwrap().len());
+    // 1 + 3 + 3 + 4 + 3, per mode 2 + 2 + 3 + 3, energy, two momenta, damping power, gimbal,
+    // attitude error.
+    assert_eq!(
+        header.len(),
+        14 + 2 * 10 + 1 + 3 + 3 + 1 + 2 + 3,
+        "{header:?}"
+    );
+    let column = |name: &str| {
+        let i = header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("no {name}"));
+        rows.iter().map(move |r| r[i])
+    };
+    let json_series = |path: &str| -> Vec<f64> {
+        // "/field/component" per sample, e.g. "/slosh/1/force/*/2".
+        let (head, tail) = path.split_once("/*").unwrap();
+        result
+            .pointer(head)
+            .unwrap()
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                s.pointer(tail)
+                    .map_or_else(|| s.as_f64().unwrap(), |v| v.as_f64().unwrap())
+            })
+            .collect()
+    };
+    for (name, path) in [
+        ("t_s", "/t/*"),
+        ("r_rad_per_s", "/rates/*/2"),
+        ("slosh1_z_m", "/slosh/1/displacement/*/1"),
+        ("slosh1_force_y_n", "/slosh/1/force/*/1"),
+        ("slosh0_moment_z_n_m", "/slosh/0/moment/*/2"),
+        ("energy_j", "/energy/*"),
+        ("angular_momentum_x_n_m_s", "/angular_momentum/*/0"),
+        ("damping_power_w", "/damping_power/*"),
+        ("gimbal_yaw_rad", "/gimbal/*/1"),
+        ("attitude_error_y_rad", "/attitude_error/*/1"),
+    ] {
+        let from_csv: Vec<f64> = column(name).collect();
+        let from_json = json_series(path);
+        assert_eq!(from_csv.len(), from_json.len(), "{name}");
+        // The same numbers, written shortest-round-trip both ways; serde_json's own float
+        // parsing (without `float_roundtrip`) may land one ulp away.
+        let same = |a: f64, b: f64| (a - b).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs());
+        if let Some(k) = (0..from_csv.len()).find(|&k| !same(from_csv[k], from_json[k])) {
+            panic!(
+                "{name} at sample {k}: CSV {} JSON {}",
+                from_csv[k], from_json[k]
+            );
+        }
     }
 }

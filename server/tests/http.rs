@@ -121,7 +121,7 @@ async fn simulate_answers_csv_on_request() {
             .starts_with("text/csv")
     );
     let text = String::from_utf8(bytes).unwrap();
-    assert!(text.starts_with("t,"));
+    assert!(text.starts_with("t_s,"));
     assert_eq!(text.lines().count(), 1 + 2001);
     let (status, problem) = post(
         "/v1/simulate?format=xml",

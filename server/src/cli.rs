@@ -36,6 +36,9 @@ pub enum Command {
         /// Write the output to this file instead of stdout.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Also draw the time histories to this SVG file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Compare model variants on one scenario (a compare document; none: the ablation of the
     /// bundled scenario, every fidelity term off in turn).
@@ -48,6 +51,18 @@ pub enum Command {
         /// Write the output to this file instead of stdout.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Also draw the variants' time histories, overlaid, to this SVG file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+    /// Draw the time histories of a result document, or of a compare answer's variants
+    /// (which must carry their results), as SVG.
+    Plot {
+        /// Result or compare answer (JSON); `-` reads stdin.
+        file: String,
+        /// The SVG file to write.
+        #[arg(short, long)]
+        output: PathBuf,
     },
     /// The slosh danger zone (a danger-zone document; none: the bundled scenario at t = 0,
     /// pitch plane).
@@ -225,6 +240,13 @@ pub struct Failure {
     pub message: String,
 }
 
+impl Failure {
+    /// An invalid input (exit 2).
+    fn invalid(message: String) -> Self {
+        Failure { code: 2, message }
+    }
+}
+
 impl From<anyhow::Error> for Failure {
     fn from(e: anyhow::Error) -> Self {
         Failure {
@@ -388,6 +410,17 @@ fn write_output(
     }
 }
 
+/// Draws time histories to an SVG file.
+fn write_history(
+    path: &std::path::Path,
+    results: &[(&str, &SimulationResult)],
+) -> Result<(), Failure> {
+    let svg = crate::history::history_svg(results)
+        .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+    std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 /// The human summary of a run.
 pub fn summary_text(scenario: &Scenario, result: &SimulationResult) -> String {
     let mut s = String::new();
@@ -437,6 +470,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             file,
             format,
             output,
+            plot,
         } => {
             let (text, default_format) = match file.as_deref() {
                 Some(f) => (read_input(f)?, Format::Json),
@@ -455,18 +489,67 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                 Format::Csv => w.write_all(result.to_csv().as_bytes()),
                 Format::Summary => w.write_all(summary_text(&scenario, &result).as_bytes()),
             })?;
+            if let Some(path) = plot {
+                write_history(&path, &[("result", &result)])?;
+            }
+            Ok(())
+        }
+        Command::Plot { file, output } => {
+            let value: serde_json::Value = serde_json::from_str(&read_input(&file)?)
+                .map_err(|e| Failure::invalid(format!("{file}: not JSON: {e}")))?;
+            if value.get("variants").is_some() {
+                let answer: CompareAnswer = serde_json::from_value(value)
+                    .map_err(|e| Failure::invalid(format!("{file}: not a compare answer: {e}")))?;
+                let results: Vec<(&str, &SimulationResult)> = answer
+                    .variants
+                    .iter()
+                    .filter_map(|v| v.result.as_ref().map(|r| (v.label.as_str(), r)))
+                    .collect();
+                if results.is_empty() {
+                    return Err(Failure::invalid(format!(
+                        "{file}: the compare answer carries no results: run it with \"output\": {{\"results\": true}}"
+                    )));
+                }
+                write_history(&output, &results)?;
+            } else {
+                let result: SimulationResult = serde_json::from_value(value)
+                    .map_err(|e| Failure::invalid(format!("{file}: not a result document: {e}")))?;
+                write_history(&output, &[("result", &result)])?;
+            }
             Ok(())
         }
         Command::Compare {
             file,
             format,
             output,
+            plot,
         } => {
-            let doc = match file.as_deref() {
+            let mut doc = match file.as_deref() {
                 Some(f) => CompareDocument::from_json(&read_input(f)?)?,
                 None => compare::ablation(&Scenario::from_json(LANDER_PITCHOVER)?),
             };
-            let answer = compare::compare(&doc, None)?;
+            // A plot needs the results; the answer keeps them only if it was asked to.
+            let asked = doc.output_choice().0;
+            if plot.is_some() {
+                doc.output
+                    .get_or_insert(compare::CompareOutput {
+                        results: true,
+                        interval: None,
+                    })
+                    .results = true;
+            }
+            let mut answer = compare::compare(&doc, None)?;
+            if let Some(path) = plot {
+                let results: Vec<(&str, &SimulationResult)> = answer
+                    .variants
+                    .iter()
+                    .filter_map(|v| v.result.as_ref().map(|r| (v.label.as_str(), r)))
+                    .collect();
+                write_history(&path, &results)?;
+            }
+            if !asked {
+                answer.variants.iter_mut().for_each(|v| v.result = None);
+            }
             match format {
                 CompareFormat::Json => write_json(output.as_ref(), &answer)?,
                 CompareFormat::Table => write_output(output.as_ref(), |w| {

@@ -5,6 +5,7 @@
 
 pub mod cli;
 pub mod documents;
+pub mod history;
 pub mod plot;
 pub mod render;
 pub mod service;

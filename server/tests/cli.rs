@@ -481,3 +481,95 @@ fn csv_has_every_column_of_the_json_with_units() {
         }
     }
 }
+
+/// Pictures of results: `--plot` on simulate and compare, and `slosh plot` of a saved result
+/// or compare answer — aligned panels with units, the variants of a compare overlaid with a
+/// legend; a compare answer without results is refused in one line.
+#[test]
+fn plots_draw_time_histories_of_results_and_compares() {
+    let dir = std::env::temp_dir();
+    let path = |name: &str| dir.join(format!("slosh-{}-{name}", std::process::id()));
+    let scenario = reference_path("pub-three-tanks-mixed");
+    let (svg, json) = (path("run.svg"), path("run.json"));
+    let out = slosh(
+        &[
+            "simulate",
+            &scenario,
+            "-o",
+            json.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for title in [
+        "rates (rad/s)",
+        "attitude: rotation from the initial attitude (deg)",
+        "slosh 2: displacement (m)",
+        "slosh 0: force on the vehicle (N)",
+        "slosh 1: moment on the vehicle about O (N·m)",
+    ] {
+        assert!(text.contains(title), "no panel {title}");
+    }
+    // 2 + 3 × 3 panels; one line per component.
+    let lines = text.matches("<polyline").count();
+    assert!(lines >= 3 + 1 + 3 * (2 + 3 + 3), "{lines} lines");
+    // `slosh plot` of the saved result draws the same picture.
+    let again = path("again.svg");
+    let out = slosh(
+        &[
+            "plot",
+            json.to_str().unwrap(),
+            "-o",
+            again.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read_to_string(&again).unwrap(), text);
+    // A compare: the variants overlaid, labelled; the answer still without results as asked.
+    let doc = format!(
+        r#"{{"scenario": {}, "variants": [{{"label": "full"}}, {{"label": "launch-vehicle", "model": {{"variant": "launch-vehicle"}}}}], "output": {{"results": false}}}}"#,
+        std::fs::read_to_string(&scenario).unwrap()
+    );
+    let cmp = path("cmp.svg");
+    let out = slosh(
+        &["compare", "-", "--plot", cmp.to_str().unwrap()],
+        Some(&doc),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(answer["variants"][1]["result"].is_null());
+    let text = std::fs::read_to_string(&cmp).unwrap();
+    assert!(text.contains("launch-vehicle") && text.contains("rates (magnitude) (rad/s)"));
+    // That answer has no results to draw.
+    let saved = path("answer.json");
+    std::fs::write(&saved, &out.stdout).unwrap();
+    let out = slosh(
+        &["plot", saved.to_str().unwrap(), "-o", cmp.to_str().unwrap()],
+        None,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.contains("no results") && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+    for p in [svg, json, again, cmp, saved] {
+        std::fs::remove_file(p).ok();
+    }
+}

@@ -212,7 +212,7 @@ pub fn rotation<T: RealField + Copy>(q: &[T]) -> Matrix3<T> {
 #[derive(Clone, Copy, Debug)]
 pub struct ModeScratch<T: nalgebra::Scalar> {
     /// `M_qq⁻¹ M_qv`, `M_qq⁻¹ f_q` and `det M_qq`, as the generated elimination left them.
-    elimination: ModeElimination<T>,
+    pub(crate) elimination: ModeElimination<T>,
     /// The mode's accelerations `q̈` once solved.
     pub qdd: [T; 2],
 }

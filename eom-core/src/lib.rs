@@ -45,6 +45,7 @@ pub mod compare;
 pub mod control;
 pub mod danger;
 pub mod dynamics;
+pub mod effector;
 pub mod eom;
 pub mod integrate;
 pub mod integrated;

@@ -35,6 +35,7 @@ pub struct Scenario {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     /// Gravity in N components (m/s²).
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub gravity: [f64; 3],
     /// The rigid part.
     pub vehicle: Vehicle,
@@ -51,8 +52,10 @@ pub struct Scenario {
     /// Initial state of the vehicle.
     pub initial: Initial,
     /// Simulated time (s).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub duration: f64,
     /// Sample spacing of the result (s).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub output_interval: f64,
     /// Which terms are on (absent: the full model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -71,10 +74,13 @@ pub struct Scenario {
 #[serde(deny_unknown_fields)]
 pub struct Vehicle {
     /// `m0` (kg).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub mass: f64,
     /// `c0`: centre of mass relative to O, in B (m).
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub cg: [f64; 3],
     /// `J0`: inertia about its own centre of mass, B axes (kg·m²).
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub inertia: [[f64; 3]; 3],
 }
 
@@ -85,9 +91,11 @@ pub struct Vehicle {
 pub struct Thrust {
     /// Application point (the gimbal) in B (m); default the origin.
     #[serde(default = "zero3")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub point: [f64; 3],
     /// Direction in B, normalised on use; default `x_b`.
     #[serde(default = "x_axis")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub direction: [f64; 3],
     /// Magnitude `F(t) ≥ 0` (N).
     pub magnitude: Profile<f64>,
@@ -112,12 +120,16 @@ pub enum SloshMode {
     /// Lateral mass–spring–damper.
     Msd {
         /// `m` (kg).
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         mass: f64,
         /// `r`: the mass's neutral position in B (m).
+        #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
         position: [f64; 3],
         /// `k` (N/m).
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         stiffness: f64,
         /// `c` (N·s/m).
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         damping: f64,
         /// Initial lateral offset and rate (absent: at rest, centred).
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -126,12 +138,16 @@ pub enum SloshMode {
     /// Spherical pendulum.
     Pendulum {
         /// `m` (kg).
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         mass: f64,
         /// `h`: the hinge in B (m).
+        #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
         hinge: [f64; 3],
         /// `L` (m).
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         length: f64,
         /// Hinge coefficient `c` (N·m·s/rad).
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         damping: f64,
         /// Initial lateral offset of the bob from the hinge and its rate.
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -141,13 +157,17 @@ pub enum SloshMode {
     /// scenario's `model.analogy` maps it (default `msd`): see [`AnalogyMap`].
     Mode {
         /// Slosh mass (kg).
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         mass: f64,
         /// Natural frequency at the nominal axial acceleration (rad/s).
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         frequency: f64,
         /// Linear damping ratio ζ.
         #[serde(default)]
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         damping_ratio: f64,
         /// The MSD mass location in B (m).
+        #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
         position: [f64; 3],
         /// Initial lateral offset (of the mass, from its neutral point) and its rate.
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -362,13 +382,16 @@ pub enum Formulation {
 pub struct ModeInitial {
     /// `(y, z)` (m).
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub displacement: [f64; 2],
     /// `(ẏ, ż)` (m/s).
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub velocity: [f64; 2],
     /// Pendulum only: the rod's direction from hinge to bob in B (normalised on use); then
     /// `displacement` is left out (or agrees with it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub direction: Option<[f64; 3]>,
 }
 
@@ -378,12 +401,16 @@ pub struct ModeInitial {
 #[serde(deny_unknown_fields)]
 pub struct Initial {
     /// Position of O, N components (m).
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub position: [f64; 3],
     /// Velocity of O, N components (m/s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub velocity: [f64; 3],
     /// Attitude quaternion `[w, x, y, z]`, body to inertial; normalised on use.
+    #[cfg_attr(feature = "openapi", schema(min_items = 4, max_items = 4))]
     pub attitude: [f64; 4],
     /// Angular velocity in B (rad/s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub rates: [f64; 3],
 }
 

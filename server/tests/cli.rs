@@ -573,3 +573,51 @@ fn plots_draw_time_histories_of_results_and_compares() {
         std::fs::remove_file(p).ok();
     }
 }
+
+/// The scenario schema states what a schema can state of the parser's checks, so that a client
+/// generated from it does not send what is refused: fixed-length vectors, positive masses,
+/// lengths and times, non-negative stiffness and damping.
+#[test]
+fn the_scenario_schema_states_lengths_and_signs() {
+    let out = slosh(&["schema", "scenario"], None);
+    let schema: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let defs = &schema["$defs"];
+    let entry = |kind: &str| {
+        defs["SloshMode"]["oneOf"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|v| v["properties"]["type"]["enum"][0] == kind)
+            .unwrap_or_else(|| panic!("no {kind} entry"))["properties"]
+            .clone()
+    };
+    let (msd, pendulum, mode) = (entry("msd"), entry("pendulum"), entry("mode"));
+    let vectors = [
+        (&schema["properties"]["gravity"], 3),
+        (&defs["Vehicle"]["properties"]["cg"], 3),
+        (&defs["Vehicle"]["properties"]["inertia"], 3),
+        (&defs["Thrust"]["properties"]["point"], 3),
+        (&defs["Initial"]["properties"]["attitude"], 4),
+        (&defs["Initial"]["properties"]["rates"], 3),
+        (&defs["ModeInitial"]["properties"]["displacement"], 2),
+        (&msd["position"], 3),
+        (&pendulum["hinge"], 3),
+    ];
+    for (field, n) in vectors {
+        assert_eq!(field["minItems"], n, "{field}");
+        assert_eq!(field["maxItems"], n, "{field}");
+    }
+    for field in [
+        &defs["Vehicle"]["properties"]["mass"],
+        &msd["mass"],
+        &pendulum["length"],
+        &mode["frequency"],
+        &schema["properties"]["duration"],
+        &schema["properties"]["output_interval"],
+    ] {
+        assert_eq!(field["exclusiveMinimum"], 0, "{field}");
+    }
+    for field in [&msd["stiffness"], &msd["damping"], &mode["damping_ratio"]] {
+        assert_eq!(field["minimum"], 0, "{field}");
+    }
+}

@@ -41,6 +41,7 @@
 extern crate self as eom_core;
 
 pub mod bundled;
+pub mod campaign;
 pub mod compare;
 pub mod control;
 pub mod danger;

@@ -55,6 +55,17 @@ pub enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
+    /// Run a Monte Carlo campaign (a campaign document, CAMPAIGNS.md) on every core.
+    MonteCarlo {
+        /// Campaign document (JSON); `-` reads stdin.
+        file: String,
+        /// Threads (default: every core); the answer is the same whatever the number.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write the answer to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// Draw the time histories of a result document, or of a compare answer's variants
     /// (which must carry their results), as SVG.
     Plot {
@@ -492,6 +503,21 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             if let Some(path) = plot {
                 write_history(&path, &[("result", &result)])?;
             }
+            Ok(())
+        }
+        Command::MonteCarlo {
+            file,
+            threads,
+            output,
+        } => {
+            let doc = eom_core::campaign::CampaignDocument::from_json(&read_input(&file)?)?;
+            doc.validate()?;
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.unwrap_or(0))
+                .build()
+                .map_err(|e| Failure::invalid(format!("--threads: {e}")))?;
+            let answer = pool.install(|| doc.run());
+            write_json(output.as_ref(), &answer)?;
             Ok(())
         }
         Command::Plot { file, output } => {

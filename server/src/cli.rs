@@ -55,14 +55,20 @@ pub enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
-    /// Run a Monte Carlo campaign (a campaign document, CAMPAIGNS.md) on every core.
+    /// Run a Monte Carlo campaign (a campaign document, CAMPAIGNS.md) on every core; `merge`
+    /// as the file joins the parts of a sharded campaign.
     MonteCarlo {
-        /// Campaign document (JSON); `-` reads stdin.
+        /// Campaign document (JSON); `-` reads stdin; `merge` followed by the parts' files.
         file: String,
+        /// With `merge`: the parts (`slosh monte-carlo merge part-*.json`).
+        parts: Vec<String>,
         /// Threads (default: every core); the answer is the same whatever the number.
         #[arg(long)]
         threads: Option<usize>,
-        /// Write the answer to this file instead of stdout.
+        /// Run only part K of N (`K/N`, 0 ≤ K < N) and write the part, for `merge`.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Write the answer (or the part) to this file instead of stdout.
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
@@ -507,17 +513,51 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         }
         Command::MonteCarlo {
             file,
+            parts,
             threads,
+            shard,
             output,
         } => {
+            if file == "merge" {
+                let mut read = Vec::new();
+                for part in &parts {
+                    let part: eom_core::campaign::CampaignPart =
+                        serde_json::from_str(&read_input(part)?).map_err(|e| {
+                            Failure::invalid(format!("{part}: not a campaign part: {e}"))
+                        })?;
+                    read.push(part);
+                }
+                let answer = eom_core::campaign::merge(read).map_err(Failure::invalid)?;
+                write_json(output.as_ref(), &answer)?;
+                return Ok(());
+            }
             let doc = eom_core::campaign::CampaignDocument::from_json(&read_input(&file)?)?;
             doc.validate()?;
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads.unwrap_or(0))
                 .build()
                 .map_err(|e| Failure::invalid(format!("--threads: {e}")))?;
-            let answer = pool.install(|| doc.run());
-            write_json(output.as_ref(), &answer)?;
+            match shard {
+                Some(spec) => {
+                    let bad = || {
+                        Failure::invalid(format!(
+                            "--shard must be K/N with 0 ≤ K < N, found `{spec}`"
+                        ))
+                    };
+                    let (k, n) = spec.split_once('/').ok_or_else(bad)?;
+                    let (k, n): (usize, usize) =
+                        (k.parse().map_err(|_| bad())?, n.parse().map_err(|_| bad())?);
+                    if k >= n {
+                        return Err(bad());
+                    }
+                    let part = pool.install(|| doc.shard(k, n));
+                    write_json(output.as_ref(), &part)?;
+                }
+                None => {
+                    let answer = pool.install(|| doc.run());
+                    write_json(output.as_ref(), &answer)?;
+                }
+            }
             Ok(())
         }
         Command::Plot { file, output } => {

@@ -621,3 +621,97 @@ fn the_scenario_schema_states_lengths_and_signs() {
         assert_eq!(field["minimum"], 0, "{field}");
     }
 }
+
+/// A campaign run in shards and merged is the campaign run on one machine, to the bit; a shard
+/// out of range and parts of different campaigns are refused in one line.
+#[test]
+fn sharded_campaigns_merge_to_the_single_machine_answer() {
+    let (scenario, _) = tests::load_reference("pub-pendulum-over-horizontal-coast");
+    let scenario: serde_json::Value = serde_json::from_str(&scenario).unwrap();
+    let campaign = |seed: u64| {
+        serde_json::json!({
+            "scenario": scenario, "runs": 7, "seed": seed,
+            "dispersions": [{"pointer": "/slosh/0/damping", "uniform": {"low": 0.2, "high": 0.6}},
+                            {"pointer": "/initial/rates/1", "normal": {"mean": 0.02, "sd": 0.01}}]
+        })
+        .to_string()
+    };
+    let whole = slosh(&["monte-carlo", "-"], Some(&campaign(5)));
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    let dir = std::env::temp_dir();
+    let mut parts = Vec::new();
+    for k in [2, 0, 1] {
+        let path = dir.join(format!("slosh-{}-part-{k}.json", std::process::id()));
+        let spec = format!("{k}/3");
+        let out = slosh(
+            &[
+                "monte-carlo",
+                "-",
+                "--shard",
+                &spec,
+                "-o",
+                path.to_str().unwrap(),
+            ],
+            Some(&campaign(5)),
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        parts.push(path.to_str().unwrap().to_string());
+    }
+    let mut args = vec!["monte-carlo", "merge"];
+    args.extend(parts.iter().map(String::as_str));
+    let merged = slosh(&args, None);
+    assert!(
+        merged.status.success(),
+        "{}",
+        String::from_utf8_lossy(&merged.stderr)
+    );
+    assert_eq!(
+        String::from_utf8(merged.stdout).unwrap(),
+        String::from_utf8(whole.stdout).unwrap()
+    );
+    // A shard past the end.
+    let out = slosh(&["monte-carlo", "-", "--shard", "3/3"], Some(&campaign(5)));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--shard"));
+    // A part of another campaign.
+    let other = dir.join(format!("slosh-{}-other.json", std::process::id()));
+    let out = slosh(
+        &[
+            "monte-carlo",
+            "-",
+            "--shard",
+            "1/3",
+            "-o",
+            other.to_str().unwrap(),
+        ],
+        Some(&campaign(6)),
+    );
+    assert!(out.status.success());
+    let out = slosh(
+        &[
+            "monte-carlo",
+            "merge",
+            &parts[1],
+            &parts[2],
+            other.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.contains("another campaign") && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+    for p in parts.iter().map(std::path::PathBuf::from).chain([other]) {
+        std::fs::remove_file(p).ok();
+    }
+}

@@ -282,22 +282,39 @@ impl CampaignDocument {
 
     /// Runs the campaign on rayon's pool (validate first).
     pub fn run(&self) -> CampaignAnswer {
-        self.answer(self.run_range(0..self.runs))
+        self.answer(self.run_range(0..self.runs, &|| {}))
     }
 
-    /// The runs of `range`, in index order, on rayon's pool.
-    pub fn run_range(&self, range: std::ops::Range<usize>) -> Vec<RunAnswer> {
-        range.into_par_iter().map(|i| self.run_one(i)).collect()
+    /// The runs of `range`, in index order, on rayon's pool; `done` is called as each run
+    /// finishes (from the worker threads: a progress bar's tick).
+    pub fn run_range(
+        &self,
+        range: std::ops::Range<usize>,
+        done: &(dyn Fn() + Sync),
+    ) -> Vec<RunAnswer> {
+        range
+            .into_par_iter()
+            .map(|i| {
+                let run = self.run_one(i);
+                done();
+                run
+            })
+            .collect()
     }
 
-    /// The runs of shard `k` of `n` (`k < n`): the `k`-th of `n` contiguous, disjoint ranges of
-    /// run indices that cover the campaign.
-    pub fn shard(&self, k: usize, n: usize) -> CampaignPart {
+    /// The index range of shard `k` of `n` (`k < n`): the `k`-th of `n` contiguous, disjoint
+    /// ranges of run indices that cover the campaign.
+    pub fn shard_range(&self, k: usize, n: usize) -> std::ops::Range<usize> {
         let bounds = |k: usize| k * self.runs / n;
+        bounds(k)..bounds(k + 1)
+    }
+
+    /// The runs of shard `k` of `n`, as a part for [`merge`].
+    pub fn shard(&self, k: usize, n: usize, done: &(dyn Fn() + Sync)) -> CampaignPart {
         CampaignPart {
             campaign: self.clone(),
             shard: [k, n],
-            runs: self.run_range(bounds(k)..bounds(k + 1)),
+            runs: self.run_range(self.shard_range(k, n), done),
         }
     }
 

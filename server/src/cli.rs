@@ -537,6 +537,15 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                 .num_threads(threads.unwrap_or(0))
                 .build()
                 .map_err(|e| Failure::invalid(format!("--threads: {e}")))?;
+            // A progress bar on stderr when it is a terminal, nothing otherwise.
+            let progress = |runs: usize| {
+                use std::io::IsTerminal;
+                if std::io::stderr().is_terminal() {
+                    indicatif::ProgressBar::new(runs as u64)
+                } else {
+                    indicatif::ProgressBar::hidden()
+                }
+            };
             match shard {
                 Some(spec) => {
                     let bad = || {
@@ -550,12 +559,16 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                     if k >= n {
                         return Err(bad());
                     }
-                    let part = pool.install(|| doc.shard(k, n));
+                    let bar = progress(doc.shard_range(k, n).len());
+                    let part = pool.install(|| doc.shard(k, n, &|| bar.inc(1)));
+                    bar.finish_and_clear();
                     write_json(output.as_ref(), &part)?;
                 }
                 None => {
-                    let answer = pool.install(|| doc.run());
-                    write_json(output.as_ref(), &answer)?;
+                    let bar = progress(doc.runs);
+                    let runs = pool.install(|| doc.run_range(0..doc.runs, &|| bar.inc(1)));
+                    bar.finish_and_clear();
+                    write_json(output.as_ref(), &doc.answer(runs))?;
                 }
             }
             Ok(())

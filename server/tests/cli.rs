@@ -642,6 +642,12 @@ fn sharded_campaigns_merge_to_the_single_machine_answer() {
         "{}",
         String::from_utf8_lossy(&whole.stderr)
     );
+    // stderr is no terminal here: no progress bar, nothing on it.
+    assert!(
+        whole.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
     let dir = std::env::temp_dir();
     let mut parts = Vec::new();
     for k in [2, 0, 1] {

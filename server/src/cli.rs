@@ -685,18 +685,14 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             let text = if comments {
                 crate::documents::commented(kind)
             } else {
-                let mut t = kind.example().to_string();
-                t = serde_json::to_string_pretty(&kind.example()).unwrap_or(t);
-                t.push('\n');
-                t
+                // A `Value` always serialises.
+                serde_json::to_string_pretty(&kind.example()).unwrap_or_default() + "\n"
             };
             write_output(None, |w| w.write_all(text.as_bytes()))?;
             Ok(())
         }
         Command::Schema { kind } => {
-            let mut text = serde_json::to_string_pretty(&kind.schema())
-                .unwrap_or_else(|_| kind.schema().to_string());
-            text.push('\n');
+            let text = serde_json::to_string_pretty(&kind.schema()).unwrap_or_default() + "\n";
             write_output(None, |w| w.write_all(text.as_bytes()))?;
             Ok(())
         }

@@ -30,6 +30,23 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
+/// The largest relative drift of a result's energy and of its angular momentum about the CG
+/// from their values at the start.
+fn invariant_drift(r: &SimulationResult) -> (f64, f64) {
+    let (e0, h0) = (r.energy[0], r.angular_momentum[0]);
+    let e = r
+        .energy
+        .iter()
+        .map(|e| ((e - e0) / e0).abs())
+        .fold(0.0, f64::max);
+    let h = r
+        .angular_momentum
+        .iter()
+        .map(|h| norm(&[h[0] - h0[0], h[1] - h0[1], h[2] - h0[2]]) / norm(&h0))
+        .fold(0.0, f64::max);
+    (e, h)
+}
+
 /// Two MSDs and a pendulum on a tumbling vehicle, nothing applied but gravity. The pendulum hangs
 /// aft of the CG, where the spin's centrifugal field holds the bob below its hinge (in free fall a
 /// pendulum has no other restoring force and would whirl up to the horizontal).
@@ -55,18 +72,8 @@ fn coast(duration: f64, damping: f64, interval: f64) -> Value {
 fn undamped_unforced_motion_conserves_energy_and_angular_momentum_for_100_s() {
     let sys = tight(system(&coast(100.0, 0.0, 0.1)));
     let r = simulate(&sys, None).unwrap();
-    let e0 = r.energy[0];
-    let h0 = r.angular_momentum[0];
-    let worst_e = r
-        .energy
-        .iter()
-        .map(|e| ((e - e0) / e0).abs())
-        .fold(0.0, f64::max);
-    let worst_h = r
-        .angular_momentum
-        .iter()
-        .map(|h| norm(&[h[0] - h0[0], h[1] - h0[1], h[2] - h0[2]]) / norm(&h0))
-        .fold(0.0, f64::max);
+    let (e0, h0) = (r.energy[0], r.angular_momentum[0]);
+    let (worst_e, worst_h) = invariant_drift(&r);
     assert!(
         e0 > 100.0 && norm(&h0) > 100.0,
         "a non-trivial case: E {e0} J, |H| {}",
@@ -121,17 +128,7 @@ fn pendulums_tumbling_through_every_orientation_conserve_energy_and_angular_mome
             ..Settings::for_method(Method::Dop853)
         };
         let r = simulate(&sys, None).unwrap();
-        let (e0, h0) = (r.energy[0], r.angular_momentum[0]);
-        let e = r
-            .energy
-            .iter()
-            .map(|e| ((e - e0) / e0).abs())
-            .fold(0.0, f64::max);
-        let h = r
-            .angular_momentum
-            .iter()
-            .map(|h| norm(&[h[0] - h0[0], h[1] - h0[1], h[2] - h0[2]]) / norm(&h0))
-            .fold(0.0, f64::max);
+        let (e, h) = invariant_drift(&r);
         (e, h, r)
     };
     // The whirl is fast (energy 551 J, mostly the bobs'), so DOP853 needs 1e-13 to hold 1e-9

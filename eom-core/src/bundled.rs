@@ -8,3 +8,8 @@
 
 /// The scenario document (JSON, as MODEL.md defines it).
 pub const LANDER_PITCHOVER: &str = include_str!("../scenarios/lander-pitchover.json");
+
+/// The bundled tank document: what `slosh tank` runs when given no file. TANKS.md's sphere
+/// (radius 1.2 m, liquid oxygen at 1140 kg/m³, lunar-hover acceleration 1.625 m/s²) at fills
+/// from 5 % to 95 %, three modes, smooth-wall damping (Mikishev, ν = 1.7e-7 m²/s).
+pub const TANK_SPHERE: &str = include_str!("../scenarios/tank-sphere.json");

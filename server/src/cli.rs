@@ -93,6 +93,18 @@ pub enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// A tank's slosh parameters against fill (a tank document, TANKS.md; none: the bundled
+    /// spherical tank).
+    Tank {
+        /// Tank document (JSON); `-` reads stdin; omitted: the bundled sphere.
+        file: Option<String>,
+        /// Also draw frequency, mass fractions and heights against fill to this SVG file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Write the answer to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// List the term catalogue and the compile-time variants (JSON).
     Terms,
     /// A complete example of a document, ready to run (`slosh example scenario | slosh simulate
@@ -111,7 +123,7 @@ pub enum Command {
         #[arg(value_enum)]
         kind: crate::documents::Kind,
     },
-    /// Serve the HTTP API (simulate, compare, danger-zone, terms, models, openapi.json, healthz).
+    /// Serve the HTTP API (simulate, compare, danger-zone, tank, terms, models, openapi.json, healthz).
     Serve(ServeArgs),
 }
 
@@ -301,6 +313,18 @@ impl From<CompareError> for Failure {
             CompareError::Simulation { .. } => Failure {
                 code: 1,
                 message: format!("comparison failed: {e}"),
+            },
+        }
+    }
+}
+
+impl From<eom_core::tank::TankError> for Failure {
+    fn from(e: eom_core::tank::TankError) -> Self {
+        match e {
+            eom_core::tank::TankError::Invalid(e) => e.into(),
+            other => Failure {
+                code: 1,
+                message: format!("tank analysis failed: {other}"),
             },
         }
     }
@@ -647,6 +671,25 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             let answer = danger::danger_zone_json(&text, None)?;
             if let Some(path) = plot {
                 let svg = crate::plot::danger_zone_svg(&answer)
+                    .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+                std::fs::write(&path, svg)
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+            write_json(output.as_ref(), &answer)?;
+            Ok(())
+        }
+        Command::Tank { file, plot, output } => {
+            let text = match file.as_deref() {
+                Some(f) => read_input(f)?,
+                None => eom_core::bundled::TANK_SPHERE.to_string(),
+            };
+            let answer = eom_core::tank::tank_json(&text, None)?;
+            if let Some(path) = plot {
+                let title = match file.as_deref() {
+                    Some(f) if f != "-" => format!("{f}: slosh parameters against fill"),
+                    _ => "slosh parameters against fill".to_string(),
+                };
+                let svg = crate::tank_plot::tank_svg(&answer, &title)
                     .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
                 std::fs::write(&path, svg)
                     .with_context(|| format!("writing {}", path.display()))?;

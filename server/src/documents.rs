@@ -20,6 +20,8 @@ pub enum Kind {
     Compare,
     /// A danger-zone document (`slosh danger-zone`, `POST /v1/danger-zone`).
     DangerZone,
+    /// A tank document (`slosh tank`, `POST /v1/tank`).
+    Tank,
 }
 
 impl Kind {
@@ -29,6 +31,7 @@ impl Kind {
             Kind::Scenario => "Scenario",
             Kind::Compare => "CompareDocument",
             Kind::DangerZone => "DangerZoneDocument",
+            Kind::Tank => "TankDocument",
         }
     }
 
@@ -54,6 +57,9 @@ impl Kind {
                 "control": {"bandwidth": 1.0, "damping": 0.7},
                 "sweep": {"points": 101}
             }),
+            Kind::Tank => {
+                serde_json::from_str(eom_core::bundled::TANK_SPHERE).expect("bundled tank")
+            }
         }
     }
 

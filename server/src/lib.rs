@@ -9,3 +9,4 @@ pub mod history;
 pub mod plot;
 pub mod render;
 pub mod service;
+pub mod tank_plot;

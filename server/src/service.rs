@@ -1,4 +1,4 @@
-//! The HTTP service: `POST /v1/simulate`, `/v1/compare`, `/v1/danger-zone`, `GET /v1/terms`,
+//! The HTTP service: `POST /v1/simulate`, `/v1/compare`, `/v1/danger-zone`, `/v1/tank`, `GET /v1/terms`,
 //! `/v1/models`, `/openapi.json`, `/healthz`.
 //!
 //! Requests and answers are the CLI's documents (MODEL.md), parsed by the same `eom-core`
@@ -29,6 +29,7 @@ use eom_core::integrate::SolveError;
 use eom_core::meta::{TermInfo, VariantInfo};
 use eom_core::scenario::{FieldError, InvalidDocument, Scenario, parse_document};
 use eom_core::simulate::{SimulationError, SimulationResult, simulate};
+use eom_core::tank::{TankAnswer, TankDocument, TankError};
 use serde::{Deserialize, Serialize};
 use std::future::Future;
 use std::sync::Arc;
@@ -701,6 +702,34 @@ async fn danger_zone_handler(
     Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
 }
 
+/// A tank's mechanical analog (slosh frequencies, masses, heights, fixed part) at each fill.
+#[utoipa::path(
+    post, path = "/v1/tank", tag = "slosh",
+    request_body(content = TankDocument, content_type = "application/json", description = "A tank document (TANKS.md)"),
+    responses(
+        (status = 200, description = "The analog at every fill, in the document's order", body = TankAnswer),
+        DocumentProblems,
+    )
+)]
+async fn tank_handler(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, Failure> {
+    let doc: TankDocument = document(&headers, body)?;
+    let seconds = state.0.config.limits.deadline_seconds;
+    let answer = run_job(&state, move |cancel| {
+        doc.run(Some(cancel))
+            .map(|a| serde_json::to_vec(&a).unwrap_or_default())
+    })
+    .await?;
+    let answer = answer.map_err(|e| match e {
+        TankError::Invalid(e) => Problem::invalid(e),
+        TankError::Cancelled => Problem::deadline(seconds),
+    })?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
+}
+
 /// The term catalogue of the generated model.
 #[derive(Serialize, ToSchema)]
 pub struct TermsAnswer {
@@ -766,12 +795,13 @@ async fn health_handler(State(state): State<AppState>) -> Json<Health> {
 #[openapi(
     info(
         title = "slosh",
-        description = "Full nonlinear propellant-slosh dynamics of a lunar lander: simulate, compare, danger zone."
+        description = "Full nonlinear propellant-slosh dynamics of a lunar lander: simulate, compare, danger zone, tank parameters."
     ),
     paths(
         simulate_handler,
         compare_handler,
         danger_zone_handler,
+        tank_handler,
         terms_handler,
         models_handler,
         health_handler
@@ -855,6 +885,7 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .route("/v1/simulate", post(simulate_handler))
         .route("/v1/compare", post(compare_handler))
         .route("/v1/danger-zone", post(danger_zone_handler))
+        .route("/v1/tank", post(tank_handler))
         .route("/v1/terms", get(terms_handler))
         .route("/v1/models", get(models_handler))
         .route("/openapi.json", get(openapi_handler))

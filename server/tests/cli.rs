@@ -338,7 +338,7 @@ fn serve_flags_out_of_range_exit_2_naming_the_flag() {
 /// fields and references are those the example uses.
 #[test]
 fn example_and_schema_describe_every_document() {
-    for kind in ["scenario", "compare", "danger-zone"] {
+    for kind in ["scenario", "compare", "danger-zone", "tank"] {
         let out = slosh(&["example", kind], None);
         assert!(out.status.success(), "{kind}");
         let example: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -720,4 +720,44 @@ fn sharded_campaigns_merge_to_the_single_machine_answer() {
     for p in parts.iter().map(std::path::PathBuf::from).chain([other]) {
         std::fs::remove_file(p).ok();
     }
+}
+
+#[test]
+fn tank_tabulates_the_bundled_sphere_and_draws_the_chart() {
+    let dir = std::env::temp_dir().join(format!("slosh-cli-tank-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("tank.svg");
+    let out = slosh(&["tank", "--plot", svg.to_str().unwrap()], None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let fills = answer["fills"].as_array().unwrap();
+    assert_eq!(fills.len(), 19);
+    // TANKS.md's example: the half-full sphere of radius 1.2 at 1.625 m/s².
+    let half = &fills[9];
+    let mode = &half["modes"][0];
+    let near =
+        |v: &serde_json::Value, want: f64, tol: f64| (v.as_f64().unwrap() - want).abs() < tol;
+    assert!(near(&half["volume_fraction"], 0.5, 1e-12), "{half}");
+    assert!(near(&mode["frequency"], 1.4535, 1e-4), "{mode}");
+    assert!(near(&mode["mass"], 2391.7, 0.1), "{mode}");
+    assert!(near(&mode["hinge_height"], 1.2, 1e-9), "{mode}");
+    assert!(near(&mode["pendulum_length"], 0.7692, 1e-4), "{mode}");
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    assert!(picture.starts_with("<svg") && picture.trim_end().ends_with("</svg>"));
+    assert!(picture.contains("mass fraction") && picture.contains("hinge 1"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn tank_bad_input_exits_2_naming_the_field() {
+    let bad = r#"{"shape": {"kind": "capsule", "radius": 0.6, "cylinder_height": -1}, "density": 1140, "acceleration": 1.625, "fills": {"height": [0.3]}}"#;
+    let out = slosh(&["tank", "-"], Some(bad));
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("/shape/cylinder_height"), "{err}");
 }

@@ -172,6 +172,34 @@ async fn compare_and_danger_zone_answer_their_documents() {
 }
 
 #[tokio::test]
+async fn tank_answers_its_document_and_names_bad_fields() {
+    let doc = json!({
+        "shape": {"kind": "cylinder", "radius": 1.0, "height": 3.0},
+        "density": 1000.0, "acceleration": 1.625, "modes": 2,
+        "fills": {"height": [0.5, 1.5]}
+    });
+    let (status, answer) = post("/v1/tank", &doc.to_string()).await;
+    assert_eq!(status, StatusCode::OK, "{answer}");
+    // slosh-literature §1.2: R = 1, h = 1.5, a = 1.625.
+    let mode = &answer["fills"][1]["modes"][0];
+    assert!(
+        (mode["frequency"].as_f64().unwrap() - 1.722_827).abs() < 2e-6,
+        "{mode}"
+    );
+    assert_eq!(answer["fills"][0]["modes"].as_array().unwrap().len(), 2);
+    let bad = json!({
+        "shape": {"kind": "sphere", "radius": 1.0},
+        "density": 1000.0, "acceleration": 1.625,
+        "fills": {"volume_fraction": [0.5, 1.5]},
+        "damping": {"ratio": 2.0}
+    });
+    let (status, p) = post("/v1/tank", &bad.to_string()).await;
+    assert_problem(&p, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(pointers(&p), ["/damping/ratio", "/fills/volume_fraction/1"]);
+}
+
+#[tokio::test]
 async fn catalogue_models_and_health() {
     let (status, terms) = get("/v1/terms").await;
     assert_eq!(status, StatusCode::OK);
@@ -218,6 +246,7 @@ async fn openapi_lists_every_route_with_its_schemas() {
         ("/v1/simulate", "post"),
         ("/v1/compare", "post"),
         ("/v1/danger-zone", "post"),
+        ("/v1/tank", "post"),
         ("/v1/terms", "get"),
         ("/v1/models", "get"),
         ("/healthz", "get"),

@@ -163,3 +163,44 @@ async fn the_http_examples_are_what_the_service_answers() {
     }
     assert_eq!(count, 5, "README examples");
 }
+
+/// The tank table the README shows, from its example document.
+fn tank_table(json: &str) -> String {
+    let answer = eom_core::tank::tank_json(json, None).unwrap();
+    let mut t = String::from(
+        "| fill | depth (m) | ω₁ (rad/s) | m₁ (kg) | z₁ (m) | L₁ (m) | hinge (m) | m₀ (kg) | z₀ (m) | I₀ (kg m²) | frozen (kg m²) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for f in &answer.fills {
+        let m = &f.modes[0];
+        t.push_str(&format!(
+            "| {:.1} | {:.4} | {:.4} | {:.1} | {:.4} | {:.4} | {:.4} | {:.1} | {:.4} | {:.2} | {:.1} |\n",
+            f.volume_fraction,
+            f.height,
+            m.frequency,
+            m.mass,
+            m.spring_height,
+            m.pendulum_length,
+            m.hinge_height,
+            f.fixed.mass,
+            f.fixed.height,
+            f.fixed.inertia,
+            f.frozen_inertia
+        ));
+    }
+    t
+}
+
+#[test]
+fn the_tank_table_is_what_slosh_tank_answers() {
+    let text = readme();
+    let example = text
+        .find("<!-- tank-example -->")
+        .expect("tank example marker");
+    let doc_start = example + text[example..].find("```json\n").unwrap() + 8;
+    let doc_end = doc_start + text[doc_start..].find("\n```").unwrap();
+    let table = tank_table(&text[doc_start..doc_end]);
+    let start = text.find("<!-- tank-table").expect("table marker");
+    let start = start + text[start..].find('\n').unwrap() + 1;
+    let end = text.find("<!-- /tank-table -->").unwrap();
+    assert_eq!(&text[start..end], table, "README's tank table:\n{table}");
+}

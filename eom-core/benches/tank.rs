@@ -1,0 +1,49 @@
+//! The tank solver's table: 50 fills × 3 modes of a `profile` tank (a cone-bottomed cylinder with
+//! a rounded top, 11 points), with the default mesh (the one the accuracy tests hold) on every
+//! core and on one, and — the baseline — every fill condensed from the tank's bottom on its own
+//! (no shared lower slabs), on one core.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use eom_core::tank::TankDocument;
+use eom_core::tank::solver::{Discretisation, Solver};
+use std::hint::black_box;
+
+fn document() -> TankDocument {
+    let fills: Vec<f64> = (0..50).map(|k| 0.02 + 0.96 * k as f64 / 49.0).collect();
+    let json = serde_json::json!({
+        "shape": {"kind": "profile", "points": [[0.0, 0.0], [0.3, 0.5], [0.6, 0.9], [0.8, 1.0], [2.0, 1.0],
+            [2.3, 0.95], [2.6, 0.8], [2.8, 0.6], [2.9, 0.4], [2.95, 0.2], [3.0, 0.0]]},
+        "density": 1140.0, "acceleration": 1.625, "modes": 3,
+        "fills": {"volume_fraction": fills}
+    });
+    TankDocument::from_json(&json.to_string()).unwrap()
+}
+
+fn table(c: &mut Criterion) {
+    let doc = document();
+    let mut group = c.benchmark_group("tank-table-50x3");
+    group.bench_function("all cores", |b| {
+        b.iter(|| black_box(doc.run(None).unwrap()))
+    });
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    group.bench_function("one core", |b| {
+        b.iter(|| one.install(|| black_box(doc.run(None).unwrap())))
+    });
+    let heights = doc.heights().unwrap();
+    group.bench_function("one core, each fill from the bottom (baseline)", |b| {
+        b.iter(|| {
+            for &h in &heights {
+                // A new solver per fill: nothing below the fill is shared.
+                let s = Solver::new(doc.shape.wall(), Discretisation::default());
+                black_box(s.solve(h, 3));
+            }
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, table);
+criterion_main!(benches);

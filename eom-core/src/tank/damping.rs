@@ -1,0 +1,185 @@
+//! Smooth-wall damping of the first slosh mode (slosh-literature §1.4), from the liquid's
+//! kinematic viscosity `ν`, the tank radius `R`, the depth `h` and the axial acceleration `a`.
+//! All are laminar boundary-layer laws: `ζ ∝ Ga^{−1/2}` with the Galileo number
+//! `Ga = R^{3/2} a^{1/2} / ν`. The ratio is applied to every mode of the tank (the correlations are
+//! for the first; higher modes in smooth tanks are damped at least as much).
+//!
+//! - Mikishev & Dorozhkin (cylinder): `δ = 4.98 ν^{1/2} R^{−3/4} a^{−1/4} [1 + (0.318/sinh(1.84h/R))
+//!   (1 + (1 − h/R)/cosh(1.84h/R))]`, `ζ = δ/2π`;
+//! - Stephens, Leonard & Perry, TN D-1367 (cylinder): `ζ = (5.23/2π) ν^{1/2} R^{−3/4} a^{−1/4}
+//!   tanh(1.84h/R)^{−1/4} [1 + 2(1 − h/R) csch(3.68h/R)]`;
+//! - Mikishev (sphere): with `B = (10⁴/(2√2)) ν R^{−3/2} a^{−1/2}`, `ζ = 0.131 B^{0.359} (R/h)/2π`
+//!   for `h ≤ R` and `0.131 B^{0.359} (1 + 0.46(2 − h/R))/(1.46(2 − h/R))/2π` above.
+//!
+//! There is no smooth-wall correlation for a capsule or a general profile: those take an explicit
+//! ratio. Ring baffles (Miles) are amplitude dependent and not offered here.
+
+use super::shape::Shape;
+use crate::scenario::Problems;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// A smooth-wall correlation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub enum Correlation {
+    /// Mikishev & Dorozhkin (cylinder), Mikishev (sphere).
+    Mikishev,
+    /// Stephens, Leonard & Perry (cylinder).
+    Stephens,
+}
+
+/// How a tank's slosh is damped: an explicit ratio, or a correlation with the viscosity.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct Damping {
+    /// Damping ratio ζ of every mode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
+    pub ratio: Option<f64>,
+    /// A smooth-wall correlation (cylinder or sphere).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correlation: Option<Correlation>,
+    /// Kinematic viscosity ν (m²/s), with `correlation`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+    pub viscosity: Option<f64>,
+}
+
+impl Damping {
+    /// Records every problem at `pointer` for a tank of `shape`; true when there is none.
+    pub fn check(&self, p: &mut Problems, pointer: &str, shape: &Shape) -> bool {
+        let before = p.0.len();
+        match (self.ratio, self.correlation, self.viscosity) {
+            (Some(r), None, None) => {
+                if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
+                    p.push(
+                        format!("{pointer}/ratio"),
+                        format!("must be in [0, 1], found {r}"),
+                    );
+                }
+            }
+            (None, Some(c), Some(nu)) => {
+                p.positive(&format!("{pointer}/viscosity"), nu);
+                let fits = matches!(
+                    (c, shape),
+                    (_, Shape::Cylinder { .. }) | (Correlation::Mikishev, Shape::Sphere { .. })
+                );
+                if !fits {
+                    p.push(
+                        format!("{pointer}/correlation"),
+                        format!(
+                            "{c:?} has no smooth-wall law for a {} tank: give damping.ratio",
+                            shape_name(shape)
+                        ),
+                    );
+                }
+            }
+            (None, Some(_), None) => p.push(
+                format!("{pointer}/viscosity"),
+                "is required with correlation (kinematic viscosity, m²/s)",
+            ),
+            (None, None, Some(_)) => p.push(
+                format!("{pointer}/correlation"),
+                "is required with viscosity (\"mikishev\" or \"stephens\")",
+            ),
+            (None, None, None) => p.push(pointer, "give ratio, or correlation and viscosity"),
+            (Some(_), _, _) => p.push(
+                format!("{pointer}/ratio"),
+                "give either ratio or correlation and viscosity, not both",
+            ),
+        }
+        p.0.len() == before
+    }
+
+    /// The damping ratio at depth `h` and acceleration `a` (the damping must be valid for
+    /// `shape`: [`Damping::check`]).
+    pub fn ratio(&self, shape: &Shape, h: f64, a: f64) -> f64 {
+        let (Some(c), Some(nu)) = (self.correlation, self.viscosity) else {
+            return self.ratio.unwrap_or(0.0);
+        };
+        match (c, shape) {
+            (Correlation::Mikishev, Shape::Cylinder { radius, .. }) => {
+                mikishev_cylinder(nu, *radius, h, a)
+            }
+            (Correlation::Stephens, Shape::Cylinder { radius, .. }) => {
+                stephens_cylinder(nu, *radius, h, a)
+            }
+            (Correlation::Mikishev, Shape::Sphere { radius }) => mikishev_sphere(nu, *radius, h, a),
+            _ => self.ratio.unwrap_or(0.0),
+        }
+    }
+}
+
+fn shape_name(shape: &Shape) -> &'static str {
+    match shape {
+        Shape::Cylinder { .. } => "cylinder",
+        Shape::Sphere { .. } => "sphere",
+        Shape::Capsule { .. } => "capsule",
+        Shape::Profile { .. } => "profile",
+    }
+}
+
+/// Mikishev & Dorozhkin's cylinder law.
+// 0.318 is the correlation's empirical constant as published, not 1/π.
+#[allow(clippy::approx_constant)]
+pub fn mikishev_cylinder(nu: f64, r: f64, h: f64, a: f64) -> f64 {
+    let x = 1.84 * h / r;
+    let depth = 1.0 + 0.318 / x.sinh() * (1.0 + (1.0 - h / r) / x.cosh());
+    4.98 * nu.sqrt() * r.powf(-0.75) * a.powf(-0.25) * depth / (2.0 * PI)
+}
+
+/// Stephens, Leonard & Perry's cylinder law.
+pub fn stephens_cylinder(nu: f64, r: f64, h: f64, a: f64) -> f64 {
+    let depth =
+        (1.84 * h / r).tanh().powf(-0.25) * (1.0 + 2.0 * (1.0 - h / r) / (3.68 * h / r).sinh());
+    5.23 / (2.0 * PI) * nu.sqrt() * r.powf(-0.75) * a.powf(-0.25) * depth
+}
+
+/// Mikishev's sphere law.
+pub fn mikishev_sphere(nu: f64, r: f64, h: f64, a: f64) -> f64 {
+    let b = 1e4 / (2.0 * 2f64.sqrt()) * nu * r.powf(-1.5) * a.powf(-0.5);
+    let k = 0.131 * b.powf(0.359) / (2.0 * PI);
+    let f = h / r;
+    if f <= 1.0 {
+        k / f
+    } else {
+        k * (1.0 + 0.46 * (2.0 - f)) / (1.46 * (2.0 - f))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// slosh-literature §1.4's worked numbers (R = 1, h = 1.5, a = 1.625).
+    #[test]
+    fn correlations_give_the_literature_numbers() {
+        for (nu, mikishev, stephens) in [
+            (1.0e-6, 7.2858e-4, 7.3280e-4),
+            (1.7e-7, 3.0040e-4, 3.0214e-4),
+            (1.9e-7, 3.1758e-4, 3.1942e-4),
+        ] {
+            let m = mikishev_cylinder(nu, 1.0, 1.5, 1.625);
+            let s = stephens_cylinder(nu, 1.0, 1.5, 1.625);
+            assert!((m / mikishev - 1.0).abs() < 1e-4, "Mikishev {m} for ν {nu}");
+            assert!((s / stephens - 1.0).abs() < 1e-4, "Stephens {s} for ν {nu}");
+        }
+        // The depth bracket at h/R = 1.5 is 1.0378677, and the law goes as a^(−1/4).
+        let ga = 1.0 / (1e-6f64 / 1.625f64.sqrt()).sqrt();
+        let bracket = mikishev_cylinder(1e-6, 1.0, 1.5, 1.625) / (4.98 / (2.0 * PI) / ga);
+        assert!((bracket - 1.037_867_7).abs() < 1e-6, "{bracket}");
+        let ratio = mikishev_cylinder(1e-6, 1.0, 1.5, 16.0 * 1.625)
+            / mikishev_cylinder(1e-6, 1.0, 1.5, 1.625);
+        assert!((ratio - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_sphere_law_is_continuous_at_half_full() {
+        let below = mikishev_sphere(1e-6, 1.0, 1.0 - 1e-9, 1.625);
+        let above = mikishev_sphere(1e-6, 1.0, 1.0 + 1e-9, 1.625);
+        assert!((below / above - 1.0).abs() < 1e-8);
+    }
+}

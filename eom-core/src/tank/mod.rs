@@ -1,0 +1,27 @@
+//! Tanks: slosh parameters from geometry, fill and acceleration (TANKS.md).
+//!
+//! A tank is an axisymmetric container partly filled with an inviscid liquid held to its bottom by
+//! the axial (proper) acceleration `a`. Its lateral sloshing is replaced by the equivalent
+//! mechanical analog of linear potential flow: per lateral mode `n` a slosh mass `m_n` with
+//! frequency `ω_n` at a height `z_n` (spring–mass), or on a pendulum of length `L_n = a/ω_n²` hinged
+//! at `z_n + L_n`, plus a fixed mass `m_0` at `z_0` with its own pitch inertia `I_0`.
+//!
+//! - [`document`]: the tank document and its answer (`slosh tank`, `POST /v1/tank`).
+//! - [`shape`]: the shapes of TANKS.md, read and checked, and their walls.
+//! - [`analog`]: the analog in physical units at a density and an acceleration.
+//! - [`damping`]: smooth-wall damping correlations.
+//! - [`geometry`]: the wall as segments and arcs; volume, centre of mass, frozen inertia.
+//! - [`solver`]: the sloshing eigenproblem by spectral elements and the analog from the modes.
+//! - [`spectral`]: Gauss–Legendre and Gauss–Lobatto–Legendre rules, the Lagrange basis.
+
+pub mod analog;
+pub mod damping;
+pub mod document;
+pub mod geometry;
+pub mod shape;
+pub mod solver;
+pub mod spectral;
+
+pub use analog::{Analog, AnalogMode};
+pub use document::{TankAnswer, TankDocument, TankError, tank_json};
+pub use shape::Shape;

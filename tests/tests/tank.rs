@@ -1,0 +1,300 @@
+//! The tank solver (eom_core::tank) against what is known exactly: the closed forms of the
+//! flat-bottom cylinder (slosh-literature §1.1 and its worked example §1.2), the sphere's hinges at
+//! its centre, its half-full and shallow-fill frequencies, the static tilt of the free surface (the
+//! sum rule), and the equalities between shapes that describe the same wall.
+
+use eom_core::tank::solver::{Discretisation, FillModes, Solver};
+use eom_core::tank::{Shape, TankDocument};
+use std::f64::consts::PI;
+
+/// ξ_n, the roots of J₁′ (slosh-literature §1.1).
+const XI: [f64; 3] = [
+    1.841_183_781_340_659,
+    5.331_442_773_525_033,
+    8.536_316_366_346_285,
+];
+
+fn solver(shape: Shape) -> Solver {
+    Solver::new(shape.wall(), Discretisation::default())
+}
+
+/// λ = ω²/a, m_n/ρ and z_n of the cylinder's mode n, from the closed forms.
+fn cylinder_exact(r: f64, h: f64, n: usize) -> (f64, f64, f64) {
+    let k = XI[n] / r;
+    let t = (k * h).tanh();
+    let mass = PI * r * r * 2.0 * r * t / (XI[n] * (XI[n] * XI[n] - 1.0));
+    (k * t, mass, h - 2.0 / k * (k * h / 2.0).tanh())
+}
+
+#[test]
+fn cylinder_matches_the_closed_forms_for_modes_one_to_three() {
+    let r = 1.3;
+    let s = solver(Shape::Cylinder {
+        radius: r,
+        height: 6.0,
+    });
+    let mut worst: f64 = 0.0;
+    for h_over_r in [0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0] {
+        let h = h_over_r * r;
+        let got = s.solve(h, 3);
+        for n in 0..3 {
+            let (lambda, mass, z) = cylinder_exact(r, h, n);
+            // ω ∝ √λ; heights relative to themselves (z_n is small for shallow fills).
+            let errors = [
+                (got.lambda[n] / lambda).sqrt() - 1.0,
+                got.mass[n] / mass - 1.0,
+                got.spring_height[n] / z - 1.0,
+                (got.spring_height[n] + 1.0 / got.lambda[n]) / (z + 1.0 / lambda) - 1.0,
+            ];
+            for e in errors {
+                assert!(e.abs() <= 1e-6, "h/R {h_over_r} mode {}: {errors:?}", n + 1);
+                worst = worst.max(e.abs());
+            }
+        }
+    }
+    // The default mesh's margin: what the README states.
+    assert!(worst < 1e-9, "worst relative error {worst:e}");
+}
+
+/// The worked example of slosh-literature §1.2 through the document, in physical units.
+#[test]
+fn the_worked_cylinder_example_through_the_document() {
+    let doc = TankDocument::from_json(
+        r#"{"shape": {"kind": "cylinder", "radius": 1.0, "height": 3.0},
+            "density": 1000.0, "acceleration": 1.625, "modes": 1,
+            "fills": {"height": [1.5]}}"#,
+    )
+    .unwrap();
+    let answer = doc.run(None).unwrap();
+    let fill = &answer.fills[0];
+    let m_f = 1000.0 * PI * 1.5;
+    let mode = &fill.modes[0];
+    let close = |got: f64, want: f64| (got / want - 1.0).abs() < 2e-6;
+    assert!(close(fill.liquid_mass, m_f));
+    assert!(close(mode.frequency, 1.722_827), "{}", mode.frequency);
+    assert!(close(mode.mass / m_f, 0.300_597), "{}", mode.mass / m_f);
+    assert!(close(mode.pendulum_length, 0.547_482));
+    assert!(close(mode.hinge_height, 1.090_326));
+    assert!(close(mode.spring_height, 0.75 - 0.207_156));
+    assert!(close(fill.fixed.mass / m_f, 0.699_403));
+    assert!(close(fill.fixed.height, 0.839_034), "{}", fill.fixed.height);
+    assert!(close(fill.volume_fraction, 0.5));
+    // Frequencies scale as √a; masses and heights do not depend on a.
+    let mut fast = doc.clone();
+    fast.acceleration = 9.80665;
+    let fast = fast.run(None).unwrap();
+    assert!(close(fast.fills[0].modes[0].frequency, 4.232_289));
+    assert_eq!(fast.fills[0].modes[0].mass, mode.mass);
+}
+
+#[test]
+fn every_hinge_of_a_sphere_is_at_its_centre() {
+    let r = 0.9;
+    let s = solver(Shape::Sphere { radius: r });
+    for k in 1..40 {
+        let h = 2.0 * r * k as f64 / 40.0;
+        let got = s.solve(h, 3);
+        for n in 0..3 {
+            let hinge = got.spring_height[n] + 1.0 / got.lambda[n];
+            assert!(
+                (hinge - r).abs() <= 1e-6 * r,
+                "h/R {}: mode {} hinged {:e} R from the centre",
+                h / r,
+                n + 1,
+                (hinge - r) / r
+            );
+        }
+    }
+}
+
+#[test]
+fn half_full_sphere_and_the_shallow_limit() {
+    let s = solver(Shape::Sphere { radius: 1.0 });
+    // McIver / Budiansky: λ₁R = 1.5602 at half full.
+    let half = s.solve(1.0, 1).lambda[0];
+    assert!((half - 1.5602).abs() < 5e-5, "λ₁R at half full {half}");
+    // As the fill goes to zero the liquid is a thin puddle on a curved bottom: λ₁R → 1, from above.
+    let mut last = f64::INFINITY;
+    for h in [0.2, 0.05, 0.01, 0.002] {
+        let lambda = s.solve(h, 1).lambda[0];
+        assert!(lambda > 1.0 && lambda < last, "λ₁R {lambda} at h/R {h}");
+        last = lambda;
+    }
+    assert!(last - 1.0 < 1e-3, "λ₁R {last} at h/R 0.002");
+}
+
+/// Σ m_n/λ_n is the slosh masses' static offset under a unit lateral acceleration: the free
+/// surface tilts by a_x/a and the liquid's centre moves by ρ ∫F x² dA / m_F, so the sum is
+/// ρ π r_F⁴/4. Summed over every mode of the discrete problem it holds to rounding; the first six
+/// leave only the tail.
+#[test]
+fn the_sum_rule_is_the_static_tilt_of_the_free_surface() {
+    for shape in [
+        Shape::Sphere { radius: 1.0 },
+        Shape::Capsule {
+            radius: 0.8,
+            cylinder_height: 1.0,
+        },
+    ] {
+        let s = solver(shape.clone());
+        let top = shape.wall().top();
+        for f in [0.1, 0.35, 0.5, 0.8, 0.95] {
+            let h = f * top;
+            let tilt = |m: &FillModes| PI * m.surface_radius.powi(4) / 4.0;
+            let sum =
+                |m: &FillModes| -> f64 { m.mass.iter().zip(&m.lambda).map(|(m, l)| m / l).sum() };
+            let all = s.solve(h, usize::MAX);
+            assert!(
+                (sum(&all) / tilt(&all) - 1.0).abs() < 1e-10,
+                "{shape:?} at {f}"
+            );
+            let six = s.solve(h, 6);
+            let short = 1.0 - sum(&six) / tilt(&six);
+            assert!(
+                short > 0.0 && short < 3e-3,
+                "{shape:?} at {f}: six modes short by {short}"
+            );
+        }
+    }
+}
+
+/// With every mode of the discrete problem, the fixed part of a sphere's liquid sits at the centre
+/// and has no inertia about it: the wall pressure acts through the centre, so the liquid exerts no
+/// moment there. The liquid's pitch inertia is less than the frozen liquid's (Kelvin).
+#[test]
+fn a_spheres_liquid_exerts_no_moment_about_its_centre() {
+    let r = 1.1;
+    let s = solver(Shape::Sphere { radius: r });
+    for h in [0.1, 0.6, 1.1, 1.7, 2.0] {
+        let modes = s.solve(h, usize::MAX);
+        let a = eom_core::tank::Analog::new(&modes, 1.0, 1.0, 4.0 / 3.0 * PI * r.powi(3));
+        let about_centre = a.fixed.inertia + a.fixed.mass * (a.fixed.height - r).powi(2);
+        let scale = a.liquid_mass * r * r;
+        assert!(
+            about_centre.abs() < 1e-10 * scale,
+            "h {h}: {about_centre:e}"
+        );
+        assert!(
+            (a.fixed.height - r).abs() < 1e-9 * r,
+            "h {h}: z0 {}",
+            a.fixed.height
+        );
+        assert!(modes.lid_inertia < modes.frozen_inertia);
+        // With one mode the truncated rest is lumped into the fixed part: still less than frozen.
+        let one = eom_core::tank::Analog::new(&s.solve(h, 1), 1.0, 1.0, 1.0);
+        assert!(
+            one.fixed.inertia > 0.0 && one.fixed.inertia < one.frozen_inertia,
+            "h {h}"
+        );
+    }
+}
+
+#[test]
+fn shapes_that_describe_the_same_wall_give_the_same_modes() {
+    // A capsule filled below its cylinder is a sphere of the same radius.
+    let capsule = solver(Shape::Capsule {
+        radius: 0.7,
+        cylinder_height: 1.5,
+    });
+    let sphere = solver(Shape::Sphere { radius: 0.7 });
+    for h in [0.1, 0.4, 0.69] {
+        let (a, b) = (capsule.solve(h, 3), sphere.solve(h, 3));
+        for (x, y) in a
+            .lambda
+            .iter()
+            .chain(&a.mass)
+            .chain(&a.spring_height)
+            .zip(b.lambda.iter().chain(&b.mass).chain(&b.spring_height))
+        {
+            assert!((x / y - 1.0).abs() < 1e-12, "h {h}: {x} vs {y}");
+        }
+    }
+    // A profile that describes a cylinder is the cylinder.
+    let profile = solver(Shape::Profile {
+        points: vec![[0.0, 1.2], [2.0, 1.2], [3.0, 1.2]],
+    });
+    let cylinder = solver(Shape::Cylinder {
+        radius: 1.2,
+        height: 3.0,
+    });
+    for h in [0.3, 1.9, 2.5] {
+        let (a, b) = (profile.solve(h, 3), cylinder.solve(h, 3));
+        for n in 0..3 {
+            assert!((a.lambda[n] / b.lambda[n] - 1.0).abs() < 1e-10);
+            assert!((a.mass[n] / b.mass[n] - 1.0).abs() < 1e-10);
+            assert!((a.spring_height[n] - b.spring_height[n]).abs() < 1e-10);
+        }
+    }
+}
+
+/// A profile through points of a sphere is a polygon inscribed in it: its slosh mass approaches
+/// the sphere's at the second order of the chord length.
+#[test]
+fn a_profile_inscribed_in_a_sphere_converges_to_it() {
+    let sphere = solver(Shape::Sphere { radius: 1.0 }).solve(0.7, 1);
+    let error = |n: usize| {
+        let points = (0..=n)
+            .map(|k| {
+                let g = PI * k as f64 / n as f64;
+                [1.0 - g.cos(), g.sin()]
+            })
+            .collect();
+        let got = solver(Shape::Profile { points }).solve(0.7, 1);
+        (got.mass[0] / sphere.mass[0] - 1.0).abs()
+    };
+    let (coarse, fine) = (error(50), error(200));
+    assert!(fine < 1e-4, "{fine:e}");
+    let order = (coarse / fine).log2() / 2.0;
+    assert!(
+        (1.7..2.4).contains(&order),
+        "order {order}: {coarse:e} → {fine:e}"
+    );
+}
+
+#[test]
+fn bad_tank_documents_are_named_at_their_field() {
+    let problems = |json: &str| -> Vec<String> {
+        TankDocument::from_json(json)
+            .unwrap_err()
+            .errors
+            .into_iter()
+            .map(|e| e.pointer)
+            .collect()
+    };
+    assert_eq!(
+        problems(
+            r#"{"shape": {"kind": "sphere", "radius": -1}, "density": 1000, "acceleration": 1.6, "fills": {"height": [0.5]}}"#
+        ),
+        ["/shape/radius"]
+    );
+    assert_eq!(
+        problems(
+            r#"{"shape": {"kind": "sphere", "radius": 1}, "density": 1000, "acceleration": 1.6, "modes": 9, "fills": {"volume_fraction": [0.5, 1.0]}}"#
+        ),
+        ["/modes", "/fills/volume_fraction/1"]
+    );
+    assert_eq!(
+        problems(
+            r#"{"shape": {"kind": "profile", "points": [[0, 0], [1, 0], [0.5, 1]]}, "density": 1000, "acceleration": 1.6, "fills": {"height": [0.5]}}"#
+        ),
+        ["/shape/points/1/1", "/shape/points/2/0"]
+    );
+    assert_eq!(
+        problems(
+            r#"{"shape": {"kind": "capsule", "radius": 1, "cylinder_height": 1}, "density": 1000, "acceleration": 1.6, "fills": {"height": [0.5]}, "damping": {"correlation": "mikishev", "viscosity": 1e-6}}"#
+        ),
+        ["/damping/correlation"]
+    );
+    assert_eq!(
+        problems(
+            r#"{"shape": {"kind": "cone", "radius": 1}, "density": 1000, "acceleration": 1.6, "fills": {"height": [0.5]}}"#
+        ),
+        ["/shape/kind"]
+    );
+    assert_eq!(
+        problems(
+            r#"{"shape": {"kind": "sphere", "radius": 1}, "density": 1000, "acceleration": 1.6, "fills": {"height": [0.5], "liquid_mass": [3]}}"#
+        ),
+        ["/fills"]
+    );
+}

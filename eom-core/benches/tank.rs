@@ -38,7 +38,7 @@ fn table(c: &mut Criterion) {
             for &h in &heights {
                 // A new solver per fill: nothing below the fill is shared.
                 let s = Solver::new(doc.shape.wall(), Discretisation::default());
-                black_box(s.solve(h, 3));
+                black_box(s.solve(h, 3).unwrap());
             }
         })
     });

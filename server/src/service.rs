@@ -726,6 +726,12 @@ async fn tank_handler(
     let answer = answer.map_err(|e| match e {
         TankError::Invalid(e) => Problem::invalid(e),
         TankError::Cancelled => Problem::deadline(seconds),
+        other => Problem::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "analysis-failed",
+            "The analysis of a valid document failed",
+            other.to_string(),
+        ),
     })?;
     Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
 }

@@ -36,7 +36,7 @@ fn cylinder_matches_the_closed_forms_for_modes_one_to_three() {
     let mut worst: f64 = 0.0;
     for h_over_r in [0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0] {
         let h = h_over_r * r;
-        let got = s.solve(h, 3);
+        let got = s.solve(h, 3).unwrap();
         for n in 0..3 {
             let (lambda, mass, z) = cylinder_exact(r, h, n);
             // ω ∝ √λ; heights relative to themselves (z_n is small for shallow fills).
@@ -93,7 +93,7 @@ fn every_hinge_of_a_sphere_is_at_its_centre() {
     let s = solver(Shape::Sphere { radius: r });
     for k in 1..40 {
         let h = 2.0 * r * k as f64 / 40.0;
-        let got = s.solve(h, 3);
+        let got = s.solve(h, 3).unwrap();
         for n in 0..3 {
             let hinge = got.spring_height[n] + 1.0 / got.lambda[n];
             assert!(
@@ -111,12 +111,12 @@ fn every_hinge_of_a_sphere_is_at_its_centre() {
 fn half_full_sphere_and_the_shallow_limit() {
     let s = solver(Shape::Sphere { radius: 1.0 });
     // McIver / Budiansky: λ₁R = 1.5602 at half full.
-    let half = s.solve(1.0, 1).lambda[0];
+    let half = s.solve(1.0, 1).unwrap().lambda[0];
     assert!((half - 1.5602).abs() < 5e-5, "λ₁R at half full {half}");
     // As the fill goes to zero the liquid is a thin puddle on a curved bottom: λ₁R → 1, from above.
     let mut last = f64::INFINITY;
     for h in [0.2, 0.05, 0.01, 0.002] {
-        let lambda = s.solve(h, 1).lambda[0];
+        let lambda = s.solve(h, 1).unwrap().lambda[0];
         assert!(lambda > 1.0 && lambda < last, "λ₁R {lambda} at h/R {h}");
         last = lambda;
     }
@@ -143,12 +143,12 @@ fn the_sum_rule_is_the_static_tilt_of_the_free_surface() {
             let tilt = |m: &FillModes| PI * m.surface_radius.powi(4) / 4.0;
             let sum =
                 |m: &FillModes| -> f64 { m.mass.iter().zip(&m.lambda).map(|(m, l)| m / l).sum() };
-            let all = s.solve(h, usize::MAX);
+            let all = s.solve(h, usize::MAX).unwrap();
             assert!(
                 (sum(&all) / tilt(&all) - 1.0).abs() < 1e-10,
                 "{shape:?} at {f}"
             );
-            let six = s.solve(h, 6);
+            let six = s.solve(h, 6).unwrap();
             let short = 1.0 - sum(&six) / tilt(&six);
             assert!(
                 short > 0.0 && short < 3e-3,
@@ -166,7 +166,7 @@ fn a_spheres_liquid_exerts_no_moment_about_its_centre() {
     let r = 1.1;
     let s = solver(Shape::Sphere { radius: r });
     for h in [0.1, 0.6, 1.1, 1.7, 2.0] {
-        let modes = s.solve(h, usize::MAX);
+        let modes = s.solve(h, usize::MAX).unwrap();
         let a = eom_core::tank::Analog::new(&modes, 1.0, 1.0, 4.0 / 3.0 * PI * r.powi(3));
         let about_centre = a.fixed.inertia + a.fixed.mass * (a.fixed.height - r).powi(2);
         let scale = a.liquid_mass * r * r;
@@ -181,7 +181,7 @@ fn a_spheres_liquid_exerts_no_moment_about_its_centre() {
         );
         assert!(modes.lid_inertia < modes.frozen_inertia);
         // With one mode the truncated rest is lumped into the fixed part: still less than frozen.
-        let one = eom_core::tank::Analog::new(&s.solve(h, 1), 1.0, 1.0, 1.0);
+        let one = eom_core::tank::Analog::new(&s.solve(h, 1).unwrap(), 1.0, 1.0, 1.0);
         assert!(
             one.fixed.inertia > 0.0 && one.fixed.inertia < one.frozen_inertia,
             "h {h}"
@@ -198,7 +198,7 @@ fn shapes_that_describe_the_same_wall_give_the_same_modes() {
     });
     let sphere = solver(Shape::Sphere { radius: 0.7 });
     for h in [0.1, 0.4, 0.69] {
-        let (a, b) = (capsule.solve(h, 3), sphere.solve(h, 3));
+        let (a, b) = (capsule.solve(h, 3).unwrap(), sphere.solve(h, 3).unwrap());
         for (x, y) in a
             .lambda
             .iter()
@@ -218,7 +218,7 @@ fn shapes_that_describe_the_same_wall_give_the_same_modes() {
         height: 3.0,
     });
     for h in [0.3, 1.9, 2.5] {
-        let (a, b) = (profile.solve(h, 3), cylinder.solve(h, 3));
+        let (a, b) = (profile.solve(h, 3).unwrap(), cylinder.solve(h, 3).unwrap());
         for n in 0..3 {
             assert!((a.lambda[n] / b.lambda[n] - 1.0).abs() < 1e-10);
             assert!((a.mass[n] / b.mass[n] - 1.0).abs() < 1e-10);
@@ -231,7 +231,7 @@ fn shapes_that_describe_the_same_wall_give_the_same_modes() {
 /// the sphere's at the second order of the chord length.
 #[test]
 fn a_profile_inscribed_in_a_sphere_converges_to_it() {
-    let sphere = solver(Shape::Sphere { radius: 1.0 }).solve(0.7, 1);
+    let sphere = solver(Shape::Sphere { radius: 1.0 }).solve(0.7, 1).unwrap();
     let error = |n: usize| {
         let points = (0..=n)
             .map(|k| {
@@ -239,7 +239,7 @@ fn a_profile_inscribed_in_a_sphere_converges_to_it() {
                 [1.0 - g.cos(), g.sin()]
             })
             .collect();
-        let got = solver(Shape::Profile { points }).solve(0.7, 1);
+        let got = solver(Shape::Profile { points }).solve(0.7, 1).unwrap();
         (got.mass[0] / sphere.mass[0] - 1.0).abs()
     };
     let (coarse, fine) = (error(50), error(200));
@@ -297,4 +297,66 @@ fn bad_tank_documents_are_named_at_their_field() {
         ),
         ["/fills"]
     );
+}
+
+/// More modes get a finer mesh across (`discretisation_for`): modes 4–6 of the cylinder against
+/// the closed forms too.
+#[test]
+fn higher_modes_of_the_cylinder_with_the_mesh_for_six() {
+    const MORE: [f64; 6] = [
+        1.841_183_781_340_659,
+        5.331_442_773_525_033,
+        8.536_316_366_346_285,
+        11.706_004_902_592_064,
+        14.863_588_633_909_033,
+        18.015_527_862_681_804,
+    ];
+    let s = Solver::new(
+        Shape::Cylinder {
+            radius: 1.0,
+            height: 5.0,
+        }
+        .wall(),
+        eom_core::tank::document::discretisation_for(6),
+    );
+    for h in [0.2, 1.0, 4.0] {
+        let got = s.solve(h, 6).unwrap();
+        for (n, xi) in MORE.iter().enumerate() {
+            let t = (xi * h).tanh();
+            let mass = PI * 2.0 * t / (xi * (xi * xi - 1.0));
+            let z = h - 2.0 / xi * (xi * h / 2.0).tanh();
+            let errors = [
+                (got.lambda[n] / (xi * t)).sqrt() - 1.0,
+                got.mass[n] / mass - 1.0,
+                got.spring_height[n] / z - 1.0,
+            ];
+            assert!(
+                errors.iter().all(|e| e.abs() < 1e-6),
+                "h {h} mode {}: {errors:?}",
+                n + 1
+            );
+        }
+    }
+}
+
+/// The flattest wall a profile may have (a cone bottom rising 0.1 % of its length) solves, and
+/// is nearly the flat-bottomed cylinder.
+#[test]
+fn the_flattest_allowed_bottom_is_nearly_flat() {
+    let cone = solver(Shape::Profile {
+        points: vec![[0.0, 0.0], [0.0011, 1.0], [2.0, 1.0]],
+    });
+    let flat = solver(Shape::Cylinder {
+        radius: 1.0,
+        height: 2.0,
+    });
+    // (A shallow fill's frequency follows its mean depth, which the cone lowers by ~0.0007 m.)
+    for h in [0.05, 0.3, 1.0] {
+        let (a, b) = (cone.solve(h, 3).unwrap(), flat.solve(h, 3).unwrap());
+        for n in 0..3 {
+            let d = (a.lambda[n] / b.lambda[n] - 1.0).abs();
+            assert!(d < 0.02, "h {h} mode {n}: {d}");
+            assert!(a.mass[n].is_finite() && a.spring_height[n].is_finite());
+        }
+    }
 }

@@ -19,6 +19,14 @@ pub enum TankError {
     /// The cancellation flag was raised.
     #[error("cancelled")]
     Cancelled,
+    /// The solver failed on a valid document, at a fill (m).
+    #[error("at fill height {height} m: {error}")]
+    Solve {
+        /// The fill height.
+        height: f64,
+        /// What failed.
+        error: super::solver::SolveError,
+    },
 }
 
 /// Parses, checks and runs a tank document.
@@ -165,28 +173,26 @@ impl TankDocument {
         let wall = self.shape.wall();
         let tank_volume = wall.moments_below(wall.top()).volume;
         let solver = Solver::new(wall, discretisation_for(self.modes));
-        let fills: Option<Vec<Analog>> = heights
+        let fills: Result<Vec<Analog>, TankError> = heights
             .par_iter()
             .map(|&h| {
                 if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                    return None;
+                    return Err(TankError::Cancelled);
                 }
-                let mut a = Analog::new(
-                    &solver.solve(h, self.modes),
-                    self.density,
-                    self.acceleration,
-                    tank_volume,
-                );
+                let modes = solver
+                    .solve(h, self.modes)
+                    .map_err(|error| TankError::Solve { height: h, error })?;
+                let mut a = Analog::new(&modes, self.density, self.acceleration, tank_volume);
                 if let Some(d) = &self.damping {
                     let zeta = d.ratio(&self.shape, h, self.acceleration);
                     for m in &mut a.modes {
                         m.damping_ratio = Some(zeta);
                     }
                 }
-                Some(a)
+                Ok(a)
             })
             .collect();
-        let fills = fills.ok_or(TankError::Cancelled)?;
+        let fills = fills?;
         Ok(TankAnswer { tank_volume, fills })
     }
 }

@@ -8,6 +8,10 @@ use std::f64::consts::{FRAC_PI_2, PI};
 /// Most points a `profile` may have (each becomes at least one slab of the solver).
 pub const MAX_PROFILE_POINTS: usize = 200;
 
+/// Least rise of a profile segment over its length (a 0.06° slope): flatter walls make the
+/// solver's slabs degenerate, and a flat bottom is the first point's radius anyway.
+pub const MIN_RISE: f64 = 1e-3;
+
 /// Largest radius or height accepted (m): a bound on nonsense, not on tanks.
 pub const MAX_SIZE: f64 = 1000.0;
 
@@ -252,6 +256,18 @@ fn check_points(p: &mut Problems, pointer: &str, points: &[[f64; 2]]) {
                     points[i - 1][0]
                 ),
             );
+        }
+        if i > 0 && *z > points[i - 1][0] {
+            let (rise, run) = (z - points[i - 1][0], r - points[i - 1][1]);
+            if rise < MIN_RISE * rise.hypot(run) {
+                p.push(
+                    format!("{at}/0"),
+                    format!(
+                        "the wall from the previous point rises {rise} m over {} m: it must rise at least {MIN_RISE} of its length (a flat bottom is the first point's radius)",
+                        rise.hypot(run)
+                    ),
+                );
+            }
         }
         if *r < 0.0 || *r > MAX_SIZE || *z > MAX_SIZE {
             p.push(

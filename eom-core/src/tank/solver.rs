@@ -31,8 +31,9 @@
 //! falls exponentially with the degrees: this is a p-version (spectral-element) method, not a
 //! low-order FEM. Where the free surface meets a wall that leans in (a sphere more than half
 //! full), the solution has the corner singularity `ρ^{π/α}` of the contact angle α and the
-//! convergence is algebraic, of order `4π/α` in the eigenvalue; the slab next to the surface is
-//! therefore split towards the surface.
+//! convergence is algebraic; the two slabs next to the surface are therefore graded towards it.
+//! A slab shorter than a tenth of the tank's radius (a profile of many short segments) takes a
+//! proportionally lower axial degree.
 //!
 //! The slabs are condensed from the bottom up: each slab's lower and interior layers are
 //! eliminated (a dense Cholesky), leaving the Dirichlet-to-Neumann matrix `S` on its top layer, so
@@ -95,6 +96,18 @@ impl Default for Discretisation {
         }
     }
 }
+
+/// A discrete matrix that should be positive definite was not (a wall too extreme for the
+/// mesh): the named part.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the tank solver failed: {0} is not positive definite at this mesh")]
+pub struct SolveError(pub &'static str);
+
+/// The lowest axial degree of a slab.
+pub const MIN_AXIAL_DEGREE: usize = 3;
+
+/// Slabs at least this long (a fraction of the largest radius) take the full axial degree.
+pub const FULL_DEGREE_LENGTH: f64 = 0.1;
 
 /// One fill's modes and analog, per unit density (masses in m³, inertias in m⁵).
 #[derive(Clone, Debug, PartialEq)]
@@ -174,6 +187,9 @@ impl Radial {
     }
 }
 
+/// A Gauss rule: nodes and weights on [−1, 1].
+type Rule = (Vec<f64>, Vec<f64>);
+
 /// A stretch `[u0, u1]` of one wall piece.
 #[derive(Clone, Copy, Debug)]
 struct Slab {
@@ -208,22 +224,30 @@ pub struct Solver {
     wall: Wall,
     mesh: Discretisation,
     radial: Radial,
-    axial_basis: Lagrange,
-    axial_rule: (Vec<f64>, Vec<f64>),
+    /// Per axial degree 0..=axial_degree: the Lagrange basis and its Gauss rule (degrees below
+    /// [`MIN_AXIAL_DEGREE`] are unused).
+    axial: Vec<(Lagrange, Rule)>,
     scale: f64,
     fixed: Vec<(Slab, f64)>,
-    prefix: std::sync::OnceLock<Vec<Interface>>,
+    prefix: std::sync::OnceLock<Result<Vec<Interface>, SolveError>>,
 }
 
 impl Solver {
     /// The solver for `wall` with `mesh`.
     pub fn new(wall: Wall, mesh: Discretisation) -> Self {
-        let axial_basis = Lagrange::new(&gauss_lobatto_nodes(mesh.axial_degree));
+        let axial = (0..=mesh.axial_degree)
+            .map(|p| {
+                let p = p.max(1);
+                (
+                    Lagrange::new(&gauss_lobatto_nodes(p)),
+                    gauss_legendre(p + 6),
+                )
+            })
+            .collect();
         let scale = wall.max_radius();
         Solver {
             radial: Radial::new(mesh.radial_degree),
-            axial_rule: gauss_legendre(mesh.axial_degree + 6),
-            axial_basis,
+            axial,
             fixed: Self::fixed_slabs(&wall, &mesh, scale),
             prefix: std::sync::OnceLock::new(),
             scale,
@@ -314,17 +338,18 @@ impl Solver {
     }
 
     /// The condensed interface on top of each fixed slab, computed on first use and kept.
-    fn prefix(&self) -> &[Interface] {
-        self.prefix.get_or_init(|| {
+    fn prefix(&self) -> Result<&[Interface], SolveError> {
+        let prefix = self.prefix.get_or_init(|| {
             let mut state = self.bottom();
             self.fixed
                 .iter()
                 .map(|(slab, _)| {
-                    state = self.condense(&state, slab);
-                    state.clone()
+                    state = self.condense(&state, slab)?;
+                    Ok(state.clone())
                 })
                 .collect()
-        })
+        });
+        prefix.as_deref().map_err(|e| *e)
     }
 
     /// The interface below the lowest slab: nothing condensed yet, the flat bottom's lid load.
@@ -340,18 +365,29 @@ impl Solver {
         }
     }
 
+    /// The axial degree of a slab: the mesh's for a slab longer than [`FULL_DEGREE_LENGTH`] of
+    /// the largest radius, proportionally less for a shorter one (a profile of many short
+    /// segments), never below [`MIN_AXIAL_DEGREE`].
+    fn degree(&self, slab: &Slab) -> usize {
+        let p = self.mesh.axial_degree;
+        let fraction =
+            slab.piece.length() * (slab.u1 - slab.u0) / (FULL_DEGREE_LENGTH * self.scale);
+        ((p as f64 * fraction).ceil() as usize).clamp(MIN_AXIAL_DEGREE.min(p), p)
+    }
+
     fn axial(&self, slab: &Slab) -> Axial {
-        let q = self.mesh.axial_degree + 1;
+        let p = self.degree(slab);
+        let q = p + 1;
+        let (basis, (qx, qw)) = &self.axial[p];
         let z = |_: ()| DMatrix::<f64>::zeros(q, q);
         let (mut b1, mut b2, mut d, mut b4) = (z(()), z(()), z(()), z(()));
         let mut wall = DVector::zeros(q);
         let (mut v, mut dv) = (vec![0.0; q], vec![0.0; q]);
         let half = 0.5 * (slab.u1 - slab.u0);
-        let (qx, qw) = &self.axial_rule;
         for (x, w) in qx.iter().zip(qw) {
             let p = slab.piece.at(slab.u0 + half * (1.0 + x));
             let (rho, drho, dzeta) = (p.r, p.dr * half, p.dz * half);
-            self.axial_basis.eval(*x, &mut v, &mut dv);
+            basis.eval(*x, &mut v, &mut dv);
             let (k1, k2, k3, k4) = (
                 dzeta,
                 rho * rho / dzeta,
@@ -379,11 +415,11 @@ impl Solver {
     }
 
     /// Adds `slab` on top of the interface `below` and eliminates all but the slab's top layer.
-    fn condense(&self, below: &Interface, slab: &Slab) -> Interface {
+    fn condense(&self, below: &Interface, slab: &Slab) -> Result<Interface, SolveError> {
         let n = self.radial.n;
         let rad = &self.radial;
-        let q = self.mesh.axial_degree + 1;
         let ax = self.axial(slab);
+        let q = ax.b1.nrows();
         let size = q * n;
         let mut k = DMatrix::<f64>::zeros(size, size);
         let mut f = DVector::<f64>::zeros(size);
@@ -420,43 +456,41 @@ impl Solver {
         let ktt = k.view((top, top), (n, n)).into_owned();
         let ft = f.rows(top, n).into_owned();
         if top == start {
-            return Interface {
+            return Ok(Interface {
                 dtn: ktt,
                 load: ft,
                 energy: below.energy,
                 pinned: false,
-            };
+            });
         }
         let kee = k
             .view((start, start), (top - start, top - start))
             .into_owned();
         let ket = k.view((start, top), (top - start, n)).into_owned();
         let fe = f.rows(start, top - start).into_owned();
-        let chol = kee
-            .cholesky()
-            .expect("the slab stiffness is positive definite");
+        let chol = kee.cholesky().ok_or(SolveError("a slab's stiffness"))?;
         let x = chol.solve(&ket);
         let y = chol.solve(&fe);
-        Interface {
+        Ok(Interface {
             dtn: &ktt - ket.transpose() * &x,
             load: &ft - ket.transpose() * &y,
             energy: below.energy + fe.dot(&y),
             pinned: false,
-        }
+        })
     }
 
     /// The modes and analog of the fill `h` (0 < h < top), at most `modes` of them.
-    pub fn solve(&self, h: f64, modes: usize) -> FillModes {
+    pub fn solve(&self, h: f64, modes: usize) -> Result<FillModes, SolveError> {
         let rad = &self.radial;
         let n = rad.n;
         let (below, slabs) = self.slabs(h);
         let mut state = if below == 0 {
             self.bottom()
         } else {
-            self.prefix()[below - 1].clone()
+            self.prefix()?[below - 1].clone()
         };
         for slab in &slabs {
-            state = self.condense(&state, slab);
+            state = self.condense(&state, slab)?;
         }
         let Interface {
             dtn,
@@ -465,7 +499,7 @@ impl Solver {
             ..
         } = state;
         // The free surface: radius and mass matrix.
-        let top_slab = slabs.last().expect("a fill has at least one slab");
+        let top_slab = slabs.last().ok_or(SolveError("the fill (no liquid)"))?;
         let r_f = top_slab.piece.at(top_slab.u1).r;
         let mass_matrix = &rad.a2 * (r_f * r_f);
         // The lid load on the free surface, g = −r: −∫ r² v dr.
@@ -473,18 +507,18 @@ impl Solver {
         let omega = dtn
             .clone()
             .cholesky()
-            .expect("the surface DtN matrix is positive definite")
+            .ok_or(SolveError("the free surface's Dirichlet-to-Neumann matrix"))?
             .solve(&load);
         let lid = energy + omega.dot(&load);
         // S x = λ M x through M = L Lᵀ.
         let l = mass_matrix
             .cholesky()
-            .expect("the surface mass matrix is positive definite")
+            .ok_or(SolveError("the free surface's mass matrix"))?
             .l();
         let l_inv = l
             .clone()
             .try_inverse()
-            .expect("a Cholesky factor is invertible");
+            .ok_or(SolveError("the free surface's mass matrix"))?;
         let c = &l_inv * &dtn * l_inv.transpose();
         let c = (&c + c.transpose()) * 0.5;
         let eig = c.symmetric_eigen();
@@ -514,6 +548,16 @@ impl Solver {
             out.spring_height
                 .push(omega.dot(&a2x) / (r_f * rad.a_s.dot(&x)));
         }
-        out
+        if out
+            .lambda
+            .iter()
+            .chain(&out.mass)
+            .chain(&out.spring_height)
+            .any(|v| !v.is_finite())
+            || out.lambda.iter().any(|&l| l <= 0.0)
+        {
+            return Err(SolveError("the modes (not finite)"));
+        }
+        Ok(out)
     }
 }

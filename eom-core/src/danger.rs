@@ -768,6 +768,9 @@ impl Planar {
             formulation: crate::scenario::Formulation::Multibody,
             settings: Settings::default(),
             control: None,
+            tanks: Vec::new(),
+            flow: crate::tank::flight::Flow::None,
+            dry: rigid,
         }
     }
 

@@ -141,7 +141,7 @@ pub fn recentre_charts(system: &System, x: &mut [f64]) -> bool {
     let n = system.modes.len();
     let mut any = false;
     for (j, mode) in system.modes.iter().enumerate() {
-        if mode.analogy != Analogy::Pendulum {
+        if mode.analogy != Analogy::Pendulum || mode.mass == 0.0 {
             continue;
         }
         let o = mode_offset(j);
@@ -439,6 +439,14 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
     // (closed form for a named variant).
     let (mut s_vv, mut f_v) = vehicle_system(terms, &v, vehicle_mass);
     for (j, (mode, s)) in system.modes.iter().zip(scratch.iter_mut()).enumerate() {
+        if mode.mass == 0.0 {
+            // A dry tank's mode: no mass, no share.
+            if let Some(shares) = shares.as_deref_mut() {
+                shares[j].s.fill(T::zero());
+                shares[j].f.fill(T::zero());
+            }
+            continue;
+        }
         let md = checked_mode_inputs(mode, x, j)?;
         let e = &mut s.elimination;
         match shares.as_deref_mut() {
@@ -455,9 +463,13 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
         check_regular(e)?;
     }
     let u = solve6(&s_vv, &f_v).ok_or(DynamicsError::Singular)?;
-    for s in scratch.iter_mut().take(system.modes.len()) {
-        let qdd = s.elimination.accelerations(&u);
-        s.qdd = [qdd[0], qdd[1]];
+    for (s, mode) in scratch.iter_mut().zip(&system.modes) {
+        s.qdd = if mode.mass == 0.0 {
+            [T::zero(); 2]
+        } else {
+            let qdd = s.elimination.accelerations(&u);
+            [qdd[0], qdd[1]]
+        };
     }
     Ok(u)
 }
@@ -547,8 +559,13 @@ pub struct Dynamics<'a, S: TermSource> {
     /// Each mode's share as factors, kept by [`Dynamics::loads`] for a named variant.
     factors: Vec<ShareFactors<f64>>,
     /// The vehicle's own mass block, assembled once: it reads only the vehicle's mass, centre of
-    /// mass and inertia (`slosh::VEHICLE_MASS_READS`), which are constant over a run.
+    /// mass and inertia (`slosh::VEHICLE_MASS_READS`), which are constant over a run without
+    /// tanks.
     vehicle_mass: SMatrix<f64, 6, 6>,
+    /// With tanks: the system as it is at the time of the last evaluation (the tanks' modes and
+    /// the rigid body follow the fill, [`System::tanks_at`]); the mass block is then assembled
+    /// at every evaluation.
+    live: Option<Box<System>>,
 }
 
 impl<'a, S: TermSource> Dynamics<'a, S> {
@@ -560,6 +577,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         slosh::vehicle(terms, &v0, &mut vehicle_mass, &mut SVector::zeros());
         Dynamics {
             vehicle_mass,
+            live: (!system.tanks.is_empty()).then(|| Box::new(system.clone())),
             factors: vec![ShareFactors::zeros(); system.modes.len()],
             system,
             terms,
@@ -579,20 +597,39 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         self.system
     }
 
+    /// With tanks, brings the live system to time `t`.
+    #[inline]
+    fn refresh(&mut self, t: f64) {
+        if let Some(live) = self.live.as_deref_mut() {
+            self.system.tanks_at(t, live);
+        }
+    }
+
     /// `ẋ = f(t, x)`.
     pub fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), DynamicsError> {
+        self.refresh(t);
+        let system = self.live.as_deref().unwrap_or(self.system);
+        let vehicle_mass = self.live.is_none().then_some(&self.vehicle_mass);
         let r = rotation(&x[6..10]);
-        let v = vehicle_inputs(self.system, t, x, &r);
+        let v = vehicle_inputs(system, t, x, &r);
         let u = condense_and_solve(
-            self.system,
+            system,
             self.terms,
             &v,
             x,
             &mut self.scratch,
             None,
-            Some(&self.vehicle_mass),
+            vehicle_mass,
         )?;
         write_derivative(x, &r, &u, self.scratch.iter().map(|s| s.qdd), dx);
+        if self.live.is_some() {
+            // A dry tank's modes stand still.
+            for (j, m) in system.modes.iter().enumerate() {
+                if m.mass == 0.0 {
+                    dx[mode_offset(j)..mode_offset(j) + 4].fill(0.0);
+                }
+            }
+        }
         Ok(())
     }
 
@@ -615,11 +652,17 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         x: &[f64],
         out: &mut [SloshLoad],
     ) -> Result<(), DynamicsError> {
+        self.refresh(t);
         let r = rotation(&x[6..10]);
-        let v = vehicle_inputs(self.system, t, x, &r);
+        let v = vehicle_inputs(self.live.as_deref().unwrap_or(self.system), t, x, &r);
         if let Some(u) = self.factored(&v, x)? {
-            for (fac, load) in self.factors.iter().zip(out) {
-                *load = SloshLoad::from_rows(&fac.load(&u));
+            let system = self.live.as_deref().unwrap_or(self.system);
+            for ((fac, load), mode) in self.factors.iter().zip(out).zip(&system.modes) {
+                *load = if mode.mass == 0.0 {
+                    SloshLoad::ZERO
+                } else {
+                    SloshLoad::from_rows(&fac.load(&u))
+                };
             }
             return Ok(());
         }
@@ -636,13 +679,13 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         let n = self.system.modes.len();
         let shares = &mut self.shares[..n];
         let u = condense_and_solve(
-            self.system,
+            self.live.as_deref().unwrap_or(self.system),
             self.terms,
             v,
             x,
             &mut self.scratch,
             Some(&mut *shares),
-            Some(&self.vehicle_mass),
+            self.live.is_none().then_some(&self.vehicle_mass),
         )?;
         for (share, load) in shares.iter().zip(out) {
             *load = SloshLoad::from_rows(&(share.f - share.s * u));
@@ -658,9 +701,14 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         v: &VehicleInputs<f64>,
         x: &[f64],
     ) -> Result<Option<SVector<f64, 6>>, DynamicsError> {
-        let (mut s_vv, mut f_v) = vehicle_system(self.terms, v, Some(&self.vehicle_mass));
-        let modes = self.system.modes.iter().zip(&mut self.scratch);
+        let system = self.live.as_deref().unwrap_or(self.system);
+        let vehicle_mass = self.live.is_none().then_some(&self.vehicle_mass);
+        let (mut s_vv, mut f_v) = vehicle_system(self.terms, v, vehicle_mass);
+        let modes = system.modes.iter().zip(&mut self.scratch);
         for (j, ((mode, s), fac)) in modes.zip(&mut self.factors).enumerate() {
+            if mode.mass == 0.0 {
+                continue;
+            }
             let md = checked_mode_inputs(mode, x, j)?;
             let e = &mut s.elimination;
             let kept = slosh::eliminate_factored(
@@ -724,7 +772,7 @@ impl<S: TermSource> OdeSystem for Dynamics<'_, S> {
     }
 
     fn recentre(&mut self, x: &mut [f64]) -> bool {
-        recentre_charts(self.system, x)
+        recentre_charts(self.live.as_deref().unwrap_or(self.system), x)
     }
 }
 
@@ -761,6 +809,9 @@ pub fn invariants(system: &System, x: &[f64]) -> Invariants {
     let mut spring = 0.0;
     let mut damping_power = 0.0;
     for (j, mode) in system.modes.iter().enumerate() {
+        if mode.mass == 0.0 {
+            continue;
+        }
         let md = mode_inputs::<f64>(mode, x, j);
         let kin = slosh::kinematics(mode.analogy, &md);
         points.push((

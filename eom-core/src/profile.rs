@@ -85,6 +85,43 @@ impl<V: Lerp> Profile<V> {
     }
 }
 
+impl Profile<f64> {
+    /// `∫₀ᵗ p(s) ds` for `t ≥ 0`, exact (the profile is piecewise linear and held outside its
+    /// knots).
+    ///
+    /// ```
+    /// use eom_core::profile::{Profile, Table};
+    /// let p = Profile::Table(Table { t: vec![1.0, 3.0], value: vec![2.0, 4.0] });
+    /// assert_eq!(p.integral(4.0), 2.0 + 6.0 + 4.0); // held 2 on [0, 1], ramp, held 4
+    /// ```
+    pub fn integral(&self, t: f64) -> f64 {
+        match self {
+            Profile::Constant(v) => v * t,
+            Profile::Table(table) => {
+                let (ts, vs) = (&table.t, &table.value);
+                // Held values extend the table to 0 and to t.
+                let mut total = 0.0;
+                let mut from = 0.0;
+                let mut value = self.at(0.0);
+                for (k, &knot) in ts.iter().enumerate() {
+                    if knot <= from {
+                        continue;
+                    }
+                    let to = knot.min(t);
+                    let end = if to == knot { vs[k] } else { self.at(to) };
+                    total += 0.5 * (value + end) * (to - from);
+                    from = to;
+                    value = end;
+                    if to >= t {
+                        return total;
+                    }
+                }
+                total + value * (t - from).max(0.0)
+            }
+        }
+    }
+}
+
 /// The OpenAPI schema of a 3-vector profile (`Profile<[f64; 3]>`), spelled out because the
 /// schema derive cannot see through an array type argument.
 #[cfg(feature = "openapi")]

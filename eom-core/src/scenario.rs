@@ -49,6 +49,10 @@ pub struct Scenario {
     /// The slosh modes, in output order.
     #[serde(default)]
     pub slosh: Vec<SloshMode>,
+    /// Tanks described by geometry and propellant (TANKS.md): their modes follow the `slosh`
+    /// entries, with parameters that follow the fill and the acceleration.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tanks: Vec<crate::tank::flight::TankEntry>,
     /// Initial state of the vehicle.
     pub initial: Initial,
     /// Simulated time (s).
@@ -99,6 +103,14 @@ pub struct Thrust {
     pub direction: [f64; 3],
     /// Magnitude `F(t) ≥ 0` (N).
     pub magnitude: Profile<f64>,
+    /// Propellant consumption `ṁ(t) ≥ 0` (kg/s), drained from the `tanks` by their `outflow`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(value_type = Option<f64>))]
+    pub mass_flow: Option<Profile<f64>>,
+    /// Specific impulse (s), instead of `mass_flow`: `ṁ = F/(isp g₀)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+    pub isp: Option<f64>,
 }
 
 fn zero3() -> [f64; 3] {
@@ -685,6 +697,13 @@ pub struct System {
     pub settings: Settings,
     /// The attitude control law (`None`: open loop).
     pub control: Option<crate::control::Control>,
+    /// The tanks (their modes are `modes[first_mode..]`; empty: every mode is fixed).
+    pub tanks: Vec<crate::tank::flight::TankModel>,
+    /// The engine's propellant consumption.
+    pub flow: crate::tank::flight::Flow,
+    /// The vehicle without its tanks' liquid (with tanks, `mass`, `cg` and `inertia` are the
+    /// rigid body at t = 0: this plus the fixed liquid).
+    pub dry: MassProperties,
 }
 
 impl Mode {
@@ -786,6 +805,11 @@ impl System {
             .chain(self.torque.knots())
             .chain(command)
             .copied()
+            .chain(self.dry_times().into_iter().map(|(_, t)| t))
+            .chain(match &self.flow {
+                crate::tank::flight::Flow::Rate(rate) => rate.knots().to_vec(),
+                _ => Vec::new(),
+            })
             .filter(|&t| t > 0.0 && t < self.duration)
             .collect();
         knots.sort_by(f64::total_cmp);
@@ -1181,6 +1205,58 @@ impl Scenario {
             });
         }
 
+        let flow = self.flow(&at, thrust_ok, &mut p);
+        let thrust_profile = self
+            .thrust
+            .as_ref()
+            .map(|t| t.magnitude.clone())
+            .unwrap_or(Profile::Constant(0.0));
+        let burnt_at_end = if self.duration.is_finite() && self.duration > 0.0 {
+            flow.burnt(self.duration.min(MAX_DURATION), &thrust_profile)
+        } else {
+            0.0
+        };
+        let tank_mass: f64 = self
+            .tanks
+            .iter()
+            .map(|t| t.liquid_mass)
+            .filter(|m| m.is_finite())
+            .sum();
+        let reference = {
+            let total = self.vehicle.mass + tank_mass + modes.iter().map(|m| m.mass).sum::<f64>();
+            let a = thrust_profile.at(0.0) / total;
+            if thrust_ok && a.is_finite() { a } else { 0.0 }
+        };
+        let first_tank_mode = modes.len();
+        let tanks = crate::tank::flight::build_tanks(
+            &self.tanks,
+            &flow,
+            burnt_at_end,
+            reference,
+            first_tank_mode,
+            &at,
+            &mut p,
+        );
+        if modes.len() + tanks.iter().map(|(_, m)| m.len()).sum::<usize>() > MAX_MODES {
+            p.push(
+                at("/tanks"),
+                format!("the slosh entries and the tanks' modes are more than {MAX_MODES}"),
+            );
+        }
+        if !self.tanks.is_empty()
+            && self.model.as_ref().and_then(|m| m.formulation) == Some(Formulation::Integrated)
+        {
+            p.push(
+                at("/model/formulation"),
+                "the integrated formulation with tanks is not built yet: its lumped body would need the draining mass too",
+            );
+        }
+        let mut tank_models = Vec::with_capacity(tanks.len());
+        for (model, tank_modes) in tanks {
+            modes.extend(tank_modes);
+            tank_models.push(model);
+        }
+
         p.finite(&at("/initial/position"), &self.initial.position);
         p.finite(&at("/initial/velocity"), &self.initial.velocity);
         p.finite(&at("/initial/rates"), &self.initial.rates);
@@ -1257,7 +1333,12 @@ impl Scenario {
         p.into_result()?;
 
         let thrust = self.thrust.as_ref();
-        Ok(System {
+        let dry = MassProperties {
+            mass: self.vehicle.mass,
+            cg: Vector3::from(self.vehicle.cg),
+            inertia: Matrix3::from_fn(|r, c| self.vehicle.inertia[r][c]),
+        };
+        let mut system = System {
             gravity: Vector3::from(self.gravity),
             mass: self.vehicle.mass,
             cg: Vector3::from(self.vehicle.cg),
@@ -1284,6 +1365,64 @@ impl Scenario {
                 .unwrap_or_default(),
             settings,
             control,
-        })
+            tanks: tank_models,
+            flow,
+            dry,
+        };
+        if !system.tanks.is_empty() {
+            let mut live = system.clone();
+            system.tanks_at(0.0, &mut live);
+            system.modes = live.modes;
+            system.mass = live.mass;
+            system.cg = live.cg;
+            system.inertia = live.inertia;
+        }
+        Ok(system)
+    }
+
+    /// The engine's flow: `thrust.mass_flow`, or `thrust.isp`, checked.
+    fn flow(
+        &self,
+        at: &dyn Fn(&str) -> String,
+        thrust_ok: bool,
+        p: &mut Problems,
+    ) -> crate::tank::flight::Flow {
+        use crate::tank::flight::Flow;
+        let Some(thrust) = &self.thrust else {
+            return Flow::None;
+        };
+        let flow = match (&thrust.mass_flow, thrust.isp) {
+            (Some(_), Some(_)) => {
+                p.push(at("/thrust/isp"), "give either mass_flow or isp, not both");
+                Flow::None
+            }
+            (Some(rate), None) => {
+                if check_profile(p, &at("/thrust/mass_flow"), rate, |v| vec![*v], true) {
+                    Flow::Rate(rate.clone())
+                } else {
+                    Flow::None
+                }
+            }
+            (None, Some(isp)) => {
+                if p.positive(&at("/thrust/isp"), isp) && thrust_ok {
+                    Flow::Isp(isp)
+                } else {
+                    Flow::None
+                }
+            }
+            (None, None) => Flow::None,
+        };
+        if !matches!(flow, Flow::None) && self.tanks.is_empty() {
+            let field = if thrust.isp.is_some() {
+                "/thrust/isp"
+            } else {
+                "/thrust/mass_flow"
+            };
+            p.push(
+                at(field),
+                "drains the tanks, and the scenario has none: give `tanks`, or leave it out",
+            );
+        }
+        flow
     }
 }

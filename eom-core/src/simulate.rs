@@ -45,6 +45,9 @@ pub struct SimulationResult {
     /// With `control`: the attitude error `θ` (B, rad) per sample.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub attitude_error: Vec<[f64; 3]>,
+    /// With `tanks`: each tank's liquid and modes per sample (TANKS.md).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tanks: Vec<TankTrack>,
     /// Peaks, drift and cost of the run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub summary: Option<Summary>,
@@ -68,6 +71,30 @@ pub struct SloshTrack {
     /// Moment of the slosh mass on the vehicle about O, B (N·m).
     #[serde(default)]
     pub moment: Vec<[f64; 3]>,
+}
+
+/// The samples of one tank.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TankTrack {
+    /// The tank's name.
+    pub name: String,
+    /// Liquid mass (kg).
+    pub liquid_mass: Vec<f64>,
+    /// Liquid depth (m; 0 once dry).
+    pub height: Vec<f64>,
+    /// Per mode: its mass and frequency.
+    pub modes: Vec<TankModeTrack>,
+}
+
+/// The samples of one tank mode.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TankModeTrack {
+    /// Slosh mass (kg; 0 once the tank is dry).
+    pub mass: Vec<f64>,
+    /// Natural frequency at the current fill and nominal axial acceleration (rad/s).
+    pub frequency: Vec<f64>,
 }
 
 /// Summary of a run.
@@ -94,6 +121,9 @@ pub struct Summary {
     pub peak_rate: f64,
     /// Energy at the end minus at the start (J).
     pub energy_change: f64,
+    /// With `tanks`: the propellant each tank gave up over the run (kg).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub propellant_used: Vec<f64>,
 }
 
 /// Why a run failed.
@@ -185,9 +215,34 @@ pub fn run_plant<P: Plant>(
         damping_power: Vec::with_capacity(samples),
         gimbal: Vec::new(),
         attitude_error: Vec::new(),
+        tanks: system
+            .tanks
+            .iter()
+            .map(|k| crate::simulate::TankTrack {
+                name: k.name.clone(),
+                liquid_mass: Vec::with_capacity(samples),
+                height: Vec::with_capacity(samples),
+                modes: (0..k.modes)
+                    .map(|_| TankModeTrack {
+                        mass: Vec::with_capacity(samples),
+                        frequency: Vec::with_capacity(samples),
+                    })
+                    .collect(),
+            })
+            .collect(),
         summary: None,
         notes: system.notes(),
     };
+    for (i, t) in system.dry_times() {
+        out.notes.push(format!(
+            "tank {} ({}) ran dry (below {} % of its volume) at t = {t:.3} s: its modes stop there, and its last liquid rides with the vehicle",
+            i,
+            system.tanks[i].name,
+            crate::tank::flight::DRY_FRACTION * 100.0
+        ));
+    }
+    // With tanks, the system as it is at each sample (modes and rigid body follow the fill).
+    let mut live = (!system.tanks.is_empty()).then(|| system.clone());
     // The sampled states, one row of `dim` each (the loads need the plant after the solve).
     let x0 = initial_state(system);
     let dim = x0.len();
@@ -231,8 +286,20 @@ pub fn run_plant<P: Plant>(
                 out.gimbal.push(angles);
             }
         }
-        for (j, (mode, track)) in system.modes.iter().zip(&mut out.slosh).enumerate() {
-            let (d, v) = lateral(mode, x, j);
+        let current = match live.as_mut() {
+            Some(live) => {
+                let a = system.tanks_at(*t, live);
+                record_tanks(system, live, *t, a, &mut out.tanks);
+                &*live
+            }
+            None => system,
+        };
+        for (j, (mode, track)) in current.modes.iter().zip(&mut out.slosh).enumerate() {
+            let (d, v) = if mode.mass == 0.0 {
+                ([0.0; 2], [0.0; 2])
+            } else {
+                lateral(mode, x, j)
+            };
             track.displacement.push(d);
             track.velocity.push(v);
         }
@@ -243,7 +310,7 @@ pub fn run_plant<P: Plant>(
             track.force.push(load.force.into());
             track.moment.push(load.moment.into());
         }
-        let inv = invariants(system, x);
+        let inv = invariants(current, x);
         out.energy.push(inv.energy);
         out.angular_momentum.push(inv.angular_momentum.into());
         out.linear_momentum.push(inv.linear_momentum.into());
@@ -280,8 +347,40 @@ pub fn run_plant<P: Plant>(
         peak_rate,
         energy_change: out.energy.last().copied().unwrap_or(0.0)
             - out.energy.first().copied().unwrap_or(0.0),
+        propellant_used: out
+            .tanks
+            .iter()
+            .map(|k| {
+                k.liquid_mass.first().copied().unwrap_or(0.0)
+                    - k.liquid_mass.last().copied().unwrap_or(0.0)
+            })
+            .collect(),
     });
     Ok(out)
+}
+
+/// One sample of every tank: its liquid, depth, and its modes' masses and frequencies (`live`
+/// holds the system at `t`, `a` the nominal axial acceleration).
+fn record_tanks(system: &System, live: &System, t: f64, a: f64, tracks: &mut [TankTrack]) {
+    let burnt = system.flow.burnt(t, &system.thrust);
+    for (tank, track) in system.tanks.iter().zip(tracks) {
+        let volume = tank.volume(burnt);
+        track.liquid_mass.push(tank.density * volume);
+        let modes = &live.modes[tank.first_mode..tank.first_mode + tank.modes];
+        let active = modes.iter().any(|m| m.mass > 0.0);
+        track
+            .height
+            .push(if active { tank.height(volume) } else { 0.0 });
+        for (m, mt) in modes.iter().zip(&mut track.modes) {
+            mt.mass.push(m.mass);
+            let omega = match m.analogy {
+                _ if m.mass == 0.0 => 0.0,
+                slosh::Analogy::Msd => (m.stiffness / m.mass).sqrt(),
+                slosh::Analogy::Pendulum => (a.max(0.0) / m.length).sqrt(),
+            };
+            mt.frequency.push(omega);
+        }
+    }
 }
 
 /// One CSV column: its name (with its unit) and the value at sample `k`.

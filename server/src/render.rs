@@ -61,6 +61,10 @@ pub fn write_result(w: &mut impl Write, result: &SimulationResult) -> std::io::R
         out.key(&mut first, "attitude_error");
         out.rows(&result.attitude_error)?;
     }
+    if !result.tanks.is_empty() {
+        out.key(&mut first, "tanks");
+        out.serde(&result.tanks)?;
+    }
     if let Some(summary) = &result.summary {
         out.key(&mut first, "summary");
         out.serde(summary)?;

@@ -393,6 +393,7 @@ impl Hand {
             damping_power: Vec::new(),
             gimbal: Vec::new(),
             attitude_error: Vec::new(),
+            tanks: Vec::new(),
             summary: None,
             notes: Vec::new(),
         };

@@ -163,6 +163,7 @@ fn host_run(name: &str, coupling: Coupling, h: f64) -> SimulationResult {
         damping_power: vec![],
         gimbal: vec![],
         attitude_error: vec![],
+        tanks: vec![],
         summary: None,
         notes: vec![],
     };

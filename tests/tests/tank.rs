@@ -360,3 +360,187 @@ fn the_flattest_allowed_bottom_is_nearly_flat() {
         }
     }
 }
+
+mod flight {
+    use eom_core::scenario::Scenario;
+    use eom_core::simulate::simulate;
+
+    /// A lander with two spheres and a capsule, braking with a pitch manoeuvre.
+    fn scenario(flow: &str) -> String {
+        format!(
+            r#"{{
+  "gravity": [0, 0, -1.625],
+  "vehicle": {{"mass": 9000, "cg": [0.2, 0.0, 0.0], "inertia": [[14000, 0, 200], [0, 17000, 0], [200, 0, 16000]]}},
+  "thrust": {{"point": [-2.0, 0, 0], "magnitude": {{"t": [0, 10, 10.5, 20], "value": [26000, 26000, 18000, 18000]}}{flow}}},
+  "torque": {{"t": [0, 2, 2.1, 3.9, 4.0, 6, 6.1, 7.9, 8], "value": [[0,0,0],[0,0,0],[0,2500,0],[0,2500,0],[0,0,0],[0,0,0],[0,-2500,0],[0,-2500,0],[0,0,0]]}},
+  "tanks": [
+    {{"name": "fuel-1", "shape": {{"kind": "sphere", "radius": 0.7}}, "position": [0.1, 1.0, 0.0], "density": 880, "liquid_mass": 600, "analogy": "msd", "damping": {{"ratio": 0.004}}, "outflow": 0.25}},
+    {{"name": "fuel-2", "shape": {{"kind": "sphere", "radius": 0.7}}, "position": [0.1, -1.0, 0.0], "density": 880, "liquid_mass": 600, "analogy": "pendulum", "damping": {{"correlation": "mikishev", "viscosity": 4e-7}}, "outflow": 0.25}},
+    {{"name": "ox", "shape": {{"kind": "capsule", "radius": 0.6, "cylinder_height": 0.6}}, "position": [0.0, 0.0, 1.1], "density": 1140, "liquid_mass": 1300, "modes": 2, "analogy": "pendulum", "damping": {{"ratio": 0.002}}, "outflow": 0.5}}
+  ],
+  "initial": {{"position": [0, 0, 1500], "velocity": [20, 0, -25], "attitude": [0.7071067811865476, 0, -0.7071067811865476, 0], "rates": [0, 0.02, 0.01]}},
+  "duration": 20.0, "output_interval": 0.05
+}}"#
+        )
+    }
+
+    /// With no flow and constant thrust nothing changes: the run equals the same system written
+    /// with fixed modes (the tank solver's at t = 0) and the fixed liquid in the rigid body.
+    #[test]
+    fn without_flow_a_tank_scenario_is_its_fixed_equivalent() {
+        let json = scenario("").replace(
+            r#"{"t": [0, 10, 10.5, 20], "value": [26000, 26000, 18000, 18000]}"#,
+            "22000",
+        );
+        let system = Scenario::from_json(&json).unwrap().validate().unwrap();
+        let fixed = system.frozen_at(0.0);
+        assert!(fixed.tanks.is_empty() && fixed.modes.len() == 4);
+        let (a, b) = (
+            simulate(&system, None).unwrap(),
+            simulate(&fixed, None).unwrap(),
+        );
+        let mut worst: f64 = 0.0;
+        for k in 0..a.t.len() {
+            for (x, y) in a.rates[k].iter().zip(&b.rates[k]) {
+                worst = worst.max((x - y).abs());
+            }
+            for (ta, tb) in a.slosh.iter().zip(&b.slosh) {
+                for (x, y) in ta.displacement[k].iter().zip(&tb.displacement[k]) {
+                    worst = worst.max((x - y).abs());
+                }
+            }
+        }
+        assert!(worst < 1e-10, "{worst:e}");
+        // The parameters stayed put.
+        for track in &a.tanks {
+            assert!(track.liquid_mass.iter().all(|&m| m == track.liquid_mass[0]));
+        }
+    }
+
+    /// The fixed equivalent is what the tank solver says of each tank, composed by hand here: the
+    /// rigid body is the dry vehicle plus every tank's fixed liquid.
+    #[test]
+    fn the_rigid_body_is_the_dry_vehicle_plus_the_fixed_liquid() {
+        let system = Scenario::from_json(&scenario(""))
+            .unwrap()
+            .validate()
+            .unwrap();
+        let total_liquid = 600.0 + 600.0 + 1300.0;
+        assert!((system.total_mass() - (9000.0 + total_liquid)).abs() < 1e-9);
+        // The half-full sphere's analog through the tank document.
+        let doc = eom_core::tank::TankDocument::from_json(
+            r#"{"shape": {"kind": "sphere", "radius": 0.7}, "density": 880, "acceleration": 1.0, "modes": 1, "fills": {"liquid_mass": [600]}}"#,
+        )
+        .unwrap();
+        let fill = &doc.run(None).unwrap().fills[0];
+        let mode = &system.modes[0];
+        assert!((mode.mass - fill.modes[0].mass).abs() < 1e-9 * fill.liquid_mass);
+        assert!((mode.anchor.x - (0.1 + fill.modes[0].spring_height)).abs() < 1e-12);
+        let pendulum = &system.modes[1];
+        assert!((pendulum.length - fill.modes[0].pendulum_length).abs() < 1e-12);
+        assert!((pendulum.anchor.x - (0.1 + fill.modes[0].hinge_height)).abs() < 1e-12);
+    }
+
+    /// With the engine burning (isp), the total mass follows the integral of the flow exactly,
+    /// each tank gives up its share, and the frequencies follow fill and acceleration.
+    #[test]
+    fn the_tanks_drain_by_their_shares_and_mass_is_conserved() {
+        let system = Scenario::from_json(&scenario(r#", "isp": 310"#))
+            .unwrap()
+            .validate()
+            .unwrap();
+        let result = simulate(&system, None).unwrap();
+        let g0 = 9.80665;
+        let burnt = |t: f64| {
+            // ∫F dt of the thrust profile, by hand.
+            let f = if t <= 10.0 {
+                26000.0 * t
+            } else if t <= 10.5 {
+                260000.0 + (t - 10.0) * (26000.0 - 4000.0 * (t - 10.0) / 0.5)
+            } else {
+                260000.0 + 0.5 * (26000.0 + 18000.0) * 0.5 + 18000.0 * (t - 10.5)
+            };
+            f / (310.0 * g0)
+        };
+        let initial = 2500.0;
+        for (k, &t) in result.t.iter().enumerate() {
+            let liquid: f64 = result.tanks.iter().map(|tank| tank.liquid_mass[k]).sum();
+            let expected = initial - burnt(t);
+            assert!(
+                (liquid - expected).abs() <= 1e-9 * initial,
+                "t {t}: {liquid} vs {expected}"
+            );
+            let ox = result.tanks[2].liquid_mass[k];
+            let f1 = result.tanks[0].liquid_mass[k];
+            assert!(((1300.0 - ox) - 2.0 * (600.0 - f1)).abs() < 1e-9 * initial);
+        }
+        let used = &result.summary.as_ref().unwrap().propellant_used;
+        assert!((used.iter().sum::<f64>() - burnt(20.0)).abs() < 1e-9 * initial);
+        // The frequencies are the tank solver's at the fill and acceleration of the moment
+        // (between the table's nodes: the spline's error), for the MSD and the pendulum.
+        for k in [0, 137, 263, 400] {
+            let t = result.t[k];
+            let total = 9000.0 + initial - burnt(t);
+            let thrust = if t <= 10.0 {
+                26000.0
+            } else if t <= 10.5 {
+                26000.0 - 16000.0 * (t - 10.0)
+            } else {
+                18000.0
+            };
+            for (tank, radius) in [(0, 0.7), (1, 0.7)] {
+                let liquid = result.tanks[tank].liquid_mass[k];
+                let doc = eom_core::tank::TankDocument::from_json(&format!(
+                    r#"{{"shape": {{"kind": "sphere", "radius": {radius}}}, "density": 880, "acceleration": {}, "fills": {{"liquid_mass": [{liquid}]}}}}"#,
+                    thrust / total
+                ))
+                .unwrap();
+                let want = doc.run(None).unwrap().fills[0].modes[0].frequency;
+                let got = result.tanks[tank].modes[0].frequency[k];
+                assert!(
+                    (got / want - 1.0).abs() < 1e-6,
+                    "tank {tank} at t {t}: {got} vs {want}"
+                );
+            }
+        }
+    }
+
+    /// A tank that runs dry loses its modes with a note, and the run goes on to the end.
+    #[test]
+    fn a_tank_that_runs_dry_loses_its_modes_and_the_run_goes_on() {
+        let json = scenario(r#", "isp": 310"#).replace(
+            r#""liquid_mass": 600, "analogy": "msd""#,
+            r#""liquid_mass": 40, "analogy": "msd""#,
+        );
+        let system = Scenario::from_json(&json).unwrap().validate().unwrap();
+        let result = simulate(&system, None).unwrap();
+        assert_eq!(*result.t.last().unwrap(), 20.0);
+        let note = result
+            .notes
+            .iter()
+            .find(|n| n.contains("fuel-1") && n.contains("ran dry"))
+            .expect("a note");
+        let dry_at: f64 = note
+            .split("t = ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(dry_at > 1.0 && dry_at < 20.0, "{note}");
+        let fuel = &result.tanks[0];
+        for (k, &t) in result.t.iter().enumerate() {
+            let mass = fuel.modes[0].mass[k];
+            if t > dry_at + 1e-9 {
+                assert_eq!(mass, 0.0, "t {t}");
+                assert_eq!(result.slosh[0].force[k], [0.0; 3]);
+            } else {
+                assert!(mass > 0.0, "t {t}");
+            }
+        }
+        let finite = |v: &[[f64; 3]]| v.iter().flatten().all(|x| x.is_finite());
+        assert!(finite(&result.rates) && result.slosh.iter().all(|s| finite(&s.force)));
+    }
+}

@@ -113,6 +113,18 @@ impl Damping {
     }
 }
 
+impl Damping {
+    /// How the correlation's ratio scales with the acceleration, `ζ ∝ a^(−exponent)`: 1/4 for the
+    /// cylinder laws, 0.359/2 for the sphere's (0 for a fixed ratio).
+    pub fn acceleration_exponent(&self, shape: &Shape) -> f64 {
+        match (self.correlation, shape) {
+            (Some(_), Shape::Sphere { .. }) => 0.359 / 2.0,
+            (Some(_), _) => 0.25,
+            (None, _) => 0.0,
+        }
+    }
+}
+
 fn shape_name(shape: &Shape) -> &'static str {
     match shape {
         Shape::Cylinder { .. } => "cylinder",

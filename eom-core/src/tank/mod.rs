@@ -10,17 +10,21 @@
 //! - [`shape`]: the shapes of TANKS.md, read and checked, and their walls.
 //! - [`analog`]: the analog in physical units at a density and an acceleration.
 //! - [`damping`]: smooth-wall damping correlations.
+//! - [`flight`]: tanks in a scenario: draining, parameters that follow fill and acceleration.
 //! - [`geometry`]: the wall as segments and arcs; volume, centre of mass, frozen inertia.
 //! - [`solver`]: the sloshing eigenproblem by spectral elements and the analog from the modes.
+//! - [`spline`]: natural cubic splines on a uniform grid (parameters against volume in flight).
 //! - [`spectral`]: Gauss–Legendre and Gauss–Lobatto–Legendre rules, the Lagrange basis.
 
 pub mod analog;
 pub mod damping;
 pub mod document;
+pub mod flight;
 pub mod geometry;
 pub mod shape;
 pub mod solver;
 pub mod spectral;
+pub mod spline;
 
 pub use analog::{Analog, AnalogMode};
 pub use document::{TankAnswer, TankDocument, TankError, tank_json};

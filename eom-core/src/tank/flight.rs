@@ -1,0 +1,631 @@
+//! Tanks in a scenario (TANKS.md "Tanks in a scenario"): each tank's modes are slosh modes of the
+//! full model whose parameters follow the fill and the axial acceleration, and the propellant the
+//! engine burns drains the tanks.
+//!
+//! # What the equations carry, and what they leave out
+//!
+//! At every evaluation, at time `t`, the burnt propellant `M(t) = ∫₀ᵗ ṁ` (exact: the flow is a
+//! piecewise-linear profile, or the thrust profile over `isp g₀`) leaves tank `i` its volume
+//! `V_i = V_i(0) − s_i M(t)/ρ_i`; the tank's table (below) gives its modes' `λ_n`, masses and
+//! heights and its fixed part, and the nominal axial acceleration `a = F(t)/m(t)` (thrust over the
+//! current total mass) sets each MSD's stiffness `m_n λ_n a` and the damping (a pendulum's length
+//! `1/λ_n` is geometric; its frequency follows `a` by itself). The rigid body is the dry vehicle
+//! plus every tank's fixed liquid (mass `m_0` at `z_0` on the tank axis, with the transverse
+//! inertia `I_0` and none about the axis: an inviscid liquid does not spin with its tank), so the
+//! total mass is `m_dry + Σ ρ_i V_i` exactly.
+//!
+//! The equations are those of MODEL.md at the current masses: the engine's exhaust leaves with
+//! the thrust, which already holds its momentum flux. Left out, as in the quasi-steady practice
+//! of the slosh literature: the rates of the parameters (the relative velocity of a slosh mass
+//! whose neutral point moves as the tank drains, `ż_n` ≈ mm/s; `ṁ_n`), the migration of the
+//! rigid body's centre of mass and the rate of its inertia (`ċ`, `J̇ ω`), and the jet-damping
+//! moment `−ṁ (r_e − c) × (ω × (r_e − c))` of the exhaust: for the bundled lander (7.6 kg/s at
+//! ~2 m from the CG, 15 000 kg m²) its time constant is ~500 s against a 30–40 s burn.
+//!
+//! # The table
+//!
+//! The volumes a run visits are known before it starts (the flow is given), so each tank's table
+//! spans just them: nodes uniform in volume from the end of the run (or the dry level) to the
+//! start, at most 2 % of the tank's volume apart (at least four), each one tank solve, and a
+//! not-a-knot cubic spline through them ([`super::spline`]). A run without flow has one node.
+
+use super::damping::Damping;
+use super::document::discretisation_for;
+use super::shape::Shape;
+use super::solver::Solver;
+use super::spline::Splines;
+use crate::eom::slosh::Analogy;
+use crate::profile::Profile;
+use crate::scenario::{MassProperties, Mode, Problems};
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Standard gravity for `isp` (m/s²).
+pub const G0: f64 = 9.80665;
+
+/// Below this fraction of its volume a tank is dry: its modes are dropped, the rest of its liquid
+/// rides with the rigid body.
+pub const DRY_FRACTION: f64 = 0.01;
+
+/// Largest spacing of a tank table's nodes, as a fraction of the tank's volume.
+pub const TABLE_SPACING: f64 = 0.02;
+
+/// Most tanks in a scenario.
+pub const MAX_TANKS: usize = 16;
+
+/// Which analogy a tank's modes take.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub enum TankAnalogy {
+    /// Mass–spring–damper at `z_n` (stiffness `m_n ω_n²(a)`).
+    #[default]
+    Msd,
+    /// Pendulum of length `1/λ_n` hinged at `z_n + 1/λ_n`.
+    Pendulum,
+}
+
+/// A tank of a scenario (TANKS.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct TankEntry {
+    /// Free-form name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The tank's shape.
+    pub shape: Shape,
+    /// The tank's datum point (its lowest point) in B (m).
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
+    pub position: [f64; 3],
+    /// Direction of increasing `z`, in B (only the thrust axis `[1, 0, 0]` is built).
+    #[serde(default = "x_axis")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
+    pub axis: [f64; 3],
+    /// Liquid density (kg/m³).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+    pub density: f64,
+    /// Liquid mass at t = 0 (kg).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+    pub liquid_mass: f64,
+    /// Lateral modes (1–6).
+    #[serde(default = "one")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 6))]
+    pub modes: usize,
+    /// MSD or pendulum.
+    #[serde(default)]
+    pub analogy: TankAnalogy,
+    /// Damping of the modes (default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<Damping>,
+    /// The tank's share of the engine's propellant flow (the shares of all tanks sum to 1).
+    #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
+    pub outflow: f64,
+}
+
+fn x_axis() -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}
+
+fn one() -> usize {
+    1
+}
+
+/// The engine's propellant consumption.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Flow {
+    /// None: the tanks keep their liquid.
+    None,
+    /// `ṁ(t)` (kg/s).
+    Rate(Profile<f64>),
+    /// `ṁ = F(t)/(isp g₀)`, `isp` in s.
+    Isp(f64),
+}
+
+impl Flow {
+    /// Propellant burnt since t = 0 (kg), `thrust` the thrust magnitude.
+    #[inline]
+    pub fn burnt(&self, t: f64, thrust: &Profile<f64>) -> f64 {
+        match self {
+            Flow::None => 0.0,
+            Flow::Rate(rate) => rate.integral(t),
+            Flow::Isp(isp) => thrust.integral(t) / (isp * G0),
+        }
+    }
+}
+
+/// How a tank's damping ratio follows the fill and the acceleration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum DampingLaw {
+    /// A fixed ratio.
+    Ratio(f64),
+    /// A correlation: the table's ratio at `reference` (m/s²) times `(a/reference)^(−exponent)`.
+    Correlation { reference: f64, exponent: f64 },
+}
+
+/// A validated tank of a [`crate::scenario::System`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct TankModel {
+    /// Its name (`tank-i` when the document gave none).
+    pub name: String,
+    /// Datum point in B (m).
+    pub datum: Vector3<f64>,
+    /// Unit axis in B.
+    pub axis: Vector3<f64>,
+    /// Liquid density (kg/m³).
+    pub density: f64,
+    /// Liquid volume at t = 0 (m³).
+    pub initial_volume: f64,
+    /// Tank volume (m³).
+    pub tank_volume: f64,
+    /// Share of the flow.
+    pub share: f64,
+    /// MSD or pendulum.
+    pub analogy: Analogy,
+    /// Number of modes.
+    pub modes: usize,
+    /// Index of its first mode in the system's modes.
+    pub first_mode: usize,
+    /// Height of the liquid's centre of mass at the dry level (where a puddle rides).
+    dry_cg: f64,
+    damping: DampingLaw,
+    /// Series against volume: `λ_n` (N), `m_n/ρ` (N), `z_n` (N), `m_0/ρ`, `m_0 z_0/ρ`, `I_0/ρ`,
+    /// `ζ` (at the reference acceleration), depth `h`.
+    table: Splines,
+}
+
+/// A tank's state at one time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TankState {
+    /// Liquid mass (kg).
+    pub liquid_mass: f64,
+    /// Depth (m).
+    pub height: f64,
+    /// False once dry (below [`DRY_FRACTION`]).
+    pub active: bool,
+}
+
+impl TankModel {
+    /// Series per node.
+    fn series(modes: usize) -> usize {
+        3 * modes + 5
+    }
+
+    /// The liquid depth at `volume` (from the table; valid above the dry level).
+    pub fn height(&self, volume: f64) -> f64 {
+        let mut v = [0.0; 3 * super::document::MAX_MODES + 5];
+        self.table.eval(volume, &mut v);
+        v[3 * self.modes + 4]
+    }
+
+    /// The liquid volume at `burnt` kg burnt in all.
+    #[inline]
+    pub fn volume(&self, burnt: f64) -> f64 {
+        (self.initial_volume - self.share * burnt / self.density).max(0.0)
+    }
+
+    /// Writes the tank's modes (at `modes[first_mode..]`) and adds its fixed liquid to `rigid`
+    /// (mass, first moment, inertia about the datum's origin O are accumulated by the caller),
+    /// for `burnt` kg burnt and the axial acceleration `a`. Returns the tank's state.
+    pub fn apply(&self, burnt: f64, a: f64, modes: &mut [Mode], rigid: &mut RigidSum) -> TankState {
+        let volume = self.volume(burnt);
+        let rho = self.density;
+        let dry = volume < DRY_FRACTION * self.tank_volume;
+        let targets = &mut modes[self.first_mode..self.first_mode + self.modes];
+        if dry {
+            for m in targets.iter_mut() {
+                m.mass = 0.0;
+                m.stiffness = 0.0;
+                m.damping = 0.0;
+            }
+            rigid.add(
+                rho * volume,
+                self.datum + self.axis * self.dry_cg,
+                0.0,
+                &self.axis,
+            );
+            return TankState {
+                liquid_mass: rho * volume,
+                height: 0.0,
+                active: false,
+            };
+        }
+        let n = self.modes;
+        let mut v = [0.0; 3 * super::document::MAX_MODES + 5];
+        self.table.eval(volume, &mut v);
+        let zeta = match self.damping {
+            DampingLaw::Ratio(r) => r,
+            DampingLaw::Correlation {
+                reference,
+                exponent,
+            } => {
+                if a > 0.0 {
+                    v[3 * n + 3] * (a / reference).powf(-exponent)
+                } else {
+                    0.0
+                }
+            }
+        };
+        for (k, m) in targets.iter_mut().enumerate() {
+            let (lambda, mass, z) = (v[k], rho * v[n + k], v[2 * n + k]);
+            let omega = (lambda * a.max(0.0)).sqrt();
+            let c = 2.0 * zeta * mass * omega;
+            m.mass = mass;
+            match self.analogy {
+                Analogy::Msd => {
+                    m.stiffness = mass * lambda * a.max(0.0);
+                    m.damping = c;
+                    m.anchor = self.datum + self.axis * z;
+                    m.length = 0.0;
+                }
+                Analogy::Pendulum => {
+                    let length = 1.0 / lambda;
+                    m.stiffness = 0.0;
+                    m.damping = c * length * length;
+                    m.anchor = self.datum + self.axis * (z + length);
+                    m.length = length;
+                }
+            }
+        }
+        let (m0, moment, i0) = (rho * v[3 * n], rho * v[3 * n + 1], rho * v[3 * n + 2]);
+        rigid.add(m0, self.datum + self.axis * (moment / m0), i0, &self.axis);
+        TankState {
+            liquid_mass: rho * volume,
+            height: v[3 * n + 4],
+            active: true,
+        }
+    }
+}
+
+/// Mass properties being summed: mass, first moment and inertia about O (B).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RigidSum {
+    mass: f64,
+    moment: Vector3<f64>,
+    /// Inertia about O.
+    inertia: Matrix3<f64>,
+}
+
+impl RigidSum {
+    /// A body of `props`.
+    pub fn of(props: &MassProperties) -> Self {
+        let mut s = RigidSum::default();
+        s.add_body(props.mass, props.cg, &props.inertia);
+        s
+    }
+
+    fn add_body(&mut self, mass: f64, at: Vector3<f64>, inertia: &Matrix3<f64>) {
+        self.mass += mass;
+        self.moment += at * mass;
+        self.inertia +=
+            inertia + (Matrix3::identity() * at.norm_squared() - at * at.transpose()) * mass;
+    }
+
+    /// Adds a mass at `at` with the transverse inertia `i0` about `axis` (none about it).
+    pub fn add(&mut self, mass: f64, at: Vector3<f64>, i0: f64, axis: &Vector3<f64>) {
+        if mass > 0.0 {
+            let own = (Matrix3::identity() - axis * axis.transpose()) * i0;
+            self.add_body(mass, at, &own);
+        }
+    }
+
+    /// The sum as mass, centre of mass and inertia about it.
+    pub fn properties(&self) -> MassProperties {
+        let cg = self.moment / self.mass;
+        let shift = (Matrix3::identity() * cg.norm_squared() - cg * cg.transpose()) * self.mass;
+        MassProperties {
+            mass: self.mass,
+            cg,
+            inertia: self.inertia - shift,
+        }
+    }
+}
+
+/// Checks the scenario's tanks and builds their models (their modes are appended to `modes`,
+/// the first one at `modes.len()`): the flow `flow`, `burnt_at_end` kg burnt by the end of the
+/// run. `at` makes pointers.
+pub fn build_tanks(
+    entries: &[TankEntry],
+    flow: &Flow,
+    burnt_at_end: f64,
+    nominal_acceleration: f64,
+    first_mode: usize,
+    at: &dyn Fn(&str) -> String,
+    p: &mut Problems,
+) -> Vec<(TankModel, Vec<Mode>)> {
+    if entries.len() > MAX_TANKS {
+        p.push(
+            at("/tanks"),
+            format!("at most {MAX_TANKS} tanks, found {}", entries.len()),
+        );
+        return Vec::new();
+    }
+    let mut checked = Vec::new();
+    let shares: f64 = entries.iter().map(|e| e.outflow).sum();
+    if !matches!(flow, Flow::None) && !entries.is_empty() && (shares - 1.0).abs() > 1e-9 {
+        p.push(
+            at("/tanks"),
+            format!("the tanks' outflow shares must sum to 1 when the engine burns propellant, found {shares}"),
+        );
+    }
+    for (i, e) in entries.iter().enumerate() {
+        let base = at(&format!("/tanks/{i}"));
+        let before = p.0.len();
+        let shape_ok = e.shape.check(p, &format!("{base}/shape"));
+        p.finite(&format!("{base}/position"), &e.position);
+        if p.finite(&format!("{base}/axis"), &e.axis)
+            && (Vector3::from(e.axis).normalize() - Vector3::x()).norm() > 1e-12
+        {
+            p.push(
+                format!("{base}/axis"),
+                "only tanks along the thrust axis, [1, 0, 0], are built: the slosh modes are lateral to x_b",
+            );
+        }
+        let rho_ok = p.positive(&format!("{base}/density"), e.density);
+        let mass_ok = p.positive(&format!("{base}/liquid_mass"), e.liquid_mass);
+        if !(1..=super::document::MAX_MODES).contains(&e.modes) {
+            p.push(
+                format!("{base}/modes"),
+                format!(
+                    "must be 1 to {}, found {}",
+                    super::document::MAX_MODES,
+                    e.modes
+                ),
+            );
+        }
+        if !(e.outflow.is_finite() && (0.0..=1.0).contains(&e.outflow)) {
+            p.push(
+                format!("{base}/outflow"),
+                format!("must be in [0, 1], found {}", e.outflow),
+            );
+        }
+        if let (Some(d), true) = (&e.damping, shape_ok) {
+            d.check(p, &format!("{base}/damping"), &e.shape);
+        }
+        if shape_ok && rho_ok && mass_ok {
+            let wall = e.shape.wall();
+            let tank_volume = wall.moments_below(wall.top()).volume;
+            let v0 = e.liquid_mass / e.density;
+            if v0 >= tank_volume {
+                p.push(
+                    format!("{base}/liquid_mass"),
+                    format!(
+                        "must be less than the tank full, {} kg",
+                        tank_volume * e.density
+                    ),
+                );
+            } else if v0 < DRY_FRACTION * tank_volume {
+                p.push(
+                    format!("{base}/liquid_mass"),
+                    format!(
+                        "leaves the tank below {} % full, where it counts as dry: give the liquid as part of the vehicle",
+                        DRY_FRACTION * 100.0
+                    ),
+                );
+            } else if wall.radius_at(wall.height_of_volume(v0)) <= 0.0 {
+                p.push(format!("{base}/liquid_mass"), "leaves no free surface");
+            }
+        }
+        if p.0.len() == before {
+            checked.push((i, e));
+        }
+    }
+    if p.0.iter().any(|e| e.pointer.starts_with(&at("/tanks"))) {
+        return Vec::new();
+    }
+    // Build each tank's table (its solves in parallel).
+    let mut next = first_mode;
+    let mut out = Vec::new();
+    for (i, e) in checked {
+        let model = build_one(i, e, burnt_at_end, nominal_acceleration, next);
+        next += e.modes;
+        match model {
+            Ok(m) => out.push(m),
+            Err(error) => p.push(at(&format!("/tanks/{i}/shape")), error),
+        }
+    }
+    out
+}
+
+fn build_one(
+    index: usize,
+    e: &TankEntry,
+    burnt_at_end: f64,
+    reference: f64,
+    first_mode: usize,
+) -> Result<(TankModel, Vec<Mode>), String> {
+    let wall = e.shape.wall();
+    let tank_volume = wall.moments_below(wall.top()).volume;
+    let v0 = e.liquid_mass / e.density;
+    let dry = DRY_FRACTION * tank_volume;
+    let v_end = (v0 - e.outflow * burnt_at_end / e.density).max(dry);
+    let nodes = if v0 - v_end <= 1e-12 * tank_volume {
+        1
+    } else {
+        (((v0 - v_end) / (TABLE_SPACING * tank_volume)).ceil() as usize + 1).max(4)
+    };
+    let dv = if nodes > 1 {
+        (v0 - v_end) / (nodes - 1) as f64
+    } else {
+        0.0
+    };
+    let solver = Solver::new(wall.clone(), discretisation_for(e.modes));
+    let reference = if reference > 0.0 { reference } else { 1.0 };
+    let rows: Result<Vec<Vec<f64>>, String> = (0..nodes)
+        .into_par_iter()
+        .map(|k| {
+            let volume = v_end + dv * k as f64;
+            let h = wall.height_of_volume(volume);
+            let m = solver.solve(h, e.modes).map_err(|err| err.to_string())?;
+            let mut row = Vec::with_capacity(TankModel::series(e.modes));
+            row.extend(&m.lambda);
+            row.extend(&m.mass);
+            row.extend(&m.spring_height);
+            let slosh: f64 = m.mass.iter().sum();
+            let moment: f64 = m
+                .mass
+                .iter()
+                .zip(&m.spring_height)
+                .map(|(v, z)| v * z)
+                .sum();
+            let second: f64 = m
+                .mass
+                .iter()
+                .zip(&m.spring_height)
+                .map(|(v, z)| v * z * z)
+                .sum();
+            let v_fixed = m.volume - slosh;
+            let moment_fixed = m.volume * m.cg_height - moment;
+            let z0 = moment_fixed / v_fixed;
+            row.push(v_fixed);
+            row.push(moment_fixed);
+            row.push(m.lid_inertia - v_fixed * z0 * z0 - second);
+            row.push(
+                e.damping
+                    .as_ref()
+                    .map_or(0.0, |d| d.ratio(&e.shape, h, reference)),
+            );
+            row.push(h);
+            Ok(row)
+        })
+        .collect();
+    let table = Splines::new(v_end, dv, &rows?);
+    let damping = match &e.damping {
+        Some(d) if d.correlation.is_some() => DampingLaw::Correlation {
+            reference,
+            exponent: d.acceleration_exponent(&e.shape),
+        },
+        Some(d) => DampingLaw::Ratio(d.ratio.unwrap_or(0.0)),
+        None => DampingLaw::Ratio(0.0),
+    };
+    let dry_h = wall.height_of_volume(dry);
+    let dry_moments = wall.moments_below(dry_h);
+    let model = TankModel {
+        name: e.name.clone().unwrap_or_else(|| format!("tank-{index}")),
+        datum: Vector3::from(e.position),
+        axis: Vector3::x(),
+        density: e.density,
+        initial_volume: v0,
+        tank_volume,
+        share: e.outflow,
+        analogy: match e.analogy {
+            TankAnalogy::Msd => Analogy::Msd,
+            TankAnalogy::Pendulum => Analogy::Pendulum,
+        },
+        modes: e.modes,
+        first_mode,
+        dry_cg: dry_moments.z / dry_moments.volume,
+        damping,
+        table,
+    };
+    let blank = Mode {
+        analogy: model.analogy,
+        mass: 0.0,
+        stiffness: 0.0,
+        damping: 0.0,
+        anchor: Vector3::zeros(),
+        length: 0.0,
+        displacement: [0.0; 2],
+        velocity: [0.0; 2],
+        rod: None,
+    };
+    Ok((model, vec![blank; e.modes]))
+}
+
+impl crate::scenario::System {
+    /// Writes into `live` (a copy of this system) what the tanks make of time `t`: their modes'
+    /// parameters and the rigid body (dry vehicle plus fixed liquid); returns the nominal axial
+    /// acceleration. A system without tanks leaves `live` as it is.
+    pub fn tanks_at(&self, t: f64, live: &mut crate::scenario::System) -> f64 {
+        let burnt = self.flow.burnt(t, &self.thrust);
+        let fixed_modes: f64 = self
+            .modes
+            .iter()
+            .take(
+                self.tanks
+                    .first()
+                    .map_or(self.modes.len(), |k| k.first_mode),
+            )
+            .map(|m| m.mass)
+            .sum();
+        let liquid: f64 = self.tanks.iter().map(|k| k.density * k.volume(burnt)).sum();
+        let a = self.thrust.at(t) / (self.dry.mass + fixed_modes + liquid);
+        if self.tanks.is_empty() {
+            return a;
+        }
+        let mut rigid = RigidSum::of(&self.dry);
+        for tank in &self.tanks {
+            tank.apply(burnt, a, &mut live.modes, &mut rigid);
+        }
+        let props = rigid.properties();
+        live.mass = props.mass;
+        live.cg = props.cg;
+        live.inertia = props.inertia;
+        a
+    }
+
+    /// Every tank's state at time `t`.
+    pub fn tank_states(&self, t: f64) -> Vec<TankState> {
+        let mut live = self.clone();
+        let a = self.tanks_at(t, &mut live);
+        let burnt = self.flow.burnt(t, &self.thrust);
+        let mut rigid = RigidSum::default();
+        self.tanks
+            .iter()
+            .map(|k| k.apply(burnt, a, &mut live.modes, &mut rigid))
+            .collect()
+    }
+
+    /// The times in `(0, duration)` at which a tank falls below its dry level (its modes stop
+    /// there: integration breakpoints), with the tank's index.
+    pub fn dry_times(&self) -> Vec<(usize, f64)> {
+        let mut out = Vec::new();
+        for (i, tank) in self.tanks.iter().enumerate() {
+            let dry = DRY_FRACTION * tank.tank_volume;
+            let below = |t: f64| tank.volume(self.flow.burnt(t, &self.thrust)) < dry;
+            if tank.share <= 0.0 || !below(self.duration) {
+                continue;
+            }
+            // The burnt mass never decreases: bisect for the crossing.
+            let (mut lo, mut hi) = (0.0, self.duration);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if below(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+                if hi - lo <= 1e-12 * self.duration.max(1.0) {
+                    break;
+                }
+            }
+            out.push((i, hi));
+        }
+        out
+    }
+}
+
+impl crate::scenario::System {
+    /// The system frozen at time `t`: the tanks' modes and the rigid body as they are then, with
+    /// fixed parameters and no flow — what a fixed-parameter analysis (the danger zone at `t`, a
+    /// linearisation) works on. A system without tanks is returned as it is.
+    pub fn frozen_at(&self, t: f64) -> crate::scenario::System {
+        let mut out = self.clone();
+        if self.tanks.is_empty() {
+            return out;
+        }
+        self.tanks_at(t, &mut out);
+        // Dry tanks' modes have no mass: drop them.
+        out.modes.retain(|m| m.mass > 0.0);
+        out.tanks.clear();
+        out.flow = Flow::None;
+        out.dry = MassProperties {
+            mass: out.mass,
+            cg: out.cg,
+            inertia: out.inertia,
+        };
+        out
+    }
+}

@@ -45,5 +45,32 @@ fn table(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, table);
+criterion_group!(benches, table, flight);
 criterion_main!(benches);
+
+/// The three-tank 40 s reference run (pub-three-tanks-mixed) with its three slosh entries
+/// replaced by tanks from geometry (two spheres, a capsule) draining at isp 320 s, side by side
+/// with the same system frozen at t = 0 (fixed modes: the tank solver's, and the fixed liquid in
+/// the rigid body). The tank run includes building its tables (validation).
+fn flight(c: &mut Criterion) {
+    use eom_core::scenario::Scenario;
+    use eom_core::simulate::simulate;
+    let json = include_str!("three-tanks-geometry.json");
+    let scenario = Scenario::from_json(json).unwrap();
+    let frozen = scenario.validate().unwrap().frozen_at(0.0);
+    let mut group = c.benchmark_group("three-tanks-40s");
+    group.bench_function("fixed modes (frozen at t = 0)", |b| {
+        b.iter(|| black_box(simulate(&frozen, None).unwrap()))
+    });
+    group.bench_function("tanks draining (tables built + run)", |b| {
+        b.iter(|| {
+            let system = scenario.validate().unwrap();
+            black_box(simulate(&system, None).unwrap())
+        })
+    });
+    let system = scenario.validate().unwrap();
+    group.bench_function("tanks draining (run only)", |b| {
+        b.iter(|| black_box(simulate(&system, None).unwrap()))
+    });
+    group.finish();
+}

@@ -328,9 +328,15 @@ impl DangerZoneDocument {
         };
         let total = system.total_mass();
         let (now, start) = (system.thrust.at(t) / total, system.thrust.at(0.0) / total);
+        // A tank's MSD follows the acceleration; only a fixed `slosh` entry keeps its stiffness.
+        let fixed = system
+            .tanks
+            .first()
+            .map_or(system.modes.len(), |k| k.first_mode);
         let msd: Vec<String> = system
             .modes
             .iter()
+            .take(fixed)
             .enumerate()
             .filter(|(_, m)| m.analogy == Analogy::Msd)
             .map(|(i, _)| i.to_string())
@@ -339,7 +345,7 @@ impl DangerZoneDocument {
             return Vec::new();
         }
         vec![format!(
-            "at t = {t} s the axial acceleration is {now:.6} m/s², {start:.6} at t = 0: MSD mode(s) {} keep the frequency of their fixed stiffness, while a pendulum's follows the acceleration, so the same tank described both ways gets different required damping; tank parameters that follow the acceleration are not yet modelled",
+            "at t = {t} s the axial acceleration is {now:.6} m/s², {start:.6} at t = 0: MSD mode(s) {} keep the frequency of their fixed stiffness, while a pendulum's follows the acceleration, so the same tank described both ways gets different required damping; describe it in `tanks` to have its parameters follow the fill and the acceleration",
             msd.join(", ")
         )]
     }
@@ -543,7 +549,8 @@ fn planar_from_scenario(s: &Scenario, t: f64, plane: Plane, p: &mut Problems) ->
         return None;
     }
     let system = match s.validate_at("/scenario") {
-        Ok(sys) => sys,
+        // With tanks: their parameters and the rigid body as they are at `t`.
+        Ok(sys) => sys.frozen_at(t),
         Err(e) => {
             p.0.extend(e.errors);
             return None;

@@ -1338,6 +1338,9 @@ impl Scenario {
             cg: Vector3::from(self.vehicle.cg),
             inertia: Matrix3::from_fn(|r, c| self.vehicle.inertia[r][c]),
         };
+        for tank in &mut tank_models {
+            tank.dry_sum = crate::tank::flight::RigidSum::of(&dry);
+        }
         let mut system = System {
             gravity: Vector3::from(self.gravity),
             mass: self.vehicle.mass,

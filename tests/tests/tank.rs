@@ -433,12 +433,14 @@ mod flight {
         )
         .unwrap();
         let fill = &doc.run(None).unwrap().fills[0];
+        // The flight table's mesh is two degrees coarser than the document's
+        // (`table_discretisation`): the two agree to its error.
         let mode = &system.modes[0];
-        assert!((mode.mass - fill.modes[0].mass).abs() < 1e-9 * fill.liquid_mass);
-        assert!((mode.anchor.x - (0.1 + fill.modes[0].spring_height)).abs() < 1e-12);
+        assert!((mode.mass / fill.modes[0].mass - 1.0).abs() < 1e-7);
+        assert!((mode.anchor.x - (0.1 + fill.modes[0].spring_height)).abs() < 1e-7);
         let pendulum = &system.modes[1];
-        assert!((pendulum.length - fill.modes[0].pendulum_length).abs() < 1e-12);
-        assert!((pendulum.anchor.x - (0.1 + fill.modes[0].hinge_height)).abs() < 1e-12);
+        assert!((pendulum.length - fill.modes[0].pendulum_length).abs() < 1e-7);
+        assert!((pendulum.anchor.x - (0.1 + fill.modes[0].hinge_height)).abs() < 1e-7);
     }
 
     /// With the engine burning (isp), the total mass follows the integral of the flow exactly,
@@ -542,5 +544,37 @@ mod flight {
         }
         let finite = |v: &[[f64; 3]]| v.iter().flatten().all(|x| x.is_finite());
         assert!(finite(&result.rates) && result.slosh.iter().all(|s| finite(&s.force)));
+    }
+
+    /// The danger zone of a tank scenario at time t reads the tank at t (its fill and the
+    /// acceleration then): the same tank as an MSD or as a pendulum gets the same required
+    /// damping, at the start and after the throttle-down.
+    #[test]
+    fn the_danger_zone_at_t_reads_the_tank_then_whichever_analogy() {
+        let base = scenario(r#", "isp": 310"#);
+        let required = |analogy: &str, t: f64| -> Vec<f64> {
+            let json = base.replace(r#""analogy": "msd""#, &format!(r#""analogy": "{analogy}""#));
+            let doc = format!(r#"{{"scenario": {json}, "time": {t}, "plane": "pitch"}}"#);
+            let answer = eom_core::danger::danger_zone_json(&doc, None).unwrap();
+            assert!(
+                answer.notes.iter().all(|n| !n.contains("fixed stiffness")),
+                "{:?}",
+                answer.notes
+            );
+            answer
+                .modes
+                .iter()
+                .map(|m| m.required_damping_ratio.unwrap_or(0.0))
+                .collect()
+        };
+        for t in [0.0, 15.0] {
+            let (msd, pendulum) = (required("msd", t), required("pendulum", t));
+            assert!(
+                (msd[0] / pendulum[0] - 1.0).abs() < 1e-9,
+                "t {t}: {msd:?} vs {pendulum:?}"
+            );
+        }
+        // And the tank has changed between the two times.
+        assert!((required("msd", 0.0)[0] / required("msd", 15.0)[0] - 1.0).abs() > 1e-3);
     }
 }

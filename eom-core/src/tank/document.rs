@@ -172,7 +172,8 @@ impl TankDocument {
         let heights = self.heights()?;
         let wall = self.shape.wall();
         let tank_volume = wall.moments_below(wall.top()).volume;
-        let solver = Solver::new(wall, discretisation_for(self.modes));
+        let top = heights.iter().copied().fold(0.0, f64::max);
+        let solver = Solver::below(wall, discretisation_for(self.modes), top);
         let fills: Result<Vec<Analog>, TankError> = heights
             .par_iter()
             .map(|&h| {

@@ -26,7 +26,7 @@
 //!
 //! The volumes a run visits are known before it starts (the flow is given), so each tank's table
 //! spans just them: nodes uniform in volume from the end of the run (or the dry level) to the
-//! start, at most 2 % of the tank's volume apart (at least four), each one tank solve, and a
+//! start, at most 5 % of the tank's volume apart (at least four), each one tank solve, and a
 //! not-a-knot cubic spline through them ([`super::spline`]). A run without flow has one node.
 
 use super::damping::Damping;
@@ -48,8 +48,21 @@ pub const G0: f64 = 9.80665;
 /// rides with the rigid body.
 pub const DRY_FRACTION: f64 = 0.01;
 
-/// Largest spacing of a tank table's nodes, as a fraction of the tank's volume.
-pub const TABLE_SPACING: f64 = 0.02;
+/// Largest spacing of a tank table's nodes, as a fraction of the tank's volume (the spline then
+/// holds the frequencies to 1e-6 of the tank solver's between nodes).
+pub const TABLE_SPACING: f64 = 0.05;
+
+/// The mesh of a flight table: two degrees coarser than the tank document's (the cylinder's
+/// closed forms to ~3e-8 instead of 7e-11 for one to three modes), below the table's spline error
+/// (1e-6) and a third cheaper to build.
+pub fn table_discretisation(modes: usize) -> super::solver::Discretisation {
+    let fine = discretisation_for(modes);
+    super::solver::Discretisation {
+        radial_degree: fine.radial_degree - 2,
+        axial_degree: fine.axial_degree - 2,
+        ..fine
+    }
+}
 
 /// Most tanks in a scenario.
 pub const MAX_TANKS: usize = 16;
@@ -171,6 +184,8 @@ pub struct TankModel {
     /// Height of the liquid's centre of mass at the dry level (where a puddle rides).
     dry_cg: f64,
     damping: DampingLaw,
+    /// The dry vehicle as a [`RigidSum`] (the same in every tank: the first one's is used).
+    pub dry_sum: RigidSum,
     /// Series against volume: `λ_n` (N), `m_n/ρ` (N), `z_n` (N), `m_0/ρ`, `m_0 z_0/ρ`, `I_0/ρ`,
     /// `ζ` (at the reference acceleration), depth `h`.
     table: Splines,
@@ -280,7 +295,7 @@ impl TankModel {
 }
 
 /// Mass properties being summed: mass, first moment and inertia about O (B).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RigidSum {
     mass: f64,
     moment: Vector3<f64>,
@@ -303,11 +318,26 @@ impl RigidSum {
             inertia + (Matrix3::identity() * at.norm_squared() - at * at.transpose()) * mass;
     }
 
-    /// Adds a mass at `at` with the transverse inertia `i0` about `axis` (none about it).
+    /// Adds a mass at `at` with the transverse inertia `i0` about `axis` (none about it; the
+    /// axis is x_b, the only one built).
+    #[inline]
     pub fn add(&mut self, mass: f64, at: Vector3<f64>, i0: f64, axis: &Vector3<f64>) {
+        debug_assert!((axis - Vector3::x()).norm() < 1e-12);
         if mass > 0.0 {
-            let own = (Matrix3::identity() - axis * axis.transpose()) * i0;
-            self.add_body(mass, at, &own);
+            let (x, y, z) = (at.x, at.y, at.z);
+            self.mass += mass;
+            self.moment += at * mass;
+            let j = &mut self.inertia;
+            j[(0, 0)] += mass * (y * y + z * z);
+            j[(1, 1)] += i0 + mass * (x * x + z * z);
+            j[(2, 2)] += i0 + mass * (x * x + y * y);
+            let (xy, xz, yz) = (-mass * x * y, -mass * x * z, -mass * y * z);
+            j[(0, 1)] += xy;
+            j[(1, 0)] += xy;
+            j[(0, 2)] += xz;
+            j[(2, 0)] += xz;
+            j[(1, 2)] += yz;
+            j[(2, 1)] += yz;
         }
     }
 
@@ -415,12 +445,25 @@ pub fn build_tanks(
     if p.0.iter().any(|e| e.pointer.starts_with(&at("/tanks"))) {
         return Vec::new();
     }
-    // Build each tank's table (its solves in parallel).
+    // Build every tank's table: the tanks, and each tank's solves, in parallel.
+    let mut firsts = Vec::with_capacity(checked.len());
     let mut next = first_mode;
-    let mut out = Vec::new();
-    for (i, e) in checked {
-        let model = build_one(i, e, burnt_at_end, nominal_acceleration, next);
+    for (_, e) in &checked {
+        firsts.push(next);
         next += e.modes;
+    }
+    let built: Vec<_> = checked
+        .par_iter()
+        .zip(&firsts)
+        .map(|((i, e), &first)| {
+            (
+                *i,
+                build_one(*i, e, burnt_at_end, nominal_acceleration, first),
+            )
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (i, model) in built {
         match model {
             Ok(m) => out.push(m),
             Err(error) => p.push(at(&format!("/tanks/{i}/shape")), error),
@@ -451,7 +494,11 @@ fn build_one(
     } else {
         0.0
     };
-    let solver = Solver::new(wall.clone(), discretisation_for(e.modes));
+    let solver = Solver::below(
+        wall.clone(),
+        table_discretisation(e.modes),
+        wall.height_of_volume(v0),
+    );
     let reference = if reference > 0.0 { reference } else { 1.0 };
     let rows: Result<Vec<Vec<f64>>, String> = (0..nodes)
         .into_par_iter()
@@ -518,6 +565,7 @@ fn build_one(
         first_mode,
         dry_cg: dry_moments.z / dry_moments.volume,
         damping,
+        dry_sum: RigidSum::default(),
         table,
     };
     let blank = Mode {
@@ -555,7 +603,7 @@ impl crate::scenario::System {
         if self.tanks.is_empty() {
             return a;
         }
-        let mut rigid = RigidSum::of(&self.dry);
+        let mut rigid = self.tanks[0].dry_sum;
         for tank in &self.tanks {
             tank.apply(burnt, a, &mut live.modes, &mut rigid);
         }

@@ -256,6 +256,14 @@ impl Solver {
         }
     }
 
+    /// The solver for fills up to `top` only: the shared lower slabs stop there (a table that
+    /// never fills the tank need not condense its upper part).
+    pub fn below(wall: Wall, mesh: Discretisation, top: f64) -> Self {
+        let mut s = Self::new(wall, mesh);
+        s.fixed.retain(|(_, z)| *z <= top);
+        s
+    }
+
     /// The wall this solver was built for.
     pub fn wall(&self) -> &Wall {
         &self.wall

@@ -17,6 +17,9 @@ pub struct Splines {
     y: Vec<f64>,
     /// Second derivatives, same layout.
     m: Vec<f64>,
+    /// Per interval and series the cubic in the local `t ∈ [0, 1]`, `[c0, c1, c2, c3]`
+    /// (Horner at lookup).
+    cubic: Vec<[f64; 4]>,
 }
 
 impl Splines {
@@ -65,6 +68,17 @@ impl Splines {
                 m[(n - 1) * series + k] = 2.0 * m[(n - 2) * series + k] - m[(n - 3) * series + k];
             }
         }
+        // y(t) = u y_a + t y_b + Δ²/6 ((u³ − u) m_a + (t³ − t) m_b), u = 1 − t, as a cubic in t.
+        let h2 = dx * dx / 6.0;
+        let mut cubic = Vec::with_capacity(n.saturating_sub(1) * series);
+        for i in 0..n.saturating_sub(1) {
+            for k in 0..series {
+                let (ya, yb) = (y[i * series + k], y[(i + 1) * series + k]);
+                let (ma, mb) = (h2 * m[i * series + k], h2 * m[(i + 1) * series + k]);
+                // (u³ − u) = −2t + 3t² − t³ ; (t³ − t).
+                cubic.push([ya, yb - ya - 2.0 * ma - mb, 3.0 * ma, mb - ma]);
+            }
+        }
         Splines {
             x0,
             dx,
@@ -72,6 +86,7 @@ impl Splines {
             series,
             y,
             m,
+            cubic,
         }
     }
 
@@ -90,13 +105,9 @@ impl Splines {
         let s = ((x - self.x0) / self.dx).clamp(0.0, (self.n - 1) as f64);
         let i = (s.floor() as usize).min(self.n - 2);
         let t = s - i as f64;
-        let u = 1.0 - t;
-        let h2 = self.dx * self.dx / 6.0;
-        let (a, b) = (i * self.series, (i + 1) * self.series);
-        for (k, o) in out.iter_mut().enumerate().take(self.series) {
-            *o = u * self.y[a + k]
-                + t * self.y[b + k]
-                + h2 * ((u * u * u - u) * self.m[a + k] + (t * t * t - t) * self.m[b + k]);
+        let row = &self.cubic[i * self.series..(i + 1) * self.series];
+        for (o, c) in out.iter_mut().zip(row) {
+            *o = c[0] + t * (c[1] + t * (c[2] + t * c[3]));
         }
     }
 }

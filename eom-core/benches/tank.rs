@@ -68,6 +68,9 @@ fn flight(c: &mut Criterion) {
             black_box(simulate(&system, None).unwrap())
         })
     });
+    group.bench_function("tables built (validation only)", |b| {
+        b.iter(|| black_box(scenario.validate().unwrap()))
+    });
     let system = scenario.validate().unwrap();
     group.bench_function("tanks draining (run only)", |b| {
         b.iter(|| black_box(simulate(&system, None).unwrap()))

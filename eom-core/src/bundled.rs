@@ -6,6 +6,13 @@
 //! to 24 kN, and a roll/yaw correction follows at 17 s. Three tanks slosh: two lateral
 //! mass–spring–dampers either side of the centreline and a pendulum forward.
 
+/// The bundled lander with its propellant described by tanks (TANKS.md): what `slosh simulate`
+/// runs when given no file. The same braking burn, pitch-over and throttle-down as
+/// [`LANDER_PITCHOVER`], with a 9000 kg dry vehicle and three tanks — two spheres of fuel
+/// either side of the centreline (MSD, Mikishev damping) and a capsule of oxidiser on the axis
+/// (two pendulum modes) — drained by the engine at isp 310 s in the shares 0.2, 0.2 and 0.6.
+pub const LANDER_TANKS: &str = include_str!("../scenarios/lander-tanks.json");
+
 /// The scenario document (JSON, as MODEL.md defines it).
 pub const LANDER_PITCHOVER: &str = include_str!("../scenarios/lander-pitchover.json");
 

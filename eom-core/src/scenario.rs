@@ -1091,6 +1091,7 @@ impl Scenario {
             .and_then(|m| m.analogy)
             .unwrap_or_default();
         if self.model.as_ref().is_some_and(|m| m.analogy.is_some())
+            && self.tanks.is_empty()
             && !self
                 .slosh
                 .iter()
@@ -1228,15 +1229,15 @@ impl Scenario {
             if thrust_ok && a.is_finite() { a } else { 0.0 }
         };
         let first_tank_mode = modes.len();
-        let tanks = crate::tank::flight::build_tanks(
-            &self.tanks,
-            &flow,
+        let tank_analogy = self.model.as_ref().and_then(|m| m.analogy);
+        let run = crate::tank::flight::TankRun {
+            analogy: tank_analogy,
+            flow: &flow,
             burnt_at_end,
-            reference,
-            first_tank_mode,
-            &at,
-            &mut p,
-        );
+            nominal_acceleration: reference,
+            first_mode: first_tank_mode,
+        };
+        let tanks = crate::tank::flight::build_tanks(&self.tanks, &run, &at, &mut p);
         if modes.len() + tanks.iter().map(|(_, m)| m.len()).sum::<usize>() > MAX_MODES {
             p.push(
                 at("/tanks"),
@@ -1338,8 +1339,15 @@ impl Scenario {
             cg: Vector3::from(self.vehicle.cg),
             inertia: Matrix3::from_fn(|r, c| self.vehicle.inertia[r][c]),
         };
+        let burnt = crate::tank::flight::Burnt::new(
+            &flow,
+            &thrust.map_or(Profile::Constant(0.0), |t| t.magnitude.clone()),
+        );
+        let base_mass = dry.mass + modes[..first_tank_mode].iter().map(|m| m.mass).sum::<f64>();
         for tank in &mut tank_models {
             tank.dry_sum = crate::tank::flight::RigidSum::of(&dry);
+            tank.base_mass = base_mass;
+            tank.burnt = burnt.clone();
         }
         let mut system = System {
             gravity: Vector3::from(self.gravity),

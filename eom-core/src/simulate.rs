@@ -362,7 +362,7 @@ pub fn run_plant<P: Plant>(
 /// One sample of every tank: its liquid, depth, and its modes' masses and frequencies (`live`
 /// holds the system at `t`, `a` the nominal axial acceleration).
 fn record_tanks(system: &System, live: &System, t: f64, a: f64, tracks: &mut [TankTrack]) {
-    let burnt = system.flow.burnt(t, &system.thrust);
+    let burnt = system.burnt_at(t);
     for (tank, track) in system.tanks.iter().zip(tracks) {
         let volume = tank.volume(burnt);
         track.liquid_mass.push(tank.density * volume);

@@ -494,6 +494,40 @@ pub fn summary_text(scenario: &Scenario, result: &SimulationResult) -> String {
             };
             s.push_str(&format!("tank {j} ({kind}): peak slosh {:.4} m\n", peak));
         }
+        let first_tank = scenario.slosh.len();
+        for (i, (entry, track)) in scenario.tanks.iter().zip(&result.tanks).enumerate() {
+            let first = track.modes.first();
+            let peak = sum
+                .peak_displacement
+                .get(first_tank + scenario.tanks[..i].iter().map(|t| t.modes).sum::<usize>())
+                .copied()
+                .unwrap_or(0.0);
+            let shape = match entry.shape {
+                eom_core::tank::Shape::Cylinder { .. } => "cylinder",
+                eom_core::tank::Shape::Sphere { .. } => "sphere",
+                eom_core::tank::Shape::Capsule { .. } => "capsule",
+                eom_core::tank::Shape::Profile { .. } => "profile",
+            };
+            let analogy = match entry.analogy {
+                eom_core::tank::flight::TankAnalogy::Msd => "msd",
+                eom_core::tank::flight::TankAnalogy::Pendulum => "pendulum",
+            };
+            let (m0, m1) = (
+                track.liquid_mass.first().copied().unwrap_or(0.0),
+                track.liquid_mass.last().copied().unwrap_or(0.0),
+            );
+            let (w0, w1) = first.map_or((0.0, 0.0), |m| {
+                (
+                    m.frequency.first().copied().unwrap_or(0.0),
+                    m.frequency.last().copied().unwrap_or(0.0),
+                )
+            });
+            s.push_str(&format!(
+                "tank {} ({shape}, {analogy}): peak slosh {peak:.4} m; liquid {m0:.1} → {m1:.1} kg ({:.1} kg used); mode 1 at {w0:.3} → {w1:.3} rad/s\n",
+                track.name,
+                m0 - m1
+            ));
+        }
         s.push_str(&format!("peak rate {:.4} rad/s\n", sum.peak_rate));
         let e0 = result.energy.first().copied().unwrap_or(0.0);
         s.push_str(&format!(
@@ -515,7 +549,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         } => {
             let (text, default_format) = match file.as_deref() {
                 Some(f) => (read_input(f)?, Format::Json),
-                None => (LANDER_PITCHOVER.to_string(), Format::Summary),
+                None => (eom_core::bundled::LANDER_TANKS.to_string(), Format::Summary),
             };
             let scenario = Scenario::from_json(&text)?;
             let system = scenario.validate()?;

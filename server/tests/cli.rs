@@ -122,10 +122,21 @@ fn simulate_without_a_file_summarises_the_bundled_lander() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("lander-braking-pitchover"), "{text}");
-    for tank in 0..3 {
+    assert!(text.contains("lander-braking-pitchover-tanks"), "{text}");
+    // Each tank with its propellant used: 20 %, 20 % and 60 % of the flow.
+    for tank in [
+        "fuel-left (sphere, msd)",
+        "fuel-right (sphere, msd)",
+        "oxidiser (capsule, pendulum)",
+    ] {
         assert!(text.contains(&format!("tank {tank}")), "{text}");
     }
+    let used: Vec<f64> = text
+        .lines()
+        .filter_map(|l| l.split(" kg used").next()?.rsplit('(').next()?.parse().ok())
+        .collect();
+    assert_eq!(used.len(), 3, "{text}");
+    assert!((used[2] / used[0] - 3.0).abs() < 1e-3, "{used:?}");
     assert!(
         text.contains("peak rate") && text.contains("energy"),
         "{text}"

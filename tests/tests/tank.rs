@@ -577,4 +577,79 @@ mod flight {
         // And the tank has changed between the two times.
         assert!((required("msd", 0.0)[0] / required("msd", 15.0)[0] - 1.0).abs() > 1e-3);
     }
+
+    /// `model.analogy` in a compare variant maps every tank: `msd`, pendulum case (a) (hinged at
+    /// `z_n + L_n`, the tank's own pendulum) or case (b) (hinged at `z_n`).
+    #[test]
+    fn compare_maps_the_tanks_analogy_per_variant() {
+        let base =
+            scenario(r#", "isp": 310"#).replace(r#""analogy": "msd""#, r#""analogy": "pendulum""#);
+        let doc = format!(
+            r#"{{"scenario": {base}, "variants": [
+                {{"label": "own", "baseline": true}},
+                {{"label": "a", "model": {{"analogy": "pendulum-mass-aligned"}}}},
+                {{"label": "b", "model": {{"analogy": "pendulum-hinge-aligned"}}}},
+                {{"label": "msd", "model": {{"analogy": "msd"}}}}],
+              "output": {{"results": false}}}}"#
+        );
+        let doc = eom_core::compare::CompareDocument::from_json(&doc).unwrap();
+        let answer = eom_core::compare::compare(&doc, None).unwrap();
+        let score = |label: &str| {
+            answer
+                .variants
+                .iter()
+                .find(|v| v.label == label)
+                .unwrap()
+                .score
+        };
+        // Every tank is a pendulum of case (a) already: the same run.
+        assert!(score("a") < 1e-12, "{}", score("a"));
+        assert!(
+            score("b") > 1e-3 && score("msd") > 1e-6,
+            "{} {}",
+            score("b"),
+            score("msd")
+        );
+    }
+
+    #[test]
+    fn bad_tank_scenarios_are_named_at_their_field() {
+        let problems = |json: &str| -> Vec<String> {
+            let e = match Scenario::from_json(json) {
+                Ok(s) => s.validate().unwrap_err(),
+                Err(e) => e,
+            };
+            e.errors.into_iter().map(|e| e.pointer).collect()
+        };
+        let base = scenario(r#", "isp": 310"#);
+        assert_eq!(
+            problems(&base.replace(r#""outflow": 0.5"#, r#""outflow": 0.4"#)),
+            ["/tanks"]
+        );
+        assert_eq!(
+            problems(&base.replace(
+                r#""position": [0.0, 0.0, 1.1],"#,
+                r#""position": [0.0, 0.0, 1.1], "axis": [0, 0, 1],"#
+            )),
+            ["/tanks/2/axis"]
+        );
+        assert_eq!(
+            problems(&base.replace(r#""liquid_mass": 1300"#, r#""liquid_mass": 3000"#)),
+            ["/tanks/2/liquid_mass"]
+        );
+        assert_eq!(
+            problems(&base.replace(r#""isp": 310"#, r#""isp": 310, "mass_flow": 8"#)),
+            ["/thrust/isp"]
+        );
+        let no_tanks = base.split(r#""tanks": ["#).next().unwrap().to_string()
+            + r#""initial": {"position": [0, 0, 1500], "velocity": [20, 0, -25], "attitude": [1, 0, 0, 0], "rates": [0, 0, 0]}, "duration": 2.0, "output_interval": 0.5}"#;
+        assert_eq!(problems(&no_tanks), ["/thrust/isp"]);
+        assert_eq!(
+            problems(&base.replace(
+                r#""duration": 20.0"#,
+                r#""model": {"formulation": "integrated"}, "duration": 20.0"#
+            )),
+            ["/model/formulation"]
+        );
+    }
 }

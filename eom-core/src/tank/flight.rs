@@ -38,7 +38,6 @@ use crate::eom::slosh::Analogy;
 use crate::profile::Profile;
 use crate::scenario::{MassProperties, Mode, Problems};
 use nalgebra::{Matrix3, Vector3};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Standard gravity for `isp` (m/s²).
@@ -137,9 +136,56 @@ pub enum Flow {
     Isp(f64),
 }
 
-impl Flow {
-    /// Propellant burnt since t = 0 (kg), `thrust` the thrust magnitude.
+/// `M(t) = ∫₀ᵗ ṁ` of a [`Flow`], with its integral at every knot kept, so that a lookup is one
+/// binary search and one quadratic (it runs at every evaluation).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Burnt {
+    /// Knot times from 0 (the flow held before the first knot and after the last).
+    t: Vec<f64>,
+    /// The rate at each knot (kg/s).
+    rate: Vec<f64>,
+    /// `M` at each knot (kg).
+    total: Vec<f64>,
+}
+
+impl Burnt {
+    /// The burnt mass of `flow` with the thrust `thrust`.
+    pub fn new(flow: &Flow, thrust: &Profile<f64>) -> Self {
+        let (profile, scale) = match flow {
+            Flow::None => return Burnt::default(),
+            Flow::Rate(rate) => (rate, 1.0),
+            Flow::Isp(isp) => (thrust, 1.0 / (isp * G0)),
+        };
+        let mut t = vec![0.0];
+        t.extend(profile.knots().iter().copied().filter(|&k| k > 0.0));
+        let rate: Vec<f64> = t.iter().map(|&k| scale * profile.at(k)).collect();
+        let mut total = vec![0.0];
+        for i in 1..t.len() {
+            total.push(total[i - 1] + 0.5 * (rate[i - 1] + rate[i]) * (t[i] - t[i - 1]));
+        }
+        Burnt { t, rate, total }
+    }
+
+    /// `M(t)` (kg), `t ≥ 0`.
     #[inline]
+    pub fn at(&self, t: f64) -> f64 {
+        if self.t.is_empty() {
+            return 0.0;
+        }
+        let i = self.t.partition_point(|&k| k <= t).max(1) - 1;
+        let dt = t - self.t[i];
+        let slope = if i + 1 < self.t.len() {
+            (self.rate[i + 1] - self.rate[i]) / (self.t[i + 1] - self.t[i])
+        } else {
+            0.0
+        };
+        self.total[i] + dt * (self.rate[i] + 0.5 * slope * dt)
+    }
+}
+
+impl Flow {
+    /// Propellant burnt since t = 0 (kg), `thrust` the thrust magnitude (exact; at every
+    /// evaluation the system uses its [`Burnt`] instead).
     pub fn burnt(&self, t: f64, thrust: &Profile<f64>) -> f64 {
         match self {
             Flow::None => 0.0,
@@ -181,11 +227,18 @@ pub struct TankModel {
     pub modes: usize,
     /// Index of its first mode in the system's modes.
     pub first_mode: usize,
+    /// A pendulum hinged at the spring height `z_n` (case (b), `model.analogy`
+    /// `pendulum-hinge-aligned`) instead of at `z_n + L_n` (the tank's own, case (a)).
+    pub hinge_at_spring: bool,
     /// Height of the liquid's centre of mass at the dry level (where a puddle rides).
     dry_cg: f64,
     damping: DampingLaw,
     /// The dry vehicle as a [`RigidSum`] (the same in every tank: the first one's is used).
     pub dry_sum: RigidSum,
+    /// The dry vehicle's mass plus the fixed `slosh` entries' (the first tank's is used).
+    pub base_mass: f64,
+    /// The burnt mass against time (the first tank's is used).
+    pub burnt: Burnt,
     /// Series against volume: `λ_n` (N), `m_n/ρ` (N), `z_n` (N), `m_0/ρ`, `m_0 z_0/ρ`, `I_0/ρ`,
     /// `ζ` (at the reference acceleration), depth `h`.
     table: Splines,
@@ -203,6 +256,20 @@ pub struct TankState {
 }
 
 impl TankModel {
+    /// Takes the analogy a scenario's `model.analogy` asks of every tank (a compare variant's
+    /// MSD, pendulum case (a) or case (b)), over the tank's own.
+    fn map_analogy(&mut self, map: crate::scenario::AnalogyMap, modes: &mut [Mode]) {
+        use crate::scenario::AnalogyMap;
+        (self.analogy, self.hinge_at_spring) = match map {
+            AnalogyMap::Msd => (Analogy::Msd, false),
+            AnalogyMap::PendulumMassAligned => (Analogy::Pendulum, false),
+            AnalogyMap::PendulumHingeAligned => (Analogy::Pendulum, true),
+        };
+        for m in modes {
+            m.analogy = self.analogy;
+        }
+    }
+
     /// Series per node.
     fn series(modes: usize) -> usize {
         3 * modes + 5
@@ -257,7 +324,14 @@ impl TankModel {
                 exponent,
             } => {
                 if a > 0.0 {
-                    v[3 * n + 3] * (a / reference).powf(-exponent)
+                    let x = reference / a;
+                    // (a/reference)^(−1/4) by two roots: the cylinder laws' exponent.
+                    let factor = if exponent == 0.25 {
+                        x.sqrt().sqrt()
+                    } else {
+                        x.powf(exponent)
+                    };
+                    v[3 * n + 3] * factor
                 } else {
                     0.0
                 }
@@ -279,7 +353,8 @@ impl TankModel {
                     let length = 1.0 / lambda;
                     m.stiffness = 0.0;
                     m.damping = c * length * length;
-                    m.anchor = self.datum + self.axis * (z + length);
+                    let hinge = if self.hinge_at_spring { z } else { z + length };
+                    m.anchor = self.datum + self.axis * hinge;
                     m.length = length;
                 }
             }
@@ -353,18 +428,37 @@ impl RigidSum {
     }
 }
 
+/// What the tanks' tables need to know of the run.
+#[derive(Clone, Copy, Debug)]
+pub struct TankRun<'a> {
+    /// The scenario's `model.analogy`, which maps every tank when given.
+    pub analogy: Option<crate::scenario::AnalogyMap>,
+    /// The engine's flow.
+    pub flow: &'a Flow,
+    /// Propellant burnt by the end of the run (kg): where the tables stop.
+    pub burnt_at_end: f64,
+    /// Axial acceleration at t = 0 (m/s²): the damping correlations' reference.
+    pub nominal_acceleration: f64,
+    /// Index of the first tank's first mode in the system's modes.
+    pub first_mode: usize,
+}
+
 /// Checks the scenario's tanks and builds their models (their modes are appended to `modes`,
 /// the first one at `modes.len()`): the flow `flow`, `burnt_at_end` kg burnt by the end of the
 /// run. `at` makes pointers.
 pub fn build_tanks(
     entries: &[TankEntry],
-    flow: &Flow,
-    burnt_at_end: f64,
-    nominal_acceleration: f64,
-    first_mode: usize,
+    run: &TankRun<'_>,
     at: &dyn Fn(&str) -> String,
     p: &mut Problems,
 ) -> Vec<(TankModel, Vec<Mode>)> {
+    let TankRun {
+        analogy,
+        flow,
+        burnt_at_end,
+        nominal_acceleration,
+        first_mode,
+    } = *run;
     if entries.len() > MAX_TANKS {
         p.push(
             at("/tanks"),
@@ -445,7 +539,9 @@ pub fn build_tanks(
     if p.0.iter().any(|e| e.pointer.starts_with(&at("/tanks"))) {
         return Vec::new();
     }
-    // Build every tank's table: the tanks, and each tank's solves, in parallel.
+    // Build every tank's table, one solve after another: measured, a parallel build leaves
+    // rayon's workers spinning beside the run that follows on this 2-core machine, and the
+    // whole comes out slower (8.5 against 7.4 ms for the three-tank run).
     let mut firsts = Vec::with_capacity(checked.len());
     let mut next = first_mode;
     for (_, e) in &checked {
@@ -453,13 +549,14 @@ pub fn build_tanks(
         next += e.modes;
     }
     let built: Vec<_> = checked
-        .par_iter()
+        .iter()
         .zip(&firsts)
         .map(|((i, e), &first)| {
-            (
-                *i,
-                build_one(*i, e, burnt_at_end, nominal_acceleration, first),
-            )
+            let mut model = build_one(*i, e, burnt_at_end, nominal_acceleration, first);
+            if let (Some(map), Ok((m, modes))) = (analogy, model.as_mut()) {
+                m.map_analogy(map, modes);
+            }
+            (*i, model)
         })
         .collect();
     let mut out = Vec::new();
@@ -501,7 +598,6 @@ fn build_one(
     );
     let reference = if reference > 0.0 { reference } else { 1.0 };
     let rows: Result<Vec<Vec<f64>>, String> = (0..nodes)
-        .into_par_iter()
         .map(|k| {
             let volume = v_end + dv * k as f64;
             let h = wall.height_of_volume(volume);
@@ -563,9 +659,12 @@ fn build_one(
         },
         modes: e.modes,
         first_mode,
+        hinge_at_spring: false,
         dry_cg: dry_moments.z / dry_moments.volume,
         damping,
         dry_sum: RigidSum::default(),
+        base_mass: 0.0,
+        burnt: Burnt::default(),
         table,
     };
     let blank = Mode {
@@ -587,23 +686,13 @@ impl crate::scenario::System {
     /// parameters and the rigid body (dry vehicle plus fixed liquid); returns the nominal axial
     /// acceleration. A system without tanks leaves `live` as it is.
     pub fn tanks_at(&self, t: f64, live: &mut crate::scenario::System) -> f64 {
-        let burnt = self.flow.burnt(t, &self.thrust);
-        let fixed_modes: f64 = self
-            .modes
-            .iter()
-            .take(
-                self.tanks
-                    .first()
-                    .map_or(self.modes.len(), |k| k.first_mode),
-            )
-            .map(|m| m.mass)
-            .sum();
+        let Some(first) = self.tanks.first() else {
+            return self.thrust.at(t) / self.total_mass();
+        };
+        let burnt = first.burnt.at(t);
         let liquid: f64 = self.tanks.iter().map(|k| k.density * k.volume(burnt)).sum();
-        let a = self.thrust.at(t) / (self.dry.mass + fixed_modes + liquid);
-        if self.tanks.is_empty() {
-            return a;
-        }
-        let mut rigid = self.tanks[0].dry_sum;
+        let a = self.thrust.at(t) / (first.base_mass + liquid);
+        let mut rigid = first.dry_sum;
         for tank in &self.tanks {
             tank.apply(burnt, a, &mut live.modes, &mut rigid);
         }
@@ -614,11 +703,16 @@ impl crate::scenario::System {
         a
     }
 
+    /// Propellant burnt by time `t` (kg): what drains the tanks.
+    pub fn burnt_at(&self, t: f64) -> f64 {
+        self.tanks.first().map_or(0.0, |k| k.burnt.at(t))
+    }
+
     /// Every tank's state at time `t`.
     pub fn tank_states(&self, t: f64) -> Vec<TankState> {
         let mut live = self.clone();
         let a = self.tanks_at(t, &mut live);
-        let burnt = self.flow.burnt(t, &self.thrust);
+        let burnt = self.burnt_at(t);
         let mut rigid = RigidSum::default();
         self.tanks
             .iter()
@@ -632,7 +726,7 @@ impl crate::scenario::System {
         let mut out = Vec::new();
         for (i, tank) in self.tanks.iter().enumerate() {
             let dry = DRY_FRACTION * tank.tank_volume;
-            let below = |t: f64| tank.volume(self.flow.burnt(t, &self.thrust)) < dry;
+            let below = |t: f64| tank.volume(self.burnt_at(t)) < dry;
             if tank.share <= 0.0 || !below(self.duration) {
                 continue;
             }

@@ -8,8 +8,13 @@ use plotters::prelude::*;
 pub fn danger_zone_svg(answer: &DangerZoneAnswer) -> Result<String, String> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (900, 620)).into_drawing_area();
-        draw(&root, answer).map_err(|e| e.to_string())?;
+        let height = if answer.burn.is_some() { 960 } else { 620 };
+        let root = SVGBackend::with_string(&mut svg, (900, height)).into_drawing_area();
+        let (zone, burn) = root.split_vertically(620);
+        draw(&zone, answer).map_err(|e| e.to_string())?;
+        if let Some(points) = &answer.burn {
+            draw_burn(&burn, points).map_err(|e| e.to_string())?;
+        }
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
@@ -155,5 +160,80 @@ fn draw<DB: DrawingBackend>(
         curve.iter().map(|p| (p[0], p[1])),
         BLUE.stroke_width(2),
     ))?;
+    Ok(())
+}
+
+/// Over the burn: each mode's required damping ratio (solid) and its margin to the k3-extended
+/// zone (dashed, right axis) against time.
+fn draw_burn<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    points: &[eom_core::danger::burn::BurnPoint],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    const COLORS: [RGBColor; 4] = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+    ];
+    let t_end = points.last().map_or(1.0, |p| p.time).max(1e-9);
+    let modes = points.iter().map(|p| p.modes.len()).max().unwrap_or(0);
+    let zeta = |p: &eom_core::danger::burn::BurnPoint, j: usize| {
+        p.modes.get(j).and_then(|m| m.required_damping_ratio)
+    };
+    let z_max = points
+        .iter()
+        .flat_map(|p| (0..modes).filter_map(move |j| zeta(p, j)))
+        .fold(1e-6, f64::max);
+    let margins = points.iter().flat_map(|p| p.modes.iter().map(|m| m.margin));
+    let (m_lo, m_hi) = margins.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let pad = 0.05 * (m_hi - m_lo).max(1e-6);
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            "over the burn: required damping ratio ζ_req (solid) and margin to the k3-extended zone (dashed, right)",
+            ("sans-serif", 14),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .right_y_label_area_size(70)
+        .build_cartesian_2d(0.0..t_end, 0.0..z_max * 1.1)?
+        .set_secondary_coord(0.0..t_end, (m_lo - pad)..(m_hi + pad));
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("ζ_req")
+        .draw()?;
+    chart
+        .configure_secondary_axes()
+        .y_desc("margin (m)")
+        .draw()?;
+    for j in 0..modes {
+        let color = COLORS[j % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                points
+                    .iter()
+                    .filter_map(|p| zeta(p, j).map(|z| (p.time, z))),
+                color.stroke_width(2),
+            ))?
+            .label(format!("mode {j}"))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+            });
+        chart.draw_secondary_series(DashedLineSeries::new(
+            points
+                .iter()
+                .filter_map(|p| p.modes.get(j).map(|m| (p.time, m.margin))),
+            6,
+            4,
+            color.stroke_width(1),
+        ))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
     Ok(())
 }

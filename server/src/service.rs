@@ -683,10 +683,10 @@ async fn danger_zone_handler(
     let notes = doc.notes();
     let seconds = limits.deadline_seconds;
     let answer = run_job(&state, move |cancel| {
-        danger::analyse(&planar, gains, plan, Some(cancel)).map(|mut a| {
-            a.notes.extend(notes);
-            serde_json::to_vec(&a).unwrap_or_default()
-        })
+        let mut a = danger::analyse(&planar, gains, plan, Some(cancel))?;
+        a.notes.extend(notes);
+        a.burn = danger::burn::burn(&doc, Some(cancel))?;
+        Ok(serde_json::to_vec(&a).unwrap_or_default())
     })
     .await?;
     let answer = answer.map_err(|e| match e {

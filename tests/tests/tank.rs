@@ -652,4 +652,39 @@ mod flight {
             ["/model/formulation"]
         );
     }
+
+    /// The danger zone over the burn is the danger zone at each of its times.
+    #[test]
+    fn the_burn_sweep_is_the_danger_zone_at_each_time() {
+        let base = scenario(r#", "isp": 310"#);
+        let doc = format!(r#"{{"scenario": {base}, "plane": "pitch", "burn": {{"points": 5}}}}"#);
+        let answer = eom_core::danger::danger_zone_json(&doc, None).unwrap();
+        let burn = answer.burn.expect("the burn");
+        let times: Vec<f64> = burn.iter().map(|p| p.time).collect();
+        assert_eq!(times, [0.0, 5.0, 10.0, 15.0, 20.0]);
+        for point in &burn {
+            let at = format!(
+                r#"{{"scenario": {base}, "plane": "pitch", "time": {}}}"#,
+                point.time
+            );
+            let single = eom_core::danger::danger_zone_json(&at, None).unwrap();
+            assert_eq!(point.axial_acceleration, single.axial_acceleration);
+            assert_eq!(point.max_real_part, single.max_real_part);
+            for (b, m) in point.modes.iter().zip(&single.modes) {
+                assert_eq!(
+                    (b.margin, b.required_damping_ratio),
+                    (m.margin, m.required_damping_ratio)
+                );
+            }
+        }
+        // The throttle-down at 10–10.5 s lowers k3.
+        assert!(burn[3].axial_acceleration < burn[2].axial_acceleration);
+        let bad = r#"{"vehicle": {"mass": 15000, "inertia": 40000, "gimbal_distance": 2.0, "axial_acceleration": 1.625},
+            "modes": [{"mass": 1503, "frequency": 1.722827, "station": 0.5}], "burn": {"points": 5}}"#;
+        let e = eom_core::danger::DangerZoneDocument::from_json(bad)
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert_eq!(e.errors[0].pointer, "/burn");
+    }
 }

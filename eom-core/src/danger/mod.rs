@@ -37,6 +37,8 @@
 //! the velocity). The sweep moves one mode's station, holding `m_T`, `I` and every other mode
 //! fixed, and reports where the largest real part of the closed-loop eigenvalues is positive.
 
+pub mod burn;
+
 use crate::dynamics::{
     ModeScratch, accelerations_from, dynamic_len, mode_offset, normalise_attitude, rest_state,
     rotation, state_len, vehicle_inputs, write_derivative,
@@ -87,6 +89,10 @@ pub struct DangerZoneDocument {
     /// each side, 401 points).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<SweepSpec>,
+    /// With a scenario: the analysis at evenly spaced times over the burn (its tanks draining,
+    /// its thrust changing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub burn: Option<burn::BurnSpec>,
 }
 
 /// Planar vehicle parameters.
@@ -286,6 +292,9 @@ pub struct DangerZoneAnswer {
     pub sweep: SweepAnswer,
     /// Notes on what applies (e.g. with several modes only the sweep accounts for coupling).
     pub notes: Vec<String>,
+    /// With `burn`: margins, required damping and the growth rate at each time of the burn.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub burn: Option<Vec<burn::BurnPoint>>,
 }
 
 /// Why a danger-zone analysis failed.
@@ -395,6 +404,7 @@ impl DangerZoneDocument {
         let plan = planar
             .as_ref()
             .and_then(|pl| sweep_plan(self.sweep.as_ref(), pl, &mut p));
+        self.burn_times(&mut p);
         p.into_result()?;
         match (planar, gains, plan) {
             (Some(a), Some(b), Some(c)) => Ok((a, b, c)),
@@ -1060,6 +1070,7 @@ pub fn analyse(
             max_real_part: curve,
         },
         notes,
+        burn: None,
     })
 }
 
@@ -1072,6 +1083,7 @@ pub fn danger_zone_json(
     let (planar, gains, plan) = doc.validate()?;
     let mut answer = analyse(&planar, gains, plan, cancel)?;
     answer.notes.extend(doc.notes());
+    answer.burn = burn::burn(&doc, cancel)?;
     Ok(answer)
 }
 

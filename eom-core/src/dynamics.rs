@@ -601,7 +601,12 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     #[inline]
     fn refresh(&mut self, t: f64) {
         if let Some(live) = self.live.as_deref_mut() {
-            self.system.tanks_at(t, live);
+            match &self.system.tank_times {
+                Some(table) => table.apply(t, live),
+                None => {
+                    self.system.tanks_at(t, live);
+                }
+            }
         }
     }
 

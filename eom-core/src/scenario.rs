@@ -704,6 +704,8 @@ pub struct System {
     /// The vehicle without its tanks' liquid (with tanks, `mass`, `cg` and `inertia` are the
     /// rigid body at t = 0: this plus the fixed liquid).
     pub dry: MassProperties,
+    /// With tanks: what the right-hand side reads of them, against time.
+    pub tank_times: Option<crate::tank::flight::TimeTable>,
 }
 
 impl Mode {
@@ -1379,6 +1381,7 @@ impl Scenario {
             tanks: tank_models,
             flow,
             dry,
+            tank_times: None,
         };
         if !system.tanks.is_empty() {
             let mut live = system.clone();
@@ -1387,6 +1390,7 @@ impl Scenario {
             system.mass = live.mass;
             system.cg = live.cg;
             system.inertia = live.inertia;
+            system.tank_times = Some(crate::tank::flight::TimeTable::build(&system));
         }
         Ok(system)
     }

@@ -687,4 +687,38 @@ mod flight {
             .unwrap_err();
         assert_eq!(e.errors[0].pointer, "/burn");
     }
+
+    /// What the right-hand side reads (the time table) is the tanks' state at that time, between
+    /// its nodes too, to the volume table's own accuracy (the damping through the 0.5 s throttle
+    /// ramp, where the acceleration falls by 30 %, is the hardest).
+    #[test]
+    fn the_time_table_reads_the_tanks_as_they_are() {
+        let system = Scenario::from_json(&scenario(r#", "isp": 310"#))
+            .unwrap()
+            .validate()
+            .unwrap();
+        let table = system.tank_times.as_ref().expect("a time table");
+        let mut worst: f64 = 0.0;
+        for k in 0..200 {
+            let t = 0.0137 + 0.0997 * k as f64;
+            let (mut exact, mut read) = (system.clone(), system.clone());
+            system.tanks_at(t, &mut exact);
+            table.apply(t, &mut read);
+            for (a, b) in exact.modes.iter().zip(&read.modes) {
+                for (x, y) in [
+                    (a.mass, b.mass),
+                    (a.stiffness, b.stiffness),
+                    (a.damping, b.damping),
+                    (a.length, b.length),
+                ] {
+                    worst = worst.max((x - y).abs() / x.abs().max(1e-300));
+                }
+                worst = worst.max((a.anchor - b.anchor).norm());
+            }
+            worst = worst.max((exact.mass - read.mass).abs() / exact.mass);
+            worst = worst.max((exact.cg - read.cg).norm());
+            worst = worst.max((exact.inertia - read.inertia).norm() / exact.inertia.norm());
+        }
+        assert!(worst < 1e-6, "{worst:e}");
+    }
 }

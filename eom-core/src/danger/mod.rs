@@ -788,6 +788,7 @@ impl Planar {
             tanks: Vec::new(),
             flow: crate::tank::flight::Flow::None,
             dry: rigid,
+            tank_times: None,
         }
     }
 

@@ -51,14 +51,16 @@ pub const DRY_FRACTION: f64 = 0.01;
 /// holds the frequencies to 1e-6 of the tank solver's between nodes).
 pub const TABLE_SPACING: f64 = 0.05;
 
-/// The mesh of a flight table: two degrees coarser than the tank document's (the cylinder's
-/// closed forms to ~3e-8 instead of 7e-11 for one to three modes), below the table's spline error
-/// (1e-6) and a third cheaper to build.
+/// The mesh of a flight table: two degrees coarser than the tank document's and one graded slab
+/// under the surface instead of two — the cylinder's closed forms to 5e-12 for mode 1 and 9e-8
+/// for modes 1–3 at h/R 0.2–4 (the document's mesh: 7e-11), below the table's spline error
+/// (1e-6), and half the cost.
 pub fn table_discretisation(modes: usize) -> super::solver::Discretisation {
     let fine = discretisation_for(modes);
     super::solver::Discretisation {
         radial_degree: fine.radial_degree - 2,
         axial_degree: fine.axial_degree - 2,
+        surface_slabs: 1,
         ..fine
     }
 }
@@ -762,6 +764,7 @@ impl crate::scenario::System {
         // Dry tanks' modes have no mass: drop them.
         out.modes.retain(|m| m.mass > 0.0);
         out.tanks.clear();
+        out.tank_times = None;
         out.flow = Flow::None;
         out.dry = MassProperties {
             mass: out.mass,
@@ -769,5 +772,127 @@ impl crate::scenario::System {
             inertia: out.inertia,
         };
         out
+    }
+}
+
+/// What the right-hand side reads of the tanks, as functions of time: every tank mode's mass,
+/// stiffness, damping, anchor (along x_b) and length, and the rigid body's mass, centre of mass
+/// and inertia, tabulated at build time from [`crate::scenario::System::tanks_at`] and read back
+/// by cubic splines — one Horner cubic per quantity at each evaluation, instead of each tank's
+/// table, damping law and the rigid body's sum.
+///
+/// Everything here is a function of time alone (the flow and the thrust are given), smooth
+/// between the run's breakpoints (profile knots, a tank running dry), so the table has one
+/// spline per stretch between breakpoints, its nodes at most [`TIME_SPACING`] apart and at
+/// least [`MIN_TIME_NODES`] to a stretch: the spline's error stays within the volume table's
+/// (1e-6; the damping through a 0.5 s throttle ramp is the hardest case, and a test holds it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TimeTable {
+    /// Start of each stretch, the first 0.
+    starts: Vec<f64>,
+    /// One spline per stretch.
+    stretches: Vec<Splines>,
+    /// Index of the first tank mode.
+    first_mode: usize,
+    /// Tank modes.
+    modes: usize,
+}
+
+/// Longest spacing of a [`TimeTable`]'s nodes (s).
+pub const TIME_SPACING: f64 = 0.25;
+
+/// Fewest nodes of a stretch of a [`TimeTable`] (a short stretch, such as a throttle ramp, can
+/// hold a fast change of the acceleration).
+pub const MIN_TIME_NODES: usize = 9;
+
+impl TimeTable {
+    /// Quantities per node: five per tank mode, ten of the rigid body.
+    fn series(modes: usize) -> usize {
+        5 * modes + 10
+    }
+
+    /// The table of `system` (which has tanks) over its run.
+    pub fn build(system: &crate::scenario::System) -> Self {
+        let first_mode = system.tanks[0].first_mode;
+        let modes = system.modes.len() - first_mode;
+        let mut edges = vec![0.0];
+        edges.extend(system.breakpoints());
+        edges.push(system.duration);
+        edges.dedup();
+        let mut live = system.clone();
+        let mut sample = |t: f64| -> Vec<f64> {
+            system.tanks_at(t, &mut live);
+            let mut row = Vec::with_capacity(Self::series(modes));
+            for m in &live.modes[first_mode..] {
+                row.extend([m.mass, m.stiffness, m.damping, m.anchor.x, m.length]);
+            }
+            let j = &live.inertia;
+            row.extend([live.mass, live.cg.x, live.cg.y, live.cg.z]);
+            row.extend([
+                j[(0, 0)],
+                j[(1, 1)],
+                j[(2, 2)],
+                j[(0, 1)],
+                j[(0, 2)],
+                j[(1, 2)],
+            ]);
+            row
+        };
+        let mut stretches = Vec::with_capacity(edges.len() - 1);
+        for w in edges.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let n = (((b - a) / TIME_SPACING).ceil() as usize + 1).max(MIN_TIME_NODES);
+            let dt = (b - a) / (n - 1) as f64;
+            // The last node just inside the stretch: a quantity that jumps at its end (a tank
+            // running dry) is read from the left.
+            let rows: Vec<Vec<f64>> = (0..n)
+                .map(|k| {
+                    let t = if k + 1 == n {
+                        b - 1e-9 * (b - a)
+                    } else {
+                        a + dt * k as f64
+                    };
+                    sample(t)
+                })
+                .collect();
+            stretches.push(Splines::new(a, dt, &rows));
+        }
+        TimeTable {
+            starts: edges[..edges.len() - 1].to_vec(),
+            stretches,
+            first_mode,
+            modes,
+        }
+    }
+
+    /// Writes the tank modes and the rigid body at time `t` into `live`.
+    #[inline]
+    pub fn apply(&self, t: f64, live: &mut crate::scenario::System) {
+        let i = self.starts.partition_point(|&s| s <= t).max(1) - 1;
+        let (row, x) = self.stretches[i]
+            .interval(t)
+            .expect("a stretch has four nodes or more");
+        let at = |k: usize| {
+            let c = &row[k];
+            c[0] + x * (c[1] + x * (c[2] + x * c[3]))
+        };
+        let mut v = [0.0; 5];
+        for (k, m) in live.modes[self.first_mode..].iter_mut().enumerate() {
+            for (j, vj) in v.iter_mut().enumerate() {
+                *vj = at(5 * k + j);
+            }
+            let q = &v;
+            // A dry tank's modes were exactly zero at every node of the stretch: exactly zero.
+            m.mass = q[0];
+            m.stiffness = q[1];
+            m.damping = q[2];
+            m.anchor.x = q[3];
+            m.length = q[4];
+        }
+        let r = |k: usize| at(5 * self.modes + k);
+        live.mass = r(0);
+        live.cg = Vector3::new(r(1), r(2), r(3));
+        let (xy, xz, yz) = (r(7), r(8), r(9));
+        live.inertia = Matrix3::new(r(4), xy, xz, xy, r(5), yz, xz, yz, r(6));
     }
 }

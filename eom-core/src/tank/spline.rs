@@ -95,6 +95,22 @@ impl Splines {
         (self.x0, self.x0 + self.dx * (self.n - 1) as f64)
     }
 
+    /// The interval holding `x` (clamped to the grid): its cubics, one per series, and the
+    /// local coordinate `t ∈ [0, 1]` to evaluate them at (`c0 + t (c1 + t (c2 + t c3))`). `None`
+    /// for a one-node grid (then [`Splines::eval`]).
+    #[inline]
+    pub fn interval(&self, x: f64) -> Option<(&[[f64; 4]], f64)> {
+        if self.n == 1 {
+            return None;
+        }
+        let s = ((x - self.x0) / self.dx).clamp(0.0, (self.n - 1) as f64);
+        let i = (s.floor() as usize).min(self.n - 2);
+        Some((
+            &self.cubic[i * self.series..(i + 1) * self.series],
+            s - i as f64,
+        ))
+    }
+
     /// Every series at `x` (clamped to the grid) into `out`.
     #[inline]
     pub fn eval(&self, x: f64, out: &mut [f64]) {

@@ -1390,7 +1390,7 @@ impl Scenario {
             system.mass = live.mass;
             system.cg = live.cg;
             system.inertia = live.inertia;
-            system.tank_times = Some(crate::tank::flight::TimeTable::build(&system));
+            system.tank_times = crate::tank::flight::TimeTable::build(&system);
         }
         Ok(system)
     }

@@ -510,10 +510,17 @@ fn check_budget(
         return Ok(()); // validation names these fields
     }
     let samples = eom_core::scenario::sample_count(d, dt);
-    let modes = scenario.slosh.len();
-    // Rendered: ~24 bytes a number in JSON, 22 + 10N numbers a sample.
-    let rendered = returned * samples as f64 * (22 + 10 * modes) as f64 * 24.0;
-    let bytes = eom_core::simulate::result_bytes(modes, samples) as f64 * held + rendered;
+    // A tank's modes are modes too, and each tank adds its track: liquid, depth, and per mode
+    // its mass and frequency (2 + 2m numbers a sample).
+    let tank_modes: usize = scenario.tanks.iter().map(|t| t.modes.min(64)).sum();
+    let modes = scenario.slosh.len() + tank_modes;
+    let tank_numbers = (2 * scenario.tanks.len() + 2 * tank_modes) as f64;
+    // Rendered: ~24 bytes a number in JSON, 22 + 10N numbers a sample (and the tanks').
+    let rendered = returned * samples as f64 * ((22 + 10 * modes) as f64 + tank_numbers) * 24.0;
+    let bytes = (eom_core::simulate::result_bytes(modes, samples) as f64
+        + tank_numbers * samples as f64 * 8.0)
+        * held
+        + rendered;
     if bytes > limits.max_result_bytes as f64 {
         let mib = |b: f64| b / (1u64 << 20) as f64;
         return Err(Problem::limit(

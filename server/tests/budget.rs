@@ -142,3 +142,35 @@ async fn a_compare_that_returns_no_results_holds_only_two() {
     let (status, _) = post(&app, "/v1/compare", doc(true, 6)).await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
 }
+
+/// A tank's modes count in the budget like slosh entries, and its track on top: a scenario with
+/// only tanks is not budgeted as if it had no modes.
+#[tokio::test]
+async fn a_tanks_modes_count_in_the_budget() {
+    // 2001 samples. Counted as if it had no modes (as slosh entries only): 0.56 MB held and
+    // 1.1 MB rendered, which would fit 3 MiB. With one tank mode: 2.6 MB, which fits; with six
+    // (and the tank's track): 7 MB, which does not.
+    let app = router(AppState::new(Config {
+        limits: Limits {
+            max_result_bytes: 3 << 20,
+            ..Limits::default()
+        },
+        ..Config::default()
+    }));
+    let doc = json!({
+        "gravity": [0, 0, -1.625],
+        "vehicle": {"mass": 9000, "cg": [0, 0, 0], "inertia": [[12000, 0, 0], [0, 15000, 0], [0, 0, 15000]]},
+        "thrust": {"magnitude": 15000},
+        "tanks": [{"shape": {"kind": "sphere", "radius": 0.8}, "position": [0.5, 0, 0], "density": 1000, "liquid_mass": 1000, "modes": 6}],
+        "initial": {"position": [0, 0, 1500], "velocity": [0, 0, 0], "attitude": [1, 0, 0, 0], "rates": [0, 0, 0]},
+        "duration": 20, "output_interval": 0.01
+    });
+    let (status, problem) = post(&app, "/v1/simulate", doc.to_string()).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{problem}");
+    assert_eq!(problem["type"], "/problems/over-limit");
+    // With one mode it fits and runs.
+    let mut small = doc.clone();
+    small["tanks"][0]["modes"] = json!(1);
+    let (status, problem) = post(&app, "/v1/simulate", small.to_string()).await;
+    assert_eq!(status, StatusCode::OK, "{problem}");
+}

@@ -721,4 +721,39 @@ mod flight {
         }
         assert!(worst < 1e-6, "{worst:e}");
     }
+
+    /// A run with very many profile knots would need a time table beyond its cap: it goes
+    /// without one (the tanks composed at every evaluation) and runs, its tanks draining.
+    #[test]
+    fn very_many_knots_go_without_a_time_table() {
+        let base = scenario(r#", "isp": 310"#);
+        let knots = 5000;
+        let t: Vec<String> = (0..knots)
+            .map(|k| format!("{}", 20.0 * k as f64 / (knots - 1) as f64))
+            .collect();
+        let v: Vec<String> = (0..knots)
+            .map(|k| format!("[0, {}, 0]", if k % 2 == 0 { 0.0 } else { 1.0 }))
+            .collect();
+        let torque = format!(
+            r#""torque": {{"t": [{}], "value": [{}]}},"#,
+            t.join(","),
+            v.join(",")
+        );
+        let start = base.find(r#""torque""#).unwrap();
+        let end = start + base[start..].find("\n").unwrap();
+        let json = format!("{}{}{}", &base[..start], torque, &base[end..]);
+        let system = Scenario::from_json(&json).unwrap().validate().unwrap();
+        assert!(system.tank_times.is_none());
+        let result = simulate(&system, None).unwrap();
+        let liquid: f64 = result
+            .tanks
+            .iter()
+            .map(|k| *k.liquid_mass.last().unwrap())
+            .sum();
+        assert!(
+            liquid < 2500.0
+                && liquid > 2000.0
+                && result.rates.iter().flatten().all(|x| x.is_finite())
+        );
+    }
 }

@@ -801,6 +801,9 @@ pub struct TimeTable {
 /// Longest spacing of a [`TimeTable`]'s nodes (s).
 pub const TIME_SPACING: f64 = 0.25;
 
+/// Largest [`TimeTable`] built (bytes: values, second derivatives and cubics of every node).
+pub const MAX_TIME_TABLE_BYTES: usize = 32 << 20;
+
 /// Fewest nodes of a stretch of a [`TimeTable`] (a short stretch, such as a throttle ramp, can
 /// hold a fast change of the acceleration).
 pub const MIN_TIME_NODES: usize = 9;
@@ -811,14 +814,23 @@ impl TimeTable {
         5 * modes + 10
     }
 
-    /// The table of `system` (which has tanks) over its run.
-    pub fn build(system: &crate::scenario::System) -> Self {
+    /// The table of `system` (which has tanks) over its run; `None` when it would hold more than
+    /// [`MAX_TIME_TABLE_BYTES`] (a run with very many profile knots): the right-hand side then
+    /// composes the tanks at every evaluation ([`crate::scenario::System::tanks_at`]).
+    pub fn build(system: &crate::scenario::System) -> Option<Self> {
         let first_mode = system.tanks[0].first_mode;
         let modes = system.modes.len() - first_mode;
         let mut edges = vec![0.0];
         edges.extend(system.breakpoints());
         edges.push(system.duration);
         edges.dedup();
+        let nodes: f64 = edges
+            .windows(2)
+            .map(|w| (((w[1] - w[0]) / TIME_SPACING).ceil() + 1.0).max(MIN_TIME_NODES as f64))
+            .sum();
+        if nodes * (Self::series(modes) * 40) as f64 > MAX_TIME_TABLE_BYTES as f64 {
+            return None;
+        }
         let mut live = system.clone();
         let mut sample = |t: f64| -> Vec<f64> {
             system.tanks_at(t, &mut live);
@@ -857,12 +869,12 @@ impl TimeTable {
                 .collect();
             stretches.push(Splines::new(a, dt, &rows));
         }
-        TimeTable {
+        Some(TimeTable {
             starts: edges[..edges.len() - 1].to_vec(),
             stretches,
             first_mode,
             modes,
-        }
+        })
     }
 
     /// Writes the tank modes and the rigid body at time `t` into `live`.

@@ -574,12 +574,13 @@ async fn simulate_handler(
     let scenario: Scenario = document(&headers, body)?;
     check_scenario_limits(&scenario, &limits, "")?;
     check_budget(&scenario, 1.0, 1.0, &limits, "/output_interval")?;
-    let mut system = scenario.validate().map_err(Problem::invalid)?;
-    cap_steps(&mut system, &limits);
     let name = scenario.name.clone();
     let seconds = limits.deadline_seconds;
-    // The answer is rendered inside the job: under the same worker, permit and deadline.
+    // Validation (which builds a scenario's tank tables) and rendering run inside the job:
+    // under the same worker, permit and deadline, off the async threads.
     let rendered = run_job(&state, move |cancel| {
+        let mut system = scenario.validate()?;
+        cap_steps(&mut system, &limits);
         let mut result = simulate(&system, Some(cancel))?;
         result.name = name;
         Ok::<_, SimulationError>(match format.format {
@@ -686,10 +687,11 @@ async fn danger_zone_handler(
         )
         .into());
     }
-    let (planar, gains, plan) = doc.validate().map_err(Problem::invalid)?;
-    let notes = doc.notes();
     let seconds = limits.deadline_seconds;
+    // Validation (a scenario's tank tables) runs inside the job, off the async threads.
     let answer = run_job(&state, move |cancel| {
+        let (planar, gains, plan) = doc.validate()?;
+        let notes = doc.notes();
         let mut a = danger::analyse(&planar, gains, plan, Some(cancel))?;
         a.notes.extend(notes);
         a.burn = danger::burn::burn(&doc, Some(cancel))?;

@@ -541,26 +541,47 @@ pub fn build_tanks(
     if p.0.iter().any(|e| e.pointer.starts_with(&at("/tanks"))) {
         return Vec::new();
     }
-    // Build every tank's table, one solve after another: measured, a parallel build leaves
-    // rayon's workers spinning beside the run that follows on this 2-core machine, and the
-    // whole comes out slower (8.5 against 7.4 ms for the three-tank run).
+    // Build the tanks' tables on two plain threads, every other tank on the second (measured:
+    // rayon's workers, left spinning beside the run that follows on this 2-core machine, made
+    // the whole slower, 8.5 against 7.4 ms serial for the three-tank run; two plain threads,
+    // which end with their work, 5.8 ms).
     let mut firsts = Vec::with_capacity(checked.len());
     let mut next = first_mode;
     for (_, e) in &checked {
         firsts.push(next);
         next += e.modes;
     }
-    let built: Vec<_> = checked
-        .iter()
-        .zip(&firsts)
-        .map(|((i, e), &first)| {
-            let mut model = build_one(*i, e, burnt_at_end, nominal_acceleration, first);
-            if let (Some(map), Ok((m, modes))) = (analogy, model.as_mut()) {
-                m.map_analogy(map, modes);
-            }
-            (*i, model)
-        })
-        .collect();
+    let build = |(i, e): &(usize, &TankEntry), first: usize| {
+        let mut model = build_one(*i, e, burnt_at_end, nominal_acceleration, first);
+        if let (Some(map), Ok((m, modes))) = (analogy, model.as_mut()) {
+            m.map_analogy(map, modes);
+        }
+        (*i, model)
+    };
+    // Every other tank on a second thread (a plain one: it ends with its work).
+    let built: Vec<_> = std::thread::scope(|scope| {
+        let second = scope.spawn(|| {
+            checked
+                .iter()
+                .zip(&firsts)
+                .skip(1)
+                .step_by(2)
+                .map(|(c, &f)| build(c, f))
+                .collect::<Vec<_>>()
+        });
+        let here: Vec<_> = checked
+            .iter()
+            .zip(&firsts)
+            .step_by(2)
+            .map(|(c, &f)| build(c, f))
+            .collect();
+        let there = second
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        let mut all: Vec<_> = here.into_iter().chain(there).collect();
+        all.sort_by_key(|(i, _)| *i);
+        all
+    });
     let mut out = Vec::new();
     for (i, model) in built {
         match model {

@@ -222,6 +222,16 @@ impl Problem {
         )
     }
 
+    /// A valid document whose analysis failed (a singular model, a solver that did not converge).
+    fn analysis_failed(detail: impl std::fmt::Display) -> Self {
+        Problem::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "analysis-failed",
+            "The analysis of a valid document failed",
+            detail.to_string(),
+        )
+    }
+
     fn internal() -> Self {
         Problem::new(
             StatusCode::INTERNAL_SERVER_ERROR,
@@ -701,12 +711,7 @@ async fn danger_zone_handler(
     let answer = answer.map_err(|e| match e {
         DangerZoneError::Invalid(e) => Problem::invalid(e),
         DangerZoneError::Cancelled => Problem::deadline(seconds),
-        other => Problem::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "analysis-failed",
-            "The analysis of a valid document failed",
-            other.to_string(),
-        ),
+        other => Problem::analysis_failed(other),
     })?;
     Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
 }
@@ -735,12 +740,7 @@ async fn tank_handler(
     let answer = answer.map_err(|e| match e {
         TankError::Invalid(e) => Problem::invalid(e),
         TankError::Cancelled => Problem::deadline(seconds),
-        other => Problem::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "analysis-failed",
-            "The analysis of a valid document failed",
-            other.to_string(),
-        ),
+        other => Problem::analysis_failed(other),
     })?;
     Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
 }

@@ -246,17 +246,6 @@ pub struct TankModel {
     table: Splines,
 }
 
-/// A tank's state at one time.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct TankState {
-    /// Liquid mass (kg).
-    pub liquid_mass: f64,
-    /// Depth (m).
-    pub height: f64,
-    /// False once dry (below [`DRY_FRACTION`]).
-    pub active: bool,
-}
-
 impl TankModel {
     /// Takes the analogy a scenario's `model.analogy` asks of every tank (a compare variant's
     /// MSD, pendulum case (a) or case (b)), over the tank's own.
@@ -290,10 +279,11 @@ impl TankModel {
         (self.initial_volume - self.share * burnt / self.density).max(0.0)
     }
 
-    /// Writes the tank's modes (at `modes[first_mode..]`) and adds its fixed liquid to `rigid`
-    /// (mass, first moment, inertia about the datum's origin O are accumulated by the caller),
-    /// for `burnt` kg burnt and the axial acceleration `a`. Returns the tank's state.
-    pub fn apply(&self, burnt: f64, a: f64, modes: &mut [Mode], rigid: &mut RigidSum) -> TankState {
+    /// Writes the tank's modes (at `modes[first_mode..]`) and adds its fixed liquid — its mass at
+    /// its height on the axis, with its transverse inertia — to `rigid`, for `burnt` kg burnt in
+    /// all and the axial acceleration `a`. A dry tank's modes get no mass, and its last liquid
+    /// rides in `rigid`.
+    pub fn apply(&self, burnt: f64, a: f64, modes: &mut [Mode], rigid: &mut RigidSum) {
         let volume = self.volume(burnt);
         let rho = self.density;
         let dry = volume < DRY_FRACTION * self.tank_volume;
@@ -310,11 +300,7 @@ impl TankModel {
                 0.0,
                 &self.axis,
             );
-            return TankState {
-                liquid_mass: rho * volume,
-                height: 0.0,
-                active: false,
-            };
+            return;
         }
         let n = self.modes;
         let mut v = [0.0; 3 * super::document::MAX_MODES + 5];
@@ -363,11 +349,6 @@ impl TankModel {
         }
         let (m0, moment, i0) = (rho * v[3 * n], rho * v[3 * n + 1], rho * v[3 * n + 2]);
         rigid.add(m0, self.datum + self.axis * (moment / m0), i0, &self.axis);
-        TankState {
-            liquid_mass: rho * volume,
-            height: v[3 * n + 4],
-            active: true,
-        }
     }
 }
 
@@ -729,18 +710,6 @@ impl crate::scenario::System {
     /// Propellant burnt by time `t` (kg): what drains the tanks.
     pub fn burnt_at(&self, t: f64) -> f64 {
         self.tanks.first().map_or(0.0, |k| k.burnt.at(t))
-    }
-
-    /// Every tank's state at time `t`.
-    pub fn tank_states(&self, t: f64) -> Vec<TankState> {
-        let mut live = self.clone();
-        let a = self.tanks_at(t, &mut live);
-        let burnt = self.burnt_at(t);
-        let mut rigid = RigidSum::default();
-        self.tanks
-            .iter()
-            .map(|k| k.apply(burnt, a, &mut live.modes, &mut rigid))
-            .collect()
     }
 
     /// The times in `(0, duration)` at which a tank falls below its dry level (its modes stop

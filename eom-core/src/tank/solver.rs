@@ -264,11 +264,6 @@ impl Solver {
         s
     }
 
-    /// The wall this solver was built for.
-    pub fn wall(&self) -> &Wall {
-        &self.wall
-    }
-
     /// The fill-independent slabs: every wall piece cut into equal stretches no longer than
     /// `mesh.slab`, lowest first, with the height of each one's top.
     fn fixed_slabs(wall: &Wall, mesh: &Discretisation, scale: f64) -> Vec<(Slab, f64)> {

@@ -90,11 +90,6 @@ impl Splines {
         }
     }
 
-    /// The grid's range.
-    pub fn range(&self) -> (f64, f64) {
-        (self.x0, self.x0 + self.dx * (self.n - 1) as f64)
-    }
-
     /// The interval holding `x` (clamped to the grid): its cubics, one per series, and the
     /// local coordinate `t ∈ [0, 1]` to evaluate them at (`c0 + t (c1 + t (c2 + t c3))`). `None`
     /// for a one-node grid (then [`Splines::eval`]).

@@ -340,6 +340,32 @@ fn scenario(c: &mut Criterion) {
             b.iter(|| simulate(black_box(&sys), None).unwrap())
         });
     }
+    // The same run closed-loop: the contract's example controller (gimbal with its limits and
+    // lag, roll jets) sampled at 50 Hz, so 2000 stops of the integrator.
+    let mut doc: serde_json::Value = serde_json::from_str(text).unwrap();
+    doc["control"] = serde_json::json!({
+        "gimbal": {"kp": 0.8205, "kd": 1.1487, "limit": 0.12, "rate_limit": 0.3, "time_constant": 0.05},
+        "rcs": {"axes": ["roll"], "torque": 400.0, "deadband": 0.005, "rate_deadband": 0.002, "min_on_time": 0.02},
+        "sample_rate": 50
+    });
+    let closed = Scenario::from_json(&doc.to_string())
+        .unwrap()
+        .validate()
+        .unwrap();
+    for method in [Method::Dop853, Method::Dopri5] {
+        let (mut open, mut closed) = (base.clone(), closed.clone());
+        open.settings = Settings::for_method(method);
+        closed.settings = Settings::for_method(method);
+        if method != Method::Dop853 {
+            group.bench_function(format!("three-tanks-40s/{}", method.name()), |b| {
+                b.iter(|| simulate(black_box(&open), None).unwrap())
+            });
+        }
+        group.bench_function(
+            format!("three-tanks-40s/closed-loop-50Hz/{}", method.name()),
+            |b| b.iter(|| simulate(black_box(&closed), None).unwrap()),
+        );
+    }
     let (breakpoints, x0) = (base.breakpoints(), initial_state(&base));
     let sampling = Sampling {
         interval: base.output_interval,

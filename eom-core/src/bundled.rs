@@ -20,3 +20,9 @@ pub const LANDER_PITCHOVER: &str = include_str!("../scenarios/lander-pitchover.j
 /// (radius 1.2 m, liquid oxygen at 1140 kg/m³, lunar-hover acceleration 1.625 m/s²) at fills
 /// from 5 % to 95 %, three modes, smooth-wall damping (Mikishev, ν = 1.7e-7 m²/s).
 pub const TANK_SPHERE: &str = include_str!("../scenarios/tank-sphere.json");
+
+/// The bundled lander flown closed loop: [`LANDER_TANKS`]' tanks and burn, its open-loop torques
+/// replaced by CAMPAIGNS.md's control — a commanded pitch-over (thrust axis from 60° off the
+/// vertical to upright between 4 and 12 s), PD control through a gimbal limited to 0.12 rad and
+/// 0.3 rad/s with a 50 ms lag, roll jets of 400 N·m, all sampled at 50 Hz.
+pub const LANDER_CLOSED_LOOP: &str = include_str!("../scenarios/lander-closed-loop.json");

@@ -37,6 +37,7 @@
 //! The outputs are MODEL.md's, defined everywhere: the lateral part of (bob − hinge) in B and its
 //! rate, from the generated kinematics.
 
+use crate::control::sampled::{Held, Sampler};
 use crate::eom::slosh::{
     self, Analogy, ModeElimination, ModeInputs, ShareFactors, Term, TermSource, VehicleInputs,
 };
@@ -266,23 +267,33 @@ pub fn mode_inputs<T: RealField + Copy>(mode: &Mode, x: &[T], j: usize) -> ModeI
     }
 }
 
-/// The generated vehicle inputs at time `t` and state `x`, `r` being [`rotation`] of its attitude.
+/// The generated vehicle inputs at time `t` and state `x`, `r` being [`rotation`] of its attitude;
+/// `held`, what a sampled controller holds at `t` (`None`: continuous control or none).
 #[inline(always)]
 pub fn vehicle_inputs<T: RealField + Copy>(
     system: &System,
     t: f64,
     x: &[T],
     r: &Matrix3<T>,
+    held: Option<&Held>,
 ) -> VehicleInputs<T> {
     let g_b = r.transpose() * system.gravity.map(convert::<f64, T>);
     let omega = Vector3::new(x[10], x[11], x[12]);
     let magnitude = system.thrust.at(t);
-    // Closed loop: the gimbal turns the engine by the PD law of the state (crate::control).
-    let thrust = match system
-        .control
-        .as_ref()
-        .and_then(|c| c.thrust_direction(t, &x[6..10], &omega))
-    {
+    let mut torque = Vector3::from(system.torque.at(t));
+    // Closed loop: the gimbal turns the engine by the PD law of the state (crate::control), or
+    // by the actuator following a sampled controller's held command.
+    let direction = match (system.control.as_ref(), held) {
+        (Some(c), Some(h)) => {
+            torque += h.torque();
+            c.gimbal
+                .is_some()
+                .then(|| crate::control::direction(h.angles(c, t)).map(convert::<f64, T>))
+        }
+        (Some(c), None) => c.thrust_direction(t, &x[6..10], &omega),
+        (None, _) => None,
+    };
+    let thrust = match direction {
         Some(direction) => direction * convert::<f64, T>(magnitude),
         None => (system.thrust_direction * magnitude).map(convert),
     };
@@ -294,7 +305,7 @@ pub fn vehicle_inputs<T: RealField + Copy>(
         j0: system.inertia.map(convert),
         thrust,
         thrust_point: system.thrust_point.map(convert),
-        torque: Vector3::from(system.torque.at(t)).map(convert),
+        torque: torque.map(convert),
     }
 }
 
@@ -566,18 +577,21 @@ pub struct Dynamics<'a, S: TermSource> {
     /// the rigid body follow the fill, [`System::tanks_at`]); the mass block is then assembled
     /// at every evaluation.
     live: Option<Box<System>>,
+    /// With a sampled controller: what it holds, sample by sample.
+    sampler: Option<Sampler>,
 }
 
 impl<'a, S: TermSource> Dynamics<'a, S> {
     /// Prepares the right-hand side (allocates the scratch once).
     pub fn new(system: &'a System, terms: S) -> Self {
         let x0 = initial_state(system);
-        let v0 = vehicle_inputs(system, 0.0, &x0, &rotation(&x0[6..10]));
+        let v0 = vehicle_inputs(system, 0.0, &x0, &rotation(&x0[6..10]), None);
         let mut vehicle_mass = SMatrix::zeros();
         slosh::vehicle(terms, &v0, &mut vehicle_mass, &mut SVector::zeros());
         Dynamics {
             vehicle_mass,
             live: (!system.tanks.is_empty()).then(|| Box::new(system.clone())),
+            sampler: Sampler::for_control(system.control.as_ref()),
             factors: vec![ShareFactors::zeros(); system.modes.len()],
             system,
             terms,
@@ -616,7 +630,8 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         let system = self.live.as_deref().unwrap_or(self.system);
         let vehicle_mass = self.live.is_none().then_some(&self.vehicle_mass);
         let r = rotation(&x[6..10]);
-        let v = vehicle_inputs(system, t, x, &r);
+        let held = self.sampler.as_ref().and_then(Sampler::current);
+        let v = vehicle_inputs(system, t, x, &r, held);
         let u = condense_and_solve(
             system,
             self.terms,
@@ -659,7 +674,8 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     ) -> Result<(), DynamicsError> {
         self.refresh(t);
         let r = rotation(&x[6..10]);
-        let v = vehicle_inputs(self.live.as_deref().unwrap_or(self.system), t, x, &r);
+        let held = self.sampler.as_ref().and_then(|s| s.at(t));
+        let v = vehicle_inputs(self.live.as_deref().unwrap_or(self.system), t, x, &r, held);
         if let Some(u) = self.factored(&v, x)? {
             let system = self.live.as_deref().unwrap_or(self.system);
             for ((fac, load), mode) in self.factors.iter().zip(out).zip(&system.modes) {
@@ -745,6 +761,11 @@ pub trait Plant: OdeSystem {
         x: &[f64],
         out: &mut [SloshLoad],
     ) -> Result<(), DynamicsError>;
+
+    /// The sampled controller's history of the run (`None`: continuous control or none).
+    fn sampler(&self) -> Option<&Sampler> {
+        None
+    }
 }
 
 impl<S: TermSource> Plant for Dynamics<'_, S> {
@@ -755,6 +776,10 @@ impl<S: TermSource> Plant for Dynamics<'_, S> {
         out: &mut [SloshLoad],
     ) -> Result<(), DynamicsError> {
         self.loads_into(t, x, out)
+    }
+
+    fn sampler(&self) -> Option<&Sampler> {
+        self.sampler.as_ref()
     }
 }
 
@@ -778,6 +803,13 @@ impl<S: TermSource> OdeSystem for Dynamics<'_, S> {
 
     fn recentre(&mut self, x: &mut [f64]) -> bool {
         recentre_charts(self.live.as_deref().unwrap_or(self.system), x)
+    }
+
+    fn sample(&mut self, t: f64, x: &[f64]) -> bool {
+        match (self.sampler.as_mut(), self.system.control.as_ref()) {
+            (Some(s), Some(c)) => s.sample(c, t, x),
+            _ => false,
+        }
     }
 }
 
@@ -896,7 +928,7 @@ mod tests {
         for variant in slosh::VARIANTS {
             let mut d = Dynamics::new(&system, slosh::TermSet::from_bits(variant.bits));
             let r = rotation(&x[6..10]);
-            let v = vehicle_inputs(&system, 0.3, &x, &r);
+            let v = vehicle_inputs(&system, 0.3, &x, &r, None);
             // Rank one where the slosh and vehicle rows keep the same terms; `launch-vehicle`
             // drops terms from the slosh rows only, so its share is general and kept 6×6.
             assert_eq!(

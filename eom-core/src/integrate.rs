@@ -169,6 +169,12 @@ pub trait OdeSystem {
     fn recentre(&mut self, _x: &mut [f64]) -> bool {
         false
     }
+    /// At `t = 0` and at every breakpoint the integrator has stopped at, with the state there:
+    /// a sampled controller reads it and changes what it holds. Returns `true` if the
+    /// right-hand side changed, and the integrator then evaluates its first stage anew.
+    fn sample(&mut self, _t: f64, _x: &[f64]) -> bool {
+        false
+    }
 }
 
 /// Loop controls: the step budget and an optional cancellation flag.
@@ -295,6 +301,7 @@ fn rk4<S: OdeSystem>(
         vec![0.0; n],
     );
     let mut stats = Stats::default();
+    system.sample(0.0, &x);
     observe(0, 0.0, &x);
     let mut t = 0.0;
     let mut knots = breakpoints
@@ -348,6 +355,7 @@ fn rk4<S: OdeSystem>(
                 }
             }
             t = stop;
+            system.sample(t, &x);
             if stop == t_sample {
                 break;
             }
@@ -419,6 +427,7 @@ fn adaptive<S: OdeSystem, M: Scheme>(
     let mut x_new = vec![0.0; n];
     let mut f_new = vec![0.0; n];
     let mut dense = vec![0.0; n];
+    system.sample(0.0, &x);
     system.rhs(0.0, &x, &mut f0)?;
     stats.evaluations += 1;
     observe(0, 0.0, &x);
@@ -534,6 +543,10 @@ fn adaptive<S: OdeSystem, M: Scheme>(
             }
         }
         t = end;
+        if system.sample(t, &x) {
+            system.rhs(t, &x, &mut f0)?;
+            stats.evaluations += 1;
+        }
     }
     while next < samples {
         // Only reachable through rounding of the final time.

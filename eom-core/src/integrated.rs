@@ -25,6 +25,7 @@
 //! Every row comes from the generated code; nothing of the physics is written again here.
 //! `slosh_reaction` off removes the feedback altogether.
 
+use crate::control::sampled::{Held, Sampler};
 use crate::dynamics::{
     DynamicsError, Plant, SloshLoad, check_regular, checked_mode_inputs, dynamic_len,
     normalise_attitude, recentre_charts, rotation, solve6, state_len, vehicle_inputs,
@@ -43,6 +44,8 @@ pub struct Integrated<'a, S: TermSource> {
     terms: S,
     /// Per mode: the last evaluation's feedback rows and elimination (sized once).
     rows: Vec<Feedback>,
+    /// With a sampled controller: what it holds, sample by sample.
+    sampler: Option<Sampler>,
 }
 
 /// One mode's share of the integrated vehicle equations, in residual form `M_v u̇ + M_q q̈ − f`,
@@ -92,6 +95,7 @@ impl<'a, S: TermSource> Integrated<'a, S> {
             lumped,
             terms,
             rows: vec![Feedback::default(); system.modes.len()],
+            sampler: Sampler::for_control(system.control.as_ref()),
         }
     }
 
@@ -102,14 +106,16 @@ impl<'a, S: TermSource> Integrated<'a, S> {
         t: f64,
         x: &[f64],
         r: &Matrix3<f64>,
+        held: Option<Held>,
     ) -> Result<SVector<f64, 6>, DynamicsError> {
-        let v_lumped = vehicle_inputs(&self.lumped, t, x, r);
+        let held = held.as_ref();
+        let v_lumped = vehicle_inputs(&self.lumped, t, x, r, held);
         let mut m_vv = SMatrix::<f64, 6, 6>::zeros();
         let mut f_v = SVector::<f64, 6>::zeros();
         slosh::vehicle(self.terms, &v_lumped, &mut m_vv, &mut f_v);
         // The modes feel the true vehicle inputs (the vehicle's own mass properties do not
         // enter the mode rows).
-        let v = vehicle_inputs(self.system, t, x, r);
+        let v = vehicle_inputs(self.system, t, x, r, held);
         let reaction = TermSet::from_bits(self.terms.bits()).contains(Term::SloshReaction);
         let lateral = Matrix3::from_diagonal(&Vector3::new(0.0, 1.0, 1.0));
         for (j, (mode, fb)) in self
@@ -196,8 +202,9 @@ impl<S: TermSource> OdeSystem for Integrated<'_, S> {
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
         let r = rotation(&x[6..10]);
+        let held = self.sampler.as_ref().and_then(Sampler::current).copied();
         let u = self
-            .accelerations(t, x, &r)
+            .accelerations(t, x, &r, held)
             .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
         write_derivative(
             x,
@@ -216,6 +223,13 @@ impl<S: TermSource> OdeSystem for Integrated<'_, S> {
     fn recentre(&mut self, x: &mut [f64]) -> bool {
         recentre_charts(self.system, x)
     }
+
+    fn sample(&mut self, t: f64, x: &[f64]) -> bool {
+        match (self.sampler.as_mut(), self.system.control.as_ref()) {
+            (Some(s), Some(c)) => s.sample(c, t, x),
+            _ => false,
+        }
+    }
 }
 
 impl<S: TermSource> Plant for Integrated<'_, S> {
@@ -230,12 +244,17 @@ impl<S: TermSource> Plant for Integrated<'_, S> {
         out: &mut [SloshLoad],
     ) -> Result<(), DynamicsError> {
         let r = rotation(&x[6..10]);
-        let u = self.accelerations(t, x, &r)?;
+        let held = self.sampler.as_ref().and_then(|s| s.at(t)).copied();
+        let u = self.accelerations(t, x, &r, held)?;
         for (fb, load) in self.rows.iter().zip(out) {
             let feedback = fb.m_v * u + fb.m_q * fb.qdd - fb.f;
             let rigid = fb.rigid_m * u - fb.rigid_f;
             *load = SloshLoad::from_rows(&-(feedback + rigid));
         }
         Ok(())
+    }
+
+    fn sampler(&self) -> Option<&Sampler> {
+        self.sampler.as_ref()
     }
 }

@@ -819,6 +819,28 @@ impl System {
         knots
     }
 
+    /// The sampled controller's instants `k·T` strictly inside `(0, duration)`: stops of the
+    /// integrator besides [`System::breakpoints`] (empty for continuous or no control).
+    pub fn control_samples(&self) -> Vec<f64> {
+        let Some(period) = self.control.as_ref().and_then(|c| c.period) else {
+            return Vec::new();
+        };
+        (1..)
+            .map(|k| k as f64 * period)
+            .take_while(|&t| t < self.duration - 1e-9 * self.duration.max(1.0))
+            .collect()
+    }
+
+    /// Every stop of the integrator: the profile knots and the controller's sample instants,
+    /// sorted.
+    pub fn stops(&self) -> Vec<f64> {
+        let mut stops = self.breakpoints();
+        stops.extend(self.control_samples());
+        stops.sort_by(f64::total_cmp);
+        stops.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
+        stops
+    }
+
     /// Number of samples in the result: `k · output_interval ≤ duration` (to 1e-9 s).
     pub fn sample_count(&self) -> usize {
         sample_count(self.duration, self.output_interval)
@@ -1306,6 +1328,7 @@ impl Scenario {
                     initial_attitude.j,
                     initial_attitude.k,
                 ],
+                self.duration,
                 &at,
                 &mut p,
             )

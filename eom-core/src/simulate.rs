@@ -1,5 +1,6 @@
 //! Running a scenario: integrate the coupled system and sample the result document.
 
+use crate::control::sampled::RcsTotals;
 use crate::dynamics::{Dynamics, Plant, initial_state, invariants, lateral};
 use crate::eom::slosh::{self, TermSource};
 use crate::integrate::{Control, Sampling, SolveError, Stats, solve};
@@ -124,6 +125,9 @@ pub struct Summary {
     /// With `tanks`: the propellant each tank gave up over the run (kg).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub propellant_used: Vec<f64>,
+    /// With `control.rcs`: firings, on-time and impulse per axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rcs: Option<crate::control::sampled::RcsTotals>,
 }
 
 /// Why a run failed.
@@ -248,7 +252,7 @@ pub fn run_plant<P: Plant>(
     let dim = x0.len();
     let mut times: Vec<f64> = Vec::with_capacity(samples);
     let mut states: Vec<f64> = Vec::with_capacity(samples * dim);
-    let breakpoints = system.breakpoints();
+    let breakpoints = system.stops();
     let stats: Stats = {
         let control = Control {
             max_steps: system.settings.max_steps,
@@ -282,7 +286,11 @@ pub fn run_plant<P: Plant>(
             let omega = nalgebra::Vector3::new(x[10], x[11], x[12]);
             out.attitude_error
                 .push(control.attitude_error(*t, &x[6..10]).into());
-            if let Some(angles) = control.gimbal_angles(*t, &x[6..10], &omega) {
+            let angles = match dynamics.sampler().and_then(|s| s.at(*t)) {
+                Some(held) => control.gimbal.is_some().then(|| held.angles(control, *t)),
+                None => control.gimbal_angles(*t, &x[6..10], &omega),
+            };
+            if let Some(angles) = angles {
                 out.gimbal.push(angles);
             }
         }
@@ -355,6 +363,12 @@ pub fn run_plant<P: Plant>(
                     - k.liquid_mass.last().copied().unwrap_or(0.0)
             })
             .collect(),
+        rcs: system
+            .control
+            .as_ref()
+            .and_then(|c| c.rcs.as_ref())
+            .zip(dynamics.sampler())
+            .map(|(_, s)| RcsTotals::of(s.history(), out.t.last().copied().unwrap_or(0.0))),
     });
     Ok(out)
 }

@@ -529,6 +529,31 @@ pub fn summary_text(scenario: &Scenario, result: &SimulationResult) -> String {
             ));
         }
         s.push_str(&format!("peak rate {:.4} rad/s\n", sum.peak_rate));
+        if let Some(err) = result
+            .attitude_error
+            .iter()
+            .map(|e| (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
+            .reduce(f64::max)
+        {
+            let gimbal = result
+                .gimbal
+                .iter()
+                .map(|g| g[0].abs().max(g[1].abs()))
+                .fold(0.0, f64::max);
+            s.push_str(&format!(
+                "control: peak attitude error {err:.4} rad, peak gimbal angle {gimbal:.4} rad\n"
+            ));
+        }
+        if let Some(rcs) = &sum.rcs {
+            for (axis, k) in ["roll", "pitch", "yaw"].iter().zip(0..3) {
+                if rcs.firings[k] > 0 {
+                    s.push_str(&format!(
+                        "rcs {axis}: {} firings, {:.2} s on, {:.1} N·m·s\n",
+                        rcs.firings[k], rcs.on_time[k], rcs.impulse[k]
+                    ));
+                }
+            }
+        }
         let e0 = result.energy.first().copied().unwrap_or(0.0);
         s.push_str(&format!(
             "energy about the CG: {e0:.3} J at start, change {:+.3} J (thrust, torque and damping do work)\n",

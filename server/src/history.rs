@@ -1,5 +1,6 @@
-//! Time-history pictures of results (SVG): rates, attitude, and each mode's slosh displacement,
-//! force and moment, on panels stacked over one time axis.
+//! Time-history pictures of results (SVG): rates, attitude, with control the attitude error and
+//! the gimbal angles, and each mode's slosh displacement, force and moment, on panels stacked
+//! over one time axis.
 //!
 //! One result: every component of each quantity (`p`, `q`, `r`; `y`, `z`; …). Several (the
 //! variants of a compare): one line per variant and quantity — the magnitude, so that the
@@ -91,6 +92,24 @@ fn panels(results: &[(&str, &SimulationResult)]) -> Vec<Panel> {
         &|r, k| vec![angle_deg(&r.attitude[0], &r.attitude[k])],
         &["angle"],
     );
+    // Closed loop: what the controller sees and does.
+    if results
+        .iter()
+        .all(|(_, r)| r.attitude_error.len() == r.t.len())
+    {
+        vector_panel(
+            format!("attitude error θ{which} (rad)"),
+            &|r, k| r.attitude_error[k].to_vec(),
+            &["roll", "pitch", "yaw"],
+        );
+    }
+    if results.iter().all(|(_, r)| r.gimbal.len() == r.t.len()) {
+        vector_panel(
+            format!("gimbal angle{which} (rad)"),
+            &|r, k| r.gimbal[k].to_vec(),
+            &["pitch", "yaw"],
+        );
+    }
     let modes = results
         .iter()
         .map(|(_, r)| r.slosh.len())

@@ -62,6 +62,33 @@ fn the_bundled_summary_is_what_slosh_simulate_prints() {
     );
 }
 
+#[test]
+fn the_closed_loop_summary_is_what_slosh_simulate_prints() {
+    let text = readme();
+    let out = Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .args([
+            "simulate",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../eom-core/scenarios/lander-closed-loop.json"
+            ),
+            "--format",
+            "summary",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let printed = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains(&printed),
+        "README's closed-loop summary differs from:\n{printed}"
+    );
+}
+
 /// `expected` is contained in `actual`: every key of an object (recursively), every element of
 /// an array; `"…"` matches anything.
 fn contained(

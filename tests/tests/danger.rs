@@ -414,7 +414,7 @@ fn sweep_stations_without_rigid_inertia_are_skipped_with_a_note() {
 /// run's peaks, within 5 %.
 #[test]
 fn a_scenario_under_gimbal_control_grows_and_decays_at_the_predicted_rate() {
-    use eom_core::control::Control;
+    use eom_core::control::{Control, Gimbal};
     use eom_core::profile::Profile;
     let (planar, gains) = worked();
     let fitted_rate = |station: f64| {
@@ -422,7 +422,15 @@ fn a_scenario_under_gimbal_control_grows_and_decays_at_the_predicted_rate() {
         let mut system = p.system(Analogy::Msd);
         system.control = Some(Control {
             command: Profile::Constant([1.0, 0.0, 0.0, 0.0]),
-            gimbal: Some((gains.kp, gains.kd)),
+            gimbal: Some(Gimbal {
+                kp: gains.kp,
+                kd: gains.kd,
+                limit: None,
+                rate_limit: None,
+                time_constant: None,
+            }),
+            rcs: None,
+            period: None,
         });
         system.modes[0].displacement = [0.0, 0.01];
         system.duration = 120.0;

@@ -822,7 +822,7 @@ fn controlled_inputs<T: RealField + Copy>(
     x: &[T],
     theta: T,
 ) -> VehicleInputs<T> {
-    let mut v = vehicle_inputs(system, 0.0, x, &rotation(&x[6..10]));
+    let mut v = vehicle_inputs(system, 0.0, x, &rotation(&x[6..10]), None);
     let delta = -(theta * convert(gains.kp) + v.omega[1] * convert(gains.kd));
     let thrust: T = convert(system.thrust.at(0.0));
     v.thrust = Vector3::new(delta.cos(), T::zero(), delta.sin()) * thrust;

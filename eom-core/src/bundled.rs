@@ -26,3 +26,9 @@ pub const TANK_SPHERE: &str = include_str!("../scenarios/tank-sphere.json");
 /// vertical to upright between 4 and 12 s), PD control through a gimbal limited to 0.12 rad and
 /// 0.3 rad/s with a 50 ms lag, roll jets of 400 N·m, all sampled at 50 Hz.
 pub const LANDER_CLOSED_LOOP: &str = include_str!("../scenarios/lander-closed-loop.json");
+
+/// The bundled campaign (CAMPAIGNS.md): [`LANDER_CLOSED_LOOP`] dispersed 200 times (specific
+/// impulse, lateral CG, proportional gain, oxidiser load, initial pitch rate), every case flown
+/// with its tanks as MSDs and as hinge-aligned pendulums, with the bands of the oxidiser's and a
+/// fuel tank's slosh, the pitch error and the pitch gimbal angle.
+pub const CAMPAIGN_CLOSED_LOOP: &str = include_str!("../scenarios/campaign-closed-loop.json");

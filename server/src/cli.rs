@@ -71,6 +71,9 @@ pub enum Command {
         /// Write the answer (or the part) to this file instead of stdout.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Also draw the campaign (envelopes and histograms) as SVG to this file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Draw the time histories of a result document, or of a compare answer's variants
     /// (which must carry their results), as SVG.
@@ -123,7 +126,8 @@ pub enum Command {
         #[arg(value_enum)]
         kind: crate::documents::Kind,
     },
-    /// Serve the HTTP API (simulate, compare, danger-zone, tank, terms, models, openapi.json, healthz).
+    /// Serve the HTTP API (simulate, compare, danger-zone, tank, monte-carlo jobs, terms, models,
+    /// openapi.json, healthz).
     Serve(ServeArgs),
 }
 
@@ -164,6 +168,18 @@ pub struct ServeArgs {
     /// document before any work starts (samples × numbers per sample × results held).
     #[arg(long, default_value_t = Limits::default().max_result_bytes)]
     pub max_result_bytes: u64,
+    /// Campaign jobs kept at once (queued, running, finished and not yet expired); more get 503.
+    #[arg(long, default_value_t = Limits::default().max_jobs)]
+    pub max_jobs: usize,
+    /// Most runs in one campaign.
+    #[arg(long, default_value_t = Limits::default().max_campaign_runs)]
+    pub max_campaign_runs: usize,
+    /// A running campaign's deadline (s).
+    #[arg(long, default_value_t = Limits::default().campaign_deadline_seconds)]
+    pub campaign_deadline: f64,
+    /// Seconds a finished campaign job is kept before it is forgotten.
+    #[arg(long, default_value_t = Limits::default().job_ttl_seconds)]
+    pub job_ttl: f64,
 }
 
 impl ServeArgs {
@@ -221,6 +237,15 @@ impl ServeArgs {
             (1u64 << 20) as f64,
             (1u64 << 36) as f64,
         )?;
+        range("max-jobs", self.max_jobs as f64, 1.0, 1024.0)?;
+        range(
+            "max-campaign-runs",
+            self.max_campaign_runs as f64,
+            1.0,
+            eom_core::campaign::MAX_RUNS as f64,
+        )?;
+        range("campaign-deadline", self.campaign_deadline, 1e-3, 604_800.0)?;
+        range("job-ttl", self.job_ttl, 1.0, 604_800.0)?;
         let defaults = Config::default();
         let workers = self.workers.unwrap_or(defaults.workers);
         Ok(Config {
@@ -235,6 +260,10 @@ impl ServeArgs {
                 max_sweep_points: self.max_sweep_points,
                 deadline_seconds: self.deadline,
                 max_result_bytes: self.max_result_bytes,
+                max_jobs: self.max_jobs,
+                max_campaign_runs: self.max_campaign_runs,
+                campaign_deadline_seconds: self.campaign_deadline,
+                job_ttl_seconds: self.job_ttl,
             },
         })
     }
@@ -563,6 +592,26 @@ pub fn summary_text(scenario: &Scenario, result: &SimulationResult) -> String {
     s
 }
 
+/// The campaign's title: its scenario's name.
+fn campaign_name(doc: &eom_core::campaign::CampaignDocument) -> String {
+    doc.scenario
+        .get("name")
+        .and_then(|n| n.as_str())
+        .unwrap_or("campaign")
+        .to_string()
+}
+
+/// Writes a campaign's picture.
+fn write_campaign_plot(
+    path: &std::path::Path,
+    answer: &eom_core::campaign::CampaignAnswer,
+    title: &str,
+) -> Result<(), Failure> {
+    let svg = crate::campaign_plot::campaign_svg(answer, title).map_err(Failure::invalid)?;
+    std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 /// Runs one command.
 pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
@@ -600,7 +649,12 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             threads,
             shard,
             output,
+            plot,
         } => {
+            let draw = |answer: &eom_core::campaign::CampaignAnswer, name: &str| match &plot {
+                Some(path) => write_campaign_plot(path, answer, name),
+                None => Ok(()),
+            };
             if file == "merge" {
                 let mut read = Vec::new();
                 for part in &parts {
@@ -612,7 +666,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                 }
                 let answer = eom_core::campaign::merge(read).map_err(Failure::invalid)?;
                 write_json(output.as_ref(), &answer)?;
-                return Ok(());
+                return draw(&answer, "campaign");
             }
             let doc = eom_core::campaign::CampaignDocument::from_json(&read_input(&file)?)?;
             doc.validate()?;
@@ -630,6 +684,11 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                 }
             };
             match shard {
+                Some(_) if plot.is_some() => {
+                    return Err(Failure::invalid(
+                        "--plot draws a whole campaign: plot the merged answer (`slosh monte-carlo merge … --plot`)".into(),
+                    ));
+                }
                 Some(spec) => {
                     let bad = || {
                         Failure::invalid(format!(
@@ -651,7 +710,9 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                     let bar = progress(doc.runs);
                     let runs = pool.install(|| doc.run_range(0..doc.runs, &|| bar.inc(1)));
                     bar.finish_and_clear();
-                    write_json(output.as_ref(), &doc.answer(runs))?;
+                    let answer = doc.answer(runs);
+                    write_json(output.as_ref(), &answer)?;
+                    draw(&answer, &campaign_name(&doc))?;
                 }
             }
             Ok(())
@@ -659,7 +720,11 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Plot { file, output } => {
             let value: serde_json::Value = serde_json::from_str(&read_input(&file)?)
                 .map_err(|e| Failure::invalid(format!("{file}: not JSON: {e}")))?;
-            if value.get("variants").is_some() {
+            if value.get("statistics").is_some() && value.get("failures").is_some() {
+                let answer: eom_core::campaign::CampaignAnswer = serde_json::from_value(value)
+                    .map_err(|e| Failure::invalid(format!("{file}: not a campaign answer: {e}")))?;
+                write_campaign_plot(&output, &answer, "campaign")?;
+            } else if value.get("variants").is_some() {
                 let answer: CompareAnswer = serde_json::from_value(value)
                     .map_err(|e| Failure::invalid(format!("{file}: not a compare answer: {e}")))?;
                 let results: Vec<(&str, &SimulationResult)> = answer

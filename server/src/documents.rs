@@ -22,6 +22,8 @@ pub enum Kind {
     DangerZone,
     /// A tank document (`slosh tank`, `POST /v1/tank`).
     Tank,
+    /// A Monte Carlo campaign (`slosh monte-carlo`, `POST /v1/monte-carlo`).
+    Campaign,
 }
 
 impl Kind {
@@ -32,6 +34,7 @@ impl Kind {
             Kind::Compare => "CompareDocument",
             Kind::DangerZone => "DangerZoneDocument",
             Kind::Tank => "TankDocument",
+            Kind::Campaign => "CampaignDocument",
         }
     }
 
@@ -60,6 +63,8 @@ impl Kind {
             Kind::Tank => {
                 serde_json::from_str(eom_core::bundled::TANK_SPHERE).expect("bundled tank")
             }
+            Kind::Campaign => serde_json::from_str(eom_core::bundled::CAMPAIGN_CLOSED_LOOP)
+                .expect("bundled campaign"),
         }
     }
 

@@ -3,9 +3,11 @@
 //! Everything here is transport — reading documents, writing answers, mapping errors to exit
 //! codes — and nothing else: the physics and the analyses are `eom-core`'s.
 
+pub mod campaign_plot;
 pub mod cli;
 pub mod documents;
 pub mod history;
+pub mod jobs;
 pub mod plot;
 pub mod render;
 pub mod service;

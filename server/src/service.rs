@@ -1,5 +1,6 @@
 //! The HTTP service: `POST /v1/simulate`, `/v1/compare`, `/v1/danger-zone`, `/v1/tank`, `GET /v1/terms`,
-//! `/v1/models`, `/openapi.json`, `/healthz`.
+//! `/v1/models`, `/openapi.json`, `/healthz`, and campaigns as jobs (`POST /v1/monte-carlo`,
+//! `GET`/`DELETE /v1/monte-carlo/{id}`: [`crate::jobs`]).
 //!
 //! Requests and answers are the CLI's documents (MODEL.md), parsed by the same `eom-core`
 //! functions. CPU work never runs on the async runtime: each job goes to tokio's blocking pool,
@@ -63,6 +64,14 @@ pub struct Limits {
     /// Work budget: the bytes of results one request may hold at once, estimated before any
     /// work starts ([`result_bytes`]).
     pub max_result_bytes: u64,
+    /// Campaign jobs kept at once (queued, running, finished and not yet expired).
+    pub max_jobs: usize,
+    /// Most runs in one campaign.
+    pub max_campaign_runs: usize,
+    /// A running campaign's deadline (s): past it, it is stopped and reported failed.
+    pub campaign_deadline_seconds: f64,
+    /// A finished job is forgotten this long after it finished (s).
+    pub job_ttl_seconds: f64,
 }
 
 impl Default for Limits {
@@ -76,6 +85,10 @@ impl Default for Limits {
             max_sweep_points: 2_001,
             deadline_seconds: 30.0,
             max_result_bytes: 256 << 20,
+            max_jobs: 8,
+            max_campaign_runs: 100_000,
+            campaign_deadline_seconds: 3_600.0,
+            job_ttl_seconds: 900.0,
         }
     }
 }
@@ -109,6 +122,7 @@ struct Inner {
     workers: Arc<Semaphore>,
     admitted: AtomicUsize,
     busy: AtomicUsize,
+    jobs: crate::jobs::Store,
 }
 
 /// Shared service state: the configuration and the work pool's counters.
@@ -123,6 +137,7 @@ impl AppState {
             workers: Arc::new(Semaphore::new(config.workers.max(1))),
             admitted: AtomicUsize::new(0),
             busy: AtomicUsize::new(0),
+            jobs: crate::jobs::Store::default(),
         }))
     }
 
@@ -134,6 +149,11 @@ impl AppState {
     /// Jobs computing now.
     pub fn busy(&self) -> usize {
         self.0.busy.load(Ordering::SeqCst)
+    }
+
+    /// The campaign jobs.
+    pub fn jobs(&self) -> &crate::jobs::Store {
+        &self.0.jobs
     }
 }
 
@@ -175,7 +195,7 @@ impl Problem {
         }
     }
 
-    fn invalid(e: InvalidDocument) -> Self {
+    pub(crate) fn invalid(e: InvalidDocument) -> Self {
         let mut p = Problem::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             "invalid-document",
@@ -186,7 +206,7 @@ impl Problem {
         p
     }
 
-    fn limit(pointer: &str, message: String) -> Self {
+    pub(crate) fn limit(pointer: &str, message: String) -> Self {
         let mut p = Problem::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             "over-limit",
@@ -213,6 +233,22 @@ impl Problem {
         r
     }
 
+    /// 503 when the job store is full.
+    pub(crate) fn busy_jobs(max: usize) -> Response {
+        let mut r = Problem::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "busy",
+            "The service keeps as many campaign jobs as it may",
+            format!(
+                "{max} jobs are kept (--max-jobs): wait for one to finish and expire, or DELETE one"
+            ),
+        )
+        .into_response();
+        r.headers_mut()
+            .insert(header::RETRY_AFTER, HeaderValue::from(30u64));
+        r
+    }
+
     fn deadline(seconds: f64) -> Self {
         Problem::new(
             StatusCode::GATEWAY_TIMEOUT,
@@ -232,7 +268,7 @@ impl Problem {
         )
     }
 
-    fn internal() -> Self {
+    pub(crate) fn internal() -> Self {
         Problem::new(
             StatusCode::INTERNAL_SERVER_ERROR,
             "internal",
@@ -299,7 +335,7 @@ impl IntoResponse for Failure {
 
 /// Reads a JSON document body: 415 unless `application/json`, 413 over the limit, 400 unless
 /// UTF-8 JSON, 422 unless a valid `T` (every field error named).
-fn document<T: serde::de::DeserializeOwned + eom_core::parse::Checked>(
+pub(crate) fn document<T: serde::de::DeserializeOwned + eom_core::parse::Checked>(
     headers: &HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<T, Problem> {
@@ -429,7 +465,7 @@ where
 /// The problems every document endpoint can answer (the OpenAPI side of [`Problem`]).
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)] // a documentation type: never built, only described
-enum DocumentProblems {
+pub(crate) enum DocumentProblems {
     /// The body is not JSON (or the query string is not valid).
     #[response(status = 400, content_type = "application/problem+json")]
     Malformed(Problem),
@@ -470,7 +506,7 @@ pub enum OutputFormat {
     Csv,
 }
 
-fn check_scenario_limits(
+pub(crate) fn check_scenario_limits(
     scenario: &Scenario,
     limits: &Limits,
     prefix: &str,
@@ -508,7 +544,7 @@ fn check_scenario_limits(
 
 /// Refuses a request whose results would not fit the work budget, from the document alone:
 /// `held` whole results held at once while it runs, `returned` rendered into the answer.
-fn check_budget(
+pub(crate) fn check_budget(
     scenario: &Scenario,
     held: f64,
     returned: f64,
@@ -789,6 +825,8 @@ pub struct Health {
     pub busy: usize,
     /// Workers.
     pub workers: usize,
+    /// Campaign jobs kept now.
+    pub jobs: usize,
     /// The limits in force.
     pub limits: Limits,
 }
@@ -801,6 +839,7 @@ async fn health_handler(State(state): State<AppState>) -> Json<Health> {
         status: "ok".into(),
         busy: state.busy(),
         workers: state.0.config.workers,
+        jobs: state.jobs().len(),
         limits: state.0.config.limits,
     })
 }
@@ -810,18 +849,21 @@ async fn health_handler(State(state): State<AppState>) -> Json<Health> {
 #[openapi(
     info(
         title = "slosh",
-        description = "Full nonlinear propellant-slosh dynamics of a lunar lander: simulate, compare, danger zone, tank parameters."
+        description = "Full nonlinear propellant-slosh dynamics of a lunar lander: simulate, compare, danger zone, tank parameters, Monte Carlo campaigns (as jobs)."
     ),
     paths(
         simulate_handler,
         compare_handler,
         danger_zone_handler,
         tank_handler,
+        crate::jobs::start,
+        crate::jobs::status,
+        crate::jobs::cancel,
         terms_handler,
         models_handler,
         health_handler
     ),
-    components(schemas(Problem, ProblemField, Limits, OutputFormat))
+    components(schemas(Problem, ProblemField, Limits, OutputFormat, crate::jobs::JobStatus))
 )]
 pub struct ApiDoc;
 
@@ -901,6 +943,11 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .route("/v1/compare", post(compare_handler))
         .route("/v1/danger-zone", post(danger_zone_handler))
         .route("/v1/tank", post(tank_handler))
+        .route("/v1/monte-carlo", post(crate::jobs::start))
+        .route(
+            "/v1/monte-carlo/{id}",
+            get(crate::jobs::status).delete(crate::jobs::cancel),
+        )
         .route("/v1/terms", get(terms_handler))
         .route("/v1/models", get(models_handler))
         .route("/openapi.json", get(openapi_handler))

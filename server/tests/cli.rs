@@ -772,3 +772,91 @@ fn tank_bad_input_exits_2_naming_the_field() {
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("/shape/cylinder_height"), "{err}");
 }
+
+/// `--plot` draws a campaign: a band per envelope signal and arm, a histogram per peak metric;
+/// `slosh plot` draws a saved answer the same; `--plot` on a shard is refused in one line.
+#[test]
+fn a_campaign_plot_draws_its_bands_and_histograms() {
+    let dir = std::env::temp_dir().join(format!("slosh-cli-campaign-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (svg, answer, again) = (dir.join("c.svg"), dir.join("a.json"), dir.join("again.svg"));
+    let doc = serde_json::json!({
+        "scenario": {
+            "gravity": [0, 0, -1.625],
+            "vehicle": {"mass": 9000, "cg": [0, 0, 0], "inertia": [[12000, 0, 0], [0, 15000, 0], [0, 0, 15000]]},
+            "thrust": {"point": [-2, 0, 0], "magnitude": 20000},
+            "slosh": [{"type": "mode", "mass": 400, "position": [0.8, 0, 0], "frequency": 2.2, "damping_ratio": 0.01,
+                       "initial": {"displacement": [0, 0.02]}}],
+            "initial": {"position": [0, 0, 1500], "velocity": [0, 0, 0], "attitude": [1, 0, 0, 0], "rates": [0, 0, 0]},
+            "duration": 3, "output_interval": 0.05
+        },
+        "runs": 12, "seed": 1,
+        "dispersions": [{"pointer": "/slosh/0/frequency", "normal": {"mean": 2.2, "sd": 0.2}}],
+        "analogies": ["msd", "pendulum-hinge-aligned"],
+        "output": {"envelopes": ["displacement/0", "rate"]}
+    })
+    .to_string();
+    let out = slosh(
+        &[
+            "monte-carlo",
+            "-",
+            "-o",
+            answer.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+        ],
+        Some(&doc),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for caption in [
+        "msd: displacement/0 (m), 12 runs",
+        "pendulum-hinge-aligned: rate (rad/s), 12 runs",
+        "msd: peak_displacement/0: runs per bin",
+        "pendulum-hinge-aligned: peak_rate: runs per bin",
+        "p0.135–p99.865",
+    ] {
+        assert!(text.contains(caption), "no `{caption}` in the picture");
+    }
+    let out = slosh(
+        &[
+            "plot",
+            answer.to_str().unwrap(),
+            "-o",
+            again.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        std::fs::read_to_string(&again)
+            .unwrap()
+            .contains("runs per bin")
+    );
+    let out = slosh(
+        &[
+            "monte-carlo",
+            "-",
+            "--shard",
+            "0/2",
+            "--plot",
+            svg.to_str().unwrap(),
+        ],
+        Some(&doc),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.contains("merge") && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -242,6 +242,15 @@ async fn openapi_lists_every_route_with_its_schemas() {
     assert_eq!(status, StatusCode::OK);
     assert!(doc["openapi"].as_str().unwrap().starts_with("3."));
     let paths = doc["paths"].as_object().unwrap();
+    // Campaigns are jobs: 202 on POST, the status on GET and DELETE.
+    let start = &paths["/v1/monte-carlo"]["post"];
+    assert!(start["responses"]["202"]["content"]["application/json"].is_object());
+    assert!(start["responses"]["422"].is_object());
+    for method in ["get", "delete"] {
+        let op = &paths["/v1/monte-carlo/{id}"][method];
+        assert!(op["responses"]["200"]["content"].is_object(), "{method}");
+        assert!(op["responses"]["404"].is_object(), "{method}");
+    }
     for (path, method) in [
         ("/v1/simulate", "post"),
         ("/v1/compare", "post"),
@@ -276,6 +285,9 @@ async fn openapi_lists_every_route_with_its_schemas() {
         "CompareAnswer",
         "DangerZoneDocument",
         "DangerZoneAnswer",
+        "CampaignDocument",
+        "CampaignAnswer",
+        "JobStatus",
         "Problem",
         "SloshMode",
         "Profile_f64",

@@ -231,3 +231,45 @@ fn the_tank_table_is_what_slosh_tank_answers() {
     let end = text.find("<!-- /tank-table -->").unwrap();
     assert_eq!(&text[start..end], table, "README's tank table:\n{table}");
 }
+
+/// The campaign table the README shows: per peak metric, mean and p99.865 for each analogy.
+fn campaign_table(answer: &eom_core::campaign::CampaignAnswer) -> String {
+    let mut t = String::from(
+        "| metric | MSD mean | MSD p99.865 | pendulum (hinge-aligned) mean | pendulum p99.865 |\n|---|---|---|---|---|\n",
+    );
+    let names: Vec<&str> = answer
+        .statistics
+        .keys()
+        .filter_map(|k| k.strip_prefix("msd/"))
+        .collect();
+    for name in names {
+        let m = answer.statistics[&format!("msd/{name}")];
+        let p = answer.statistics[&format!("pendulum-hinge-aligned/{name}")];
+        t.push_str(&format!(
+            "| `{name}` | {:.4} | {:.4} | {:.4} | {:.4} |\n",
+            m.mean, m.p99_865, p.mean, p.p99_865
+        ));
+    }
+    t
+}
+
+#[test]
+fn the_campaign_table_is_what_slosh_monte_carlo_answers() {
+    let text = readme();
+    let doc =
+        eom_core::campaign::CampaignDocument::from_json(eom_core::bundled::CAMPAIGN_CLOSED_LOOP)
+            .unwrap();
+    doc.validate().unwrap();
+    let answer = doc.run();
+    assert_eq!(answer.failures, 0);
+    let table = campaign_table(&answer);
+    let start = text
+        .find("<!-- campaign-table")
+        .expect("the README's campaign table");
+    let body = &text[start..];
+    let body = &body[body.find('\n').unwrap() + 1..body.find("<!-- /campaign-table -->").unwrap()];
+    assert_eq!(
+        body, table,
+        "README's campaign table differs from:\n{table}"
+    );
+}

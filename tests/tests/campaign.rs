@@ -187,3 +187,233 @@ fn bad_campaign_documents_name_the_field() {
     let err = CampaignDocument::from_json(&doc.to_string()).unwrap_err();
     assert_eq!(err.errors[0].pointer, "/seed", "{err}");
 }
+
+/// The type-7 percentile `q` (percent) of values, written here again from its definition.
+fn type7(values: &[f64], q: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let h = (v.len() - 1) as f64 * q / 100.0;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(v.len() - 1);
+    v[lo] + (h - lo as f64) * (v[hi] - v[lo])
+}
+
+/// Torque-free spin about a principal axis with the tank at rest: the rate is the drawn rate at
+/// every instant, so the band of `rate` at each instant is the percentile of the draws, the
+/// overlaid runs are the first runs' draws, and the grid is the requested one.
+#[test]
+fn an_envelope_is_the_band_of_the_runs_at_each_instant() {
+    let mut doc = spinning(
+        301,
+        json!([{"pointer": "/initial/rates/0", "uniform": {"low": 0.1, "high": 0.2}}]),
+        false,
+    );
+    doc.output = serde_json::from_value(json!({
+        "runs": true, "envelopes": ["rate", "rates/0", "displacement/0"], "points": 11,
+        "percentiles": [1, 50, 99], "overlay": 3
+    }))
+    .unwrap();
+    doc.validate().unwrap();
+    let answer = on_threads(&doc, 2);
+    let drawn: Vec<f64> = answer
+        .runs
+        .iter()
+        .map(|r| r.inputs["/initial/rates/0"])
+        .collect();
+    let rate = &answer.envelopes[0];
+    assert_eq!(rate.signal, "rate");
+    assert_eq!(rate.unit, "rad/s");
+    // 21 samples (2 s at 0.1 s) on 11 instants: every other sample.
+    assert_eq!(
+        rate.t,
+        (0..11)
+            .map(|g| g as f64 * 0.2)
+            .map(|t| (t * 1e12).round() / 1e12)
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(rate.count, 301);
+    for q in [1.0, 50.0, 99.0] {
+        let expected = type7(&drawn, q);
+        for v in &rate.percentiles[&format!("p{q}")] {
+            assert!((v - expected).abs() < 1e-12, "p{q}: {v} against {expected}");
+        }
+    }
+    assert_eq!(
+        rate.runs.iter().map(|r| r.index).collect::<Vec<_>>(),
+        [0, 1, 2]
+    );
+    for r in &rate.runs {
+        assert!(r.values.iter().all(|v| (v - drawn[r.index]).abs() < 1e-12));
+    }
+    // The tank at rest stays at rest: a band of zeros.
+    assert!(
+        answer.envelopes[2].percentiles["p99"]
+            .iter()
+            .all(|v| v.abs() < 1e-12)
+    );
+    // The series are not in the answer's runs; the same to the bit on one thread.
+    assert!(answer.runs.iter().all(|r| r.series.is_empty()));
+    assert_eq!(answer, on_threads(&doc, 1));
+    // Sharded in three and merged: the same answer, envelopes included.
+    let parts: Vec<_> = (0..3).map(|k| doc.shard(k, 3, &|| {})).collect();
+    assert!(parts[0].runs.iter().all(|r| r.series.len() == 3));
+    assert_eq!(eom_core::campaign::merge(parts).unwrap(), answer);
+    // Every metric has its histogram, over every run.
+    let h = &answer.histograms["peak_rate"];
+    assert_eq!(h.counts.iter().sum::<usize>(), 301);
+    assert_eq!(
+        (h.edges[0], *h.edges.last().unwrap()),
+        (
+            answer.statistics["peak_rate"].min,
+            answer.statistics["peak_rate"].max
+        )
+    );
+}
+
+/// With `analogies` every dispersed case runs once per analogy: each arm's metrics are those of
+/// the same scenario simulated on its own with `model.analogy` set, to the bit.
+#[test]
+fn the_same_cases_run_with_two_analogies_side_by_side() {
+    let scenario = json!({
+        "gravity": [0, 0, -1.625],
+        "vehicle": {"mass": 9000, "cg": [0, 0, 0], "inertia": [[12000, 0, 0], [0, 15000, 0], [0, 0, 15000]]},
+        "thrust": {"point": [-2, 0, 0], "magnitude": 20000},
+        "torque": {"t": [0, 1, 1.2, 3], "value": [[0, 0, 0], [0, 0, 0], [0, 900, 0], [0, 900, 0]]},
+        "slosh": [{"type": "mode", "mass": 400, "position": [0.8, 0, 0], "frequency": 2.2, "damping_ratio": 0.01}],
+        "initial": {"position": [0, 0, 1500], "velocity": [0, 0, 0], "attitude": [1, 0, 0, 0], "rates": [0, 0, 0]},
+        "duration": 3, "output_interval": 0.05
+    });
+    let doc = json!({
+        "scenario": scenario, "runs": 8, "seed": 11,
+        "dispersions": [{"pointer": "/slosh/0/frequency", "normal": {"mean": 2.2, "sd": 0.2}}],
+        "analogies": ["msd", "pendulum-mass-aligned"],
+        "output": {"envelopes": ["displacement/0"], "points": 20}
+    });
+    let doc = CampaignDocument::from_json(&doc.to_string()).unwrap();
+    doc.validate().unwrap();
+    let answer = doc.run();
+    assert_eq!(answer.failures, 0);
+    let keys: Vec<&str> = answer.envelopes.iter().map(|e| e.signal.as_str()).collect();
+    assert_eq!(
+        keys,
+        ["msd/displacement/0", "pendulum-mass-aligned/displacement/0"]
+    );
+    for run in &answer.runs {
+        for analogy in ["msd", "pendulum-mass-aligned"] {
+            let mut s = scenario.clone();
+            s["slosh"][0]["frequency"] = json!(run.inputs["/slosh/0/frequency"]);
+            s["model"] = json!({ "analogy": analogy });
+            let system = eom_core::scenario::Scenario::from_json(&s.to_string())
+                .unwrap()
+                .validate()
+                .unwrap();
+            let alone = eom_core::simulate::simulate(&system, None).unwrap();
+            let summary = alone.summary.unwrap();
+            assert_eq!(
+                run.metrics[&format!("{analogy}/peak_displacement/0")],
+                summary.peak_displacement[0]
+            );
+            assert_eq!(
+                run.metrics[&format!("{analogy}/peak_rate")],
+                summary.peak_rate
+            );
+        }
+    }
+    // The two analogies of one mode are not the same model.
+    let (m, p) = (
+        answer.statistics["msd/peak_displacement/0"],
+        answer.statistics["pendulum-mass-aligned/peak_displacement/0"],
+    );
+    assert_ne!(m.mean, p.mean);
+}
+
+#[test]
+fn bad_envelopes_and_analogies_name_the_field() {
+    let base = spinning(10, json!([]), false);
+    let with = |output: Value, analogies: Value| {
+        let mut doc = serde_json::to_value(&base).unwrap();
+        doc["output"] = output;
+        doc["analogies"] = analogies;
+        CampaignDocument::from_json(&doc.to_string())
+            .and_then(|d| d.validate())
+            .unwrap_err()
+    };
+    let cases = [
+        (
+            "/output/envelopes/0",
+            json!({"envelopes": ["speed"]}),
+            json!([]),
+            "not a signal",
+        ),
+        (
+            "/output/envelopes/0",
+            json!({"envelopes": ["displacement/1"]}),
+            json!([]),
+            "needs mode 1",
+        ),
+        (
+            "/output/envelopes/0",
+            json!({"envelopes": ["gimbal"]}),
+            json!([]),
+            "control.gimbal",
+        ),
+        (
+            "/output/envelopes/0",
+            json!({"envelopes": ["attitude_error/2"]}),
+            json!([]),
+            "control",
+        ),
+        (
+            "/output/points",
+            json!({"envelopes": ["rate"], "points": 1}),
+            json!([]),
+            "between 2",
+        ),
+        (
+            "/output/percentiles/1",
+            json!({"envelopes": ["rate"], "percentiles": [50, 101]}),
+            json!([]),
+            "[0, 100]",
+        ),
+        (
+            "/output/overlay",
+            json!({"envelopes": ["rate"], "overlay": 50}),
+            json!([]),
+            "at most 20",
+        ),
+        // A million runs of 2000 points of ten signals: more than the envelopes may keep.
+        (
+            "/output/envelopes",
+            json!({"envelopes": ["rate", "rate", "rate", "rate", "rate", "rate", "rate", "rate", "rate", "rate"], "points": 2000}),
+            json!([]),
+            "at most",
+        ),
+        ("/analogies/1", json!(null), json!(["msd", "msd"]), "twice"),
+        // Its slosh entries are analogies already: the scenario says so at its field.
+        (
+            "/scenario/model/analogy",
+            json!(null),
+            json!(["msd", "pendulum-hinge-aligned"]),
+            "analogy",
+        ),
+    ];
+    for (pointer, output, analogies, reason) in cases {
+        let mut doc = serde_json::to_value(&base).unwrap();
+        if pointer == "/output/envelopes" {
+            doc["runs"] = json!(1_000_000);
+        }
+        doc["output"] = output.clone();
+        doc["analogies"] = analogies.clone();
+        let err = match CampaignDocument::from_json(&doc.to_string()) {
+            Ok(d) => d.validate().unwrap_err(),
+            Err(e) => e,
+        };
+        assert!(
+            err.errors
+                .iter()
+                .any(|e| e.pointer == pointer && e.message.contains(reason)),
+            "{pointer}: {err}"
+        );
+    }
+    let _ = with;
+}

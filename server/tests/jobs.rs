@@ -1,0 +1,212 @@
+//! Campaigns as jobs (`/v1/monte-carlo`): accepted with 202 and a URL, polled to their answer
+//! (the same, to the bit, as the campaign run in process), cancelled so that their runs stop,
+//! bounded in number and size, expired, stopped at their deadline.
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
+use http_body_util::BodyExt;
+use serde_json::{Value, json};
+use server::service::{AppState, Config, Limits, app};
+use std::time::{Duration, Instant};
+use tower::ServiceExt;
+
+async fn call(
+    state: &AppState,
+    method: &str,
+    uri: &str,
+    body: Option<&Value>,
+) -> (StatusCode, axum::http::HeaderMap, Value) {
+    let mut builder = Request::builder().method(method).uri(uri);
+    if body.is_some() {
+        builder = builder.header(header::CONTENT_TYPE, "application/json");
+    }
+    let body = body.map(|b| b.to_string()).unwrap_or_default();
+    let response = app(state.clone())
+        .oneshot(builder.body(Body::from(body)).unwrap())
+        .await
+        .unwrap();
+    let (status, headers) = (response.status(), response.headers().clone());
+    let bytes = response.into_body().collect().await.unwrap().to_bytes();
+    let value = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
+    (status, headers, value)
+}
+
+fn state(limits: Limits) -> AppState {
+    AppState::new(Config {
+        workers: 2,
+        queue: 8,
+        limits,
+    })
+}
+
+/// A small campaign: a spinning lander with its tank displaced, `runs` runs of `duration` s.
+fn campaign(runs: usize, duration: f64) -> Value {
+    json!({
+        "scenario": {
+            "gravity": [0, 0, -1.625],
+            "vehicle": {"mass": 9000, "cg": [0, 0, 0], "inertia": [[12000, 0, 0], [0, 15000, 0], [0, 0, 15000]]},
+            "slosh": [{"type": "msd", "mass": 300, "position": [1, 0, 0], "stiffness": 900, "damping": 5,
+                       "initial": {"displacement": [0.01, 0]}}],
+            "initial": {"position": [0, 0, 1500], "velocity": [0, 0, 0], "attitude": [1, 0, 0, 0], "rates": [0.15, 0, 0]},
+            "duration": duration, "output_interval": 0.1
+        },
+        "runs": runs, "seed": 5,
+        "dispersions": [{"pointer": "/initial/rates/0", "uniform": {"low": 0.1, "high": 0.2}}],
+        "output": {"envelopes": ["rate"], "points": 10}
+    })
+}
+
+/// Polls a job until it is no longer queued or running (at most 60 s).
+async fn wait(state: &AppState, url: &str) -> Value {
+    let start = Instant::now();
+    loop {
+        let (status, _, job) = call(state, "GET", url, None).await;
+        assert_eq!(status, StatusCode::OK, "{job}");
+        if job["status"] != "queued" && job["status"] != "running" {
+            return job;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "still {job}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_campaign_job_is_accepted_polled_to_its_answer_and_deleted() {
+    let state = state(Limits::default());
+    let doc = campaign(24, 2.0);
+    let (status, headers, job) = call(&state, "POST", "/v1/monte-carlo", Some(&doc)).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{job}");
+    let url = headers[header::LOCATION].to_str().unwrap().to_string();
+    assert_eq!(job["url"], url.as_str());
+    assert_eq!(job["runs"], 24);
+    let (_, _, health) = call(&state, "GET", "/healthz", None).await;
+    assert_eq!(health["jobs"], 1);
+    assert_eq!(health["limits"]["max_jobs"], 8);
+    let done = wait(&state, &url).await;
+    assert_eq!(done["status"], "done", "{done}");
+    assert_eq!(done["completed"], 24);
+    assert!(done["expires_in_seconds"].as_f64().unwrap() > 0.0);
+    // The answer is the campaign's, to the bit.
+    let direct = eom_core::campaign::CampaignDocument::from_json(&doc.to_string())
+        .unwrap()
+        .run();
+    let answer: eom_core::campaign::CampaignAnswer =
+        serde_json::from_value(done["answer"].clone()).unwrap();
+    assert_eq!(answer, direct);
+    // DELETE forgets it.
+    let (status, _, last) = call(&state, "DELETE", &url, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(last["status"], "done");
+    let (status, _, problem) = call(&state, "GET", &url, None).await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+    assert_eq!(problem["type"], "/problems/no-such-job");
+    let (status, _, _) = call(&state, "GET", "/v1/monte-carlo/banana", None).await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+}
+
+/// One campaign computes at a time: a cancelled campaign whose runs did not stop would keep the
+/// next one queued. Cancel a campaign of hours, then a small one finishes in seconds.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_deleted_campaign_stops_its_runs() {
+    let state = state(Limits::default());
+    let (status, headers, _) = call(
+        &state,
+        "POST",
+        "/v1/monte-carlo",
+        Some(&campaign(100_000, 600.0)),
+    )
+    .await;
+    assert_eq!(status, StatusCode::ACCEPTED);
+    let long = headers[header::LOCATION].to_str().unwrap().to_string();
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let (status, _, last) = call(&state, "DELETE", &long, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(last["status"], "cancelled", "{last}");
+    assert!(last["completed"].as_u64().unwrap() < 100_000);
+    let (_, headers, _) = call(&state, "POST", "/v1/monte-carlo", Some(&campaign(8, 2.0))).await;
+    let short = headers[header::LOCATION].to_str().unwrap().to_string();
+    let done = wait(&state, &short).await;
+    assert_eq!(done["status"], "done", "{done}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn campaign_jobs_are_bounded_in_number_size_time_and_age() {
+    let limits = Limits {
+        max_jobs: 2,
+        max_campaign_runs: 1000,
+        job_ttl_seconds: 1.0,
+        campaign_deadline_seconds: 0.3,
+        ..Limits::default()
+    };
+    let state = state(limits);
+    // Past its deadline a campaign is stopped and reported failed.
+    let (_, headers, _) = call(
+        &state,
+        "POST",
+        "/v1/monte-carlo",
+        Some(&campaign(1000, 600.0)),
+    )
+    .await;
+    let first = headers[header::LOCATION].to_str().unwrap().to_string();
+    let (status, _, _) = call(
+        &state,
+        "POST",
+        "/v1/monte-carlo",
+        Some(&campaign(1000, 600.0)),
+    )
+    .await;
+    assert_eq!(status, StatusCode::ACCEPTED);
+    // Two kept: a third is 503 with Retry-After.
+    let (status, headers, problem) =
+        call(&state, "POST", "/v1/monte-carlo", Some(&campaign(4, 2.0))).await;
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE, "{problem}");
+    assert!(headers.contains_key(header::RETRY_AFTER));
+    let failed = wait(&state, &first).await;
+    assert_eq!(failed["status"], "failed");
+    assert!(
+        failed["error"]
+            .as_str()
+            .unwrap()
+            .contains("campaign-deadline"),
+        "{failed}"
+    );
+    // A finished job is forgotten after its time to live.
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let (status, _, _) = call(&state, "GET", &first, None).await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+    // Too many runs, a scenario over the request limits, a bad document: 422 at the field.
+    for (doc, pointer) in [
+        (campaign(1001, 2.0), "/runs"),
+        (campaign(10, 7200.0), "/scenario/duration"),
+        (
+            {
+                let mut d = campaign(10, 2.0);
+                d["dispersions"][0]["pointer"] = json!("/initial/colour");
+                d
+            },
+            "/dispersions/0/pointer",
+        ),
+        (
+            {
+                let mut d = campaign(10, 2.0);
+                d["output"]["envelopes"] = json!(["gimbal"]);
+                d
+            },
+            "/output/envelopes/0",
+        ),
+    ] {
+        let (status, _, problem) = call(&state, "POST", "/v1/monte-carlo", Some(&doc)).await;
+        assert_eq!(
+            status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{pointer}: {problem}"
+        );
+        let pointers: Vec<&str> = problem["errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["pointer"].as_str().unwrap())
+            .collect();
+        assert!(pointers.contains(&pointer), "{pointer}: {problem}");
+    }
+}

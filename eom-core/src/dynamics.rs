@@ -611,6 +611,17 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         self.system
     }
 
+    /// Hands over a sampled controller's state (a host stepping the system keeps it between
+    /// its steps: [`crate::stepper`]).
+    pub fn set_sampler(&mut self, sampler: Sampler) {
+        self.sampler = Some(sampler);
+    }
+
+    /// Takes the sampled controller's state back.
+    pub fn take_sampler(&mut self) -> Option<Sampler> {
+        self.sampler.take()
+    }
+
     /// With tanks, brings the live system to time `t`.
     #[inline]
     fn refresh(&mut self, t: f64) {

@@ -226,39 +226,98 @@ pub fn solve<S: OdeSystem>(
     } = *grid;
     let sample_time = |k: usize| k as f64 * interval;
     let t_end = sample_time(samples - 1);
+    run(
+        system,
+        x0,
+        (0.0, t_end),
+        &sample_time,
+        samples,
+        breakpoints,
+        settings,
+        control,
+        &mut observe,
+    )
+}
+
+/// Integrates from `(t0, x)` to `t1`, stepping across no breakpoint, and leaves the state at
+/// `t1` in `x`: a host's step. The integrator starts afresh (its first step estimated again),
+/// so a sequence of calls is not bit-identical to one [`solve`] over the same span, but within
+/// the method's tolerance of it.
+#[allow(clippy::too_many_arguments)]
+pub fn advance<S: OdeSystem>(
+    system: &mut S,
+    x: &mut [f64],
+    t0: f64,
+    t1: f64,
+    breakpoints: &[f64],
+    settings: &Settings,
+    control: Control<'_>,
+) -> Result<Stats, SolveError> {
+    let sample_time = |k: usize| if k == 0 { t0 } else { t1 };
+    let start = x.to_vec();
+    let stats = run(
+        system,
+        &start,
+        (t0, t1),
+        &sample_time,
+        2,
+        breakpoints,
+        settings,
+        control,
+        &mut |k, _, state| {
+            if k == 1 {
+                x.copy_from_slice(state);
+            }
+        },
+    )?;
+    Ok(stats)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run<S: OdeSystem>(
+    system: &mut S,
+    x0: &[f64],
+    span: (f64, f64),
+    sample_time: &dyn Fn(usize) -> f64,
+    samples: usize,
+    breakpoints: &[f64],
+    settings: &Settings,
+    control: Control<'_>,
+    observe: &mut dyn FnMut(usize, f64, &[f64]),
+) -> Result<Stats, SolveError> {
     match settings.method {
         Method::Rk4 => rk4(
             system,
             x0,
-            t_end,
-            &sample_time,
+            span,
+            sample_time,
             samples,
             breakpoints,
             settings,
             control,
-            &mut observe,
+            observe,
         ),
         Method::Dopri5 => adaptive::<S, Dopri5>(
             system,
             x0,
-            t_end,
-            &sample_time,
+            span,
+            sample_time,
             samples,
             breakpoints,
             settings,
             control,
-            &mut observe,
+            observe,
         ),
         Method::Dop853 => adaptive::<S, Dop853>(
             system,
             x0,
-            t_end,
-            &sample_time,
+            span,
+            sample_time,
             samples,
             breakpoints,
             settings,
             control,
-            &mut observe,
+            observe,
         ),
     }
 }
@@ -283,7 +342,7 @@ fn all_finite(x: &[f64]) -> bool {
 fn rk4<S: OdeSystem>(
     system: &mut S,
     x0: &[f64],
-    t_end: f64,
+    (t0, t_end): (f64, f64),
     sample_time: &dyn Fn(usize) -> f64,
     samples: usize,
     breakpoints: &[f64],
@@ -301,13 +360,13 @@ fn rk4<S: OdeSystem>(
         vec![0.0; n],
     );
     let mut stats = Stats::default();
-    system.sample(0.0, &x);
-    observe(0, 0.0, &x);
-    let mut t = 0.0;
+    system.sample(t0, &x);
+    observe(0, t0, &x);
+    let mut t = t0;
     let mut knots = breakpoints
         .iter()
         .copied()
-        .filter(|&b| b > 0.0 && b < t_end)
+        .filter(|&b| b > t0 && b < t_end)
         .peekable();
     for k in 1..samples {
         let t_sample = sample_time(k);
@@ -408,7 +467,7 @@ trait Scheme {
 fn adaptive<S: OdeSystem, M: Scheme>(
     system: &mut S,
     x0: &[f64],
-    t_end: f64,
+    (t0, t_end): (f64, f64),
     sample_time: &dyn Fn(usize) -> f64,
     samples: usize,
     breakpoints: &[f64],
@@ -427,26 +486,27 @@ fn adaptive<S: OdeSystem, M: Scheme>(
     let mut x_new = vec![0.0; n];
     let mut f_new = vec![0.0; n];
     let mut dense = vec![0.0; n];
-    system.sample(0.0, &x);
-    system.rhs(0.0, &x, &mut f0)?;
+    system.sample(t0, &x);
+    system.rhs(t0, &x, &mut f0)?;
     stats.evaluations += 1;
-    observe(0, 0.0, &x);
+    observe(0, t0, &x);
     let mut next = 1;
     let exponent = -1.0 / (M::ESTIMATOR_ORDER + 1.0);
-    let mut t = 0.0;
+    let mut t = t0;
     let mut h = initial_step(
         system,
+        t0,
         &x,
         &f0,
         M::ESTIMATOR_ORDER + 1.0,
         settings,
-        t_end,
+        t_end - t0,
         &mut stats,
     )?;
     let mut segment_ends: Vec<f64> = breakpoints
         .iter()
         .copied()
-        .filter(|&b| b > 0.0 && b < t_end)
+        .filter(|&b| b > t0 && b < t_end)
         .collect();
     segment_ends.push(t_end);
     for &end in &segment_ends {
@@ -568,8 +628,10 @@ fn rms_scaled(v: &[f64], x: &[f64], settings: &Settings) -> f64 {
 }
 
 /// Hairer's starting step (as in `dop853.f` / SciPy's `select_initial_step`).
+#[allow(clippy::too_many_arguments)]
 fn initial_step<S: OdeSystem>(
     system: &mut S,
+    t0: f64,
     x: &[f64],
     f0: &[f64],
     order: f64,
@@ -588,7 +650,7 @@ fn initial_step<S: OdeSystem>(
     let h0 = h0.min(span);
     let x1: Vec<f64> = x.iter().zip(f0).map(|(a, b)| a + h0 * b).collect();
     let mut f1 = vec![0.0; x.len()];
-    system.rhs(h0, &x1, &mut f1)?;
+    system.rhs(t0 + h0, &x1, &mut f1)?;
     stats.evaluations += 1;
     let diff: Vec<f64> = f1[..m].iter().zip(f0).map(|(a, b)| a - b).collect();
     let d2 = rms_scaled(&diff, x, settings) / h0;

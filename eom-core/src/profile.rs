@@ -85,7 +85,32 @@ impl<V: Lerp> Profile<V> {
     }
 }
 
+impl<V: Lerp> Profile<V> {
+    /// The profile with `f` applied to each value (knots kept).
+    pub fn map(&self, f: impl Fn(V) -> V) -> Self {
+        match self {
+            Profile::Constant(v) => Profile::Constant(f(*v)),
+            Profile::Table(t) => Profile::Table(Table {
+                t: t.t.clone(),
+                value: t.value.iter().map(|v| f(*v)).collect(),
+            }),
+        }
+    }
+}
+
+impl Profile<[f64; 3]> {
+    /// The profile plus a constant vector.
+    pub fn offset(&self, d: [f64; 3]) -> Self {
+        self.map(|v| [v[0] + d[0], v[1] + d[1], v[2] + d[2]])
+    }
+}
+
 impl Profile<f64> {
+    /// The profile plus a constant.
+    pub fn offset(&self, d: f64) -> Self {
+        self.map(|v| v + d)
+    }
+
     /// `∫₀ᵗ p(s) ds` for `t ≥ 0`, exact (the profile is piecewise linear and held outside its
     /// knots).
     ///

@@ -736,11 +736,7 @@ async fn danger_zone_handler(
     let seconds = limits.deadline_seconds;
     // Validation (a scenario's tank tables) runs inside the job, off the async threads.
     let answer = run_job(&state, move |cancel| {
-        let (planar, gains, plan) = doc.validate()?;
-        let notes = doc.notes();
-        let mut a = danger::analyse(&planar, gains, plan, Some(cancel))?;
-        a.notes.extend(notes);
-        a.burn = danger::burn::burn(&doc, Some(cancel))?;
+        let a = danger::run(&doc, Some(cancel))?;
         Ok(serde_json::to_vec(&a).unwrap_or_default())
     })
     .await?;

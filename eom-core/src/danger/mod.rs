@@ -926,6 +926,20 @@ pub fn required_damping_ratio(planar: &Planar, gains: Gains, j: usize) -> Option
     Some(hi)
 }
 
+/// Validates and runs a danger-zone document: the analysis, the document's notes, and the
+/// sweep over the burn when asked.
+pub fn run(
+    doc: &DangerZoneDocument,
+    cancel: Option<&AtomicBool>,
+) -> Result<DangerZoneAnswer, DangerZoneError> {
+    let (planar, gains, plan) = doc.validate()?;
+    let notes = doc.notes();
+    let mut answer = analyse(&planar, gains, plan, cancel)?;
+    answer.notes.extend(notes);
+    answer.burn = burn::burn(doc, cancel)?;
+    Ok(answer)
+}
+
 /// Runs the danger-zone analysis of a validated document.
 pub fn analyse(
     planar: &Planar,

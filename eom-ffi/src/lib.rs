@@ -173,6 +173,7 @@ pub extern "C" fn slosh_last_error() -> *const c_char {
 }
 
 mod effector;
+pub mod fmi2;
 mod model;
 
 pub use effector::*;

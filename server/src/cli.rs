@@ -75,6 +75,19 @@ pub enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
+    /// Write an FMI 2.0 Co-Simulation FMU of a scenario's whole lander (its inputs, thrust and
+    /// torque, are added to the scenario's profiles).
+    Fmu {
+        /// Scenario document (JSON); `-` reads stdin.
+        file: String,
+        /// The FMU to write.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// The sloshgen shared library to put in the FMU (default: `libsloshgen` beside this
+        /// executable, as `cargo build --release -p eom-ffi` leaves it).
+        #[arg(long)]
+        library: Option<PathBuf>,
+    },
     /// Draw the time histories of a result document, or of a compare answer's variants
     /// (which must carry their results), as SVG.
     Plot {
@@ -300,7 +313,7 @@ pub struct Failure {
 
 impl Failure {
     /// An invalid input (exit 2).
-    fn invalid(message: String) -> Self {
+    pub(crate) fn invalid(message: String) -> Self {
         Failure { code: 2, message }
     }
 }
@@ -717,6 +730,11 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
+        Command::Fmu {
+            file,
+            output,
+            library,
+        } => crate::fmu::write(&read_input(&file)?, &output, library.as_deref()),
         Command::Plot { file, output } => {
             let value: serde_json::Value = serde_json::from_str(&read_input(&file)?)
                 .map_err(|e| Failure::invalid(format!("{file}: not JSON: {e}")))?;

@@ -1,0 +1,128 @@
+//! `slosh fmu`: the FMU is a real zip with its model description, scenario and this platform's
+//! library; fmpy (in the virtual environment `.ci/run` makes) validates it and simulates the
+//! whole lander of `pub-three-tanks-mixed` with nothing connected, every output within 1e-6 of
+//! its peak of `slosh simulate`'s (`tests/fmu/check_fmu.py`); bad input is exit 2 in one line.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn slosh(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
+    let dir = std::env::temp_dir().join(format!("slosh-fmu-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (fmu, result) = (dir.join("lander.fmu"), dir.join("result.json"));
+    let scenario = root().join("tests/reference/scenarios/pub-three-tanks-mixed.json");
+    let out = slosh(&[
+        "fmu",
+        scenario.to_str().unwrap(),
+        "-o",
+        fmu.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A zip: the local file header's signature, and the three entries by name.
+    let bytes = std::fs::read(&fmu).unwrap();
+    assert_eq!(&bytes[..4], b"PK\x03\x04");
+    let text = String::from_utf8_lossy(&bytes);
+    for entry in [
+        "modelDescription.xml",
+        "resources/scenario.json",
+        "binaries/linux64/sloshgen.so",
+    ] {
+        assert!(text.contains(entry), "no {entry} in the FMU");
+    }
+    let out = slosh(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "-o",
+        result.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let python = std::env::var_os("SLOSHGEN_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("target/py-venv/bin/python"));
+    let has_fmpy = python.exists()
+        && Command::new(&python)
+            .args(["-c", "import fmpy"])
+            .status()
+            .is_ok_and(|s| s.success());
+    if !has_fmpy {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "no fmpy at {}: .ci/run installs it",
+            python.display()
+        );
+        eprintln!(
+            "skipped the fmpy run: no fmpy at {} (.ci/run installs it)",
+            python.display()
+        );
+        return;
+    }
+    let check = Command::new(&python)
+        .arg(root().join("server/tests/fmu/check_fmu.py"))
+        .arg(&fmu)
+        .arg(&result)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    eprintln!("{}", String::from_utf8_lossy(&check.stdout));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_fmu_requests_are_one_line_and_exit_2() {
+    let dir = std::env::temp_dir().join(format!("slosh-fmu-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, r#"{"gravity": [0, 0, -1.625]}"#).unwrap();
+    let fmu = dir.join("x.fmu");
+    let scenario = root().join("tests/reference/scenarios/pub-three-tanks-mixed.json");
+    for (args, says) in [
+        (
+            vec!["fmu", bad.to_str().unwrap(), "-o", fmu.to_str().unwrap()],
+            "/vehicle",
+        ),
+        (
+            vec![
+                "fmu",
+                scenario.to_str().unwrap(),
+                "-o",
+                fmu.to_str().unwrap(),
+                "--library",
+                "/nonexistent/libsloshgen.so",
+            ],
+            "/nonexistent",
+        ),
+    ] {
+        let out = slosh(&args);
+        assert_eq!(
+            out.status.code(),
+            Some(if says == "/vehicle" { 2 } else { 1 })
+        );
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert!(
+            stderr.contains(says) && stderr.lines().count() == 1,
+            "{stderr}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -53,6 +53,27 @@ pub enum Kind {
     Parameter(usize, usize),
     /// A term switch.
     Term(usize),
+    /// An effector FMU's input: entry `i` of `(a_O, ω̇, ω, g, c0)` (15, B).
+    Kinematic(usize),
+}
+
+/// What an FMU holds: the whole lander, or the slosh effector alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FmuKind {
+    /// The scenario's lander, its inputs added to the profiles.
+    Lander,
+    /// The slosh of the scenario's modes; the host gives the vehicle's kinematics.
+    Effector,
+}
+
+impl FmuKind {
+    /// The marker in `resources/fmu.json` (absent: the lander).
+    pub fn name(self) -> &'static str {
+        match self {
+            FmuKind::Lander => "lander",
+            FmuKind::Effector => "effector",
+        }
+    }
 }
 
 /// One variable of the FMU.
@@ -74,7 +95,7 @@ impl Variable {
     /// `input`, `output` or `parameter`.
     pub fn causality(&self) -> &'static str {
         match self.kind {
-            Kind::Thrust | Kind::Torque(_) => "input",
+            Kind::Thrust | Kind::Torque(_) | Kind::Kinematic(_) => "input",
             Kind::Parameter(..) | Kind::Term(_) => "parameter",
             _ => "output",
         }
@@ -82,7 +103,7 @@ impl Variable {
 }
 
 /// The FMU's variables for a system, in value-reference order.
-pub fn variables(system: &System) -> Vec<Variable> {
+pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
     let mut out = Vec::new();
     let mut push = |name: String, kind: Kind, description: String, start: f64| {
         let reference = out.len() as u32;
@@ -149,19 +170,43 @@ pub fn variables(system: &System) -> Vec<Variable> {
             );
         }
     }
-    push(
-        "thrust".into(),
-        Kind::Thrust,
-        "added to the scenario's thrust magnitude (N)".into(),
-        0.0,
-    );
-    for i in 0..3 {
+    if fmu == FmuKind::Lander {
         push(
-            format!("torque[{i}]"),
-            Kind::Torque(i),
-            "added to the scenario's torque (N·m, B)".into(),
+            "thrust".into(),
+            Kind::Thrust,
+            "added to the scenario's thrust magnitude (N)".into(),
             0.0,
         );
+        for i in 0..3 {
+            push(
+                format!("torque[{i}]"),
+                Kind::Torque(i),
+                "added to the scenario's torque (N·m, B)".into(),
+                0.0,
+            );
+        }
+    } else {
+        let inputs = [
+            ("acceleration", "acceleration of O, B (m/s²)", [0.0; 3]),
+            ("omega_dot", "angular acceleration, B (rad/s²)", [0.0; 3]),
+            ("omega", "angular velocity, B (rad/s)", [0.0; 3]),
+            ("gravity", "gravity, B (m/s²)", system.gravity.into()),
+            (
+                "cg",
+                "the rigid vehicle's centre of mass from O, B (m)",
+                system.cg.into(),
+            ),
+        ];
+        for (k, (name, what, start)) in inputs.iter().enumerate() {
+            for (i, v) in start.iter().enumerate() {
+                push(
+                    format!("{name}[{i}]"),
+                    Kind::Kinematic(3 * k + i),
+                    (*what).into(),
+                    *v,
+                );
+            }
+        }
     }
     for (j, m) in system.modes.iter().enumerate() {
         push(
@@ -199,10 +244,10 @@ pub fn variables(system: &System) -> Vec<Variable> {
     out
 }
 
-/// The GUID of a scenario text: FNV-1a of it, as a GUID.
-pub fn guid(scenario: &str) -> String {
+/// The GUID of an FMU of a scenario text: FNV-1a of the text and the FMU's kind, as a GUID.
+pub fn guid(scenario: &str, fmu: FmuKind) -> String {
     let mut h: u128 = 0x6c62272e07bb014262b821756295c58d;
-    for b in scenario.bytes() {
+    for b in scenario.bytes().chain(fmu.name().bytes()) {
         h ^= u128::from(b);
         h = h.wrapping_mul(0x0000000001000000000000000000013B);
     }
@@ -241,6 +286,114 @@ pub struct Instance {
     variables: Vec<Variable>,
     stepper: Option<Stepper>,
     inputs: HostInputs,
+    fmu: FmuKind,
+    /// An effector FMU's slosh, made when initialization ends.
+    effector: Option<EffectorRun>,
+    /// An effector FMU's inputs `(a_O, ω̇, ω, g, c0)`.
+    kinematics: [f64; 15],
+}
+
+/// The slosh an effector FMU integrates.
+struct EffectorRun {
+    effector: eom_core::effector::SloshEffector,
+    state: Vec<f64>,
+    t: f64,
+    loads: Vec<eom_core::dynamics::SloshLoad>,
+}
+
+/// Longest internal RK4 step of an effector FMU (s): a communication step is cut into steps
+/// no longer than this.
+pub const EFFECTOR_STEP: f64 = 1e-3;
+
+impl EffectorRun {
+    fn new(system: &System) -> Self {
+        let effector = eom_core::effector::SloshEffector::new(system);
+        EffectorRun {
+            state: effector.initial_state(),
+            loads: vec![eom_core::dynamics::SloshLoad::ZERO; system.modes.len()],
+            effector,
+            t: 0.0,
+        }
+    }
+
+    fn split(k: &[f64; 15]) -> (eom_core::effector::Kinematics, nalgebra::SVector<f64, 6>) {
+        let v = |i: usize| nalgebra::Vector3::new(k[i], k[i + 1], k[i + 2]);
+        (
+            eom_core::effector::Kinematics {
+                omega: v(6),
+                gravity: v(9),
+                cg: v(12),
+            },
+            nalgebra::SVector::<f64, 6>::from([k[0], k[1], k[2], k[3], k[4], k[5]]),
+        )
+    }
+
+    /// The slosh state derivative at `state` under the held kinematics.
+    fn derivative(&mut self, k: &[f64; 15], state: &[f64], out: &mut [f64]) -> Result<(), String> {
+        let (kin, u) = Self::split(k);
+        let (mut s, mut f) = (
+            nalgebra::SMatrix::<f64, 6, 6>::zeros(),
+            nalgebra::SVector::<f64, 6>::zeros(),
+        );
+        self.effector
+            .condense(&kin, state, &mut s, &mut f)
+            .map_err(|e| e.to_string())?;
+        self.effector.derivative(&u, out);
+        Ok(())
+    }
+
+    /// Integrates by `h` with RK4 in steps of at most [`EFFECTOR_STEP`], the kinematics held.
+    fn step(&mut self, k: &[f64; 15], h: f64) -> Result<(), String> {
+        let steps = (h / EFFECTOR_STEP).ceil().max(1.0) as usize;
+        let dt = h / steps as f64;
+        let n = self.state.len();
+        let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+        );
+        for _ in 0..steps {
+            let x = self.state.clone();
+            self.derivative(k, &x, &mut k1)?;
+            for i in 0..n {
+                tmp[i] = x[i] + 0.5 * dt * k1[i];
+            }
+            self.derivative(k, &tmp.clone(), &mut k2)?;
+            for i in 0..n {
+                tmp[i] = x[i] + 0.5 * dt * k2[i];
+            }
+            self.derivative(k, &tmp.clone(), &mut k3)?;
+            for i in 0..n {
+                tmp[i] = x[i] + dt * k3[i];
+            }
+            self.derivative(k, &tmp.clone(), &mut k4)?;
+            for i in 0..n {
+                self.state[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            let mut state = std::mem::take(&mut self.state);
+            self.effector.recentre(&mut state);
+            self.state = state;
+        }
+        self.t += h;
+        Ok(())
+    }
+
+    /// The loads now, under the held kinematics.
+    fn loads(&mut self, k: &[f64; 15]) -> Result<&[eom_core::dynamics::SloshLoad], String> {
+        let (kin, u) = Self::split(k);
+        let (mut s, mut f) = (
+            nalgebra::SMatrix::<f64, 6, 6>::zeros(),
+            nalgebra::SVector::<f64, 6>::zeros(),
+        );
+        let state = self.state.clone();
+        self.effector
+            .condense(&kin, &state, &mut s, &mut f)
+            .map_err(|e| e.to_string())?;
+        self.effector.loads(&u, &mut self.loads);
+        Ok(&self.loads)
+    }
 }
 
 /// Logs through the host's logger, if it gave one.
@@ -273,6 +426,18 @@ impl Instance {
         log_to(self.logger, self.environment, &self.name, status, message);
     }
 
+    fn effector(&mut self) -> Result<&mut EffectorRun, String> {
+        if self.effector.is_none() {
+            self.effector = Some(EffectorRun::new(&self.system));
+        }
+        Ok(self.effector.as_mut().expect("just made"))
+    }
+
+    /// Whether initialization has ended (the model made).
+    fn started(&self) -> bool {
+        self.stepper.is_some() || self.effector.is_some()
+    }
+
     fn stepper(&mut self) -> Result<&mut Stepper, String> {
         if self.stepper.is_none() {
             let mut s = Stepper::new(self.system.clone())?;
@@ -303,14 +468,28 @@ impl Instance {
             Kind::Term(k) => f64::from(u8::from(
                 Term::from_name(TERMS[k].name).is_some_and(|t| self.system.terms.contains(t)),
             )),
+            Kind::Kinematic(i) => self.kinematics[i],
             Kind::Vehicle(i) => self.stepper()?.state()[i],
             Kind::Motion(j, i) => {
                 let mode = self.system.modes[j];
-                let (d, v) = lateral(&mode, self.stepper()?.state(), j);
+                let (d, v) = match self.fmu {
+                    FmuKind::Lander => lateral(&mode, self.stepper()?.state(), j),
+                    FmuKind::Effector => {
+                        let mut full = eom_core::dynamics::rest_state::<f64>(0);
+                        full.extend_from_slice(&self.effector()?.state);
+                        lateral(&mode, &full, j)
+                    }
+                };
                 if i < 2 { d[i] } else { v[i - 2] }
             }
             Kind::Load(j, i) => {
-                let load = self.stepper()?.loads().map_err(|e| e.to_string())?[j];
+                let load = match self.fmu {
+                    FmuKind::Lander => self.stepper()?.loads().map_err(|e| e.to_string())?[j],
+                    FmuKind::Effector => {
+                        let k = self.kinematics;
+                        self.effector()?.loads(&k)?[j]
+                    }
+                };
                 if i < 3 {
                     load.force[i]
                 } else {
@@ -332,7 +511,8 @@ impl Instance {
         match v.kind {
             Kind::Thrust => self.inputs.thrust = value,
             Kind::Torque(i) => self.inputs.torque[i] = value,
-            Kind::Parameter(..) | Kind::Term(_) if self.stepper.is_some() => {
+            Kind::Kinematic(i) => self.kinematics[i] = value,
+            Kind::Parameter(..) | Kind::Term(_) if self.started() => {
                 return Err(format!(
                     "{}: a parameter is set before initialization ends",
                     v.name
@@ -400,15 +580,22 @@ fn with(c: *mut c_void, f: impl FnOnce(&mut Instance) -> Result<Status, String>)
     }
 }
 
-/// Reads the scenario of a resource location (`file:///…/resources` or a path).
-fn scenario_text(location: &str) -> Result<String, String> {
+/// Reads the scenario of a resource location (`file:///…/resources` or a path), and the FMU's
+/// kind (`fmu.json`: `{"kind": "effector"}`; absent: the lander).
+fn scenario_text(location: &str) -> Result<(String, FmuKind), String> {
     let path = location
         .strip_prefix("file://")
         .map(|p| p.strip_prefix("localhost").unwrap_or(p))
         .unwrap_or(location);
-    let path = percent_decode(path);
-    let file = std::path::Path::new(&path).join("scenario.json");
-    std::fs::read_to_string(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
+    let dir = std::path::PathBuf::from(percent_decode(path));
+    let file = dir.join("scenario.json");
+    let text = std::fs::read_to_string(&file)
+        .map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+    let kind = match std::fs::read_to_string(dir.join("fmu.json")) {
+        Ok(k) if k.contains("\"effector\"") => FmuKind::Effector,
+        _ => FmuKind::Lander,
+    };
+    Ok((text, kind))
 }
 
 fn percent_decode(s: &str) -> String {
@@ -485,21 +672,29 @@ pub unsafe extern "C" fn fmi2Instantiate(
             if fmu_type != 1 {
                 return Err("this FMU is Co-Simulation only".to_string());
             }
-            let text = scenario_text(cstr(resource_location))?;
-            if self::guid(&text) != cstr(guid) {
+            let (text, fmu) = scenario_text(cstr(resource_location))?;
+            if self::guid(&text, fmu) != cstr(guid) {
                 return Err("the GUID does not match resources/scenario.json: the model description is of another scenario".into());
             }
-            system_of(&text)
+            Ok((system_of(&text)?, fmu))
         })();
         match system {
-            Ok(system) => Box::into_raw(Box::new(Instance {
+            Ok((system, fmu)) => Box::into_raw(Box::new(Instance {
                 name,
                 logger,
                 environment,
-                variables: variables(&system),
+                variables: variables(&system, fmu),
+                kinematics: {
+                    let mut k = [0.0; 15];
+                    k[9..12].copy_from_slice(system.gravity.as_slice());
+                    k[12..15].copy_from_slice(system.cg.as_slice());
+                    k
+                },
                 system,
                 stepper: None,
                 inputs: HostInputs::default(),
+                fmu,
+                effector: None,
             }))
             .cast::<c_void>(),
             Err(message) => {
@@ -561,7 +756,10 @@ pub extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
 /// `fmi2ExitInitializationMode`: the parameters are fixed from here.
 #[unsafe(no_mangle)]
 pub extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
-    with(c, |inst| inst.stepper().map(|_| OK))
+    with(c, |inst| match inst.fmu {
+        FmuKind::Lander => inst.stepper().map(|_| OK),
+        FmuKind::Effector => inst.effector().map(|_| OK),
+    })
 }
 
 /// `fmi2Terminate`.
@@ -575,6 +773,7 @@ pub extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
 pub extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
     with(c, |inst| {
         inst.stepper = None;
+        inst.effector = None;
         inst.inputs = HostInputs::default();
         Ok(OK)
     })
@@ -781,14 +980,27 @@ pub extern "C" fn fmi2SetString(
 #[unsafe(no_mangle)]
 pub extern "C" fn fmi2DoStep(c: *mut c_void, t: f64, h: f64, _no_set_state_prior: c_int) -> Status {
     with(c, |inst| {
-        let s = inst.stepper()?;
-        if (s.time() - t).abs() > 1e-9 * t.abs().max(1.0) {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("a communication step must be > 0 s, found {h}"));
+        }
+        let now = match inst.fmu {
+            FmuKind::Lander => inst.stepper()?.time(),
+            FmuKind::Effector => inst.effector()?.t,
+        };
+        if (now - t).abs() > 1e-9 * t.abs().max(1.0) {
             return Err(format!(
-                "the model is at t = {} s, asked to step from {t} s",
-                s.time()
+                "the model is at t = {now} s, asked to step from {t} s"
             ));
         }
-        s.step(h, None).map_err(|e| e.to_string())?;
+        match inst.fmu {
+            FmuKind::Lander => {
+                inst.stepper()?.step(h, None).map_err(|e| e.to_string())?;
+            }
+            FmuKind::Effector => {
+                let k = inst.kinematics;
+                inst.effector()?.step(&k, h)?;
+            }
+        }
         Ok(OK)
     })
 }
@@ -828,20 +1040,26 @@ refused! {
 }
 
 /// The model description of a scenario's FMU (`modelDescription.xml`).
-pub fn model_description(scenario_text: &str, system: &System, name: &str) -> String {
+pub fn model_description(scenario_text: &str, system: &System, name: &str, fmu: FmuKind) -> String {
     let esc = |s: &str| {
         s.replace('&', "&amp;")
             .replace('<', "&lt;")
             .replace('>', "&gt;")
             .replace('"', "&quot;")
     };
-    let vars = variables(system);
+    let vars = variables(system, fmu);
+    let what = match fmu {
+        FmuKind::Lander => "The whole lander of a sloshgen scenario: its profiles plus the inputs",
+        FmuKind::Effector => {
+            "The slosh of a sloshgen scenario's modes: the host gives the vehicle's kinematics, the FMU the loads"
+        }
+    };
     let mut x = String::new();
     x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     x.push_str(&format!(
-        "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"{}\" guid=\"{}\" description=\"The whole lander of a sloshgen scenario: its profiles plus the inputs\" generationTool=\"sloshgen {}\" variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n",
+        "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"{}\" guid=\"{}\" description=\"{what}\" generationTool=\"sloshgen {}\" variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n",
         esc(name),
-        guid(scenario_text),
+        guid(scenario_text, fmu),
         env!("CARGO_PKG_VERSION")
     ));
     x.push_str("  <CoSimulation modelIdentifier=\"sloshgen\" canHandleVariableCommunicationStepSize=\"true\" canNotUseMemoryManagementFunctions=\"true\"/>\n");
@@ -852,9 +1070,9 @@ pub fn model_description(scenario_text: &str, system: &System, name: &str) -> St
     x.push_str("  <ModelVariables>\n");
     for v in &vars {
         let (attrs, element) = match v.kind {
-            Kind::Thrust | Kind::Torque(_) => (
+            Kind::Thrust | Kind::Torque(_) | Kind::Kinematic(_) => (
                 "causality=\"input\" variability=\"continuous\"".to_string(),
-                format!("<Real start=\"{}\"/>", v.start),
+                format!("<Real start=\"{:e}\"/>", v.start),
             ),
             Kind::Parameter(..) => (
                 "causality=\"parameter\" variability=\"fixed\" initial=\"exact\"".to_string(),

@@ -87,6 +87,10 @@ pub enum Command {
         /// executable, as `cargo build --release -p eom-ffi` leaves it).
         #[arg(long)]
         library: Option<PathBuf>,
+        /// The slosh effector alone: the host gives the vehicle's kinematics (`acceleration`,
+        /// `omega_dot`, `omega`, `gravity`, `cg`), the FMU each mode's loads and motion.
+        #[arg(long)]
+        effector: bool,
     },
     /// Draw the time histories of a result document, or of a compare answer's variants
     /// (which must carry their results), as SVG.
@@ -734,7 +738,17 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             file,
             output,
             library,
-        } => crate::fmu::write(&read_input(&file)?, &output, library.as_deref()),
+            effector,
+        } => crate::fmu::write(
+            &read_input(&file)?,
+            &output,
+            library.as_deref(),
+            if effector {
+                sloshgen::fmi2::FmuKind::Effector
+            } else {
+                sloshgen::fmi2::FmuKind::Lander
+            },
+        ),
         Command::Plot { file, output } => {
             let value: serde_json::Value = serde_json::from_str(&read_input(&file)?)
                 .map_err(|e| Failure::invalid(format!("{file}: not JSON: {e}")))?;

@@ -1,7 +1,8 @@
 //! `slosh fmu`: a scenario's whole lander as an FMI 2.0 Co-Simulation FMU (see
 //! `sloshgen::fmi2`): a zip of `modelDescription.xml`, `resources/scenario.json` (the document as
-//! given, whose hash is the GUID) and `binaries/<platform>/sloshgen.<ext>`, the sloshgen shared
-//! library that carries the FMI entry points.
+//! given, whose hash with the FMU's kind is the GUID; `resources/fmu.json` marks an effector FMU)
+//! and `binaries/<platform>/sloshgen.<ext>`, the sloshgen shared library that carries the FMI
+//! entry points.
 
 use crate::cli::Failure;
 use anyhow::Context;
@@ -45,8 +46,13 @@ fn find_library(library: Option<&Path>, ext: &str) -> Result<PathBuf, Failure> {
         })
 }
 
-/// Writes the FMU of `scenario` (JSON text) to `output`.
-pub fn write(scenario: &str, output: &Path, library: Option<&Path>) -> Result<(), Failure> {
+/// Writes the FMU of `scenario` (JSON text) to `output`: the lander, or its slosh effector.
+pub fn write(
+    scenario: &str,
+    output: &Path,
+    library: Option<&Path>,
+    kind: sloshgen::fmi2::FmuKind,
+) -> Result<(), Failure> {
     let system = sloshgen::fmi2::system_of(scenario).map_err(Failure::invalid)?;
     if system.formulation != eom_core::scenario::Formulation::Multibody {
         return Err(Failure::invalid(
@@ -61,7 +67,7 @@ pub fn write(scenario: &str, output: &Path, library: Option<&Path>) -> Result<()
         .ok()
         .and_then(|v| v.get("name").and_then(|n| n.as_str()).map(String::from))
         .unwrap_or_else(|| "sloshgen lander".into());
-    let description = sloshgen::fmi2::model_description(scenario, &system, &name);
+    let description = sloshgen::fmi2::model_description(scenario, &system, &name, kind);
     let file =
         std::fs::File::create(output).with_context(|| format!("creating {}", output.display()))?;
     let mut zip = zip::ZipWriter::new(file);
@@ -74,6 +80,9 @@ pub fn write(scenario: &str, output: &Path, library: Option<&Path>) -> Result<()
     };
     add("modelDescription.xml", description.as_bytes())?;
     add("resources/scenario.json", scenario.as_bytes())?;
+    if kind == sloshgen::fmi2::FmuKind::Effector {
+        add("resources/fmu.json", b"{\"kind\": \"effector\"}\n")?;
+    }
     add(&format!("binaries/{folder}/sloshgen.{ext}"), &binary)?;
     zip.finish().context("finishing the FMU")?;
     Ok(())

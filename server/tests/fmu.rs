@@ -1,7 +1,9 @@
 //! `slosh fmu`: the FMU is a real zip with its model description, scenario and this platform's
 //! library; fmpy (in the virtual environment `.ci/run` makes) validates it and simulates the
 //! whole lander of `pub-three-tanks-mixed` with nothing connected, every output within 1e-6 of
-//! its peak of `slosh simulate`'s (`tests/fmu/check_fmu.py`); bad input is exit 2 in one line.
+//! its peak of `slosh simulate`'s (`tests/fmu/check_fmu.py`), and the effector FMU of one MSD mode
+//! under held kinematics as the damped oscillator's closed form (`tests/fmu/check_effector.py`);
+//! bad input is exit 2 in one line.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -85,6 +87,32 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
         String::from_utf8_lossy(&check.stderr)
     );
     eprintln!("{}", String::from_utf8_lossy(&check.stdout));
+    // The effector alone: one MSD mode, the vehicle's kinematics held by the host.
+    let effector = dir.join("effector.fmu");
+    let msd = root().join("server/tests/fmu/msd-effector.json");
+    let out = slosh(&[
+        "fmu",
+        msd.to_str().unwrap(),
+        "--effector",
+        "-o",
+        effector.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let check = Command::new(&python)
+        .arg(root().join("server/tests/fmu/check_effector.py"))
+        .arg(&effector)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -28,7 +28,7 @@ use crate::dynamics::{
     DynamicsError, ModeScratch, SloshLoad, VEHICLE_STATE, check_regular, checked_mode_inputs,
     dynamic_len, mode_offset, recentre_charts, state_len,
 };
-use crate::eom::slosh::{self, TermSet, VehicleInputs};
+use crate::eom::slosh::{self, ModeElimination, TermSet, VehicleInputs};
 use crate::scenario::System;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -58,6 +58,9 @@ pub struct Share {
 pub struct SloshEffector {
     /// The modes, in a system with no vehicle of its own (mass properties unused).
     system: System,
+    /// With tanks: the scenario's system, whose tanks give the modes at a time
+    /// ([`SloshEffector::set_time`]).
+    base: Option<Box<System>>,
     terms: TermSet,
     /// A whole simulator state, whose vehicle part is never read: the modes' inputs come from
     /// its slosh part, set by [`SloshEffector::condense`].
@@ -73,6 +76,7 @@ impl SloshEffector {
         let n = system.modes.len();
         SloshEffector {
             system: system.clone(),
+            base: (!system.tanks.is_empty()).then(|| Box::new(system.clone())),
             terms: system.terms,
             x: vec![0.0; state_len(n)],
             scratch: vec![ModeScratch::default(); n],
@@ -84,6 +88,20 @@ impl SloshEffector {
                 n
             ],
         }
+    }
+
+    /// With tanks: takes the modes as the tanks are at time `t` of the scenario's burn (fill
+    /// and axial acceleration, `System::tanks_at`); a dry tank's modes carry no mass and no
+    /// load from then on. Without tanks the modes are fixed and this does nothing.
+    pub fn set_time(&mut self, t: f64) {
+        if let Some(base) = self.base.as_deref() {
+            base.tanks_at(t, &mut self.system);
+        }
+    }
+
+    /// The modes in force (with tanks, as at the last [`SloshEffector::set_time`]).
+    pub fn modes(&self) -> &[crate::scenario::Mode] {
+        &self.system.modes
     }
 
     /// Number of slosh state entries: `(y, z, ẏ, ż)` and a chart quaternion per mode.
@@ -119,9 +137,14 @@ impl SloshEffector {
         };
         let modes = self.system.modes.iter().zip(&mut self.scratch);
         for (j, ((mode, scratch), share)) in modes.zip(&mut self.shares).enumerate() {
-            let md = checked_mode_inputs(mode, &self.x, j)?;
             share.s.fill(0.0);
             share.f.fill(0.0);
+            if mode.mass == 0.0 {
+                // A dry tank's mode: no share, and it stands still.
+                scratch.elimination = ModeElimination::zeros();
+                continue;
+            }
+            let md = checked_mode_inputs(mode, &self.x, j)?;
             let e = &mut scratch.elimination;
             slosh::eliminate(
                 mode.analogy,
@@ -158,6 +181,10 @@ impl SloshEffector {
         let n = self.system.modes.len();
         for (j, scratch) in self.scratch.iter().enumerate() {
             let o = mode_offset(j) - VEHICLE_STATE;
+            if self.system.modes[j].mass == 0.0 {
+                dx[o..o + 4].fill(0.0);
+                continue;
+            }
             let qdd = scratch.elimination.accelerations(u);
             dx[o] = self.x[VEHICLE_STATE + o + 2];
             dx[o + 1] = self.x[VEHICLE_STATE + o + 3];

@@ -67,6 +67,13 @@ size_t slosh_effector_modes(struct SloshEffector *e);
 // `e` is null or a live pointer from `slosh_effector_new`.
 size_t slosh_effector_state_len(struct SloshEffector *e);
 
+// With tanks: takes the modes as the tanks are at time `t` (s) of the scenario's burn; without,
+// nothing changes.
+//
+// # Safety
+// `e` is null or a live pointer from `slosh_effector_new`.
+int slosh_effector_set_time(struct SloshEffector *e, double t);
+
 // Writes the modes' initial slosh state (the document's) into `out`.
 //
 // # Safety

@@ -77,6 +77,24 @@ pub unsafe extern "C" fn slosh_effector_state_len(e: *mut SloshEffector) -> usiz
     guard(0, || Ok(unsafe { effector(e) }?.effector.state_len())).0
 }
 
+/// With tanks: takes the modes as the tanks are at time `t` (s) of the scenario's burn; without,
+/// nothing changes.
+///
+/// # Safety
+/// `e` is null or a live pointer from `slosh_effector_new`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn slosh_effector_set_time(e: *mut SloshEffector, t: f64) -> c_int {
+    status(|| {
+        // SAFETY: forwarded.
+        let e = unsafe { effector(e) }?;
+        if !t.is_finite() {
+            return Err(Failure::error(format!("the time is not finite: {t}")));
+        }
+        e.effector.set_time(t);
+        Ok(())
+    })
+}
+
 /// Writes the modes' initial slosh state (the document's) into `out`.
 ///
 /// # Safety

@@ -354,7 +354,9 @@ impl EffectorRun {
             vec![0.0; n],
             vec![0.0; n],
         );
-        for _ in 0..steps {
+        for step in 0..steps {
+            // With tanks the modes follow the burn, taken at each step's middle.
+            self.effector.set_time(self.t + (step as f64 + 0.5) * dt);
             let x = self.state.clone();
             self.derivative(k, &x, &mut k1)?;
             for i in 0..n {
@@ -382,6 +384,7 @@ impl EffectorRun {
 
     /// The loads now, under the held kinematics.
     fn loads(&mut self, k: &[f64; 15]) -> Result<&[eom_core::dynamics::SloshLoad], String> {
+        self.effector.set_time(self.t);
         let (kin, u) = Self::split(k);
         let (mut s, mut f) = (
             nalgebra::SMatrix::<f64, 6, 6>::zeros(),

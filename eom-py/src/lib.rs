@@ -237,6 +237,15 @@ impl Effector {
         self.inner.state_len()
     }
 
+    /// With tanks: takes the modes as the tanks are at time `t` (s) of the scenario's burn.
+    fn set_time(&mut self, t: f64) -> PyResult<()> {
+        if !t.is_finite() {
+            return Err(PyValueError::new_err("t is not finite"));
+        }
+        self.inner.set_time(t);
+        Ok(())
+    }
+
     /// The modes' initial slosh state.
     fn initial_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(py, self.inner.initial_state())

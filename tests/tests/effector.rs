@@ -244,3 +244,45 @@ fn lagged_loads_are_measurably_off_the_reference() {
         "{finer_ratio:e} against {ratio:e}"
     );
 }
+
+/// An effector of a scenario with tanks follows the burn: at time `t` its modes are the tanks'
+/// modes then (the same as the scenario frozen at `t`), lighter than at the start, and its
+/// shares are those of an effector of the frozen system.
+#[test]
+fn an_effector_with_tanks_takes_the_modes_of_the_burn_at_a_time() {
+    use eom_core::effector::{Kinematics, SloshEffector};
+    use nalgebra::{SMatrix, SVector, Vector3};
+    let system = eom_core::scenario::Scenario::from_json(eom_core::bundled::LANDER_TANKS)
+        .unwrap()
+        .validate()
+        .unwrap();
+    let mut effector = SloshEffector::new(&system);
+    let start: Vec<f64> = effector.modes().iter().map(|m| m.mass).collect();
+    effector.set_time(25.0);
+    let frozen = system.frozen_at(25.0);
+    assert_eq!(effector.modes(), &frozen.modes[..]);
+    assert!(
+        effector
+            .modes()
+            .iter()
+            .zip(&start)
+            .all(|(m, m0)| m.mass < *m0),
+        "the tanks drained"
+    );
+    let kinematics = Kinematics {
+        omega: Vector3::new(0.01, 0.02, -0.01),
+        gravity: Vector3::new(-1.0, 0.2, -1.2),
+        cg: Vector3::new(0.05, 0.0, 0.0),
+    };
+    let state = effector.initial_state();
+    let mut alone = SloshEffector::new(&frozen);
+    let (mut s1, mut f1) = (SMatrix::<f64, 6, 6>::zeros(), SVector::<f64, 6>::zeros());
+    let (mut s2, mut f2) = (SMatrix::<f64, 6, 6>::zeros(), SVector::<f64, 6>::zeros());
+    effector
+        .condense(&kinematics, &state, &mut s1, &mut f1)
+        .unwrap();
+    alone
+        .condense(&kinematics, &state, &mut s2, &mut f2)
+        .unwrap();
+    assert_eq!((s1, f1), (s2, f2));
+}

@@ -108,6 +108,17 @@ class Hosts(unittest.TestCase):
             e.loads(np.zeros(5))
 
 
+    def test_an_effector_with_tanks_follows_the_burn(self):
+        doc = json.loads((ROOT / "eom-core" / "scenarios" / "lander-tanks.json").read_text())
+        e = sloshgen.Effector(doc)
+        args = (np.array([0.01, 0.02, -0.01]), np.array([-1.0, 0.2, -1.2]), np.zeros(3), e.initial_state())
+        s0, _ = e.condense(*args)
+        e.set_time(25.0)
+        s25, _ = e.condense(*args)
+        # The slosh masses drained: the modes' mass share is smaller.
+        self.assertLess(s25[0, 0], s0[0, 0])
+
+
 class Threads(unittest.TestCase):
     def test_a_run_releases_the_gil(self):
         # A run of about a third of a second (RK4 at 0.1 ms) in a thread: this thread's Python

@@ -87,6 +87,36 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
         String::from_utf8_lossy(&check.stderr)
     );
     eprintln!("{}", String::from_utf8_lossy(&check.stdout));
+    // The README's fmpy block, beside the FMU, prints the simulation's pitch rate at 40 s.
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let block = &readme[readme
+        .find("<!-- fmu-host -->")
+        .expect("the README's FMU block")..];
+    let code = &block
+        [block.find("```python\n").unwrap() + 10..block.find("```\n<!-- /fmu-host -->").unwrap()];
+    let run = Command::new(&python)
+        .args(["-c", code])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let simulated: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
+    let q = simulated["rates"].as_array().unwrap().last().unwrap()[1]
+        .as_f64()
+        .unwrap();
+    let printed = String::from_utf8(run.stdout).unwrap();
+    let value: f64 = printed
+        .trim()
+        .strip_prefix("q at 40 s: ")
+        .and_then(|r| r.strip_suffix(" rad/s"))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{printed}"));
+    assert!((value - q).abs() <= 5e-7, "{printed} against {q}");
     // The effector alone: one MSD mode, the vehicle's kinematics held by the host.
     let effector = dir.join("effector.fmu");
     let msd = root().join("server/tests/fmu/msd-effector.json");

@@ -782,6 +782,54 @@ pub extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
     })
 }
 
+/// The value references and the values a get call writes: `n` each (empty for `n = 0`).
+///
+/// # Safety
+/// Each pointer is null or holds `n` entries (FMI 2.0).
+unsafe fn written<'a, T>(
+    vr: *const c_uint,
+    n: usize,
+    value: *mut T,
+) -> Result<(&'a [c_uint], &'a mut [T]), String> {
+    if n == 0 {
+        return Ok((&[], &mut []));
+    }
+    if vr.is_null() || value.is_null() {
+        return Err("null array".into());
+    }
+    // SAFETY: non-null, `n` entries each (the caller's promise).
+    Ok(unsafe {
+        (
+            std::slice::from_raw_parts(vr, n),
+            std::slice::from_raw_parts_mut(value, n),
+        )
+    })
+}
+
+/// The value references and the values a set call reads: `n` each (empty for `n = 0`).
+///
+/// # Safety
+/// Each pointer is null or holds `n` entries (FMI 2.0).
+unsafe fn read<'a, T>(
+    vr: *const c_uint,
+    n: usize,
+    value: *const T,
+) -> Result<(&'a [c_uint], &'a [T]), String> {
+    if n == 0 {
+        return Ok((&[], &[]));
+    }
+    if vr.is_null() || value.is_null() {
+        return Err("null array".into());
+    }
+    // SAFETY: non-null, `n` entries each (the caller's promise).
+    Ok(unsafe {
+        (
+            std::slice::from_raw_parts(vr, n),
+            std::slice::from_raw_parts(value, n),
+        )
+    })
+}
+
 /// `fmi2GetReal`.
 ///
 /// # Safety
@@ -794,19 +842,8 @@ pub unsafe extern "C" fn fmi2GetReal(
     value: *mut f64,
 ) -> Status {
     with(c, |inst| {
-        if n == 0 {
-            return Ok(OK);
-        }
-        if vr.is_null() || value.is_null() {
-            return Err("null array".into());
-        }
         // SAFETY: `n` entries each (FMI 2.0).
-        let (vr, value) = unsafe {
-            (
-                std::slice::from_raw_parts(vr, n),
-                std::slice::from_raw_parts_mut(value, n),
-            )
-        };
+        let (vr, value) = unsafe { written(vr, n, value) }?;
         for (r, v) in vr.iter().zip(value) {
             *v = inst.get(*r)?;
         }
@@ -826,19 +863,8 @@ pub unsafe extern "C" fn fmi2SetReal(
     value: *const f64,
 ) -> Status {
     with(c, |inst| {
-        if n == 0 {
-            return Ok(OK);
-        }
-        if vr.is_null() || value.is_null() {
-            return Err("null array".into());
-        }
         // SAFETY: `n` entries each (FMI 2.0).
-        let (vr, value) = unsafe {
-            (
-                std::slice::from_raw_parts(vr, n),
-                std::slice::from_raw_parts(value, n),
-            )
-        };
+        let (vr, value) = unsafe { read(vr, n, value) }?;
         for (r, v) in vr.iter().zip(value) {
             inst.set(*r, *v)?;
         }
@@ -858,19 +884,8 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     value: *mut c_int,
 ) -> Status {
     with(c, |inst| {
-        if n == 0 {
-            return Ok(OK);
-        }
-        if vr.is_null() || value.is_null() {
-            return Err("null array".into());
-        }
         // SAFETY: `n` entries each (FMI 2.0).
-        let (vr, value) = unsafe {
-            (
-                std::slice::from_raw_parts(vr, n),
-                std::slice::from_raw_parts_mut(value, n),
-            )
-        };
+        let (vr, value) = unsafe { written(vr, n, value) }?;
         for (r, v) in vr.iter().zip(value) {
             *v = c_int::from(inst.get(*r)? != 0.0);
         }
@@ -890,19 +905,8 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     value: *const c_int,
 ) -> Status {
     with(c, |inst| {
-        if n == 0 {
-            return Ok(OK);
-        }
-        if vr.is_null() || value.is_null() {
-            return Err("null array".into());
-        }
         // SAFETY: `n` entries each (FMI 2.0).
-        let (vr, value) = unsafe {
-            (
-                std::slice::from_raw_parts(vr, n),
-                std::slice::from_raw_parts(value, n),
-            )
-        };
+        let (vr, value) = unsafe { read(vr, n, value) }?;
         for (r, v) in vr.iter().zip(value) {
             inst.set(*r, f64::from(u8::from(*v != 0)))?;
         }

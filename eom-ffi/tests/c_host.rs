@@ -16,6 +16,14 @@ fn target_dir() -> PathBuf {
     exe.parent().unwrap().to_path_buf()
 }
 
+/// Loads as the C ABI writes them: six numbers a mode, force then moment.
+fn flat(loads: &[eom_core::dynamics::SloshLoad]) -> Vec<f64> {
+    loads
+        .iter()
+        .flat_map(|l| l.force.iter().chain(l.moment.iter()).copied())
+        .collect()
+}
+
 #[test]
 fn a_c_host_gets_the_numbers_of_the_rust_api() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -73,18 +81,7 @@ fn a_c_host_gets_the_numbers_of_the_rust_api() {
         stepper.step(0.02, None).unwrap();
     }
     assert_eq!(printed["state"], stepper.state());
-    let loads: Vec<f64> = stepper
-        .loads()
-        .unwrap()
-        .iter()
-        .flat_map(|l| {
-            l.force
-                .iter()
-                .chain(l.moment.iter())
-                .copied()
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let loads = flat(stepper.loads().unwrap());
     assert_eq!(printed["load"], loads);
     let mut effector = SloshEffector::new(&system);
     let (mut s, mut f) = (SMatrix::<f64, 6, 6>::zeros(), SVector::<f64, 6>::zeros());
@@ -108,17 +105,7 @@ fn a_c_host_gets_the_numbers_of_the_rust_api() {
     assert_eq!(printed["derivative"], dx);
     let mut out = vec![eom_core::dynamics::SloshLoad::ZERO; system.modes.len()];
     effector.loads(&u, &mut out);
-    let flat: Vec<f64> = out
-        .iter()
-        .flat_map(|l| {
-            l.force
-                .iter()
-                .chain(l.moment.iter())
-                .copied()
-                .collect::<Vec<_>>()
-        })
-        .collect();
-    assert_eq!(printed["effload"], flat);
+    assert_eq!(printed["effload"], flat(&out));
     // The model moved: the numbers are not the initial ones.
     assert!(printed["state"][2] != eom_core::dynamics::initial_state(&system)[2]);
 }

@@ -633,6 +633,65 @@ fn the_scenario_schema_states_lengths_and_signs() {
     }
 }
 
+/// The danger-zone and control schemas state the signs the parsers check: a document the
+/// schema calls valid at a bound is accepted, one past it refused at the same field.
+#[test]
+fn the_danger_zone_and_control_schemas_state_their_signs() {
+    let out = slosh(&["schema", "danger-zone"], None);
+    let schema: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let defs = &schema["$defs"];
+    for (def, field) in [
+        ("PlanarVehicle", "mass"),
+        ("PlanarVehicle", "inertia"),
+        ("PlanarVehicle", "gimbal_distance"),
+        ("PlanarVehicle", "axial_acceleration"),
+        ("PlanarMode", "mass"),
+        ("PlanarMode", "frequency"),
+        ("ControlSpec", "kp"),
+        ("ControlSpec", "bandwidth"),
+        ("GimbalLaw", "limit"),
+        ("GimbalLaw", "time_constant"),
+    ] {
+        assert_eq!(
+            defs[def]["properties"][field]["exclusiveMinimum"], 0,
+            "{def}.{field}"
+        );
+    }
+    for (def, field) in [("PlanarMode", "damping_ratio"), ("GimbalLaw", "kd")] {
+        assert_eq!(
+            defs[def]["properties"][field]["minimum"], 0,
+            "{def}.{field}"
+        );
+    }
+    // At the bound: ζ₀ = 0 is valid to both; a zero mass is invalid to both.
+    let doc = |mode: serde_json::Value| {
+        serde_json::json!({
+            "vehicle": {"mass": 15000, "inertia": 40000, "gimbal_distance": 2.0, "axial_acceleration": 1.625},
+            "modes": [mode], "control": {"bandwidth": 1.0, "damping": 0.7}
+        })
+        .to_string()
+    };
+    let ok = slosh(
+        &["danger-zone", "-"],
+        Some(&doc(
+            serde_json::json!({"mass": 1503, "frequency": 1.72, "station": 0.5, "damping_ratio": 0}),
+        )),
+    );
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let bad = slosh(
+        &["danger-zone", "-"],
+        Some(&doc(
+            serde_json::json!({"mass": 0, "frequency": 1.72, "station": 0.5}),
+        )),
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("/modes/0/mass"));
+}
+
 /// A campaign run in shards and merged is the campaign run on one machine, to the bit; a shard
 /// out of range and parts of different campaigns are refused in one line.
 #[test]

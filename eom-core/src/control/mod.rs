@@ -47,6 +47,7 @@ pub struct ControlSection {
     pub rcs: Option<RcsSection>,
     /// Controller sample rate (Hz; absent or 0: continuous). Outputs are held between samples.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 10000.0))]
     pub sample_rate: Option<f64>,
 }
 
@@ -103,17 +104,22 @@ pub struct Command {
 #[serde(deny_unknown_fields)]
 pub struct GimbalLaw {
     /// Proportional gain (rad of gimbal per rad of attitude error).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub kp: f64,
     /// Derivative gain (rad of gimbal per rad/s of rate).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub kd: f64,
     /// Angle limit of each of the two angles (rad, > 0; absent: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub limit: Option<f64>,
     /// Rate limit of each angle (rad/s, > 0; absent: none). Needs `sample_rate`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub rate_limit: Option<f64>,
     /// Time constant of the first-order actuator lag (s, > 0; absent: none). Needs `sample_rate`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub time_constant: Option<f64>,
 }
 

@@ -101,15 +101,20 @@ pub struct DangerZoneDocument {
 #[serde(deny_unknown_fields)]
 pub struct PlanarVehicle {
     /// Total mass `m_T`, slosh included (kg).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub mass: f64,
     /// Inertia about the composite CG in the plane, slosh masses at their stations (kg·m²).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub inertia: f64,
     /// Gimbal distance aft of the CG `l_g` (m, > 0).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub gimbal_distance: f64,
     /// Axial non-gravitational acceleration `k3` (m/s², > 0).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub axial_acceleration: f64,
     /// Vehicle length (m): when given, every station must lie on the vehicle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub length: Option<f64>,
     /// Height of the CG above the vehicle's aft end (m; default half the length).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -122,16 +127,20 @@ pub struct PlanarVehicle {
 #[serde(deny_unknown_fields)]
 pub struct PlanarMode {
     /// Slosh mass `m_s` (kg).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub mass: f64,
     /// Frequency `ω_s` at `k3` (rad/s).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub frequency: f64,
     /// Station of the spring mass, forward of the composite CG (m).
     pub station: f64,
     /// Linear damping ratio `ζ₀`.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub damping_ratio: f64,
     /// Damping slope `α` of `ζ(A) = ζ₀ + α A` (1/m), for the limit-cycle prediction.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub damping_slope: Option<f64>,
 }
 
@@ -154,15 +163,19 @@ pub enum Plane {
 pub struct ControlSpec {
     /// `K_p` (rad/rad).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub kp: Option<f64>,
     /// `K_d` (rad·s/rad).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub kd: Option<f64>,
     /// Rigid-body closed-loop bandwidth `ω_n` (rad/s) to choose the gains from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub bandwidth: Option<f64>,
     /// Rigid-body closed-loop damping ratio to choose the gains from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub damping: Option<f64>,
 }
 

@@ -299,6 +299,8 @@ struct EffectorRun {
     state: Vec<f64>,
     t: f64,
     loads: Vec<eom_core::dynamics::SloshLoad>,
+    /// RK4's start, stages and argument, sized once.
+    scratch: [Vec<f64>; 6],
 }
 
 /// Longest internal RK4 step of an effector FMU (s): a communication step is cut into steps
@@ -308,7 +310,9 @@ pub const EFFECTOR_STEP: f64 = 1e-3;
 impl EffectorRun {
     fn new(system: &System) -> Self {
         let effector = eom_core::effector::SloshEffector::new(system);
+        let n = effector.state_len();
         EffectorRun {
+            scratch: std::array::from_fn(|_| vec![0.0; n]),
             state: effector.initial_state(),
             loads: vec![eom_core::dynamics::SloshLoad::ZERO; system.modes.len()],
             effector,
@@ -328,55 +332,43 @@ impl EffectorRun {
         )
     }
 
-    /// The slosh state derivative at `state` under the held kinematics.
-    fn derivative(&mut self, k: &[f64; 15], state: &[f64], out: &mut [f64]) -> Result<(), String> {
-        let (kin, u) = Self::split(k);
-        let (mut s, mut f) = (
-            nalgebra::SMatrix::<f64, 6, 6>::zeros(),
-            nalgebra::SVector::<f64, 6>::zeros(),
-        );
-        self.effector
-            .condense(&kin, state, &mut s, &mut f)
-            .map_err(|e| e.to_string())?;
-        self.effector.derivative(&u, out);
-        Ok(())
-    }
-
     /// Integrates by `h` with RK4 in steps of at most [`EFFECTOR_STEP`], the kinematics held.
     fn step(&mut self, k: &[f64; 15], h: f64) -> Result<(), String> {
         let steps = (h / EFFECTOR_STEP).ceil().max(1.0) as usize;
         let dt = h / steps as f64;
         let n = self.state.len();
-        let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
-            vec![0.0; n],
-            vec![0.0; n],
-            vec![0.0; n],
-            vec![0.0; n],
-            vec![0.0; n],
-        );
+        let t0 = self.t;
+        let EffectorRun {
+            effector,
+            state,
+            scratch,
+            ..
+        } = self;
+        let [x, k1, k2, k3, k4, tmp] = scratch;
+        let f = |effector: &mut eom_core::effector::SloshEffector, at: &[f64], out: &mut [f64]| {
+            derivative(effector, k, at, out)
+        };
         for step in 0..steps {
             // With tanks the modes follow the burn, taken at each step's middle.
-            self.effector.set_time(self.t + (step as f64 + 0.5) * dt);
-            let x = self.state.clone();
-            self.derivative(k, &x, &mut k1)?;
+            effector.set_time(t0 + (step as f64 + 0.5) * dt);
+            x.copy_from_slice(state);
+            f(effector, x, k1)?;
             for i in 0..n {
                 tmp[i] = x[i] + 0.5 * dt * k1[i];
             }
-            self.derivative(k, &tmp.clone(), &mut k2)?;
+            f(effector, tmp, k2)?;
             for i in 0..n {
                 tmp[i] = x[i] + 0.5 * dt * k2[i];
             }
-            self.derivative(k, &tmp.clone(), &mut k3)?;
+            f(effector, tmp, k3)?;
             for i in 0..n {
                 tmp[i] = x[i] + dt * k3[i];
             }
-            self.derivative(k, &tmp.clone(), &mut k4)?;
+            f(effector, tmp, k4)?;
             for i in 0..n {
-                self.state[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                state[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
-            let mut state = std::mem::take(&mut self.state);
-            self.effector.recentre(&mut state);
-            self.state = state;
+            effector.recentre(state);
         }
         self.t += h;
         Ok(())
@@ -390,13 +382,31 @@ impl EffectorRun {
             nalgebra::SMatrix::<f64, 6, 6>::zeros(),
             nalgebra::SVector::<f64, 6>::zeros(),
         );
-        let state = self.state.clone();
         self.effector
-            .condense(&kin, &state, &mut s, &mut f)
+            .condense(&kin, &self.state, &mut s, &mut f)
             .map_err(|e| e.to_string())?;
         self.effector.loads(&u, &mut self.loads);
         Ok(&self.loads)
     }
+}
+
+/// The slosh state derivative at `state` under the held kinematics `k`.
+fn derivative(
+    effector: &mut eom_core::effector::SloshEffector,
+    k: &[f64; 15],
+    state: &[f64],
+    out: &mut [f64],
+) -> Result<(), String> {
+    let (kin, u) = EffectorRun::split(k);
+    let (mut s, mut f) = (
+        nalgebra::SMatrix::<f64, 6, 6>::zeros(),
+        nalgebra::SVector::<f64, 6>::zeros(),
+    );
+    effector
+        .condense(&kin, state, &mut s, &mut f)
+        .map_err(|e| e.to_string())?;
+    effector.derivative(&u, out);
+    Ok(())
 }
 
 /// Logs through the host's logger, if it gave one.

@@ -123,12 +123,16 @@ impl Store {
             .retain(|_, j| !j.expired(ttl));
     }
 
-    fn get(&self, id: u64) -> Option<Arc<Job>> {
-        self.jobs
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .get(&id)
-            .cloned()
+    /// The job of an id from a URL, taken out of the store when `remove`; 404 if none.
+    fn find(&self, id: &str, remove: bool) -> Result<Arc<Job>, Problem> {
+        let mut jobs = self.jobs.lock().unwrap_or_else(|e| e.into_inner());
+        let n: Option<u64> = id.parse().ok();
+        let job = match n {
+            Some(n) if remove => jobs.remove(&n),
+            Some(n) => jobs.get(&n).cloned(),
+            None => None,
+        };
+        job.ok_or_else(|| unknown(id))
     }
 }
 
@@ -320,11 +324,7 @@ pub async fn status(
 ) -> Result<Json<JobStatus>, Problem> {
     let ttl = state.config().limits.job_ttl_seconds;
     state.jobs().purge(ttl);
-    let job = id
-        .parse()
-        .ok()
-        .and_then(|n| state.jobs().get(n))
-        .ok_or_else(|| unknown(&id))?;
+    let job = state.jobs().find(&id, false)?;
     Ok(Json(job.status(ttl)))
 }
 
@@ -342,18 +342,7 @@ pub async fn cancel(
     Path(id): Path<String>,
 ) -> Result<Json<JobStatus>, Problem> {
     let ttl = state.config().limits.job_ttl_seconds;
-    let job = id
-        .parse()
-        .ok()
-        .and_then(|n: u64| {
-            state
-                .jobs()
-                .jobs
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .remove(&n)
-        })
-        .ok_or_else(|| unknown(&id))?;
+    let job = state.jobs().find(&id, true)?;
     job.cancel.store(true, Ordering::SeqCst);
     let unfinished = {
         let p = job.phase.lock().unwrap_or_else(|e| e.into_inner());

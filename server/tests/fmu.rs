@@ -12,6 +12,15 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// The sloshgen library cargo built for this test (beside it in `deps/`): named explicitly, so
+/// that a stale copy beside the binary is never the one tested.
+fn library() -> String {
+    let exe = std::env::current_exe().unwrap();
+    let lib = exe.parent().unwrap().join("libsloshgen.so");
+    assert!(lib.exists(), "no {}", lib.display());
+    lib.to_str().unwrap().to_string()
+}
+
 fn slosh(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_slosh"))
         .args(args)
@@ -25,11 +34,14 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
     std::fs::create_dir_all(&dir).unwrap();
     let (fmu, result) = (dir.join("lander.fmu"), dir.join("result.json"));
     let scenario = root().join("tests/reference/scenarios/pub-three-tanks-mixed.json");
+    let lib = library();
     let out = slosh(&[
         "fmu",
         scenario.to_str().unwrap(),
         "-o",
         fmu.to_str().unwrap(),
+        "--library",
+        &lib,
     ]);
     assert!(
         out.status.success(),
@@ -126,6 +138,8 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
         "--effector",
         "-o",
         effector.to_str().unwrap(),
+        "--library",
+        &lib,
     ]);
     assert!(
         out.status.success(),

@@ -48,10 +48,12 @@ pub struct Scenario {
     pub torque: Option<Profile<[f64; 3]>>,
     /// The slosh modes, in output order.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(max_items = 64))]
     pub slosh: Vec<SloshMode>,
     /// Tanks described by geometry and propellant (TANKS.md): their modes follow the `slosh`
     /// entries, with parameters that follow the fill and the acceleration.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[cfg_attr(feature = "openapi", schema(max_items = 16))]
     pub tanks: Vec<crate::tank::flight::TankEntry>,
     /// Initial state of the vehicle.
     pub initial: Initial,
@@ -1249,8 +1251,13 @@ impl Scenario {
             .sum();
         let reference = {
             let total = self.vehicle.mass + tank_mass + modes.iter().map(|m| m.mass).sum::<f64>();
-            let a = thrust_profile.at(0.0) / total;
-            if thrust_ok && a.is_finite() { a } else { 0.0 }
+            // An invalid profile (named above) is never evaluated: a table may lack its values.
+            let a = if thrust_ok {
+                thrust_profile.at(0.0) / total
+            } else {
+                0.0
+            };
+            if a.is_finite() { a } else { 0.0 }
         };
         let first_tank_mode = modes.len();
         let tank_analogy = self.model.as_ref().and_then(|m| m.analogy);

@@ -644,6 +644,12 @@ mod flight {
         let no_tanks = base.split(r#""tanks": ["#).next().unwrap().to_string()
             + r#""initial": {"position": [0, 0, 1500], "velocity": [20, 0, -25], "attitude": [1, 0, 0, 0], "rates": [0, 0, 0]}, "duration": 2.0, "output_interval": 0.5}"#;
         assert_eq!(problems(&no_tanks), ["/thrust/isp"]);
+        // A thrust table without its values is named, never evaluated (it was: an index out of
+        // bounds, found by schemathesis through the danger zone).
+        assert_eq!(
+            problems(&base.replace(r#""value": [26000, 26000, 18000, 18000]"#, r#""value": []"#)),
+            ["/thrust/magnitude/value"]
+        );
         assert_eq!(
             problems(&base.replace(
                 r#""duration": 20.0"#,

@@ -35,6 +35,7 @@ pub struct CompareDocument {
     /// The scenario every variant runs.
     pub scenario: Scenario,
     /// The variants; the first (or the one marked `baseline`) is the baseline.
+    #[cfg_attr(feature = "openapi", schema(min_items = 1, max_items = 32))]
     pub variants: Vec<CompareVariant>,
     /// What to put in the answer besides the differences.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -47,6 +48,7 @@ pub struct CompareDocument {
 #[serde(deny_unknown_fields)]
 pub struct CompareVariant {
     /// Its name in the answer (unique, non-empty).
+    #[cfg_attr(feature = "openapi", schema(min_length = 1))]
     pub label: String,
     /// This variant is the baseline (at most one may say so).
     #[serde(default)]

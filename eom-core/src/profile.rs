@@ -22,6 +22,7 @@ pub enum Profile<V> {
 #[serde(deny_unknown_fields)]
 pub struct Table<V> {
     /// Knot times, strictly increasing (s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub t: Vec<f64>,
     /// Values at the knots, one per time.
     pub value: Vec<V>,
@@ -164,6 +165,7 @@ pub enum VectorProfile {
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct VectorTable {
     /// Knot times, strictly increasing (s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub t: Vec<f64>,
     /// Values at the knots, one per time.
     pub value: Vec<[f64; 3]>,
@@ -186,6 +188,7 @@ pub enum QuaternionProfile {
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct QuaternionTable {
     /// Strictly increasing times (s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub t: Vec<f64>,
     /// One quaternion `[w, x, y, z]` per knot.
     pub value: Vec<[f64; 4]>,

@@ -759,17 +759,10 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             } else if value.get("variants").is_some() {
                 let answer: CompareAnswer = serde_json::from_value(value)
                     .map_err(|e| Failure::invalid(format!("{file}: not a compare answer: {e}")))?;
-                let results: Vec<(&str, &SimulationResult)> = answer
-                    .variants
-                    .iter()
-                    .filter_map(|v| v.result.as_ref().map(|r| (v.label.as_str(), r)))
-                    .collect();
-                if results.is_empty() {
-                    return Err(Failure::invalid(format!(
-                        "{file}: the compare answer carries no results: run it with \"output\": {{\"results\": true}}"
-                    )));
-                }
-                write_history(&output, &results)?;
+                let svg = crate::history::compare_svg(&answer)
+                    .map_err(|e| Failure::invalid(format!("{file}: {e}")))?;
+                std::fs::write(&output, svg)
+                    .with_context(|| format!("writing {}", output.display()))?;
             } else {
                 let result: SimulationResult = serde_json::from_value(value)
                     .map_err(|e| Failure::invalid(format!("{file}: not a result document: {e}")))?;
@@ -799,12 +792,10 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             }
             let mut answer = compare::compare(&doc, None)?;
             if let Some(path) = plot {
-                let results: Vec<(&str, &SimulationResult)> = answer
-                    .variants
-                    .iter()
-                    .filter_map(|v| v.result.as_ref().map(|r| (v.label.as_str(), r)))
-                    .collect();
-                write_history(&path, &results)?;
+                let svg = crate::history::compare_svg(&answer)
+                    .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+                std::fs::write(&path, svg)
+                    .with_context(|| format!("writing {}", path.display()))?;
             }
             if !asked {
                 answer.variants.iter_mut().for_each(|v| v.result = None);

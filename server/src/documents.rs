@@ -6,10 +6,8 @@
 //! document that the same parser accepts and the tools run; with comments, each field is
 //! preceded by its description from that schema (JSON with `//` comments, for reading).
 
-use crate::service::ApiDoc;
 use clap::ValueEnum;
 use serde_json::{Map, Value, json};
-use utoipa::OpenApi;
 
 /// The kinds of document.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -70,7 +68,7 @@ impl Kind {
 
     /// The document's JSON Schema (2020-12), every component it refers to under `$defs`.
     pub fn schema(self) -> Value {
-        let openapi = serde_json::to_value(ApiDoc::openapi()).expect("the OpenAPI document");
+        let openapi = crate::openapi::document();
         let components = openapi["components"]["schemas"].clone();
         let mut root = components[self.component()].clone();
         let mut defs = Map::new();

@@ -7,6 +7,7 @@
 //! variants can be told apart — with a legend. The attitude is the rotation angle from the
 //! initial attitude, in degrees.
 
+use eom_core::compare::CompareAnswer;
 use eom_core::simulate::SimulationResult;
 use plotters::prelude::*;
 
@@ -151,6 +152,23 @@ pub fn history_svg(results: &[(&str, &SimulationResult)]) -> Result<String, Stri
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
+}
+
+/// Draws a compare answer's variants overlaid, one legend entry a variant. The answer must carry
+/// its results (`"output": {"results": true}`); the error says so otherwise.
+pub fn compare_svg(answer: &CompareAnswer) -> Result<String, String> {
+    let results: Vec<(&str, &SimulationResult)> = answer
+        .variants
+        .iter()
+        .filter_map(|v| v.result.as_ref().map(|r| (v.label.as_str(), r)))
+        .collect();
+    if results.is_empty() {
+        return Err(
+            "the compare answer carries no results: run it with \"output\": {\"results\": true}"
+                .into(),
+        );
+    }
+    history_svg(&results)
 }
 
 /// Height of the shared legend (several results only: one result's panels carry their own).

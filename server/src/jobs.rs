@@ -214,7 +214,7 @@ fn check_campaign(doc: &CampaignDocument, state: &AppState) -> Result<(), Proble
 
 /// Start a Monte Carlo campaign.
 #[utoipa::path(
-    post, path = "/v1/monte-carlo", tag = "slosh",
+    post, path = "/v1/monte-carlo", tag = "slosh", operation_id = "start_campaign",
     request_body(content = CampaignDocument, content_type = "application/json", description = "A campaign document (CAMPAIGNS.md)"),
     responses(
         (status = 202, description = "Accepted: the job's status, its URL in `Location`", body = JobStatus),
@@ -311,7 +311,7 @@ pub async fn start(
 
 /// A campaign job's status and progress, then its answer.
 #[utoipa::path(
-    get, path = "/v1/monte-carlo/{id}", tag = "slosh",
+    get, path = "/v1/monte-carlo/{id}", tag = "slosh", operation_id = "campaign_status",
     params(("id" = String, Path, description = "The job's id")),
     responses(
         (status = 200, description = "The job's status (with the answer once done)", body = JobStatus),
@@ -330,7 +330,7 @@ pub async fn status(
 
 /// Cancel a campaign job (its runs stop) and forget it.
 #[utoipa::path(
-    delete, path = "/v1/monte-carlo/{id}", tag = "slosh",
+    delete, path = "/v1/monte-carlo/{id}", tag = "slosh", operation_id = "cancel_campaign",
     params(("id" = String, Path, description = "The job's id")),
     responses(
         (status = 200, description = "Cancelled (or, if it had finished, forgotten): its last status", body = JobStatus),

@@ -268,6 +268,16 @@ impl Problem {
         )
     }
 
+    /// A valid answer that could not be drawn (`?format=svg`).
+    fn plot_failed(detail: impl std::fmt::Display) -> Self {
+        Problem::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "plot-failed",
+            "The answer could not be drawn",
+            detail.to_string(),
+        )
+    }
+
     pub(crate) fn internal() -> Self {
         Problem::new(
             StatusCode::INTERNAL_SERVER_ERROR,
@@ -490,7 +500,7 @@ pub(crate) enum DocumentProblems {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, ToSchema, utoipa::IntoParams)]
 #[into_params(parameter_in = Query)]
 pub struct FormatQuery {
-    /// `json` (default) or `csv`.
+    /// `json` (default), `csv` or `svg`.
     #[serde(default)]
     pub format: OutputFormat,
 }
@@ -504,6 +514,66 @@ pub enum OutputFormat {
     Json,
     /// One row per sample (`text/csv`).
     Csv,
+    /// The time histories drawn (`image/svg+xml`): what `slosh simulate --plot` draws.
+    Svg,
+}
+
+/// `?format=` of `/v1/compare`, `/v1/danger-zone` and `/v1/tank`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, ToSchema, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct AnswerFormatQuery {
+    /// `json` (default) or `svg`.
+    #[serde(default)]
+    pub format: AnswerFormat,
+}
+
+/// Output formats of `/v1/compare`, `/v1/danger-zone` and `/v1/tank`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum AnswerFormat {
+    /// The answer document.
+    #[default]
+    Json,
+    /// The answer drawn (`image/svg+xml`): what the CLI's `--plot` draws.
+    Svg,
+}
+
+/// The media type of the SVG answers.
+const SVG: &str = "image/svg+xml";
+
+/// The query string, or a 400 naming `?format` and the values it takes.
+fn format_query<T>(
+    query: Result<Query<T>, axum::extract::rejection::QueryRejection>,
+    values: &str,
+) -> Result<T, Problem> {
+    query.map(|Query(q)| q).map_err(|e| {
+        let mut p = Problem::new(
+            StatusCode::BAD_REQUEST,
+            "bad-query",
+            "The query string is not valid",
+            e.body_text(),
+        );
+        p.errors.push(ProblemField {
+            pointer: "?format".into(),
+            message: format!("must be {values}"),
+        });
+        p
+    })
+}
+
+/// An answer rendered as JSON, or drawn.
+fn rendered<T: Serialize>(
+    format: AnswerFormat,
+    answer: &T,
+    draw: impl FnOnce(&T) -> Result<String, String>,
+) -> Result<(Vec<u8>, &'static str), String> {
+    Ok(match format {
+        AnswerFormat::Json => (
+            serde_json::to_vec(answer).unwrap_or_default(),
+            "application/json",
+        ),
+        AnswerFormat::Svg => (draw(answer)?.into_bytes(), SVG),
+    })
 }
 
 pub(crate) fn check_scenario_limits(
@@ -588,12 +658,12 @@ fn cap_steps(system: &mut eom_core::scenario::System, limits: &Limits) {
 
 /// Simulate a scenario.
 #[utoipa::path(
-    post, path = "/v1/simulate", tag = "slosh",
+    post, path = "/v1/simulate", tag = "slosh", operation_id = "simulate",
     params(FormatQuery),
     request_body(content = Scenario, content_type = "application/json", description = "A scenario document (MODEL.md)"),
     responses(
-        (status = 200, description = "The result document (or CSV with `?format=csv`)",
-         content((SimulationResult = "application/json"), (String = "text/csv"))),
+        (status = 200, description = "The result document (CSV with `?format=csv`, the time histories drawn with `?format=svg`)",
+         content((SimulationResult = "application/json"), (String = "text/csv"), (String = "image/svg+xml"))),
         DocumentProblems,
     )
 )]
@@ -603,19 +673,7 @@ async fn simulate_handler(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, Failure> {
-    let Query(format) = format.map_err(|e| {
-        let mut p = Problem::new(
-            StatusCode::BAD_REQUEST,
-            "bad-query",
-            "The query string is not valid",
-            e.body_text(),
-        );
-        p.errors.push(ProblemField {
-            pointer: "?format".into(),
-            message: "must be json or csv".into(),
-        });
-        p
-    })?;
+    let format = format_query(format, "json, csv or svg")?;
     let limits = state.0.config.limits;
     let scenario: Scenario = document(&headers, body)?;
     check_scenario_limits(&scenario, &limits, "")?;
@@ -630,37 +688,57 @@ async fn simulate_handler(
         let mut result = simulate(&system, Some(cancel))?;
         result.name = name;
         Ok::<_, SimulationError>(match format.format {
-            OutputFormat::Json => (
+            OutputFormat::Json => Ok((
                 serde_json::to_vec(&result).unwrap_or_default(),
                 "application/json",
-            ),
-            OutputFormat::Csv => (result.to_csv().into_bytes(), "text/csv; charset=utf-8"),
+            )),
+            OutputFormat::Csv => Ok((result.to_csv().into_bytes(), "text/csv; charset=utf-8")),
+            OutputFormat::Svg => {
+                let label = result.name.clone().unwrap_or_else(|| "result".into());
+                crate::history::history_svg(&[(label.as_str(), &result)])
+                    .map(|s| (s.into_bytes(), SVG))
+            }
         })
     })
     .await?;
-    let (body, content_type) = rendered.map_err(|e| match e {
-        SimulationError::Invalid(e) => Problem::invalid(e),
-        SimulationError::Solve(e) => Problem::solve(&e, seconds),
-    })?;
+    let (body, content_type) = rendered
+        .map_err(|e| match e {
+            SimulationError::Invalid(e) => Problem::invalid(e),
+            SimulationError::Solve(e) => Problem::solve(&e, seconds),
+        })?
+        .map_err(Problem::plot_failed)?;
     Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
 /// Compare model variants on one scenario.
 #[utoipa::path(
-    post, path = "/v1/compare", tag = "slosh",
+    post, path = "/v1/compare", tag = "slosh", operation_id = "compare",
+    params(AnswerFormatQuery),
     request_body(content = CompareDocument, content_type = "application/json", description = "A compare document (MODEL.md)"),
     responses(
-        (status = 200, description = "Each variant's differences from the baseline, ranked", body = CompareAnswer),
+        (status = 200, description = "Each variant's differences from the baseline, ranked (with `?format=svg`: the variants' time histories overlaid)",
+         content((CompareAnswer = "application/json"), (String = "image/svg+xml"))),
         DocumentProblems,
     )
 )]
 async fn compare_handler(
     State(state): State<AppState>,
+    format: Result<Query<AnswerFormatQuery>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, Failure> {
+    let format = format_query(format, "json or svg")?.format;
     let limits = state.0.config.limits;
     let mut doc: CompareDocument = document(&headers, body)?;
+    if format == AnswerFormat::Svg {
+        // The picture is drawn from the variants' results (not returned: only the SVG is).
+        doc.output
+            .get_or_insert(compare::CompareOutput {
+                results: true,
+                interval: None,
+            })
+            .results = true;
+    }
     if doc.variants.len() > limits.max_variants {
         return Err(Problem::limit(
             "/variants",
@@ -669,7 +747,10 @@ async fn compare_handler(
         .into());
     }
     check_scenario_limits(&doc.scenario, &limits, "/scenario")?;
-    let returned = doc.results_held() - 2.0;
+    let returned = match format {
+        AnswerFormat::Json => doc.results_held() - 2.0,
+        AnswerFormat::Svg => 0.0,
+    };
     check_budget(
         &doc.scenario,
         doc.results_held(),
@@ -688,37 +769,44 @@ async fn compare_handler(
     );
     let seconds = limits.deadline_seconds;
     let answer = run_job(&state, move |cancel| {
-        compare::compare(&doc, Some(cancel)).map(|a| serde_json::to_vec(&a).unwrap_or_default())
+        compare::compare(&doc, Some(cancel))
+            .map(|a| rendered(format, &a, crate::history::compare_svg))
     })
     .await?;
-    let answer = answer.map_err(|e| match e {
-        CompareError::Invalid(e) => Problem::invalid(e),
-        CompareError::Simulation { label, error } => match error {
-            SimulationError::Invalid(e) => Problem::invalid(e),
-            SimulationError::Solve(e) => {
-                let mut p = Problem::solve(&e, seconds);
-                p.detail = format!("variant `{label}`: {}", p.detail);
-                p
-            }
-        },
-    })?;
-    Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
+    let (body, content_type) = answer
+        .map_err(|e| match e {
+            CompareError::Invalid(e) => Problem::invalid(e),
+            CompareError::Simulation { label, error } => match error {
+                SimulationError::Invalid(e) => Problem::invalid(e),
+                SimulationError::Solve(e) => {
+                    let mut p = Problem::solve(&e, seconds);
+                    p.detail = format!("variant `{label}`: {}", p.detail);
+                    p
+                }
+            },
+        })?
+        .map_err(Problem::plot_failed)?;
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
 /// The slosh danger zone, required damping and the numerical sweep.
 #[utoipa::path(
-    post, path = "/v1/danger-zone", tag = "slosh",
+    post, path = "/v1/danger-zone", tag = "slosh", operation_id = "danger_zone",
+    params(AnswerFormatQuery),
     request_body(content = DangerZoneDocument, content_type = "application/json", description = "A danger-zone document (MODEL.md)"),
     responses(
-        (status = 200, description = "Zones, classification, margins, required damping, sweep", body = DangerZoneAnswer),
+        (status = 200, description = "Zones, classification, margins, required damping, sweep (with `?format=svg`: the zones drawn)",
+         content((DangerZoneAnswer = "application/json"), (String = "image/svg+xml"))),
         DocumentProblems,
     )
 )]
 async fn danger_zone_handler(
     State(state): State<AppState>,
+    format: Result<Query<AnswerFormatQuery>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, Failure> {
+    let format = format_query(format, "json or svg")?.format;
     let limits = state.0.config.limits;
     let doc: DangerZoneDocument = document(&headers, body)?;
     if let Some(points) = doc.sweep.and_then(|s| s.points)
@@ -737,44 +825,55 @@ async fn danger_zone_handler(
     // Validation (a scenario's tank tables) runs inside the job, off the async threads.
     let answer = run_job(&state, move |cancel| {
         let a = danger::run(&doc, Some(cancel))?;
-        Ok(serde_json::to_vec(&a).unwrap_or_default())
+        Ok(rendered(format, &a, crate::plot::danger_zone_svg))
     })
     .await?;
-    let answer = answer.map_err(|e| match e {
-        DangerZoneError::Invalid(e) => Problem::invalid(e),
-        DangerZoneError::Cancelled => Problem::deadline(seconds),
-        other => Problem::analysis_failed(other),
-    })?;
-    Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
+    let (body, content_type) = answer
+        .map_err(|e| match e {
+            DangerZoneError::Invalid(e) => Problem::invalid(e),
+            DangerZoneError::Cancelled => Problem::deadline(seconds),
+            other => Problem::analysis_failed(other),
+        })?
+        .map_err(Problem::plot_failed)?;
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
 /// A tank's mechanical analog (slosh frequencies, masses, heights, fixed part) at each fill.
 #[utoipa::path(
-    post, path = "/v1/tank", tag = "slosh",
+    post, path = "/v1/tank", tag = "slosh", operation_id = "tank",
+    params(AnswerFormatQuery),
     request_body(content = TankDocument, content_type = "application/json", description = "A tank document (TANKS.md)"),
     responses(
-        (status = 200, description = "The analog at every fill, in the document's order", body = TankAnswer),
+        (status = 200, description = "The analog at every fill, in the document's order (with `?format=svg`: against fill, drawn)",
+         content((TankAnswer = "application/json"), (String = "image/svg+xml"))),
         DocumentProblems,
     )
 )]
 async fn tank_handler(
     State(state): State<AppState>,
+    format: Result<Query<AnswerFormatQuery>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, Failure> {
+    let format = format_query(format, "json or svg")?.format;
     let doc: TankDocument = document(&headers, body)?;
     let seconds = state.0.config.limits.deadline_seconds;
     let answer = run_job(&state, move |cancel| {
-        doc.run(Some(cancel))
-            .map(|a| serde_json::to_vec(&a).unwrap_or_default())
+        doc.run(Some(cancel)).map(|a| {
+            rendered(format, &a, |a| {
+                crate::tank_plot::tank_svg(a, "slosh parameters against fill")
+            })
+        })
     })
     .await?;
-    let answer = answer.map_err(|e| match e {
-        TankError::Invalid(e) => Problem::invalid(e),
-        TankError::Cancelled => Problem::deadline(seconds),
-        other => Problem::analysis_failed(other),
-    })?;
-    Ok(([(header::CONTENT_TYPE, "application/json")], answer).into_response())
+    let (body, content_type) = answer
+        .map_err(|e| match e {
+            TankError::Invalid(e) => Problem::invalid(e),
+            TankError::Cancelled => Problem::deadline(seconds),
+            other => Problem::analysis_failed(other),
+        })?
+        .map_err(Problem::plot_failed)?;
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
 /// The term catalogue of the generated model.
@@ -794,7 +893,7 @@ pub struct ModelsAnswer {
 }
 
 /// The term catalogue, from the macro's metadata.
-#[utoipa::path(get, path = "/v1/terms", tag = "slosh",
+#[utoipa::path(get, path = "/v1/terms", tag = "slosh", operation_id = "terms",
     responses((status = 200, description = "The term catalogue", body = TermsAnswer)))]
 async fn terms_handler() -> Json<TermsAnswer> {
     Json(TermsAnswer {
@@ -804,7 +903,7 @@ async fn terms_handler() -> Json<TermsAnswer> {
 }
 
 /// The compile-time model variants.
-#[utoipa::path(get, path = "/v1/models", tag = "slosh",
+#[utoipa::path(get, path = "/v1/models", tag = "slosh", operation_id = "models",
     responses((status = 200, description = "The compile-time variants", body = ModelsAnswer)))]
 async fn models_handler() -> Json<ModelsAnswer> {
     Json(ModelsAnswer {
@@ -828,7 +927,7 @@ pub struct Health {
 }
 
 /// Liveness: answers from the async runtime even when every worker is busy.
-#[utoipa::path(get, path = "/healthz", tag = "slosh",
+#[utoipa::path(get, path = "/healthz", tag = "slosh", operation_id = "health",
     responses((status = 200, description = "The service is up", body = Health)))]
 async fn health_handler(State(state): State<AppState>) -> Json<Health> {
     Json(Health {
@@ -857,16 +956,25 @@ async fn health_handler(State(state): State<AppState>) -> Json<Health> {
         crate::jobs::cancel,
         terms_handler,
         models_handler,
-        health_handler
+        health_handler,
+        crate::web::examples_handler,
+        crate::web::example_handler
     ),
-    components(schemas(Problem, ProblemField, Limits, OutputFormat, crate::jobs::JobStatus))
+    components(schemas(
+        Problem,
+        ProblemField,
+        Limits,
+        OutputFormat,
+        AnswerFormat,
+        crate::jobs::JobStatus
+    ))
 )]
 pub struct ApiDoc;
 
 async fn openapi_handler() -> Response {
     (
         [(header::CONTENT_TYPE, "application/json")],
-        ApiDoc::openapi().to_json().unwrap_or_default(),
+        crate::openapi::document().to_string(),
     )
         .into_response()
 }
@@ -948,6 +1056,7 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .route("/v1/models", get(models_handler))
         .route("/openapi.json", get(openapi_handler))
         .route("/healthz", get(health_handler))
+        .merge(crate::web::routes())
         .merge(extra)
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)

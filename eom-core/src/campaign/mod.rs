@@ -64,9 +64,10 @@ pub const DEFAULT_OVERLAY: usize = 5;
 #[serde(deny_unknown_fields)]
 pub struct CampaignDocument {
     /// Any scenario (MODEL.md), with or without control.
-    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
+    #[cfg_attr(feature = "openapi", schema(value_type = crate::scenario::Scenario))]
     pub scenario: Value,
     /// Number of runs (≥ 1).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 1_000_000))]
     pub runs: usize,
     /// The seed: run `i` draws from it on stream `i`.
     pub seed: u64,
@@ -75,6 +76,7 @@ pub struct CampaignDocument {
     pub dispersions: Vec<Dispersion>,
     /// Run every dispersed case once per analogy (the scenario's `model.analogy`), side by side.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[cfg_attr(feature = "openapi", schema(max_items = 3))]
     pub analogies: Vec<AnalogyMap>,
     /// What the answer holds.
     #[serde(default, skip_serializing_if = "Option::is_none")]

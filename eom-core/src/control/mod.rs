@@ -71,6 +71,7 @@ pub enum Axis {
 #[serde(deny_unknown_fields)]
 pub struct RcsSection {
     /// The controlled axes (each at most once).
+    #[cfg_attr(feature = "openapi", schema(min_items = 1, max_items = 3))]
     pub axes: Vec<Axis>,
     /// Torque of a firing (N·m, > 0).
     #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]

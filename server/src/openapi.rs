@@ -1,0 +1,162 @@
+//! The OpenAPI document the service publishes (`/openapi.json`) and `slosh schema` prints.
+//!
+//! It is utoipa's, derived from the `eom-core` types and their doc comments, with the
+//! constraints added that the parser checks and a schema can state but the derive cannot
+//! express: the rows of a matrix or of a table of vectors (`[[f64; 3]; 3]` derives an array of
+//! unbounded arrays), unknown fields refused inside the alternatives of a tagged or untagged
+//! enum, and the documents whose fields come in alternative sets (a danger-zone document has a
+//! scenario, or a vehicle and its modes; a tank document exactly one list of fills), written as
+//! `if`/`then`/`else` so that a client generator still sees one object (openapi-python-client
+//! gives up on a `oneOf` of untyped branches: `server/tests/client.rs` fails on its warnings).
+//!
+//! The rule for every constraint here: the schema calls valid only what the parser could accept,
+//! and calls invalid only what the parser refuses (the schemathesis run in `.ci/run` checks both
+//! directions). What only the physics can check — a positive-definite inertia, a unit
+//! quaternion, knots in increasing order — stays a 422 naming the field.
+
+use crate::service::ApiDoc;
+use serde_json::{Value, json};
+use utoipa::OpenApi;
+
+/// The published OpenAPI document.
+pub fn document() -> Value {
+    let mut doc = serde_json::to_value(ApiDoc::openapi()).expect("the OpenAPI document");
+    tighten(&mut doc["components"]["schemas"]);
+    doc
+}
+
+/// Fixed-length rows: (component, JSON pointer to an array of arrays, the row's length).
+const ROWS: &[(&str, &str, usize)] = &[
+    ("Vehicle", "/properties/inertia", 3),
+    ("VectorTable", "/properties/value", 3),
+    ("QuaternionTable", "/properties/value", 4),
+    ("Shape", "/oneOf/3/properties/points", 2),
+];
+
+/// Fixed-length constant profiles: (component, JSON pointer to the array, its length).
+const VECTORS: &[(&str, &str, usize)] = &[
+    ("VectorProfile", "/oneOf/0", 3),
+    ("QuaternionProfile", "/oneOf/0", 4),
+];
+
+/// Components whose object alternatives refuse unknown fields (serde's `deny_unknown_fields` on
+/// every variant, which the derive does not carry into `oneOf`).
+const CLOSED_ALTERNATIVES: &[&str] = &["Shape", "SloshMode"];
+
+/// Schema-only objects (mirrors of generic types) whose parsers refuse unknown fields.
+const CLOSED: &[&str] = &["VectorTable", "QuaternionTable"];
+
+fn tighten(schemas: &mut Value) {
+    for &(name, at, n) in ROWS {
+        if let Some(items) = schemas[name].pointer_mut(&format!("{at}/items")) {
+            fixed_length(items, n);
+        }
+    }
+    for &(name, at, n) in VECTORS {
+        if let Some(array) = schemas[name].pointer_mut(at) {
+            fixed_length(array, n);
+        }
+    }
+    for &name in CLOSED_ALTERNATIVES {
+        if let Some(alternatives) = schemas[name]["oneOf"].as_array_mut() {
+            for a in alternatives
+                .iter_mut()
+                .filter(|a| a.get("properties").is_some())
+            {
+                a["additionalProperties"] = Value::Bool(false);
+            }
+        }
+    }
+    for &name in CLOSED {
+        schemas[name]["additionalProperties"] = Value::Bool(false);
+    }
+    danger_zone(&mut schemas["DangerZoneDocument"]);
+    fills(&mut schemas["Fills"]);
+}
+
+fn fixed_length(array: &mut Value, n: usize) {
+    array["minItems"] = json!(n);
+    array["maxItems"] = json!(n);
+}
+
+/// Present and not `null` (the parser reads a `null` field as an absent one).
+fn given(field: &str) -> Value {
+    json!({"required": [field], "properties": {field: {"not": {"type": "null"}}}})
+}
+
+/// A scenario (and then optionally `time` and `burn`), or a vehicle with 1 to
+/// [`eom_core::danger::MAX_MODES`] modes — never both (`DangerZoneDocument::validate`). Written
+/// as `if`/`then`/`else` rather than `oneOf`: a client generator then still sees one object.
+fn danger_zone(schema: &mut Value) {
+    let absent = json!({"type": "null"});
+    schema["if"] = given("scenario");
+    schema["then"] = json!({"properties": {"vehicle": absent, "modes": absent}});
+    schema["else"] = json!({
+        "required": ["vehicle", "modes"],
+        "properties": {
+            "vehicle": {"not": absent},
+            "modes": {"type": "array", "minItems": 1, "maxItems": eom_core::danger::MAX_MODES},
+            "time": absent,
+            "burn": absent
+        }
+    });
+}
+
+/// Exactly one of the three lists, of 1 to [`eom_core::tank::document::MAX_FILLS`] fills
+/// (`TankDocument::validate`).
+fn fills(schema: &mut Value) {
+    let absent = json!({"type": "null"});
+    for list in ["height", "volume_fraction", "liquid_mass"] {
+        let p = &mut schema["properties"][list];
+        p["minItems"] = json!(1);
+        p["maxItems"] = json!(eom_core::tank::document::MAX_FILLS);
+    }
+    schema["if"] = given("height");
+    schema["then"] = json!({"properties": {"volume_fraction": absent, "liquid_mass": absent}});
+    schema["else"] = json!({
+        "if": given("volume_fraction"),
+        "then": {"properties": {"liquid_mass": absent}},
+        "else": given("liquid_mass")
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every constraint above lands where it is meant to (a renamed component or field would
+    /// leave the pointer dangling and the constraint silently unstated).
+    #[test]
+    fn every_added_constraint_finds_its_schema() {
+        let raw = serde_json::to_value(ApiDoc::openapi()).unwrap();
+        let schemas = &raw["components"]["schemas"];
+        for &(name, at, _) in ROWS {
+            assert!(
+                schemas[name]
+                    .pointer(&format!("{at}/items/type"))
+                    .is_some_and(|t| t == "array"),
+                "{name}{at}"
+            );
+        }
+        for &(name, at, _) in VECTORS {
+            assert_eq!(
+                schemas[name].pointer(&format!("{at}/type")).unwrap(),
+                "array"
+            );
+        }
+        for name in CLOSED_ALTERNATIVES.iter().chain(CLOSED) {
+            assert!(schemas[name].is_object(), "{name}");
+        }
+        for (name, fields) in [
+            (
+                "DangerZoneDocument",
+                &["scenario", "vehicle", "modes", "time", "burn"][..],
+            ),
+            ("Fills", &["height", "volume_fraction", "liquid_mass"][..]),
+        ] {
+            for f in fields {
+                assert!(schemas[name]["properties"][f].is_object(), "{name}.{f}");
+            }
+        }
+    }
+}

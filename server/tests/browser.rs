@@ -1,0 +1,207 @@
+//! The web page in a real browser: the service on 127.0.0.1:0, Debian's headless Chromium
+//! (`/usr/bin/chromium`, or `$SLOSHGEN_CHROMIUM`; `.ci/run` installs it) loading
+//! `/?example=NAME`, and the DOM it ends with read back (`--dump-dom`, after the page's scripts
+//! and requests have run under a virtual-time budget). Without Chromium the tests say so and
+//! pass locally; in CI (`CI` set) its absence is a failure.
+//!
+//! `SLOSHGEN_BLESS=1` also writes the README's screenshot, `docs/web-page.png`.
+
+use server::service::{AppState, Config, serve};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The browser, if there is one.
+fn chromium() -> Option<PathBuf> {
+    let path = std::env::var_os("SLOSHGEN_CHROMIUM")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"));
+    if path.exists() {
+        return Some(path);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "no Chromium at {}: .ci/run installs Debian's chromium",
+        path.display()
+    );
+    eprintln!("skipped: no Chromium at {}", path.display());
+    None
+}
+
+/// Starts the service on a free loopback port; it runs until the test's runtime ends.
+async fn start() -> SocketAddr {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    tokio::spawn(serve(
+        listener,
+        AppState::new(Config::default()),
+        std::future::pending(),
+    ));
+    addr
+}
+
+/// Runs headless Chromium on `url` with `action` (`--dump-dom`, `--screenshot=…`); its stdout.
+async fn browse(browser: PathBuf, url: String, action: Vec<String>) -> String {
+    tokio::task::spawn_blocking(move || {
+        let profile = std::env::temp_dir().join(format!(
+            "sloshgen-chromium-{}-{}",
+            std::process::id(),
+            url.len() + action.len() * 1000 + url.bytes().map(usize::from).sum::<usize>()
+        ));
+        let _ = std::fs::remove_dir_all(&profile);
+        let out = Command::new(browser)
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--hide-scrollbars",
+                "--virtual-time-budget=60000",
+                "--window-size=1400,1000",
+            ])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .args(&action)
+            .arg(&url)
+            .output()
+            .expect("chromium starts");
+        let _ = std::fs::remove_dir_all(&profile);
+        assert!(
+            out.status.success(),
+            "chromium failed on {url}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).expect("the DOM is UTF-8")
+    })
+    .await
+    .unwrap()
+}
+
+/// The value of attribute `name` on the element with `id`.
+fn attribute(dom: &str, id: &str, name: &str) -> Option<String> {
+    let at = dom.find(&format!("id=\"{id}\""))?;
+    let tag_start = dom[..at].rfind('<')?;
+    let tag = &dom[tag_start..tag_start + dom[tag_start..].find('>')?];
+    let key = format!("{name}=\"");
+    let v = tag.find(&key)? + key.len();
+    Some(tag[v..v + tag[v..].find('"')?].to_string())
+}
+
+/// The text of the element with `id` (up to its first child tag).
+fn text(dom: &str, id: &str) -> String {
+    let at = dom.find(&format!("id=\"{id}\"")).expect("the element");
+    let start = at + dom[at..].find('>').unwrap() + 1;
+    dom[start..start + dom[start..].find('<').unwrap()].to_string()
+}
+
+/// The point counts of the SVG polylines inside the plot.
+fn polyline_points(dom: &str) -> Vec<usize> {
+    let plot = &dom[dom.find("id=\"plot\"").expect("the plot")..];
+    let plot = &plot[..plot.find("</svg>").map_or(0, |i| i + 6)];
+    plot.split("<polyline")
+        .skip(1)
+        .map(|p| {
+            let points = &p[p.find("points=\"").map_or(0, |i| i + 8)..];
+            points[..points.find('"').unwrap_or(0)]
+                .split_whitespace()
+                .count()
+        })
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_page_runs_each_kind_of_example_from_its_link_and_draws_it() {
+    let Some(browser) = chromium() else { return };
+    let addr = start().await;
+    // (example, a text its figure must carry, the fewest lines, the points of its longest: the
+    // samples of a run, at most 1000 a line, the burn's 31 times, the tank's 19 fills)
+    let cases = [
+        ("lander", "lander-braking-pitchover-tanks", 40, 751),
+        ("compare", "launch-vehicle", 20, 751),
+        ("burn", "danger zone", 5, 31),
+        ("tank", "against fill", 5, 19),
+    ];
+    for (name, mark, lines, samples) in cases {
+        let url = format!("http://{addr}/?example={name}");
+        let dom = browse(browser.clone(), url, vec!["--dump-dom".into()]).await;
+        assert_eq!(
+            attribute(&dom, "plot", "data-state").as_deref(),
+            Some("done"),
+            "{name}: the plot did not appear; status `{}`",
+            text(&dom, "status")
+        );
+        let points = polyline_points(&dom);
+        assert!(
+            points.len() >= lines,
+            "{name}: {} lines drawn, at least {lines} expected",
+            points.len()
+        );
+        // Data, not an empty frame: the longest line has a point a sample.
+        let longest = points.iter().copied().max().unwrap_or(0);
+        assert!(
+            longest >= samples,
+            "{name}: the longest line has {longest} points, {samples} expected"
+        );
+        assert!(dom.contains(mark), "{name}: the figure lacks `{mark}`");
+        // The answer is shown, and offered for download.
+        assert!(
+            text(&dom, "status").contains("answered"),
+            "{name}: {}",
+            text(&dom, "status")
+        );
+        assert!(attribute(&dom, "download-json", "href").is_some_and(|h| h.starts_with("blob:")));
+        assert_eq!(attribute(&dom, "problem", "hidden").as_deref(), Some(""));
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_page_names_an_unknown_example_and_a_refused_document() {
+    let Some(browser) = chromium() else { return };
+    let addr = start().await;
+    let dom = browse(
+        browser,
+        format!("http://{addr}/?example=no-such-thing"),
+        vec!["--dump-dom".into()],
+    )
+    .await;
+    assert_eq!(
+        attribute(&dom, "plot", "data-state").as_deref(),
+        Some("error")
+    );
+    assert!(dom.contains("no example `no-such-thing`: the examples are lander"));
+    assert!(attribute(&dom, "problem", "hidden").is_none());
+}
+
+/// Writes the README's screenshot when blessed (it is looked at, not compared).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_readme_screenshot_is_the_page() {
+    let Some(browser) = chromium() else { return };
+    let path = root().join("docs/web-page.png");
+    if std::env::var_os("SLOSHGEN_BLESS").is_none() {
+        assert!(
+            path.exists(),
+            "docs/web-page.png: SLOSHGEN_BLESS=1 writes it"
+        );
+        let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+        assert!(
+            readme.contains("(docs/web-page.png)"),
+            "the README shows it"
+        );
+        return;
+    }
+    let addr = start().await;
+    browse(
+        browser,
+        format!("http://{addr}/?example=closed-loop"),
+        vec![format!("--screenshot={}", path.display())],
+    )
+    .await;
+    assert!(path.exists());
+}

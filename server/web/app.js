@@ -1,0 +1,275 @@
+// The page at `/` (server/src/web.rs): runs a document on the service's routes and shows the
+// answer drawn. Plain browser JavaScript, no dependencies: every request goes to this origin.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+
+/** The route of each analysis. */
+const ROUTES = {
+  simulate: "/v1/simulate",
+  compare: "/v1/compare",
+  "danger-zone": "/v1/danger-zone",
+  tank: "/v1/tank",
+};
+
+let examples = [];
+let blobs = [];
+
+/** Lists the bundled examples in the chooser. */
+async function loadExamples() {
+  const r = await fetch("/v1/examples");
+  if (!r.ok) throw new Error(`GET /v1/examples answered ${r.status}`);
+  examples = await r.json();
+  for (const e of examples) {
+    const o = document.createElement("option");
+    o.value = e.name;
+    o.textContent = `${e.name} (${e.analysis})`;
+    $("example").append(o);
+  }
+}
+
+/** Puts example `name`'s document in the editor; false if there is no such example. */
+async function choose(name) {
+  const e = examples.find((x) => x.name === name);
+  if (!e) return false;
+  $("example").value = name;
+  $("analysis").value = e.analysis;
+  $("description").textContent = e.description;
+  const r = await fetch(`/v1/examples/${encodeURIComponent(name)}`);
+  if (!r.ok) throw new Error(`GET /v1/examples/${name} answered ${r.status}`);
+  $("document").value = pretty(await r.json());
+  history.replaceState(null, "", `?example=${encodeURIComponent(name)}`);
+  return true;
+}
+
+function status(text) {
+  $("status").textContent = text;
+}
+
+function setState(state) {
+  $("plot").dataset.state = state;
+}
+
+/** Shows a problem document (RFC 9457): title, detail, and each field error at its pointer. */
+function showProblem(p) {
+  const box = $("problem");
+  box.replaceChildren();
+  const title = document.createElement("strong");
+  title.textContent = p.status ? `${p.status} — ${p.title}` : p.title;
+  box.append(title);
+  if (p.detail) {
+    const d = document.createElement("div");
+    d.textContent = p.detail;
+    box.append(d);
+  }
+  if (Array.isArray(p.errors) && p.errors.length) {
+    const ul = document.createElement("ul");
+    for (const e of p.errors) {
+      const li = document.createElement("li");
+      const code = document.createElement("code");
+      code.textContent = e.pointer || "(the document)";
+      li.append(code, ` ${e.message}`);
+      ul.append(li);
+    }
+    box.append(ul);
+  }
+  box.hidden = false;
+}
+
+async function problemOf(response) {
+  try {
+    return await response.json();
+  } catch {
+    return { status: response.status, title: response.statusText || "The service refused the request" };
+  }
+}
+
+/** JSON indented by two, with arrays of numbers (vectors, quaternions) on one line. */
+function pretty(value) {
+  return JSON.stringify(value, null, 2).replace(/\[\s*(-?[\d.eE+-]+(?:,\s*-?[\d.eE+-]+)*)\s*\]/g, (_, items) =>
+    `[${items.split(/,\s*/).join(", ")}]`,
+  );
+}
+
+/** The answer with long arrays (time series) shown by their length, for reading. */
+function condensed(value) {
+  if (Array.isArray(value)) {
+    if (value.length > 8 && value.every((v) => typeof v === "number" || Array.isArray(v))) {
+      return `[${value.length} values]`;
+    }
+    return value.map(condensed);
+  }
+  if (value && typeof value === "object") {
+    const out = {};
+    for (const [k, v] of Object.entries(value)) out[k] = condensed(v);
+    return out;
+  }
+  return value;
+}
+
+/** A download link for `text`. */
+function offer(id, text, type) {
+  const url = URL.createObjectURL(new Blob([text], { type }));
+  blobs.push(url);
+  $(id).href = url;
+}
+
+/** Puts the SVG answer on the page and lets the reader zoom and pan it. */
+function draw(text) {
+  const parsed = new DOMParser().parseFromString(text, "image/svg+xml");
+  const svg = parsed.documentElement;
+  if (svg.nodeName !== "svg") throw new Error("the plot is not an SVG document");
+  const node = document.importNode(svg, true);
+  $("plot").replaceChildren(node);
+  zoomable(node);
+  $("plot").dataset.lines = String(node.querySelectorAll("polyline").length);
+}
+
+/** Wheel zooms about the pointer, a drag pans, a double-click shows the whole figure. */
+function zoomable(svg) {
+  const v = svg.viewBox.baseVal;
+  const home = [v.x, v.y, v.width, v.height];
+  if (!(home[2] > 0 && home[3] > 0)) return;
+  let box = home.slice();
+  const apply = () => svg.setAttribute("viewBox", box.join(" "));
+  const at = (ev) => {
+    const r = svg.getBoundingClientRect();
+    return [box[0] + ((ev.clientX - r.left) / r.width) * box[2], box[1] + ((ev.clientY - r.top) / r.height) * box[3]];
+  };
+  svg.addEventListener(
+    "wheel",
+    (ev) => {
+      ev.preventDefault();
+      const [x, y] = at(ev);
+      const f = Math.min(Math.exp(ev.deltaY * 0.0015), home[2] / box[2]);
+      box = [x - (x - box[0]) * f, y - (y - box[1]) * f, box[2] * f, box[3] * f];
+      apply();
+    },
+    { passive: false },
+  );
+  let drag = null;
+  svg.addEventListener("pointerdown", (ev) => {
+    drag = { x: ev.clientX, y: ev.clientY, box: box.slice() };
+    svg.setPointerCapture(ev.pointerId);
+  });
+  svg.addEventListener("pointermove", (ev) => {
+    if (!drag) return;
+    const r = svg.getBoundingClientRect();
+    box[0] = drag.box[0] - ((ev.clientX - drag.x) / r.width) * box[2];
+    box[1] = drag.box[1] - ((ev.clientY - drag.y) / r.height) * box[3];
+    apply();
+  });
+  svg.addEventListener("pointerup", () => (drag = null));
+  svg.addEventListener("dblclick", () => {
+    box = home.slice();
+    apply();
+  });
+}
+
+/** Runs the document on its analysis' route: the answer (JSON) and its picture (SVG). */
+async function run() {
+  $("problem").hidden = true;
+  let doc;
+  try {
+    doc = JSON.parse($("document").value);
+  } catch (e) {
+    showProblem({ title: "The document is not JSON", detail: e.message });
+    setState("error");
+    return;
+  }
+  const analysis = $("analysis").value;
+  const route = ROUTES[analysis];
+  const body = JSON.stringify(doc);
+  const post = (query) =>
+    fetch(route + query, { method: "POST", headers: { "content-type": "application/json" }, body });
+  blobs.forEach((u) => URL.revokeObjectURL(u));
+  blobs = [];
+  $("run").disabled = true;
+  $("downloads").hidden = true;
+  $("answer").hidden = true;
+  setState("running");
+  status(`running ${analysis}…`);
+  const started = performance.now();
+  try {
+    const [answer, picture] = await Promise.all([post(""), post("?format=svg")]);
+    if (!answer.ok) {
+      showProblem(await problemOf(answer));
+      setState("error");
+      status(`${analysis}: refused`);
+      return;
+    }
+    const text = await answer.text();
+    // The summary first (a run's peaks, a compare's ranking come after the series otherwise).
+    const json = JSON.parse(text);
+    const shown = json && json.summary ? { summary: json.summary, ...json } : json;
+    $("answer").textContent = pretty(condensed(shown));
+    $("answer").hidden = false;
+    offer("download-json", text, "application/json");
+    if (!picture.ok) {
+      showProblem(await problemOf(picture));
+      setState("error");
+    } else {
+      const svg = await picture.text();
+      draw(svg);
+      offer("download-svg", svg, "image/svg+xml");
+      setState("done");
+    }
+    $("download-csv").hidden = analysis !== "simulate";
+    $("downloads").hidden = false;
+    status(`${analysis}: answered in ${((performance.now() - started) / 1000).toFixed(2)} s`);
+  } catch (e) {
+    showProblem({ title: "The service did not answer", detail: String(e) });
+    setState("error");
+  } finally {
+    $("run").disabled = false;
+  }
+}
+
+/** The CSV of a simulation, asked for when the link is clicked (one row per sample). */
+async function downloadCsv(ev) {
+  ev.preventDefault();
+  const r = await fetch(`${ROUTES.simulate}?format=csv`, {
+    method: "POST",
+    headers: { "content-type": "application/json" },
+    body: $("document").value,
+  });
+  if (!r.ok) {
+    showProblem(await problemOf(r));
+    return;
+  }
+  const url = URL.createObjectURL(await r.blob());
+  const a = document.createElement("a");
+  a.href = url;
+  a.download = "result.csv";
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(url), 10000);
+}
+
+async function start() {
+  $("run").addEventListener("click", run);
+  $("download-csv").addEventListener("click", downloadCsv);
+  $("example").addEventListener("change", async (ev) => {
+    if (ev.target.value) await choose(ev.target.value);
+    else history.replaceState(null, "", location.pathname);
+  });
+  try {
+    await loadExamples();
+    const asked = new URLSearchParams(location.search).get("example");
+    if (asked) {
+      if (await choose(asked)) {
+        await run();
+      } else {
+        const names = examples.map((e) => e.name).join(", ");
+        showProblem({ title: "No such example", detail: `no example \`${asked}\`: the examples are ${names}` });
+        setState("error");
+      }
+    } else {
+      await choose(examples[0].name);
+    }
+  } catch (e) {
+    showProblem({ title: "The page could not start", detail: String(e) });
+    setState("error");
+  }
+}
+
+start();

@@ -16,6 +16,23 @@ use crate::scenario::{FieldError, InvalidDocument};
 use serde::de::DeserializeOwned;
 use serde_json::Value;
 
+/// A number as an error message shows it: plainly in the range people write (`0.5`, `1500`),
+/// in exponent form beyond it (`5e-324`, `1.7976931348623157e308`) — Rust's `{}` would spell
+/// those out in hundreds of digits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Number(pub f64);
+
+impl std::fmt::Display for Number {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&v.abs()) {
+            write!(f, "{v}")
+        } else {
+            write!(f, "{v:e}")
+        }
+    }
+}
+
 /// Most problems collected from one document before giving up on going further.
 pub const MAX_PROBLEMS: usize = 64;
 
@@ -237,4 +254,31 @@ pub fn parse_document<T: DeserializeOwned + Checked>(json: &str) -> Result<T, In
         }
     }
     Err(InvalidDocument { errors: problems })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Number;
+    use crate::scenario::Problems;
+
+    /// A number in a message is short at every magnitude, and exact (it reads back the same).
+    #[test]
+    fn numbers_in_messages_are_short_and_exact() {
+        for (v, shown) in [
+            (0.5, "0.5"),
+            (1500.0, "1500"),
+            (-0.5, "-0.5"),
+            (0.0, "0"),
+            (5e-324, "5e-324"),
+            (-1e300, "-1e300"),
+            (f64::MAX, "1.7976931348623157e308"),
+            (f64::INFINITY, "inf"),
+        ] {
+            assert_eq!(Number(v).to_string(), shown);
+            assert_eq!(shown.parse::<f64>().unwrap(), v);
+        }
+        let mut p = Problems::default();
+        p.positive("/slosh/0/length", -1e300);
+        assert_eq!(p.0[0].message, "must be a finite number > 0, found -1e300");
+    }
 }

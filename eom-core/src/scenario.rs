@@ -555,6 +555,7 @@ impl Problems {
         if v.is_finite() && v > 0.0 {
             true
         } else {
+            let v = crate::parse::Number(v);
             self.push(pointer, format!("must be a finite number > 0, found {v}"));
             false
         }
@@ -565,6 +566,7 @@ impl Problems {
         if v.is_finite() && v >= 0.0 {
             true
         } else {
+            let v = crate::parse::Number(v);
             self.push(pointer, format!("must be a finite number ≥ 0, found {v}"));
             false
         }

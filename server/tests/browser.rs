@@ -6,42 +6,18 @@
 //!
 //! `SLOSHGEN_BLESS=1` also writes the README's screenshot, `docs/web-page.png`.
 
-use server::service::{AppState, Config, serve};
-use std::net::SocketAddr;
+mod common;
+
+use common::{required, root, serve_on_loopback as start};
 use std::path::PathBuf;
 use std::process::Command;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 /// The browser, if there is one.
 fn chromium() -> Option<PathBuf> {
     let path = std::env::var_os("SLOSHGEN_CHROMIUM")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"));
-    if path.exists() {
-        return Some(path);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "no Chromium at {}: .ci/run installs Debian's chromium",
-        path.display()
-    );
-    eprintln!("skipped: no Chromium at {}", path.display());
-    None
-}
-
-/// Starts the service on a free loopback port; it runs until the test's runtime ends.
-async fn start() -> SocketAddr {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    tokio::spawn(serve(
-        listener,
-        AppState::new(Config::default()),
-        std::future::pending(),
-    ));
-    addr
+    required(path.exists(), &path, "Chromium")
 }
 
 /// Runs headless Chromium on `url` with `action` (`--dump-dom`, `--screenshot=…`); its stdout.
@@ -162,7 +138,7 @@ async fn the_page_runs_each_kind_of_example_from_its_link_and_draws_it() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_page_names_an_unknown_example_and_a_refused_document() {
+async fn the_page_names_an_unknown_example_and_the_ones_there_are() {
     let Some(browser) = chromium() else { return };
     let addr = start().await;
     let dom = browse(

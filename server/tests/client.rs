@@ -4,43 +4,20 @@
 //! process. The README's client block runs too. Without the generator the tests say so and pass
 //! locally; in CI (`CI` set) its absence is a failure.
 
+mod common;
+
+use common::{required, root, serve_on_loopback as start, venv_python};
 use eom_core::campaign::CampaignDocument;
 use serde_json::{Value, json};
-use server::service::{AppState, Config, serve};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
 /// The environment's `bin/`, if it has the generator.
 fn venv() -> Option<PathBuf> {
-    let bin = std::env::var_os("SLOSHGEN_PYTHON")
-        .map(|p| PathBuf::from(p).parent().unwrap().to_path_buf())
-        .unwrap_or_else(|| root().join("target/py-venv/bin"));
-    if bin.join("openapi-python-client").exists() {
-        return Some(bin);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "no openapi-python-client in {}: .ci/run installs it",
-        bin.display()
-    );
-    eprintln!("skipped: no openapi-python-client in {}", bin.display());
-    None
-}
-
-async fn start() -> SocketAddr {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    tokio::spawn(serve(
-        listener,
-        AppState::new(Config::default()),
-        std::future::pending(),
-    ));
-    addr
+    let bin = venv_python().parent().unwrap().to_path_buf();
+    let generator = bin.join("openapi-python-client");
+    required(generator.exists(), &generator, "openapi-python-client").map(|_| bin)
 }
 
 /// Generates the client from the running service's `/openapi.json` into `dir/slosh_client`.

@@ -5,12 +5,10 @@
 //! under held kinematics as the damped oscillator's closed form (`tests/fmu/check_effector.py`);
 //! bad input is exit 2 in one line.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+use common::{required, root, venv_python};
+use std::process::Command;
 
 /// The sloshgen library cargo built for this test (beside it in `deps/`): named explicitly, so
 /// that a stale copy beside the binary is never the one tested.
@@ -66,26 +64,15 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
         result.to_str().unwrap(),
     ]);
     assert!(out.status.success());
-    let python = std::env::var_os("SLOSHGEN_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("target/py-venv/bin/python"));
+    let python = venv_python();
     let has_fmpy = python.exists()
         && Command::new(&python)
             .args(["-c", "import fmpy"])
             .status()
             .is_ok_and(|s| s.success());
-    if !has_fmpy {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "no fmpy at {}: .ci/run installs it",
-            python.display()
-        );
-        eprintln!(
-            "skipped the fmpy run: no fmpy at {} (.ci/run installs it)",
-            python.display()
-        );
+    let Some(python) = required(has_fmpy, &python, "fmpy") else {
         return;
-    }
+    };
     let check = Command::new(&python)
         .arg(root().join("server/tests/fmu/check_fmu.py"))
         .arg(&fmu)

@@ -3,31 +3,16 @@
 //! whose printed numbers must be the Rust run's. Without that environment the tests say so and
 //! pass locally; in CI (`CI` set) its absence is a failure.
 
+mod common;
+
+use common::{required, root, venv_python};
 use std::path::PathBuf;
 use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
 /// The interpreter with `sloshgen` installed, if there is one.
 fn python() -> Option<PathBuf> {
-    let path = std::env::var_os("SLOSHGEN_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("target/py-venv/bin/python"));
-    if path.exists() {
-        return Some(path);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "no Python environment at {}: .ci/run makes it (python3 -m venv target/py-venv; pip install ./eom-py)",
-        path.display()
-    );
-    eprintln!(
-        "skipped: no Python environment at {} (.ci/run makes it)",
-        path.display()
-    );
-    None
+    let path = venv_python();
+    required(path.exists(), &path, "Python environment")
 }
 
 #[test]

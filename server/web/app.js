@@ -42,6 +42,30 @@ async function choose(name) {
   return true;
 }
 
+/** The analysis a pasted document is for, told by its fields (null: not a document here). */
+function analysisOf(doc) {
+  if (!doc || typeof doc !== "object" || Array.isArray(doc)) return null;
+  if ("variants" in doc) return "compare";
+  if ("shape" in doc && "fills" in doc) return "tank";
+  if ("runs" in doc && "dispersions" in doc) return null; // a campaign: POST /v1/monte-carlo
+  if ("scenario" in doc || "modes" in doc || "sweep" in doc || "burn" in doc) return "danger-zone";
+  return "simulate";
+}
+
+/** A document edited or pasted: no longer the example, and its analysis chosen for it. */
+function edited() {
+  $("example").value = "";
+  $("description").textContent = "";
+  history.replaceState(null, "", location.pathname);
+  try {
+    const kind = analysisOf(JSON.parse($("document").value));
+    if (kind) $("analysis").value = kind;
+    else $("description").textContent = "A campaign runs as a job: POST it to /v1/monte-carlo (or slosh monte-carlo).";
+  } catch {
+    // Not JSON (yet): Run says so.
+  }
+}
+
 function status(text) {
   $("status").textContent = text;
 }
@@ -248,6 +272,7 @@ async function downloadCsv(ev) {
 async function start() {
   $("run").addEventListener("click", run);
   $("download-csv").addEventListener("click", downloadCsv);
+  $("document").addEventListener("input", edited);
   $("example").addEventListener("change", async (ev) => {
     if (ev.target.value) await choose(ev.target.value);
     else history.replaceState(null, "", location.pathname);

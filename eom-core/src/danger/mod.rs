@@ -533,8 +533,9 @@ fn planar_direct(
         p.push(
             "/modes",
             format!(
-                "the slosh masses ({slosh_mass} kg) must be less than the total mass ({} kg)",
-                v.mass
+                "the slosh masses ({} kg) must be less than the total mass ({} kg)",
+                crate::parse::Number(slosh_mass),
+                crate::parse::Number(v.mass)
             ),
         );
         return None;

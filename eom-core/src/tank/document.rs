@@ -5,6 +5,7 @@ use super::analog::Analog;
 use super::damping::Damping;
 use super::shape::Shape;
 use super::solver::{Discretisation, Solver};
+use crate::parse::Number;
 use crate::scenario::{FieldError, InvalidDocument, Problems};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -215,14 +216,20 @@ fn fill_heights(
     for (i, &v) in values.iter().enumerate() {
         let at = format!("{at}/{i}");
         let (h, range) = match kind {
-            "height" => (v, format!("0 < height < {top} m (the tank's height)")),
+            "height" => (
+                v,
+                format!("0 < height < {} m (the tank's height)", Number(top)),
+            ),
             "volume_fraction" => (
                 wall.height_of_volume(v * volume),
                 "0 < volume_fraction < 1".to_string(),
             ),
             _ => (
                 wall.height_of_volume(v / density),
-                format!("0 < liquid_mass < {} kg (the tank full)", density * volume),
+                format!(
+                    "0 < liquid_mass < {} kg (the tank full)",
+                    Number(density * volume)
+                ),
             ),
         };
         let inside = match kind {
@@ -231,7 +238,7 @@ fn fill_heights(
             _ => v > 0.0 && v < density * volume,
         };
         if !v.is_finite() || !inside {
-            p.push(at, format!("must be {range}, found {v}"));
+            p.push(at, format!("must be {range}, found {}", Number(v)));
         } else if wall.radius_at(h) <= 1e-9 * shape.max_radius() {
             p.push(at, "leaves no free surface (the tank is closed there)");
         } else {

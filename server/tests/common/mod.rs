@@ -1,0 +1,51 @@
+//! What the tests that drive outside tools share (`mod common;` in each): the workspace root,
+//! the rule for a tool that is not installed — the test says so and passes locally, and fails in
+//! CI (`CI` set: `.ci/run` installs every tool) — and the service on a loopback port.
+
+#![allow(dead_code)] // each test file uses its own part of this
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+
+/// The workspace root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The Python of the virtual environment `.ci/run` makes (or `$SLOSHGEN_PYTHON`).
+pub fn venv_python() -> PathBuf {
+    std::env::var_os("SLOSHGEN_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("target/py-venv/bin/python"))
+}
+
+/// `Some(path)` when `installed`; otherwise `None` with a line saying what was skipped —
+/// and, in CI, a failure naming `what` and where it was looked for.
+pub fn required(installed: bool, path: &Path, what: &str) -> Option<PathBuf> {
+    if installed {
+        return Some(path.to_path_buf());
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "no {what} at {}: .ci/run installs it",
+        path.display()
+    );
+    eprintln!(
+        "skipped: no {what} at {} (.ci/run installs it)",
+        path.display()
+    );
+    None
+}
+
+/// Starts the service (default configuration) on a free loopback port; it serves until the
+/// test's runtime ends.
+pub async fn serve_on_loopback() -> SocketAddr {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    tokio::spawn(server::service::serve(
+        listener,
+        server::service::AppState::new(server::service::Config::default()),
+        std::future::pending(),
+    ));
+    addr
+}

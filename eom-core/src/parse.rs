@@ -33,6 +33,71 @@ impl std::fmt::Display for Number {
     }
 }
 
+/// Reads a whole number ≥ 0 written as an integer or as a number without a fraction: JSON Schema
+/// calls `484` and `484.0` both integers, and a client's encoder may write either (Python's
+/// `json.dumps(n / 2)`). Anything else is refused with serde's own kind of message.
+pub fn whole<'de, D, T>(d: D) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: TryFrom<u64>,
+{
+    d.deserialize_any(Whole(std::marker::PhantomData))
+}
+
+/// [`whole`] for an optional field (`null` is absent).
+pub fn whole_opt<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: TryFrom<u64>,
+{
+    struct Opt<T>(std::marker::PhantomData<T>);
+    impl<'de, T: TryFrom<u64>> serde::de::Visitor<'de> for Opt<T> {
+        type Value = Option<T>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str(WHOLE)
+        }
+        fn visit_none<E: serde::de::Error>(self) -> Result<Option<T>, E> {
+            Ok(None)
+        }
+        fn visit_unit<E: serde::de::Error>(self) -> Result<Option<T>, E> {
+            Ok(None)
+        }
+        fn visit_some<D2: serde::Deserializer<'de>>(self, d: D2) -> Result<Option<T>, D2::Error> {
+            whole(d).map(Some)
+        }
+    }
+    d.deserialize_option(Opt(std::marker::PhantomData))
+}
+
+/// What [`whole`] expects (its first letter makes [`placeholder`] stand a `1` in for a wrong one).
+const WHOLE: &str = "unsigned integer (a whole number ≥ 0)";
+
+struct Whole<T>(std::marker::PhantomData<T>);
+
+impl<'de, T: TryFrom<u64>> serde::de::Visitor<'de> for Whole<T> {
+    type Value = T;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(WHOLE)
+    }
+    fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<T, E> {
+        T::try_from(v).map_err(|_| E::invalid_value(serde::de::Unexpected::Unsigned(v), &self))
+    }
+    fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<T, E> {
+        match u64::try_from(v) {
+            Ok(v) => self.visit_u64(v),
+            Err(_) => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &self)),
+        }
+    }
+    fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<T, E> {
+        // Below 2^64 and without a fraction: exactly a u64.
+        if (0.0..18_446_744_073_709_551_616.0).contains(&v) && v.fract() == 0.0 {
+            self.visit_u64(v as u64)
+        } else {
+            Err(E::invalid_value(serde::de::Unexpected::Float(v), &self))
+        }
+    }
+}
+
 /// Most problems collected from one document before giving up on going further.
 pub const MAX_PROBLEMS: usize = 64;
 
@@ -280,5 +345,31 @@ mod tests {
         let mut p = Problems::default();
         p.positive("/slosh/0/length", -1e300);
         assert_eq!(p.0[0].message, "must be a finite number > 0, found -1e300");
+    }
+
+    /// A count written `2.0` is the count 2 (JSON Schema calls it an integer); `2.5`, `-1` and
+    /// a count as a string are refused at the field, and the rest of the document still read.
+    #[test]
+    fn counts_are_whole_numbers_however_written() {
+        use crate::tank::TankDocument;
+        let tank = |modes: &str| {
+            crate::bundled::TANK_SPHERE.replacen("\"modes\": 3", &format!("\"modes\": {modes}"), 1)
+        };
+        assert!(
+            tank("3").contains("\"modes\": 3"),
+            "the bundled tank has 3 modes"
+        );
+        assert_eq!(TankDocument::from_json(&tank("2.0")).unwrap().modes, 2);
+        for bad in ["2.5", "-1", "\"2\"", "1e30"] {
+            let e = TankDocument::from_json(&tank(bad)).unwrap_err();
+            assert_eq!(e.errors[0].pointer, "/modes", "{bad}: {e}");
+        }
+        let campaign: serde_json::Value =
+            serde_json::from_str(crate::bundled::CAMPAIGN_CLOSED_LOOP).unwrap();
+        let mut c = campaign.clone();
+        c["runs"] = serde_json::json!(20.0);
+        c["seed"] = serde_json::json!(7.0);
+        let doc = crate::campaign::CampaignDocument::from_json(&c.to_string()).unwrap();
+        assert_eq!((doc.runs, doc.seed), (20, 7));
     }
 }

@@ -469,7 +469,11 @@ pub struct IntegratorOptions {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step: Option<f64>,
     /// Step budget: more steps than this is an error.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::parse::whole_opt"
+    )]
     pub max_steps: Option<u64>,
 }
 

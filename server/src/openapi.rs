@@ -72,6 +72,54 @@ fn tighten(schemas: &mut Value) {
     }
     danger_zone(&mut schemas["DangerZoneDocument"]);
     fills(&mut schemas["Fills"]);
+    dispersion(&mut schemas["Dispersion"]);
+    damping(&mut schemas["Damping"]);
+    model(&mut schemas["ModelOptions"]);
+    // A profile's `[z, r]` points lie within 0 and the largest size (z from 0, increasing).
+    if let Some(coordinate) = schemas["Shape"].pointer_mut("/oneOf/3/properties/points/items/items")
+    {
+        coordinate["minimum"] = json!(0.0);
+        coordinate["maximum"] = json!(eom_core::tank::shape::MAX_SIZE);
+    }
+    // At most one variant says it is the baseline.
+    schemas["CompareDocument"]["properties"]["variants"]["contains"] = json!({
+        "required": ["baseline"], "properties": {"baseline": {"const": true}}
+    });
+    schemas["CompareDocument"]["properties"]["variants"]["minContains"] = json!(0);
+    schemas["CompareDocument"]["properties"]["variants"]["maxContains"] = json!(1);
+}
+
+/// Exactly one of the three distributions (`CampaignDocument::validate`).
+fn dispersion(schema: &mut Value) {
+    let absent = json!({"type": "null"});
+    schema["if"] = given("normal");
+    schema["then"] = json!({"properties": {"uniform": absent, "truncated_normal": absent}});
+    schema["else"] = json!({
+        "if": given("uniform"),
+        "then": {"properties": {"truncated_normal": absent}},
+        "else": given("truncated_normal")
+    });
+}
+
+/// A ratio, or a correlation with its viscosity (`Damping::check`).
+fn damping(schema: &mut Value) {
+    let absent = json!({"type": "null"});
+    schema["if"] = given("ratio");
+    schema["then"] = json!({"properties": {"correlation": absent, "viscosity": absent}});
+    schema["else"] = json!({
+        "required": ["correlation", "viscosity"],
+        "properties": {"correlation": {"not": absent}, "viscosity": {"not": absent}}
+    });
+}
+
+/// The variant and the switched terms are names the model has (the generated catalogue).
+fn model(schema: &mut Value) {
+    use eom_core::eom::slosh::{TERMS, VARIANTS};
+    let mut variants: Vec<Value> = VARIANTS.iter().map(|v| json!(v.name)).collect();
+    variants.push(Value::Null);
+    schema["properties"]["variant"]["enum"] = Value::Array(variants);
+    schema["properties"]["terms"]["propertyNames"] =
+        json!({"enum": TERMS.iter().map(|t| t.name).collect::<Vec<_>>()});
 }
 
 fn fixed_length(array: &mut Value, n: usize) {

@@ -68,8 +68,10 @@ pub struct CampaignDocument {
     pub scenario: Value,
     /// Number of runs (≥ 1).
     #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 1_000_000))]
+    #[serde(deserialize_with = "crate::parse::whole")]
     pub runs: usize,
     /// The seed: run `i` draws from it on stream `i`.
+    #[serde(deserialize_with = "crate::parse::whole")]
     pub seed: u64,
     /// What to disperse.
     #[serde(default)]
@@ -109,6 +111,7 @@ pub struct Normal {
     /// Mean.
     pub mean: f64,
     /// Standard deviation (≥ 0).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub sd: f64,
 }
 
@@ -131,6 +134,7 @@ pub struct TruncatedNormal {
     /// Mean of the untruncated normal.
     pub mean: f64,
     /// Its standard deviation (> 0).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub sd: f64,
     /// Lower bound.
     pub low: f64,
@@ -151,13 +155,23 @@ pub struct CampaignOutput {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub envelopes: Vec<String>,
     /// Instants of the envelopes' grid (2 to 2000; default 200, at most the samples).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 2, maximum = 2000))]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::parse::whole_opt"
+    )]
     pub points: Option<usize>,
     /// The envelopes' percentiles, in percent (default `[0.135, 50, 99.865]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub percentiles: Option<Vec<f64>>,
     /// Runs drawn in full over each band (default 5, at most 20).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(maximum = 20))]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::parse::whole_opt"
+    )]
     pub overlay: Option<usize>,
 }
 

@@ -23,6 +23,7 @@ pub const MAX_BURN_POINTS: usize = 201;
 pub struct BurnSpec {
     /// Times from 0 to the end of the scenario, evenly spaced (2–201).
     #[cfg_attr(feature = "openapi", schema(minimum = 2, maximum = 201))]
+    #[serde(deserialize_with = "crate::parse::whole")]
     pub points: usize,
 }
 

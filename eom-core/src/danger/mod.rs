@@ -185,7 +185,7 @@ pub struct ControlSpec {
 #[serde(deny_unknown_fields)]
 pub struct SweepSpec {
     /// The mode whose station moves (default 0).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::parse::whole")]
     pub mode: usize,
     /// First station (m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -194,7 +194,11 @@ pub struct SweepSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub to: Option<f64>,
     /// Number of stations (≥ 2).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::parse::whole_opt"
+    )]
     pub points: Option<usize>,
 }
 

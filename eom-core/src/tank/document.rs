@@ -71,7 +71,7 @@ pub struct TankDocument {
     #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub acceleration: f64,
     /// Lateral modes per fill (1–6).
-    #[serde(default = "one")]
+    #[serde(default = "one", deserialize_with = "crate::parse::whole")]
     #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 6))]
     pub modes: usize,
     /// The fills.

@@ -104,7 +104,7 @@ pub struct TankEntry {
     #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub liquid_mass: f64,
     /// Lateral modes (1–6).
-    #[serde(default = "one")]
+    #[serde(default = "one", deserialize_with = "crate::parse::whole")]
     #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 6))]
     pub modes: usize,
     /// MSD or pendulum.

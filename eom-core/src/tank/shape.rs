@@ -23,25 +23,25 @@ pub enum Shape {
     /// Upright circular cylinder, flat bottom and top.
     Cylinder {
         /// Radius (m).
-        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 1000.0))]
         radius: f64,
         /// Height (m).
-        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 1000.0))]
         height: f64,
     },
     /// Sphere.
     Sphere {
         /// Radius (m).
-        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 1000.0))]
         radius: f64,
     },
     /// A cylinder between two hemispherical domes.
     Capsule {
         /// Radius of the cylinder and the domes (m).
-        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 1000.0))]
         radius: f64,
         /// Length of the cylindrical part (m).
-        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1000.0))]
         cylinder_height: f64,
     },
     /// Any axisymmetric wall: `[z, r]` points, `z` strictly increasing from 0, piecewise linear.

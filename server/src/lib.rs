@@ -7,6 +7,7 @@ pub mod campaign_plot;
 pub mod cli;
 pub mod documents;
 pub mod fmu;
+pub mod formats;
 pub mod history;
 pub mod jobs;
 pub mod openapi;

@@ -17,7 +17,7 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use serde::Serialize;
-use serde_json::{Value, json};
+use serde_json::Value;
 use utoipa::ToSchema;
 
 /// The route an example runs on.
@@ -43,7 +43,14 @@ pub struct Example {
     pub analysis: Analysis,
     /// What it is.
     pub description: &'static str,
+    /// Its document (not listed: `GET /v1/examples/{name}` gives it).
+    #[serde(skip)]
+    #[schema(ignore)]
+    pub document: Document,
 }
+
+/// What gives an example's document.
+pub type Document = fn() -> Value;
 
 /// The bundled examples, in the page's order.
 pub const EXAMPLES: &[Example] = &[
@@ -51,57 +58,74 @@ pub const EXAMPLES: &[Example] = &[
         name: "lander",
         analysis: Analysis::Simulate,
         description: "The bundled lander (what `slosh simulate` runs): braking burn, pitch-over and throttle-down, two spherical fuel tanks and a capsule of oxidiser drained by the engine",
+        document: documents::lander,
     },
     Example {
         name: "closed-loop",
         analysis: Analysis::Simulate,
         description: "The same landing flown closed loop: PD attitude control through a limited, lagged gimbal, roll jets, sampled at 50 Hz",
+        document: documents::closed_loop,
     },
     Example {
         name: "fixed-modes",
         analysis: Analysis::Simulate,
         description: "The lander with fixed slosh modes (two MSDs and a pendulum): the scenario `slosh compare` and `slosh danger-zone` analyse by default",
+        document: documents::fixed_modes,
     },
     Example {
         name: "compare",
         analysis: Analysis::Compare,
         description: "The fixed-mode lander with the full model, the launch-vehicle model, Coriolis off and the integrated formulation, overlaid",
+        document: documents::compare,
     },
     Example {
         name: "danger-zone",
         analysis: Analysis::DangerZone,
         description: "The literature's worked danger-zone example: one mode, PD control, with a sweep of the mode's station",
+        document: documents::danger_zone,
     },
     Example {
         name: "burn",
         analysis: Analysis::DangerZone,
         description: "The danger zone of the lander with tanks at 31 times over its burn: margins and required damping as the tanks drain and the engine throttles",
+        document: documents::burn,
     },
     Example {
         name: "tank",
         analysis: Analysis::Tank,
         description: "The bundled sphere (what `slosh tank` runs): frequencies, slosh masses and heights against fill",
+        document: documents::tank,
     },
 ];
 
-impl Example {
-    /// The example's document, as `slosh example` and the bundled defaults give it.
-    pub fn document(&self) -> Value {
-        use crate::documents::Kind;
-        let parse = |text: &str| serde_json::from_str::<Value>(text).expect("a bundled document");
-        match self.name {
-            "lander" => parse(eom_core::bundled::LANDER_TANKS),
-            "closed-loop" => parse(eom_core::bundled::LANDER_CLOSED_LOOP),
-            "fixed-modes" => Kind::Scenario.example(),
-            "compare" => Kind::Compare.example(),
-            "danger-zone" => Kind::DangerZone.example(),
-            "burn" => json!({
-                "scenario": parse(eom_core::bundled::LANDER_TANKS),
-                "burn": {"points": 31}
-            }),
-            "tank" => Kind::Tank.example(),
-            other => unreachable!("example {other} has no document"),
-        }
+/// The examples' documents: what `slosh example` and the tools' bundled defaults run.
+mod documents {
+    use crate::documents::Kind;
+    use serde_json::{Value, json};
+
+    fn bundled(text: &str) -> Value {
+        serde_json::from_str(text).expect("a bundled document is JSON")
+    }
+    pub fn lander() -> Value {
+        bundled(eom_core::bundled::LANDER_TANKS)
+    }
+    pub fn closed_loop() -> Value {
+        bundled(eom_core::bundled::LANDER_CLOSED_LOOP)
+    }
+    pub fn fixed_modes() -> Value {
+        Kind::Scenario.example()
+    }
+    pub fn compare() -> Value {
+        Kind::Compare.example()
+    }
+    pub fn danger_zone() -> Value {
+        Kind::DangerZone.example()
+    }
+    pub fn burn() -> Value {
+        json!({"scenario": lander(), "burn": {"points": 31}})
+    }
+    pub fn tank() -> Value {
+        Kind::Tank.example()
     }
 }
 
@@ -169,7 +193,7 @@ pub(crate) async fn examples_handler() -> Json<&'static [Example]> {
         (status = 404, description = "No such example", body = Problem, content_type = "application/problem+json"),
     ))]
 pub(crate) async fn example_handler(Path(name): Path<String>) -> Result<Json<Value>, Problem> {
-    example(&name).map(|e| Json(e.document())).ok_or_else(|| {
+    example(&name).map(|e| Json((e.document)())).ok_or_else(|| {
         let names: Vec<&str> = EXAMPLES.iter().map(|e| e.name).collect();
         Problem::new(
             StatusCode::NOT_FOUND,

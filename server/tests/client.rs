@@ -69,7 +69,7 @@ fn campaign() -> Value {
 }
 
 fn example(name: &str) -> String {
-    server::web::example(name).unwrap().document().to_string()
+    (server::web::example(name).unwrap().document)().to_string()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

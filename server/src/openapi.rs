@@ -91,13 +91,18 @@ fn tighten(schemas: &mut Value) {
 
 /// Exactly one of the three distributions (`CampaignDocument::validate`).
 fn dispersion(schema: &mut Value) {
+    exactly_one(schema, ["normal", "uniform", "truncated_normal"]);
+}
+
+/// Exactly one of three fields given (present and not `null`), as nested `if`/`then`/`else`.
+fn exactly_one(schema: &mut Value, [a, b, c]: [&str; 3]) {
     let absent = json!({"type": "null"});
-    schema["if"] = given("normal");
-    schema["then"] = json!({"properties": {"uniform": absent, "truncated_normal": absent}});
+    schema["if"] = given(a);
+    schema["then"] = json!({"properties": {b: absent, c: absent}});
     schema["else"] = json!({
-        "if": given("uniform"),
-        "then": {"properties": {"truncated_normal": absent}},
-        "else": given("truncated_normal")
+        "if": given(b),
+        "then": {"properties": {c: absent}},
+        "else": given(c)
     });
 }
 
@@ -153,19 +158,13 @@ fn danger_zone(schema: &mut Value) {
 /// Exactly one of the three lists, of 1 to [`eom_core::tank::document::MAX_FILLS`] fills
 /// (`TankDocument::validate`).
 fn fills(schema: &mut Value) {
-    let absent = json!({"type": "null"});
-    for list in ["height", "volume_fraction", "liquid_mass"] {
+    let lists = ["height", "volume_fraction", "liquid_mass"];
+    for list in lists {
         let p = &mut schema["properties"][list];
         p["minItems"] = json!(1);
         p["maxItems"] = json!(eom_core::tank::document::MAX_FILLS);
     }
-    schema["if"] = given("height");
-    schema["then"] = json!({"properties": {"volume_fraction": absent, "liquid_mass": absent}});
-    schema["else"] = json!({
-        "if": given("volume_fraction"),
-        "then": {"properties": {"liquid_mass": absent}},
-        "else": given("liquid_mass")
-    });
+    exactly_one(schema, lists);
 }
 
 #[cfg(test)]

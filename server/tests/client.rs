@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{required, root, serve_on_loopback as start, venv_python};
+use common::{required, root, serve_on_loopback as start, stdout_of, venv_python};
 use eom_core::campaign::CampaignDocument;
 use serde_json::{Value, json};
 use std::net::SocketAddr;
@@ -45,18 +45,12 @@ fn generate(bin: &Path, addr: SocketAddr, dir: &Path) {
 }
 
 fn python(bin: &Path, dir: &Path, args: &[&str]) -> String {
-    let out = Command::new(bin.join("python"))
-        .args(args)
-        .env("PYTHONPATH", dir)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    stdout_of(
+        Command::new(bin.join("python"))
+            .args(args)
+            .env("PYTHONPATH", dir)
+            .current_dir(dir),
+    )
 }
 
 /// A small campaign: the bundled one at eight runs, one analogy, no envelopes.

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{required, root, venv_python};
+use common::{required, root, stdout_of, venv_python};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -50,17 +50,7 @@ fn the_readme_python_section_runs_and_prints_the_runs_numbers() {
     let block = &readme[start..];
     let code = &block[block.find("```python\n").unwrap() + 10
         ..block.find("```\n<!-- /python-host -->").unwrap()];
-    let out = Command::new(python)
-        .args(["-c", code])
-        .current_dir(root())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let printed = String::from_utf8(out.stdout).unwrap();
+    let printed = stdout_of(Command::new(python).args(["-c", code]).current_dir(root()));
     let (scenario, _) = tests::load_reference("pub-three-tanks-mixed");
     let r = eom_core::simulate::simulate_json(&scenario, None).unwrap();
     let expected = format!(

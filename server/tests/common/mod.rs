@@ -37,6 +37,17 @@ pub fn required(installed: bool, path: &Path, what: &str) -> Option<PathBuf> {
     None
 }
 
+/// Runs `command`; its stdout, or a failure showing its stderr.
+pub fn stdout_of(command: &mut std::process::Command) -> String {
+    let out = command.output().expect("the command starts");
+    assert!(
+        out.status.success(),
+        "{command:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("UTF-8 output")
+}
+
 /// Starts the service (default configuration) on a free loopback port; it serves until the
 /// test's runtime ends.
 pub async fn serve_on_loopback() -> SocketAddr {

@@ -23,11 +23,11 @@ fn chromium() -> Option<PathBuf> {
 /// Runs headless Chromium on `url` with `action` (`--dump-dom`, `--screenshot=…`); its stdout.
 async fn browse(browser: PathBuf, url: String, action: Vec<String>) -> String {
     tokio::task::spawn_blocking(move || {
-        let profile = std::env::temp_dir().join(format!(
-            "sloshgen-chromium-{}-{}",
-            std::process::id(),
-            url.len() + action.len() * 1000 + url.bytes().map(usize::from).sum::<usize>()
-        ));
+        // A fresh profile per launch (the tests run at once in one process).
+        static LAUNCHES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = LAUNCHES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let profile =
+            std::env::temp_dir().join(format!("sloshgen-chromium-{}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&profile);
         let out = Command::new(browser)
             .args([

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{required, root, venv_python};
+use common::{required, root, stdout_of, venv_python};
 use std::process::Command;
 
 /// The sloshgen library cargo built for this test (beside it in `deps/`): named explicitly, so
@@ -26,6 +26,11 @@ fn slosh(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// `slosh ARGS`, which must succeed (its stderr shown otherwise).
+fn slosh_ok(args: &[&str]) {
+    stdout_of(Command::new(env!("CARGO_BIN_EXE_slosh")).args(args));
+}
+
 #[test]
 fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
     let dir = std::env::temp_dir().join(format!("slosh-fmu-{}", std::process::id()));
@@ -33,7 +38,7 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
     let (fmu, result) = (dir.join("lander.fmu"), dir.join("result.json"));
     let scenario = root().join("tests/reference/scenarios/pub-three-tanks-mixed.json");
     let lib = library();
-    let out = slosh(&[
+    slosh_ok(&[
         "fmu",
         scenario.to_str().unwrap(),
         "-o",
@@ -41,11 +46,6 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
         "--library",
         &lib,
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     // A zip: the local file header's signature, and the three entries by name.
     let bytes = std::fs::read(&fmu).unwrap();
     assert_eq!(&bytes[..4], b"PK\x03\x04");
@@ -57,13 +57,12 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
     ] {
         assert!(text.contains(entry), "no {entry} in the FMU");
     }
-    let out = slosh(&[
+    slosh_ok(&[
         "simulate",
         scenario.to_str().unwrap(),
         "-o",
         result.to_str().unwrap(),
     ]);
-    assert!(out.status.success());
     let python = venv_python();
     let has_fmpy = python.exists()
         && Command::new(&python)
@@ -119,7 +118,7 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
     // The effector alone: one MSD mode, the vehicle's kinematics held by the host.
     let effector = dir.join("effector.fmu");
     let msd = root().join("server/tests/fmu/msd-effector.json");
-    let out = slosh(&[
+    slosh_ok(&[
         "fmu",
         msd.to_str().unwrap(),
         "--effector",
@@ -128,11 +127,6 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
         "--library",
         &lib,
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let check = Command::new(&python)
         .arg(root().join("server/tests/fmu/check_effector.py"))
         .arg(&effector)

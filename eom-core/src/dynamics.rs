@@ -577,6 +577,8 @@ pub struct Dynamics<'a, S: TermSource> {
     /// the rigid body follow the fill, [`System::tanks_at`]); the mass block is then assembled
     /// at every evaluation.
     live: Option<Box<System>>,
+    /// The time table's interval of the last evaluation (where the next lookup starts).
+    interval: usize,
     /// With a sampled controller: what it holds, sample by sample.
     sampler: Option<Sampler>,
 }
@@ -591,6 +593,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         Dynamics {
             vehicle_mass,
             live: (!system.tanks.is_empty()).then(|| Box::new(system.clone())),
+            interval: 0,
             sampler: Sampler::for_control(system.control.as_ref()),
             factors: vec![ShareFactors::zeros(); system.modes.len()],
             system,
@@ -627,7 +630,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     fn refresh(&mut self, t: f64) {
         if let Some(live) = self.live.as_deref_mut() {
             match &self.system.tank_times {
-                Some(table) => table.apply(t, live),
+                Some(table) => table.apply(t, live, &mut self.interval),
                 None => {
                     self.system.tanks_at(t, live);
                 }

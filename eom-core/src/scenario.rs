@@ -712,8 +712,9 @@ pub struct System {
     /// The vehicle without its tanks' liquid (with tanks, `mass`, `cg` and `inertia` are the
     /// rigid body at t = 0: this plus the fixed liquid).
     pub dry: MassProperties,
-    /// With tanks: what the right-hand side reads of them, against time.
-    pub tank_times: Option<crate::tank::flight::TimeTable>,
+    /// With tanks: what the right-hand side reads of them, against time (shared: the live
+    /// copies a run makes of the system do not copy it).
+    pub tank_times: Option<std::sync::Arc<crate::tank::flight::TimeTable>>,
 }
 
 impl Mode {
@@ -1426,7 +1427,8 @@ impl Scenario {
             system.mass = live.mass;
             system.cg = live.cg;
             system.inertia = live.inertia;
-            system.tank_times = crate::tank::flight::TimeTable::build(&system);
+            system.tank_times =
+                crate::tank::flight::TimeTable::build(&system).map(std::sync::Arc::new);
         }
         Ok(system)
     }

@@ -247,6 +247,8 @@ pub fn run_plant<P: Plant>(
     }
     // With tanks, the system as it is at each sample (modes and rigid body follow the fill).
     let mut live = (!system.tanks.is_empty()).then(|| system.clone());
+    // The time table's interval of the last sample.
+    let mut interval = 0;
     // The sampled states, one row of `dim` each (the loads need the plant after the solve).
     let x0 = initial_state(system);
     let dim = x0.len();
@@ -296,7 +298,14 @@ pub fn run_plant<P: Plant>(
         }
         let current = match live.as_mut() {
             Some(live) => {
-                let a = system.tanks_at(*t, live);
+                // The tanks as the right-hand side reads them.
+                let a = match &system.tank_times {
+                    Some(table) => {
+                        table.apply(*t, live, &mut interval);
+                        system.nominal_acceleration(*t)
+                    }
+                    None => system.tanks_at(*t, live),
+                };
                 record_tanks(system, live, *t, a, &mut out.tanks);
                 &*live
             }
@@ -374,7 +383,8 @@ pub fn run_plant<P: Plant>(
 }
 
 /// One sample of every tank: its liquid, depth, and its modes' masses and frequencies (`live`
-/// holds the system at `t`, `a` the nominal axial acceleration).
+/// holds the system at `t` as the right-hand side reads it — from the run's time table when it
+/// has one, within 1e-6 of the tank tables —, `a` the nominal axial acceleration).
 fn record_tanks(system: &System, live: &System, t: f64, a: f64, tracks: &mut [TankTrack]) {
     let burnt = system.burnt_at(t);
     for (tank, track) in system.tanks.iter().zip(tracks) {

@@ -705,11 +705,23 @@ mod flight {
             .unwrap();
         let table = system.tank_times.as_ref().expect("a time table");
         let mut worst: f64 = 0.0;
+        // The lookup's hint (the last interval) changes where the search starts, never the
+        // answer: carried along, stale, or none.
+        let mut hint = 0;
         for k in 0..200 {
             let t = 0.0137 + 0.0997 * k as f64;
             let (mut exact, mut read) = (system.clone(), system.clone());
             system.tanks_at(t, &mut exact);
-            table.apply(t, &mut read);
+            table.apply(t, &mut read, &mut hint);
+            for stale in [0, 7 * k, usize::MAX] {
+                let mut again = system.clone();
+                table.apply(t, &mut again, &mut { stale });
+                assert_eq!(again.modes, read.modes, "t {t}, hint {stale}");
+                assert_eq!(
+                    (again.mass, again.cg, again.inertia),
+                    (read.mass, read.cg, read.inertia)
+                );
+            }
             for (a, b) in exact.modes.iter().zip(&read.modes) {
                 for (x, y) in [
                     (a.mass, b.mass),

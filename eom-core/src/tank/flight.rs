@@ -33,7 +33,7 @@ use super::damping::Damping;
 use super::document::discretisation_for;
 use super::shape::Shape;
 use super::solver::Solver;
-use super::spline::Splines;
+use super::spline::{LANES, Splines};
 use crate::eom::slosh::Analogy;
 use crate::profile::Profile;
 use crate::scenario::{MassProperties, Mode, Problems};
@@ -268,9 +268,10 @@ impl TankModel {
 
     /// The liquid depth at `volume` (from the table; valid above the dry level).
     pub fn height(&self, volume: f64) -> f64 {
-        let mut v = [0.0; 3 * super::document::MAX_MODES + 5];
-        self.table.eval(volume, &mut v);
-        v[3 * self.modes + 4]
+        let mut v = [0.0];
+        let depth = 3 * self.modes + 4;
+        self.table.eval_range(volume, depth..depth + 1, &mut v);
+        v[0]
     }
 
     /// The liquid volume at `burnt` kg burnt in all.
@@ -522,10 +523,9 @@ pub fn build_tanks(
     if p.0.iter().any(|e| e.pointer.starts_with(&at("/tanks"))) {
         return Vec::new();
     }
-    // Build the tanks' tables on two plain threads, every other tank on the second (measured:
-    // rayon's workers, left spinning beside the run that follows on this 2-core machine, made
-    // the whole slower, 8.5 against 7.4 ms serial for the three-tank run; two plain threads,
-    // which end with their work, 5.8 ms).
+    // The tables are built one tank after the other, on the caller's thread: a second thread
+    // for every other tank (tried) no longer pays for its start now that a table costs a few
+    // tenths of a millisecond, and a campaign's runs already fill the cores.
     let mut firsts = Vec::with_capacity(checked.len());
     let mut next = first_mode;
     for (_, e) in &checked {
@@ -539,30 +539,11 @@ pub fn build_tanks(
         }
         (*i, model)
     };
-    // Every other tank on a second thread (a plain one: it ends with its work).
-    let built: Vec<_> = std::thread::scope(|scope| {
-        let second = scope.spawn(|| {
-            checked
-                .iter()
-                .zip(&firsts)
-                .skip(1)
-                .step_by(2)
-                .map(|(c, &f)| build(c, f))
-                .collect::<Vec<_>>()
-        });
-        let here: Vec<_> = checked
-            .iter()
-            .zip(&firsts)
-            .step_by(2)
-            .map(|(c, &f)| build(c, f))
-            .collect();
-        let there = second
-            .join()
-            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        let mut all: Vec<_> = here.into_iter().chain(there).collect();
-        all.sort_by_key(|(i, _)| *i);
-        all
-    });
+    let built: Vec<_> = checked
+        .iter()
+        .zip(&firsts)
+        .map(|(c, &f)| build(c, f))
+        .collect();
     let mut out = Vec::new();
     for (i, model) in built {
         match model {
@@ -595,9 +576,10 @@ fn build_one(
     } else {
         0.0
     };
-    let solver = Solver::below(
+    let solver = Solver::for_fills(
         wall.clone(),
         table_discretisation(e.modes),
+        wall.height_of_volume(v_end),
         wall.height_of_volume(v0),
     );
     let reference = if reference > 0.0 { reference } else { 1.0 };
@@ -694,8 +676,7 @@ impl crate::scenario::System {
             return self.thrust.at(t) / self.total_mass();
         };
         let burnt = first.burnt.at(t);
-        let liquid: f64 = self.tanks.iter().map(|k| k.density * k.volume(burnt)).sum();
-        let a = self.thrust.at(t) / (first.base_mass + liquid);
+        let a = self.nominal_acceleration(t);
         let mut rigid = first.dry_sum;
         for tank in &self.tanks {
             tank.apply(burnt, a, &mut live.modes, &mut rigid);
@@ -705,6 +686,17 @@ impl crate::scenario::System {
         live.cg = props.cg;
         live.inertia = props.inertia;
         a
+    }
+
+    /// The nominal axial acceleration at `t` (m/s²): the thrust over the whole mass then (the
+    /// dry vehicle, the fixed `slosh` entries and every tank's liquid).
+    pub fn nominal_acceleration(&self, t: f64) -> f64 {
+        let Some(first) = self.tanks.first() else {
+            return self.thrust.at(t) / self.total_mass();
+        };
+        let burnt = first.burnt.at(t);
+        let liquid: f64 = self.tanks.iter().map(|k| k.density * k.volume(burnt)).sum();
+        self.thrust.at(t) / (first.base_mass + liquid)
     }
 
     /// Propellant burnt by time `t` (kg): what drains the tanks.
@@ -778,10 +770,15 @@ impl crate::scenario::System {
 /// (1e-6; the damping through a 0.5 s throttle ramp is the hardest case, and a test holds it).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TimeTable {
-    /// Start of each stretch, the first 0.
-    starts: Vec<f64>,
-    /// One spline per stretch.
-    stretches: Vec<Splines>,
+    /// Start of every interval of every stretch, in order, then the end of the last.
+    knots: Vec<f64>,
+    /// `1/width` of every interval.
+    inverse_width: Vec<f64>,
+    /// Every interval's cubics, `groups` lane groups each ([`Splines::interval_groups`]), in
+    /// one array: a lookup is one index, and its loads do not wait on each other.
+    cubic: Vec<[[f64; LANES]; 4]>,
+    /// Lane groups per interval: one per tank mode, two for the rigid body.
+    groups: usize,
     /// Index of the first tank mode.
     first_mode: usize,
     /// Tank modes.
@@ -799,9 +796,10 @@ pub const MAX_TIME_TABLE_BYTES: usize = 32 << 20;
 pub const MIN_TIME_NODES: usize = 9;
 
 impl TimeTable {
-    /// Quantities per node: five per tank mode, ten of the rigid body.
+    /// Quantities per node: five per tank mode, each in a lane group of its own, then ten of
+    /// the rigid body in two groups.
     fn series(modes: usize) -> usize {
-        5 * modes + 10
+        LANES * (modes + 2)
     }
 
     /// The table of `system` (which has tanks) over its run; `None` when it would hold more than
@@ -827,6 +825,7 @@ impl TimeTable {
             let mut row = Vec::with_capacity(Self::series(modes));
             for m in &live.modes[first_mode..] {
                 row.extend([m.mass, m.stiffness, m.damping, m.anchor.x, m.length]);
+                row.resize(row.len().next_multiple_of(LANES), 0.0);
             }
             let j = &live.inertia;
             row.extend([live.mass, live.cg.x, live.cg.y, live.cg.z]);
@@ -838,9 +837,17 @@ impl TimeTable {
                 j[(0, 2)],
                 j[(1, 2)],
             ]);
+            row.resize(Self::series(modes), 0.0);
             row
         };
-        let mut stretches = Vec::with_capacity(edges.len() - 1);
+        let mut table = TimeTable {
+            knots: Vec::new(),
+            inverse_width: Vec::new(),
+            cubic: Vec::new(),
+            groups: modes + 2,
+            first_mode,
+            modes,
+        };
         for w in edges.windows(2) {
             let (a, b) = (w[0], w[1]);
             let n = (((b - a) / TIME_SPACING).ceil() as usize + 1).max(MIN_TIME_NODES);
@@ -857,33 +864,54 @@ impl TimeTable {
                     sample(t)
                 })
                 .collect();
-            stretches.push(Splines::new(a, dt, &rows));
+            let stretch = Splines::new(a, dt, &rows);
+            for i in 0..n - 1 {
+                table.knots.push(a + dt * i as f64);
+                table.inverse_width.push(1.0 / dt);
+                table.cubic.extend_from_slice(stretch.interval_groups(i));
+            }
         }
-        Some(TimeTable {
-            starts: edges[..edges.len() - 1].to_vec(),
-            stretches,
-            first_mode,
-            modes,
-        })
+        table.knots.push(*edges.last().expect("the run has an end"));
+        Some(table)
     }
 
-    /// Writes the tank modes and the rigid body at time `t` into `live`.
+    /// The interval holding `t` (clamped to the run), starting the search at `hint` (the
+    /// interval of the caller's last lookup: an integrator's next stage is in it or the next),
+    /// which it updates.
     #[inline]
-    pub fn apply(&self, t: f64, live: &mut crate::scenario::System) {
-        let i = self.starts.partition_point(|&s| s <= t).max(1) - 1;
-        let (row, x) = self.stretches[i]
-            .interval(t)
-            .expect("a stretch has four nodes or more");
-        let at = |k: usize| {
-            let c = &row[k];
-            c[0] + x * (c[1] + x * (c[2] + x * c[3]))
+    fn interval(&self, t: f64, hint: &mut usize) -> usize {
+        let last = self.inverse_width.len() - 1;
+        let i = (*hint).min(last);
+        let inside = |i: usize| self.knots[i] <= t && (t < self.knots[i + 1] || i == last);
+        let i = if inside(i) {
+            i
+        } else if i < last && inside(i + 1) {
+            i + 1
+        } else {
+            (self.knots[..=last].partition_point(|&s| s <= t).max(1) - 1).min(last)
         };
-        let mut v = [0.0; 5];
-        for (k, m) in live.modes[self.first_mode..].iter_mut().enumerate() {
-            for (j, vj) in v.iter_mut().enumerate() {
-                *vj = at(5 * k + j);
+        *hint = i;
+        i
+    }
+
+    /// Writes the tank modes and the rigid body at time `t` into `live`: one lane group per
+    /// mode, two for the rigid body. `hint` is the caller's last interval (0 to start).
+    #[inline]
+    pub fn apply(&self, t: f64, live: &mut crate::scenario::System, hint: &mut usize) {
+        let i = self.interval(t, hint);
+        let x = ((t - self.knots[i]) * self.inverse_width[i]).clamp(0.0, 1.0);
+        let groups = &self.cubic[i * self.groups..(i + 1) * self.groups];
+        let at = |g: usize| {
+            let [c0, c1, c2, c3] = &groups[g];
+            let mut v = [0.0; LANES];
+            for l in 0..LANES {
+                v[l] = c0[l] + x * (c1[l] + x * (c2[l] + x * c3[l]));
             }
-            let q = &v;
+            v
+        };
+        let modes = &mut live.modes[self.first_mode..self.first_mode + self.modes];
+        for (g, m) in modes.iter_mut().enumerate() {
+            let q = at(g);
             // A dry tank's modes were exactly zero at every node of the stretch: exactly zero.
             m.mass = q[0];
             m.stiffness = q[1];
@@ -891,10 +919,10 @@ impl TimeTable {
             m.anchor.x = q[3];
             m.length = q[4];
         }
-        let r = |k: usize| at(5 * self.modes + k);
-        live.mass = r(0);
-        live.cg = Vector3::new(r(1), r(2), r(3));
-        let (xy, xz, yz) = (r(7), r(8), r(9));
-        live.inertia = Matrix3::new(r(4), xy, xz, xy, r(5), yz, xz, yz, r(6));
+        let (a, b) = (at(self.modes), at(self.modes + 1));
+        live.mass = a[0];
+        live.cg = Vector3::new(a[1], a[2], a[3]);
+        let (xy, xz, yz) = (a[7], b[0], b[1]);
+        live.inertia = Matrix3::new(a[4], xy, xz, xy, a[5], yz, xz, yz, a[6]);
     }
 }

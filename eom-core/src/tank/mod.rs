@@ -12,6 +12,7 @@
 //! - [`damping`]: smooth-wall damping correlations.
 //! - [`flight`]: tanks in a scenario: draining, parameters that follow fill and acceleration.
 //! - [`geometry`]: the wall as segments and arcs; volume, centre of mass, frozen inertia.
+//! - `schur`: the Schur complement by a partial Cholesky (the solver's condensation).
 //! - [`solver`]: the sloshing eigenproblem by spectral elements and the analog from the modes.
 //! - [`spline`]: natural cubic splines on a uniform grid (parameters against volume in flight).
 //! - [`spectral`]: Gauss–Legendre and Gauss–Lobatto–Legendre rules, the Lagrange basis.
@@ -21,6 +22,7 @@ pub mod damping;
 pub mod document;
 pub mod flight;
 pub mod geometry;
+mod schur;
 pub mod shape;
 pub mod solver;
 pub mod spectral;

@@ -141,6 +141,8 @@ struct Radial {
     a2: DMatrix<f64>,
     /// C[i][j] = ∫ s² φ_i' φ_j
     c: DMatrix<f64>,
+    /// Cᵀ (read down its columns in the assembly).
+    c_t: DMatrix<f64>,
     /// ∫ s³ φ'φ'
     a4: DMatrix<f64>,
     /// ∫ s² φ
@@ -180,6 +182,7 @@ impl Radial {
             n,
             a10,
             a2,
+            c_t: c.transpose(),
             c,
             a4,
             a_s,
@@ -232,6 +235,11 @@ pub struct Solver {
     prefix: std::sync::OnceLock<Result<Vec<Interface>, SolveError>>,
 }
 
+/// Column `j` of an `n × n` matrix, as a slice.
+fn column(m: &DMatrix<f64>, n: usize, j: usize) -> &[f64] {
+    &m.as_slice()[j * n..(j + 1) * n]
+}
+
 impl Solver {
     /// The solver for `wall` with `mesh`.
     pub fn new(wall: Wall, mesh: Discretisation) -> Self {
@@ -261,6 +269,23 @@ impl Solver {
     pub fn below(wall: Wall, mesh: Discretisation, top: f64) -> Self {
         let mut s = Self::new(wall, mesh);
         s.fixed.retain(|(_, z)| *z <= top);
+        s
+    }
+
+    /// The solver for fills from `lowest` to `top` only (a flight table's range): the shared
+    /// lower slabs end exactly where the lowest fill's graded layer begins, so each fill adds
+    /// its graded layer and, above the lowest, one slab as long as its rise — at an axial degree
+    /// in proportion ([`FULL_DEGREE_LENGTH`]) — instead of one up from the last fixed slab.
+    pub fn for_fills(wall: Wall, mesh: Discretisation, lowest: f64, top: f64) -> Self {
+        let mut s = Self::below(wall, mesh, top);
+        let cut = lowest - mesh.surface_depth * s.scale;
+        s.fixed.retain(|(slab, _)| slab.piece.at(slab.u0).z < cut);
+        if let Some((slab, z)) = s.fixed.last_mut()
+            && *z > cut
+        {
+            slab.u1 = slab.piece.u_at(cut);
+            *z = cut;
+        }
         s
     }
 
@@ -417,67 +442,71 @@ impl Solver {
         }
     }
 
-    /// Adds `slab` on top of the interface `below` and eliminates all but the slab's top layer.
+    /// Adds `slab` on top of the interface `below` and eliminates all but the slab's top layer:
+    /// the slab's stiffness and load assembled into one augmented array, lower triangle only,
+    /// and condensed by one partial Cholesky ([`super::schur`]).
     fn condense(&self, below: &Interface, slab: &Slab) -> Result<Interface, SolveError> {
         let n = self.radial.n;
         let rad = &self.radial;
         let ax = self.axial(slab);
         let q = ax.b1.nrows();
-        let size = q * n;
-        let mut k = DMatrix::<f64>::zeros(size, size);
-        let mut f = DVector::<f64>::zeros(size);
-        for a in 0..q {
-            for b in 0..q {
-                let (b1, b2, d_ab, d_ba, b4) = (
-                    ax.b1[(a, b)],
-                    ax.b2[(a, b)],
-                    ax.d[(a, b)],
-                    ax.d[(b, a)],
-                    ax.b4[(a, b)],
+        // The pinned axis point (ψ = 0) is not an unknown: layer 0 is left out.
+        let first = usize::from(below.pinned);
+        let layers = q - first;
+        let size = layers * n;
+        // Unknowns `[layers first..q] × [radial 0..n]`, then the load; column-major.
+        let dim = size + 1;
+        let mut a = vec![0.0; dim * dim];
+        for bl in 0..layers {
+            let b = bl + first;
+            for j in 0..n {
+                let col = &mut a[(bl * n + j) * dim..(bl * n + j + 1) * dim];
+                let (a10, a2, a4) = (
+                    column(&rad.a10, n, j),
+                    column(&rad.a2, n, j),
+                    column(&rad.a4, n, j),
                 );
-                for i in 0..n {
-                    for j in 0..n {
-                        k[(a * n + i, b * n + j)] = b1 * rad.a10[(i, j)] + b2 * rad.a2[(i, j)]
-                            - rad.c[(j, i)] * d_ba
-                            - rad.c[(i, j)] * d_ab
-                            + b4 * rad.a4[(i, j)];
+                // c[(i, j)] down column j of c, c[(j, i)] down column j of cᵀ.
+                let (c_ij, c_ji) = (column(&rad.c, n, j), column(&rad.c_t, n, j));
+                for al in bl..layers {
+                    let a_ = al + first;
+                    let (b1, b2, b4) = (ax.b1[(a_, b)], ax.b2[(a_, b)], ax.b4[(a_, b)]);
+                    let (d_ab, d_ba) = (ax.d[(a_, b)], ax.d[(b, a_)]);
+                    let from = if al == bl { j } else { 0 };
+                    let rows = &mut col[al * n + from..al * n + n];
+                    for (k, v) in rows.iter_mut().enumerate() {
+                        let i = from + k;
+                        *v =
+                            b1 * a10[i] + b2 * a2[i] - d_ba * c_ji[i] - d_ab * c_ij[i] + b4 * a4[i];
                     }
                 }
             }
-            // The wall load sits on the wall's dof (s = 1, the last).
-            f[a * n + n - 1] += ax.wall[a];
+        }
+        // The load in the last row (the wall load on the wall's dof, s = 1, the last).
+        for al in 0..layers {
+            a[(al * n + n - 1) * dim + size] += ax.wall[al + first];
         }
         if !below.pinned {
-            let mut block = k.view_mut((0, 0), (n, n));
-            block += &below.dtn;
-            let mut lb = f.rows_mut(0, n);
-            lb += &below.load;
+            for j in 0..n {
+                for i in j..n {
+                    a[j * dim + i] += below.dtn[(i, j)];
+                }
+                a[j * dim + size] += below.load[j];
+            }
         }
-        // Eliminate every layer but the top one (and not the pinned axis point).
-        let start = if below.pinned { n } else { 0 };
-        let top = (q - 1) * n;
-        let ktt = k.view((top, top), (n, n)).into_owned();
-        let ft = f.rows(top, n).into_owned();
-        if top == start {
-            return Ok(Interface {
-                dtn: ktt,
-                load: ft,
-                energy: below.energy,
-                pinned: false,
-            });
-        }
-        let kee = k
-            .view((start, start), (top - start, top - start))
-            .into_owned();
-        let ket = k.view((start, top), (top - start, n)).into_owned();
-        let fe = f.rows(start, top - start).into_owned();
-        let chol = kee.cholesky().ok_or(SolveError("a slab's stiffness"))?;
-        let x = chol.solve(&ket);
-        let y = chol.solve(&fe);
+        // Eliminate every layer but the top one.
+        let top = (layers - 1) * n;
+        super::schur::eliminate(&mut a, dim, top).map_err(|_| SolveError("a slab's stiffness"))?;
+        let at = |i: usize, j: usize| a[j * dim + i];
+        let dtn = DMatrix::from_fn(n, n, |i, j| {
+            let (i, j) = if i >= j { (i, j) } else { (j, i) };
+            at(top + i, top + j)
+        });
+        let load = DVector::from_fn(n, |i, _| at(size, top + i));
         Ok(Interface {
-            dtn: &ktt - ket.transpose() * &x,
-            load: &ft - ket.transpose() * &y,
-            energy: below.energy + fe.dot(&y),
+            dtn,
+            load,
+            energy: below.energy - at(size, size),
             pinned: false,
         })
     }

@@ -5,6 +5,9 @@
 //! GLL family (which the quadrature crates do not all carry) and the basis evaluated at arbitrary
 //! points; it is forty lines of the textbook Newton iteration on Legendre polynomials.
 
+/// A Newton step this small is in the quadratic regime: the next one lands on the root.
+const CONVERGED: f64 = 1e-9;
+
 /// Legendre polynomial `P_n(x)` and its derivative, by the three-term recurrence.
 fn legendre(n: usize, x: f64) -> (f64, f64) {
     let (mut p0, mut p1) = (1.0, x);
@@ -22,9 +25,22 @@ fn legendre(n: usize, x: f64) -> (f64, f64) {
     (p1, d)
 }
 
+/// Rules and node sets kept once computed: every tank solver asks for the same few, and each
+/// costs a Newton iteration per node (a fifth of building a small tank's flight table, before).
+const KEPT: usize = 64;
+
 /// The `n`-point Gauss–Legendre rule on [−1, 1]: nodes (ascending) and weights. Exact for
 /// polynomials of degree `2n − 1`.
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+    static RULES: [std::sync::OnceLock<(Vec<f64>, Vec<f64>)>; KEPT] =
+        [const { std::sync::OnceLock::new() }; KEPT];
+    match RULES.get(n) {
+        Some(rule) => rule.get_or_init(|| compute_gauss_legendre(n)).clone(),
+        None => compute_gauss_legendre(n),
+    }
+}
+
+fn compute_gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut x = vec![0.0; n];
     let mut w = vec![0.0; n];
     for i in 0..n {
@@ -34,7 +50,11 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
             let (p, d) = legendre(n, xi);
             let step = p / d;
             xi -= step;
-            if step.abs() < 1e-16 {
+            if step.abs() < CONVERGED {
+                // Quadratic convergence: one more step is exact to the last bit (a test for
+                // |step| < 1e-16 instead can wander between neighbouring doubles for ever).
+                let (p, d) = legendre(n, xi);
+                xi -= p / d;
                 break;
             }
         }
@@ -49,21 +69,34 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
 /// `P_p'`. They are the nodes of a degree-`p` element: continuity between elements is sharing an
 /// end node, and the Lagrange basis on them is well conditioned.
 pub fn gauss_lobatto_nodes(p: usize) -> Vec<f64> {
+    static NODES: [std::sync::OnceLock<Vec<f64>>; KEPT] =
+        [const { std::sync::OnceLock::new() }; KEPT];
+    match NODES.get(p) {
+        Some(nodes) => nodes.get_or_init(|| compute_gauss_lobatto_nodes(p)).clone(),
+        None => compute_gauss_lobatto_nodes(p),
+    }
+}
+
+fn compute_gauss_lobatto_nodes(p: usize) -> Vec<f64> {
     assert!(p >= 1, "a spectral element has degree at least 1");
     let mut x = vec![-1.0; p + 1];
     x[p] = 1.0;
     for (i, node) in x.iter_mut().enumerate().take(p).skip(1) {
         // Roots of P_p' by Newton on (1 − x²) P_p' = p (P_{p−1} − x P_p), from Chebyshev–Lobatto.
         let mut xi = -(std::f64::consts::PI * i as f64 / p as f64).cos();
-        for _ in 0..100 {
+        let step = |xi: f64| {
             let (pn, _) = legendre(p, xi);
             let (pm, _) = legendre(p - 1, xi);
             let f = pm - xi * pn; // ∝ (1 − x²) P_p'
             // d/dx (P_{p−1} − x P_p) = −(x P_p' − P_{p−1}') − P_p = −(p + 1) P_p.
             let df = -(p as f64 + 1.0) * pn;
-            let step = f / df;
-            xi -= step;
-            if step.abs() < 1e-16 {
+            f / df
+        };
+        for _ in 0..100 {
+            let s = step(xi);
+            xi -= s;
+            if s.abs() < CONVERGED {
+                xi -= step(xi);
                 break;
             }
         }

@@ -10,17 +10,28 @@
 #[derive(Clone, Debug, PartialEq)]
 pub struct Splines {
     x0: f64,
-    dx: f64,
     n: usize,
     series: usize,
     /// `y[i * series + k]`.
     y: Vec<f64>,
     /// Second derivatives, same layout.
     m: Vec<f64>,
-    /// Per interval and series the cubic in the local `t ∈ [0, 1]`, `[c0, c1, c2, c3]`
-    /// (Horner at lookup).
-    cubic: Vec<[f64; 4]>,
+    /// `1/dx`.
+    inv_dx: f64,
+    /// Lane groups per interval: `⌈series / LANES⌉`.
+    groups: usize,
+    /// Per interval and lane group the cubics in the local `t ∈ [0, 1]` of `LANES` series,
+    /// `[c0, c1, c2, c3]` each a lane array (Horner at lookup, one vector per coefficient); the
+    /// last group padded with zeros.
+    cubic: Vec<[[f64; LANES]; 4]>,
 }
+
+/// Series evaluated together (one AVX-512 vector, two AVX2 ones).
+pub const LANES: usize = 8;
+
+/// Where a lookup falls: the interval and the local coordinate in it (none on a one-node grid).
+#[derive(Clone, Copy, Debug)]
+pub struct Located(Option<(usize, f64)>);
 
 impl Splines {
     /// Not-a-knot cubic splines through `values[i][k]` at `x0 + i dx` (four nodes or more; with
@@ -70,56 +81,100 @@ impl Splines {
         }
         // y(t) = u y_a + t y_b + Δ²/6 ((u³ − u) m_a + (t³ − t) m_b), u = 1 − t, as a cubic in t.
         let h2 = dx * dx / 6.0;
-        let mut cubic = Vec::with_capacity(n.saturating_sub(1) * series);
+        let groups = series.div_ceil(LANES);
+        let mut cubic = vec![[[0.0; LANES]; 4]; n.saturating_sub(1) * groups];
         for i in 0..n.saturating_sub(1) {
             for k in 0..series {
                 let (ya, yb) = (y[i * series + k], y[(i + 1) * series + k]);
                 let (ma, mb) = (h2 * m[i * series + k], h2 * m[(i + 1) * series + k]);
                 // (u³ − u) = −2t + 3t² − t³ ; (t³ − t).
-                cubic.push([ya, yb - ya - 2.0 * ma - mb, 3.0 * ma, mb - ma]);
+                let c = [ya, yb - ya - 2.0 * ma - mb, 3.0 * ma, mb - ma];
+                let group = &mut cubic[i * groups + k / LANES];
+                for (j, cj) in c.into_iter().enumerate() {
+                    group[j][k % LANES] = cj;
+                }
             }
         }
         Splines {
             x0,
-            dx,
             n,
             series,
             y,
             m,
+            inv_dx: 1.0 / dx,
+            groups,
             cubic,
         }
     }
 
-    /// The interval holding `x` (clamped to the grid): its cubics, one per series, and the
-    /// local coordinate `t ∈ [0, 1]` to evaluate them at (`c0 + t (c1 + t (c2 + t c3))`). `None`
-    /// for a one-node grid (then [`Splines::eval`]).
-    #[inline]
-    pub fn interval(&self, x: f64) -> Option<(&[[f64; 4]], f64)> {
-        if self.n == 1 {
-            return None;
-        }
-        let s = ((x - self.x0) / self.dx).clamp(0.0, (self.n - 1) as f64);
-        let i = (s.floor() as usize).min(self.n - 2);
-        Some((
-            &self.cubic[i * self.series..(i + 1) * self.series],
-            s - i as f64,
-        ))
-    }
-
-    /// Every series at `x` (clamped to the grid) into `out`.
+    /// Every series at `x` (clamped to the grid) into `out` (at least [`Splines::series`] long).
     #[inline]
     pub fn eval(&self, x: f64, out: &mut [f64]) {
+        self.eval_range(x, 0..self.series, out);
+    }
+
+    /// The series `range` at `x` (clamped to the grid) into `out[..range.len()]`: the lane
+    /// groups that hold the range, evaluated whole.
+    #[inline]
+    pub fn eval_range(&self, x: f64, range: std::ops::Range<usize>, out: &mut [f64]) {
+        let at = self.locate(x);
+        let mut k = range.start;
+        while k < range.end {
+            let g = k / LANES;
+            let v = self.group(at, g);
+            let end = range.end.min((g + 1) * LANES);
+            for j in k..end {
+                out[j - range.start] = v[j - g * LANES];
+            }
+            k = end;
+        }
+    }
+
+    /// Where `x` (clamped to the grid) falls, for [`Splines::group`].
+    #[inline(always)]
+    pub fn locate(&self, x: f64) -> Located {
         if self.n == 1 {
-            out[..self.series].copy_from_slice(&self.y);
-            return;
+            return Located(None);
         }
-        let s = ((x - self.x0) / self.dx).clamp(0.0, (self.n - 1) as f64);
+        let s = ((x - self.x0) * self.inv_dx).clamp(0.0, (self.n - 1) as f64);
         let i = (s.floor() as usize).min(self.n - 2);
-        let t = s - i as f64;
-        let row = &self.cubic[i * self.series..(i + 1) * self.series];
-        for (o, c) in out.iter_mut().zip(row) {
-            *o = c[0] + t * (c[1] + t * (c[2] + t * c[3]));
+        Located(Some((i, s - i as f64)))
+    }
+
+    /// The series `g·LANES .. (g + 1)·LANES` at `at` (zero past the last series).
+    #[inline(always)]
+    pub fn group(&self, at: Located, g: usize) -> [f64; LANES] {
+        let mut v = [0.0; LANES];
+        match at.0 {
+            Some((i, t)) => {
+                let [c0, c1, c2, c3] = &self.cubic[i * self.groups + g];
+                for l in 0..LANES {
+                    v[l] = c0[l] + t * (c1[l] + t * (c2[l] + t * c3[l]));
+                }
+            }
+            None => {
+                let end = self.series.min((g + 1) * LANES);
+                for k in g * LANES..end {
+                    v[k - g * LANES] = self.y[k];
+                }
+            }
         }
+        v
+    }
+
+    /// The lane groups of interval `i` (`0 ≤ i < n − 1`; none on a one-node grid).
+    pub fn interval_groups(&self, i: usize) -> &[[[f64; LANES]; 4]] {
+        &self.cubic[i * self.groups..(i + 1) * self.groups]
+    }
+
+    /// Nodes of the grid.
+    pub fn nodes(&self) -> usize {
+        self.n
+    }
+
+    /// Series per node.
+    pub fn series(&self) -> usize {
+        self.series
     }
 }
 

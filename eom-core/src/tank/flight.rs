@@ -51,16 +51,19 @@ pub const DRY_FRACTION: f64 = 0.01;
 /// holds the frequencies to 1e-6 of the tank solver's between nodes).
 pub const TABLE_SPACING: f64 = 0.05;
 
-/// The mesh of a flight table: two degrees coarser than the tank document's and one graded slab
-/// under the surface instead of two — the cylinder's closed forms to 5e-12 for mode 1 and 9e-8
-/// for modes 1–3 at h/R 0.2–4 (the document's mesh: 7e-11), below the table's spline error
-/// (1e-6), and half the cost.
+/// The mesh of a flight table: two degrees coarser than the tank document's, one graded slab
+/// under the surface instead of two, and the deep slabs 0.75 R long instead of 0.5 R — the
+/// cylinder's closed forms to 5e-12 for mode 1 and 1e-7 for modes 1–3 at h/R 0.2–4 (the
+/// document's mesh: 7e-11; 9e-8 with 0.5 R slabs), within 5e-8 of the document's mesh for a
+/// half-full sphere's first mode (4e-5 near full, where the corner singularity rules both), below
+/// the table's spline error (1e-6).
 pub fn table_discretisation(modes: usize) -> super::solver::Discretisation {
     let fine = discretisation_for(modes);
     super::solver::Discretisation {
         radial_degree: fine.radial_degree - 2,
         axial_degree: fine.axial_degree - 2,
         surface_slabs: 1,
+        slab: 0.75,
         ..fine
     }
 }
@@ -583,11 +586,16 @@ fn build_one(
         wall.height_of_volume(v0),
     );
     let reference = if reference > 0.0 { reference } else { 1.0 };
-    let rows: Result<Vec<Vec<f64>>, String> = (0..nodes)
-        .map(|k| {
-            let volume = v_end + dv * k as f64;
-            let h = wall.height_of_volume(volume);
-            let m = solver.solve(h, e.modes).map_err(|err| err.to_string())?;
+    let heights: Vec<f64> = (0..nodes)
+        .map(|k| wall.height_of_volume(v_end + dv * k as f64))
+        .collect();
+    let fills = solver
+        .solve_rising(&heights, e.modes)
+        .map_err(|err| err.to_string())?;
+    let rows: Result<Vec<Vec<f64>>, String> = fills
+        .iter()
+        .map(|m| {
+            let h = m.height;
             let mut row = Vec::with_capacity(TankModel::series(e.modes));
             row.extend(&m.lambda);
             row.extend(&m.mass);
@@ -840,10 +848,12 @@ impl TimeTable {
             row.resize(Self::series(modes), 0.0);
             row
         };
+        // Sized once: the intervals are known (no reallocation of the largest array).
+        let intervals = nodes as usize;
         let mut table = TimeTable {
-            knots: Vec::new(),
-            inverse_width: Vec::new(),
-            cubic: Vec::new(),
+            knots: Vec::with_capacity(intervals + 1),
+            inverse_width: Vec::with_capacity(intervals),
+            cubic: Vec::with_capacity(intervals * (modes + 2)),
             groups: modes + 2,
             first_mode,
             modes,

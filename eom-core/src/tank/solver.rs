@@ -36,10 +36,13 @@
 //! proportionally lower axial degree.
 //!
 //! The slabs are condensed from the bottom up: each slab's lower and interior layers are
-//! eliminated (a dense Cholesky), leaving the Dirichlet-to-Neumann matrix `S` on its top layer, so
-//! only the free surface's `p_s` unknowns remain and the modes are the generalised eigenpairs of
-//! `S x = λ M x` (`M` the free surface's mass matrix). The same sweep carries the load of the
-//! Stokes–Joukowski problem (below), so one pass gives both.
+//! eliminated (one partial Cholesky of the slab's stiffness with its load appended, `schur`),
+//! leaving the Dirichlet-to-Neumann matrix `S` on its top layer, so only the free surface's `p_s`
+//! unknowns remain and the modes are the generalised eigenpairs of `S x = λ M x` (`M` the free
+//! surface's mass matrix). The same sweep carries the load of the Stokes–Joukowski problem
+//! (below), so one pass gives both. The slabs below a fill's graded layer do not depend on the
+//! fill: they are condensed once ([`Solver::new`]); a flight table's rising fills also carry the
+//! liquid between one fill's graded layer and the next up ([`Solver::solve_rising`]).
 //!
 //! # The analog (mass from the force, height from the moment)
 //!
@@ -139,6 +142,8 @@ struct Radial {
     a10: DMatrix<f64>,
     /// ∫ s φφ
     a2: DMatrix<f64>,
+    /// `L₂⁻¹` of `A₂ = L₂ L₂ᵀ` (the free surface's mass matrix, but for its radius squared).
+    a2_l_inv: Option<DMatrix<f64>>,
     /// C[i][j] = ∫ s² φ_i' φ_j
     c: DMatrix<f64>,
     /// Cᵀ (read down its columns in the assembly).
@@ -178,8 +183,10 @@ impl Radial {
                 }
             }
         }
+        let a2_l_inv = a2.clone().cholesky().and_then(|c| c.l().try_inverse());
         Radial {
             n,
+            a2_l_inv,
             a10,
             a2,
             c_t: c.transpose(),
@@ -328,30 +335,41 @@ impl Solver {
         } else {
             self.fixed[below - 1].1
         };
+        let mut bounds = vec![base];
+        bounds.extend(self.graded_bounds(graded_from, h));
+        (below, self.stretch(bounds, base, h))
+    }
+
+    /// The graded layer's bounds from `graded_from` to the surface `h`: `surface_slabs`
+    /// thinning upwards in the ratio `grading` (both ends included).
+    fn graded_bounds(&self, graded_from: f64, h: f64) -> Vec<f64> {
+        let mesh = &self.mesh;
         let n = mesh.surface_slabs.max(1);
         let total: f64 = (0..n).map(|k| mesh.grading.powi(k as i32)).sum();
-        let mut bounds = vec![base];
-        if graded_from > base {
-            bounds.push(graded_from);
-        }
+        let mut bounds = vec![graded_from];
         let mut z = graded_from;
         for k in 0..n - 1 {
             z += (h - graded_from) * mesh.grading.powi(k as i32) / total;
             bounds.push(z);
         }
         bounds.push(h);
+        bounds
+    }
+
+    /// The slabs between `bounds` (from `from` to `to`), each also cut where a wall piece ends;
+    /// bounds closer than 1e-12 of the radius are one.
+    fn stretch(&self, mut bounds: Vec<f64>, from: f64, to: f64) -> Vec<Slab> {
         for piece in &self.wall.pieces {
             let (z0, z1) = piece.z_range();
-            if z0 > base && z0 < h {
-                bounds.push(z0);
-            }
-            if z1 > base && z1 < h {
-                bounds.push(z1);
+            for z in [z0, z1] {
+                if z > from && z < to {
+                    bounds.push(z);
+                }
             }
         }
         bounds.sort_by(f64::total_cmp);
         bounds.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * self.scale);
-        let slabs = bounds
+        bounds
             .windows(2)
             .map(|w| {
                 let (_, piece) = self.wall.piece_at(0.5 * (w[0] + w[1]));
@@ -361,18 +379,18 @@ impl Solver {
                     u1: piece.u_at(w[1]),
                 }
             })
-            .collect();
-        (below, slabs)
+            .collect()
     }
 
     /// The condensed interface on top of each fixed slab, computed on first use and kept.
     fn prefix(&self) -> Result<&[Interface], SolveError> {
         let prefix = self.prefix.get_or_init(|| {
             let mut state = self.bottom();
+            let mut scratch = Vec::new();
             self.fixed
                 .iter()
                 .map(|(slab, _)| {
-                    state = self.condense(&state, slab)?;
+                    state = self.condense(&state, slab, &mut scratch)?;
                     Ok(state.clone())
                 })
                 .collect()
@@ -445,7 +463,12 @@ impl Solver {
     /// Adds `slab` on top of the interface `below` and eliminates all but the slab's top layer:
     /// the slab's stiffness and load assembled into one augmented array, lower triangle only,
     /// and condensed by one partial Cholesky ([`super::schur`]).
-    fn condense(&self, below: &Interface, slab: &Slab) -> Result<Interface, SolveError> {
+    fn condense(
+        &self,
+        below: &Interface,
+        slab: &Slab,
+        scratch: &mut Vec<f64>,
+    ) -> Result<Interface, SolveError> {
         let n = self.radial.n;
         let rad = &self.radial;
         let ax = self.axial(slab);
@@ -456,7 +479,13 @@ impl Solver {
         let size = layers * n;
         // Unknowns `[layers first..q] × [radial 0..n]`, then the load; column-major.
         let dim = size + 1;
-        let mut a = vec![0.0; dim * dim];
+        // Only the lower triangle is read: the K block is written whole below, the load row
+        // (summed into) is cleared, and nothing else of a reused array matters.
+        scratch.resize(dim * dim, 0.0);
+        let a = &mut scratch[..dim * dim];
+        for c in 0..dim {
+            a[c * dim + size] = 0.0;
+        }
         for bl in 0..layers {
             let b = bl + first;
             for j in 0..n {
@@ -496,7 +525,7 @@ impl Solver {
         }
         // Eliminate every layer but the top one.
         let top = (layers - 1) * n;
-        super::schur::eliminate(&mut a, dim, top).map_err(|_| SolveError("a slab's stiffness"))?;
+        super::schur::eliminate(a, dim, top).map_err(|_| SolveError("a slab's stiffness"))?;
         let at = |i: usize, j: usize| a[j * dim + i];
         let dtn = DMatrix::from_fn(n, n, |i, j| {
             let (i, j) = if i >= j { (i, j) } else { (j, i) };
@@ -513,8 +542,7 @@ impl Solver {
 
     /// The modes and analog of the fill `h` (0 < h < top), at most `modes` of them.
     pub fn solve(&self, h: f64, modes: usize) -> Result<FillModes, SolveError> {
-        let rad = &self.radial;
-        let n = rad.n;
+        let mut scratch = Vec::new();
         let (below, slabs) = self.slabs(h);
         let mut state = if below == 0 {
             self.bottom()
@@ -522,18 +550,68 @@ impl Solver {
             self.prefix()?[below - 1].clone()
         };
         for slab in &slabs {
-            state = self.condense(&state, slab)?;
+            state = self.condense(&state, slab, &mut scratch)?;
         }
+        self.finish(state, slabs.last(), h, modes)
+    }
+
+    /// The modes of rising fills (a flight table's, from the solver of [`Solver::for_fills`]):
+    /// the liquid below each fill's graded layer is carried up from the one below, so a fill
+    /// adds one slab as long as its rise (at an axial degree in proportion) and its graded
+    /// layer — about half the work of [`Solver::solve`] for each. A fill lower than the last,
+    /// or below the lowest the solver was built for, is solved on its own.
+    pub fn solve_rising(
+        &self,
+        heights: &[f64],
+        modes: usize,
+    ) -> Result<Vec<FillModes>, SolveError> {
+        let depth = self.mesh.surface_depth * self.scale;
+        let (mut state, mut z) = match (self.prefix()?.last(), self.fixed.last()) {
+            (Some(top), Some((_, at))) => (top.clone(), *at),
+            _ => (self.bottom(), 0.0),
+        };
+        let mut out = Vec::with_capacity(heights.len());
+        let mut scratch = Vec::new();
+        for &h in heights {
+            let graded_from = (h - depth).max(0.0);
+            if graded_from < z - 1e-12 * self.scale {
+                out.push(self.solve(h, modes)?);
+                continue;
+            }
+            for slab in self.stretch(vec![z, graded_from], z, graded_from) {
+                state = self.condense(&state, &slab, &mut scratch)?;
+            }
+            z = graded_from;
+            let surface = self.stretch(self.graded_bounds(graded_from, h), graded_from, h);
+            let mut top = state.clone();
+            for slab in &surface {
+                top = self.condense(&top, slab, &mut scratch)?;
+            }
+            out.push(self.finish(top, surface.last(), h, modes)?);
+        }
+        Ok(out)
+    }
+
+    /// The modes and analog from the liquid condensed onto the free surface `h` (the top of
+    /// `top_slab`).
+    fn finish(
+        &self,
+        state: Interface,
+        top_slab: Option<&Slab>,
+        h: f64,
+        modes: usize,
+    ) -> Result<FillModes, SolveError> {
+        let rad = &self.radial;
+        let n = rad.n;
         let Interface {
             dtn,
             mut load,
             energy,
             ..
         } = state;
-        // The free surface: radius and mass matrix.
-        let top_slab = slabs.last().ok_or(SolveError("the fill (no liquid)"))?;
+        // The free surface's radius.
+        let top_slab = top_slab.ok_or(SolveError("the fill (no liquid)"))?;
         let r_f = top_slab.piece.at(top_slab.u1).r;
-        let mass_matrix = &rad.a2 * (r_f * r_f);
         // The lid load on the free surface, g = −r: −∫ r² v dr.
         load -= &rad.a_s * r_f.powi(3);
         let omega = dtn
@@ -542,15 +620,12 @@ impl Solver {
             .ok_or(SolveError("the free surface's Dirichlet-to-Neumann matrix"))?
             .solve(&load);
         let lid = energy + omega.dot(&load);
-        // S x = λ M x through M = L Lᵀ.
-        let l = mass_matrix
-            .cholesky()
+        // S x = λ M x through M = L Lᵀ, with L = r_f L₂ (A₂ = L₂ L₂ᵀ, factorised once).
+        let l_inv = rad
+            .a2_l_inv
+            .as_ref()
             .ok_or(SolveError("the free surface's mass matrix"))?
-            .l();
-        let l_inv = l
-            .clone()
-            .try_inverse()
-            .ok_or(SolveError("the free surface's mass matrix"))?;
+            / r_f;
         let c = &l_inv * &dtn * l_inv.transpose();
         let c = (&c + c.transpose()) * 0.5;
         let eig = c.symmetric_eigen();

@@ -49,19 +49,21 @@ impl Splines {
             let inner = n - 2;
             let mut c = vec![0.0; inner];
             let mut d = vec![0.0; inner * series];
+            // Reciprocals once: a division per node and series costs more than the rest.
+            let six_over_dx2 = 6.0 / (dx * dx);
             for i in 0..inner {
                 let (a, b, sup_i) = coefficients(i, inner);
-                let denominator = b - if i > 0 { a * c[i - 1] } else { 0.0 };
-                c[i] = sup_i / denominator;
+                let inverse = 1.0 / (b - if i > 0 { a * c[i - 1] } else { 0.0 });
+                c[i] = sup_i * inverse;
                 for k in 0..series {
                     let at = |j: usize| y[j * series + k];
-                    let rhs = 6.0 * (at(i) - 2.0 * at(i + 1) + at(i + 2)) / (dx * dx);
+                    let rhs = six_over_dx2 * (at(i) - 2.0 * at(i + 1) + at(i + 2));
                     let previous = if i > 0 {
                         a * d[(i - 1) * series + k]
                     } else {
                         0.0
                     };
-                    d[i * series + k] = (rhs - previous) / denominator;
+                    d[i * series + k] = (rhs - previous) * inverse;
                 }
             }
             for i in (0..inner).rev() {

@@ -341,6 +341,73 @@ fn higher_modes_of_the_cylinder_with_the_mesh_for_six() {
 
 /// The flattest wall a profile may have (a cone bottom rising 0.1 % of its length) solves, and
 /// is nearly the flat-bottomed cylinder.
+/// A flight table's rising fills (each carrying the liquid below its graded layer up from the
+/// fill below, on the table's coarser mesh) against each fill solved on its own with the
+/// document's mesh: the cylinder's closed forms too, and a fill out of order solved on its own.
+#[test]
+fn rising_fills_agree_with_fills_solved_on_their_own() {
+    use eom_core::tank::flight::table_discretisation;
+    for (shape, lowest, highest) in [
+        (
+            r#"{"kind": "cylinder", "radius": 1.0, "height": 5.0}"#,
+            0.6,
+            3.5,
+        ),
+        (r#"{"kind": "sphere", "radius": 0.7}"#, 0.55, 0.75),
+        (
+            r#"{"kind": "capsule", "radius": 0.6, "cylinder_height": 0.6}"#,
+            0.5,
+            0.95,
+        ),
+    ] {
+        let shape: Shape = serde_json::from_str(shape).unwrap();
+        let fine = Solver::new(shape.wall(), Discretisation::default());
+        let table = Solver::for_fills(shape.wall(), table_discretisation(1), lowest, highest);
+        let heights: Vec<f64> = (0..6)
+            .map(|k| lowest + (highest - lowest) * k as f64 / 5.0)
+            .collect();
+        let rising = table.solve_rising(&heights, 1).unwrap();
+        for (h, got) in heights.iter().zip(&rising) {
+            let want = fine.solve(*h, 1).unwrap();
+            assert_eq!(got.height, *h);
+            let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+            assert!(
+                rel(got.lambda[0], want.lambda[0]) < 1e-7,
+                "{shape:?} h {h}: λ"
+            );
+            assert!(rel(got.mass[0], want.mass[0]) < 1e-7, "{shape:?} h {h}: m");
+            assert!(
+                (got.spring_height[0] - want.spring_height[0]).abs() < 1e-7,
+                "{shape:?} h {h}: z"
+            );
+            // The lid inertia takes the whole liquid, bottom corners included: the coarser mesh
+            // holds it to 2e-7 (a shallow cylinder), within the tables' 1e-6.
+            assert!(
+                rel(got.lid_inertia, want.lid_inertia) < 1e-6,
+                "{shape:?} h {h}: I {} vs {}",
+                got.lid_inertia,
+                want.lid_inertia
+            );
+            if matches!(shape, Shape::Cylinder { .. }) {
+                let (lambda, mass, _) = cylinder_exact(1.0, *h, 0);
+                assert!(
+                    rel(got.lambda[0], lambda) < 1e-9,
+                    "h {h}: λ₁ {} vs {lambda}",
+                    got.lambda[0]
+                );
+                assert!(
+                    rel(got.mass[0], mass) < 1e-9,
+                    "h {h}: m₁ {} vs {mass}",
+                    got.mass[0]
+                );
+            }
+        }
+        // Out of order: the highest again, then the lowest — each solved on its own mesh.
+        let back = table.solve_rising(&[highest, lowest], 1).unwrap();
+        assert_eq!(back[1], table.solve(lowest, 1).unwrap());
+    }
+}
+
 #[test]
 fn the_flattest_allowed_bottom_is_nearly_flat() {
     let cone = solver(Shape::Profile {

@@ -766,10 +766,19 @@ mod flight {
     /// ramp, where the acceleration falls by 30 %, is the hardest).
     #[test]
     fn the_time_table_reads_the_tanks_as_they_are() {
-        let system = Scenario::from_json(&scenario(r#", "isp": 310"#))
-            .unwrap()
-            .validate()
-            .unwrap();
+        // Four modes, and ten (the table reads eight at a time: a second chunk).
+        let four = scenario(r#", "isp": 310"#);
+        let ten = four
+            .replace(r#""analogy": "msd""#, r#""modes": 3, "analogy": "msd""#)
+            .replace(r#""modes": 2"#, r#""modes": 6"#);
+        for (json, modes) in [(four, 4), (ten, 10)] {
+            assert_eq!(time_table_reads_the_tanks(&json), modes);
+        }
+    }
+
+    /// Checks the time table of `json` against the tanks composed exactly; returns the modes.
+    fn time_table_reads_the_tanks(json: &str) -> usize {
+        let system = Scenario::from_json(json).unwrap().validate().unwrap();
         let table = system.tank_times.as_ref().expect("a time table");
         let mut worst: f64 = 0.0;
         // The lookup's hint (the last interval) changes where the search starts, never the
@@ -804,7 +813,8 @@ mod flight {
             worst = worst.max((exact.cg - read.cg).norm());
             worst = worst.max((exact.inertia - read.inertia).norm() / exact.inertia.norm());
         }
-        assert!(worst < 1e-6, "{worst:e}");
+        assert!(worst < 1e-6, "{} modes: {worst:e}", system.modes.len());
+        system.modes.len()
     }
 
     /// A run with very many profile knots would need a time table beyond its cap: it goes

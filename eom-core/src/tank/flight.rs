@@ -785,7 +785,7 @@ pub struct TimeTable {
     /// Every interval's cubics, `groups` lane groups each ([`Splines::interval_groups`]), in
     /// one array: a lookup is one index, and its loads do not wait on each other.
     cubic: Vec<[[f64; LANES]; 4]>,
-    /// Lane groups per interval: one per tank mode, two for the rigid body.
+    /// Lane groups per interval: the modes' ([`TimeTable::mode_groups`]), two for the rigid body.
     groups: usize,
     /// Index of the first tank mode.
     first_mode: usize,
@@ -804,10 +804,15 @@ pub const MAX_TIME_TABLE_BYTES: usize = 32 << 20;
 pub const MIN_TIME_NODES: usize = 9;
 
 impl TimeTable {
-    /// Quantities per node: five per tank mode, each in a lane group of its own, then ten of
-    /// the rigid body in two groups.
+    /// Lane groups holding the tank modes: five quantities a mode, one after the other (eight
+    /// modes fill five groups exactly).
+    fn mode_groups(modes: usize) -> usize {
+        (5 * modes).div_ceil(LANES)
+    }
+
+    /// Quantities per node: the modes' groups, then ten of the rigid body in two groups.
     fn series(modes: usize) -> usize {
-        LANES * (modes + 2)
+        LANES * (Self::mode_groups(modes) + 2)
     }
 
     /// The table of `system` (which has tanks) over its run; `None` when it would hold more than
@@ -833,8 +838,8 @@ impl TimeTable {
             let mut row = Vec::with_capacity(Self::series(modes));
             for m in &live.modes[first_mode..] {
                 row.extend([m.mass, m.stiffness, m.damping, m.anchor.x, m.length]);
-                row.resize(row.len().next_multiple_of(LANES), 0.0);
             }
+            row.resize(LANES * Self::mode_groups(modes), 0.0);
             let j = &live.inertia;
             row.extend([live.mass, live.cg.x, live.cg.y, live.cg.z]);
             row.extend([
@@ -853,8 +858,8 @@ impl TimeTable {
         let mut table = TimeTable {
             knots: Vec::with_capacity(intervals + 1),
             inverse_width: Vec::with_capacity(intervals),
-            cubic: Vec::with_capacity(intervals * (modes + 2)),
-            groups: modes + 2,
+            cubic: Vec::with_capacity(intervals * (Self::mode_groups(modes) + 2)),
+            groups: Self::mode_groups(modes) + 2,
             first_mode,
             modes,
         };
@@ -904,8 +909,8 @@ impl TimeTable {
         i
     }
 
-    /// Writes the tank modes and the rigid body at time `t` into `live`: one lane group per
-    /// mode, two for the rigid body. `hint` is the caller's last interval (0 to start).
+    /// Writes the tank modes and the rigid body at time `t` into `live`: five quantities a mode,
+    /// eight modes to five lane groups, and two groups for the rigid body. `hint` is the caller's last interval (0 to start).
     #[inline]
     pub fn apply(&self, t: f64, live: &mut crate::scenario::System, hint: &mut usize) {
         let i = self.interval(t, hint);
@@ -919,17 +924,26 @@ impl TimeTable {
             }
             v
         };
+        // Eight modes at a time: their forty quantities are five whole groups.
+        const CHUNK: usize = 8;
+        let mut v = [0.0; 5 * CHUNK];
         let modes = &mut live.modes[self.first_mode..self.first_mode + self.modes];
-        for (g, m) in modes.iter_mut().enumerate() {
-            let q = at(g);
-            // A dry tank's modes were exactly zero at every node of the stretch: exactly zero.
-            m.mass = q[0];
-            m.stiffness = q[1];
-            m.damping = q[2];
-            m.anchor.x = q[3];
-            m.length = q[4];
+        for (c, chunk) in modes.chunks_mut(CHUNK).enumerate() {
+            for g in 0..(5 * chunk.len()).div_ceil(LANES) {
+                v[g * LANES..(g + 1) * LANES].copy_from_slice(&at(5 * c + g));
+            }
+            for (m, q) in chunk.iter_mut().zip(v.chunks_exact(5)) {
+                // A dry tank's modes were exactly zero at every node of the stretch: exactly
+                // zero.
+                m.mass = q[0];
+                m.stiffness = q[1];
+                m.damping = q[2];
+                m.anchor.x = q[3];
+                m.length = q[4];
+            }
         }
-        let (a, b) = (at(self.modes), at(self.modes + 1));
+        let rigid = Self::mode_groups(self.modes);
+        let (a, b) = (at(rigid), at(rigid + 1));
         live.mass = a[0];
         live.cg = Vector3::new(a[1], a[2], a[3]);
         let (xy, xz, yz) = (a[7], b[0], b[1]);

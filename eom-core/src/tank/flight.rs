@@ -916,14 +916,7 @@ impl TimeTable {
         let i = self.interval(t, hint);
         let x = ((t - self.knots[i]) * self.inverse_width[i]).clamp(0.0, 1.0);
         let groups = &self.cubic[i * self.groups..(i + 1) * self.groups];
-        let at = |g: usize| {
-            let [c0, c1, c2, c3] = &groups[g];
-            let mut v = [0.0; LANES];
-            for l in 0..LANES {
-                v[l] = c0[l] + x * (c1[l] + x * (c2[l] + x * c3[l]));
-            }
-            v
-        };
+        let at = |g: usize| super::spline::horner(&groups[g], x);
         // Eight modes at a time: their forty quantities are five whole groups.
         const CHUNK: usize = 8;
         let mut v = [0.0; 5 * CHUNK];

@@ -31,7 +31,15 @@ pub const LANES: usize = 8;
 
 /// Where a lookup falls: the interval and the local coordinate in it (none on a one-node grid).
 #[derive(Clone, Copy, Debug)]
-pub struct Located(Option<(usize, f64)>);
+struct Located(Option<(usize, f64)>);
+
+/// One lane group's cubics `[c0, c1, c2, c3]` at the local coordinate `t` (Horner, one vector
+/// per coefficient).
+#[inline(always)]
+pub fn horner(group: &[[f64; LANES]; 4], t: f64) -> [f64; LANES] {
+    let [c0, c1, c2, c3] = group;
+    std::array::from_fn(|l| c0[l] + t * (c1[l] + t * (c2[l] + t * c3[l])))
+}
 
 impl Splines {
     /// Not-a-knot cubic splines through `values[i][k]` at `x0 + i dx` (four nodes or more; with
@@ -109,7 +117,7 @@ impl Splines {
         }
     }
 
-    /// Every series at `x` (clamped to the grid) into `out` (at least [`Splines::series`] long).
+    /// Every series at `x` (clamped to the grid) into `out` (at least as long as a node's series).
     #[inline]
     pub fn eval(&self, x: f64, out: &mut [f64]) {
         self.eval_range(x, 0..self.series, out);
@@ -134,7 +142,7 @@ impl Splines {
 
     /// Where `x` (clamped to the grid) falls, for [`Splines::group`].
     #[inline(always)]
-    pub fn locate(&self, x: f64) -> Located {
+    fn locate(&self, x: f64) -> Located {
         if self.n == 1 {
             return Located(None);
         }
@@ -145,38 +153,23 @@ impl Splines {
 
     /// The series `g·LANES .. (g + 1)·LANES` at `at` (zero past the last series).
     #[inline(always)]
-    pub fn group(&self, at: Located, g: usize) -> [f64; LANES] {
-        let mut v = [0.0; LANES];
+    fn group(&self, at: Located, g: usize) -> [f64; LANES] {
         match at.0 {
-            Some((i, t)) => {
-                let [c0, c1, c2, c3] = &self.cubic[i * self.groups + g];
-                for l in 0..LANES {
-                    v[l] = c0[l] + t * (c1[l] + t * (c2[l] + t * c3[l]));
-                }
-            }
+            Some((i, t)) => horner(&self.cubic[i * self.groups + g], t),
             None => {
+                let mut v = [0.0; LANES];
                 let end = self.series.min((g + 1) * LANES);
                 for k in g * LANES..end {
                     v[k - g * LANES] = self.y[k];
                 }
+                v
             }
         }
-        v
     }
 
     /// The lane groups of interval `i` (`0 ≤ i < n − 1`; none on a one-node grid).
     pub fn interval_groups(&self, i: usize) -> &[[[f64; LANES]; 4]] {
         &self.cubic[i * self.groups..(i + 1) * self.groups]
-    }
-
-    /// Nodes of the grid.
-    pub fn nodes(&self) -> usize {
-        self.n
-    }
-
-    /// Series per node.
-    pub fn series(&self) -> usize {
-        self.series
     }
 }
 

@@ -45,6 +45,7 @@ fn main() {
             };
             writeln!(code, "#[test] fn {ident}_dop853() {{ check_reference({id:?}, Method::Dop853, REFERENCE_TOLERANCE); }}").unwrap();
             writeln!(code, "#[test] fn {ident}_dopri5() {{ check_reference({id:?}, Method::Dopri5, REFERENCE_TOLERANCE); }}").unwrap();
+            writeln!(code, "#[test] fn {ident}_vern6() {{ check_reference({id:?}, Method::Vern6, REFERENCE_TOLERANCE); }}").unwrap();
             writeln!(code, "#[test] fn {ident}_rk4_1ms() {{ check_reference({id:?}, Method::Rk4, RK4_TOLERANCE); }}").unwrap();
         }
     }

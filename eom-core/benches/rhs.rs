@@ -10,7 +10,11 @@
 //!   mode eliminated into the vehicle's 6×6 block, nalgebra's Cholesky, back-substitution;
 //! * `scenario/three-tanks-40s/{dop853,rk4}`: the 40 s three-tank reference end to end in
 //!   process (integration, loads, invariants, summary), DOP853 at its default tolerance and RK4
-//!   at 1 ms;
+//!   at 1 ms; `scenario/three-tanks-40s/{dopri5,vern6}` the same with the other adaptive
+//!   methods at their defaults;
+//! * `scenario/three-tanks-40s/closed-loop-50Hz/{dop853,dopri5,vern6}`: the same run under the
+//!   contract's example controller sampled at 50 Hz (2000 stops), each method at its default
+//!   tolerance; `vern6` is what a document naming no method gets;
 //! * `scenario/integrate-only/{generated,hand-dense-lu,hand-schur-cholesky}`: the same DOP853
 //!   integration alone (no per-sample outputs) with the generated right-hand side and with the
 //!   baselines', so the whole-run figure has its baselines from the same run too.
@@ -352,7 +356,9 @@ fn scenario(c: &mut Criterion) {
         .unwrap()
         .validate()
         .unwrap();
-    for method in [Method::Dop853, Method::Dopri5] {
+    // Left to its default, the sampled run takes Verner's pair (`Method::default_for`).
+    assert_eq!(closed.settings.method, Method::Vern6);
+    for method in [Method::Dop853, Method::Dopri5, Method::Vern6] {
         let (mut open, mut closed) = (base.clone(), closed.clone());
         open.settings = Settings::for_method(method);
         closed.settings = Settings::for_method(method);

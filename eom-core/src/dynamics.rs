@@ -825,6 +825,11 @@ impl<S: TermSource> OdeSystem for Dynamics<'_, S> {
             _ => false,
         }
     }
+
+    fn next_kink(&self, t: f64) -> Option<f64> {
+        let held = self.sampler.as_ref()?.current()?;
+        held.kink_after(self.system.control.as_ref()?, t)
+    }
 }
 
 /// Mechanical invariants of one state.

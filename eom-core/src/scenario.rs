@@ -456,7 +456,8 @@ pub struct ModelOptions {
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorOptions {
-    /// `dop853` (default), `dopri5` or `rk4`.
+    /// `dop853`, `dopri5`, `vern6` or `rk4`; absent: `vern6` under a controller sampled at
+    /// 40 Hz or faster, `dop853` otherwise ([`Method::default_for`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub method: Option<Method>,
     /// Relative tolerance of the adaptive methods.
@@ -1356,7 +1357,12 @@ impl Scenario {
             );
         }
         let (terms, variant) = resolve_terms(self.model.as_ref(), &at("/model"), &mut p);
-        let settings = Settings::from_options(self.integrator.as_ref(), &at("/integrator"), &mut p);
+        let settings = Settings::from_options(
+            self.integrator.as_ref(),
+            Method::default_for(control.as_ref().and_then(|c| c.period)),
+            &at("/integrator"),
+            &mut p,
+        );
         if settings.method == Method::Rk4
             && interval_ok
             && self.integrator.as_ref().and_then(|i| i.step).is_some()

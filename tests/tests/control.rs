@@ -159,6 +159,45 @@ fn the_actuator_closed_form_matches_an_integration_of_its_equation() {
     }
 }
 
+/// Where the rate limit lets go of the lag, the angle's acceleration jumps from 0 (the ramp) to
+/// `∓r/τ` (the exponential's start): the kink a sampled hold reports to the integrator, per
+/// angle, the earlier first, and nothing once both are past or beyond the hold.
+#[test]
+fn the_hold_reports_where_the_rate_limit_lets_go() {
+    use eom_core::control::sampled::{Held, actuator};
+    let control = sampled_lander(50.0, None).control.unwrap();
+    let (tau, r) = (0.05, 0.3);
+    let held = Held {
+        t: 1.0,
+        start: [0.0, 0.05],
+        command: [0.1, -0.08],
+        torque: [0.0; 3],
+    };
+    // The ramp lasts until the gap is down to r τ: (0.1 − 0.015)/0.3 and (0.13 − 0.015)/0.3.
+    let first = held.kink_after(&control, 1.0).unwrap();
+    assert!((first - (1.0 + 0.085 / 0.3)).abs() < 1e-15, "{first}");
+    let second = held.kink_after(&control, first).unwrap();
+    assert!((second - (1.0 + 0.115 / 0.3)).abs() < 1e-15, "{second}");
+    assert_eq!(held.kink_after(&control, second), None);
+    // The angle's second difference either side of each kink, from the closed form.
+    for (i, kink) in [(0, first), (1, second)] {
+        let angle = |t: f64| actuator(held.start[i], held.command[i], t - 1.0, Some(tau), Some(r));
+        let e = 1e-4;
+        let accel = |t: f64| (angle(t + e) - 2.0 * angle(t) + angle(t - e)) / (e * e);
+        let sign = (held.command[i] - held.start[i]).signum();
+        assert!(accel(kink - 2.0 * e).abs() < 1e-6, "ramp before the kink");
+        let after = accel(kink + 2.0 * e);
+        assert!(
+            (after + sign * r / tau).abs() < 0.01 * r / tau,
+            "{after} after"
+        );
+    }
+    // A pure lag has no kink.
+    let mut lag = control.clone();
+    lag.gimbal.as_mut().unwrap().rate_limit = None;
+    assert_eq!(held.kink_after(&lag, 1.0), None);
+}
+
 /// A rigid vehicle commanded 0.1 rad away: the law asks for more than the limits allow; the
 /// angle stays within its limit and reaches it, and its rate within its rate limit and reaches
 /// it.
@@ -340,4 +379,93 @@ fn bad_control_is_refused_at_its_field() {
         .validate()
         .unwrap_err();
     assert_eq!(err.errors[0].pointer, "/thrust/direction", "{err}");
+}
+
+/// The three-tank reference lander under the contract's example controller sampled at `rate`,
+/// its `integrator` section as given.
+fn sampled_lander(rate: f64, integrator: Option<Value>) -> eom_core::scenario::System {
+    let text = include_str!("../reference/scenarios/pub-three-tanks-mixed.json");
+    let mut doc: Value = serde_json::from_str(text).unwrap();
+    doc["control"] = json!({
+        "gimbal": {"kp": 0.8205, "kd": 1.1487, "limit": 0.12, "rate_limit": 0.3, "time_constant": 0.05},
+        "rcs": {"axes": ["roll"], "torque": 400.0, "deadband": 0.005, "rate_deadband": 0.002, "min_on_time": 0.02},
+        "sample_rate": rate
+    });
+    if let Some(i) = integrator {
+        doc["integrator"] = i;
+    }
+    Scenario::from_json(&doc.to_string())
+        .unwrap()
+        .validate()
+        .unwrap()
+}
+
+/// The worst difference of the body rates and of the slosh displacements between two runs, each
+/// relative to its peak in `truth`.
+fn rate_and_slosh_error(
+    run: &eom_core::simulate::SimulationResult,
+    truth: &eom_core::simulate::SimulationResult,
+) -> (f64, f64) {
+    let peak = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0, |m: f64, x| m.max(x.abs()));
+    let rate_peak = peak(&mut truth.rates.iter().flatten().copied());
+    let rate = peak(
+        &mut run
+            .rates
+            .iter()
+            .flatten()
+            .zip(truth.rates.iter().flatten())
+            .map(|(a, b)| a - b),
+    );
+    let slosh = |r: &eom_core::simulate::SimulationResult| -> Vec<f64> {
+        r.slosh
+            .iter()
+            .flat_map(|s| s.displacement.iter().flatten().copied())
+            .collect()
+    };
+    let (ours, theirs) = (slosh(run), slosh(truth));
+    let slosh_peak = peak(&mut theirs.iter().copied());
+    let slosh_error = peak(&mut ours.iter().zip(&theirs).map(|(a, b)| a - b));
+    (rate / rate_peak, slosh_error / slosh_peak)
+}
+
+/// A controller sampled at 40 Hz or faster caps every step below DOP853's, so a document naming
+/// no method runs on Verner's 6(5) pair, and one naming a method gets it. The default meets its
+/// tolerance against a run at 1e-13 in eight evaluations a step where DOP853 takes twelve. The
+/// actuator's rate limit letting go inside a sample period is a kink the integrator stops at:
+/// stepping across it instead, the same run missed by 3e-8 of the peak rate and rejected 58
+/// steps.
+#[test]
+fn a_fast_sampled_controller_runs_on_verners_pair_unless_a_method_is_named() {
+    let method = |s: &eom_core::scenario::System| s.settings.method.name();
+    assert_eq!(method(&sampled_lander(50.0, None)), "vern6");
+    assert_eq!(method(&sampled_lander(40.0, None)), "vern6");
+    assert_eq!(method(&sampled_lander(20.0, None)), "dop853");
+    let named = sampled_lander(50.0, Some(json!({"method": "dop853"})));
+    assert_eq!(method(&named), "dop853");
+    let tight = sampled_lander(
+        50.0,
+        Some(json!({"method": "dop853", "rtol": 1e-13, "atol": 1e-13})),
+    );
+    let truth = simulate(&tight, None).unwrap();
+    let default = simulate(&sampled_lander(50.0, None), None).unwrap();
+    let dop853 = simulate(&named, None).unwrap();
+    let (rates, slosh) = rate_and_slosh_error(&default, &truth);
+    eprintln!("against 1e-13: rates {rates:.2e}, slosh {slosh:.2e} of their peaks");
+    assert!(
+        rates < 1e-10 && slosh < 1e-10,
+        "rates {rates:e}, slosh {slosh:e}"
+    );
+    let (ours, theirs) = (
+        default.summary.as_ref().unwrap(),
+        dop853.summary.as_ref().unwrap(),
+    );
+    assert_eq!(ours.method, "vern6");
+    assert!(
+        (ours.evaluations as f64) < 0.7 * theirs.evaluations as f64,
+        "vern6 {} evaluations in {} steps, dop853 {} in {}",
+        ours.evaluations,
+        ours.steps,
+        theirs.evaluations,
+        theirs.steps
+    );
 }

@@ -54,6 +54,28 @@ impl Held {
         })
     }
 
+    /// The instant inside this hold after `t` at which an angle's response changes form, the
+    /// earliest of the two angles': where the rate limit lets go of the lag, or where a ramp
+    /// without a lag arrives. The angle's rate is continuous at the first, its acceleration
+    /// jumps; at the second the rate jumps. Either is a kink of the right-hand side that an
+    /// integrator should stop at rather than step across. `None` past both, or without a
+    /// rate limit (a pure lag is smooth).
+    pub fn kink_after(&self, control: &Control, t: f64) -> Option<f64> {
+        let g = control.gimbal.as_ref()?;
+        let rate = g.rate_limit?;
+        (0..2)
+            .filter_map(|i| {
+                let gap = (self.command[i] - self.start[i]).abs();
+                let ramp = match g.time_constant {
+                    Some(tau) => (gap - rate * tau) / rate,
+                    None => gap / rate,
+                };
+                let at = self.t + ramp;
+                (ramp > 0.0 && at > t + 1e-12 * t.abs().max(1.0)).then_some(at)
+            })
+            .reduce(f64::min)
+    }
+
     /// The reaction-control torque (B, N·m).
     pub fn torque(&self) -> Vector3<f64> {
         Vector3::from(self.torque)

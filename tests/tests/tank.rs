@@ -574,6 +574,48 @@ mod flight {
         }
     }
 
+    /// Between its nodes a flight table holds the tank solver's frequencies and masses to 1e-6
+    /// (TANKS.md's accuracy): the three-tank benchmark's two spheres and capsule, every 0.5 s of
+    /// the 40 s run, against the tank document solved at each instant's fill. With nodes 5 % of
+    /// a tank's volume apart the capsule's frequency missed by 5.5e-6 and its mass by 1e-5.
+    #[test]
+    fn a_flight_table_holds_the_solver_between_its_nodes() {
+        let json = include_str!("../../eom-core/benches/three-tanks-geometry.json");
+        let doc: serde_json::Value = serde_json::from_str(json).unwrap();
+        let system = Scenario::from_json(json).unwrap().validate().unwrap();
+        let result = simulate(&system, None).unwrap();
+        let every: Vec<usize> = (0..result.t.len()).step_by(25).collect();
+        for (i, track) in result.tanks.iter().enumerate() {
+            let tank = &doc["tanks"][i];
+            let masses: Vec<f64> = every.iter().map(|&k| track.liquid_mass[k]).collect();
+            let solved = eom_core::tank::TankDocument::from_json(
+                &serde_json::json!({
+                    "shape": tank["shape"], "density": tank["density"], "acceleration": 1.0,
+                    "fills": {"liquid_mass": masses}
+                })
+                .to_string(),
+            )
+            .unwrap()
+            .run(None)
+            .unwrap();
+            let (mut frequency, mut mass) = (0.0_f64, 0.0_f64);
+            for (fill, &k) in solved.fills.iter().zip(&every) {
+                // ω = √(λ a): at a = 1 the document's ω² is λ.
+                let a = system.nominal_acceleration(result.t[k]);
+                let lambda = track.modes[0].frequency[k].powi(2) / a;
+                let want = fill.modes[0].frequency.powi(2);
+                frequency = frequency.max(0.5 * (lambda / want - 1.0).abs());
+                mass = mass.max((track.modes[0].mass[k] / fill.modes[0].mass - 1.0).abs());
+            }
+            eprintln!("{}: frequency {frequency:.1e}, mass {mass:.1e}", track.name);
+            assert!(
+                frequency < 1e-6 && mass < 1e-6,
+                "{}: frequency {frequency:e}, mass {mass:e}",
+                track.name
+            );
+        }
+    }
+
     /// A tank that runs dry loses its modes with a note, and the run goes on to the end.
     #[test]
     fn a_tank_that_runs_dry_loses_its_modes_and_the_run_goes_on() {

@@ -26,8 +26,12 @@
 //!
 //! The volumes a run visits are known before it starts (the flow is given), so each tank's table
 //! spans just them: nodes uniform in volume from the end of the run (or the dry level) to the
-//! start, at most 5 % of the tank's volume apart (at least four), each one tank solve, and a
+//! start, at most 2 % of the tank's volume apart (at least four), each one tank solve, and a
 //! not-a-knot cubic spline through them ([`super::spline`]). A run without flow has one node.
+//! A cubic's error goes as the spacing to the fourth power, and a fill near a change of the
+//! wall (a capsule's cylinder meeting its bottom) bends the parameters the most: at 5 % the
+//! benchmark's capsule had its frequency 5.5e-6 and its mass 1e-5 off the solver's between
+//! nodes, at 2 % 3e-7 and 6e-7 (`tests/tests/tank.rs`).
 
 use super::damping::Damping;
 use super::document::discretisation_for;
@@ -47,9 +51,10 @@ pub const G0: f64 = 9.80665;
 /// rides with the rigid body.
 pub const DRY_FRACTION: f64 = 0.01;
 
-/// Largest spacing of a tank table's nodes, as a fraction of the tank's volume (the spline then
-/// holds the frequencies to 1e-6 of the tank solver's between nodes).
-pub const TABLE_SPACING: f64 = 0.05;
+/// Largest spacing of a tank table's nodes, as a fraction of the tank's volume: the spline then
+/// holds the frequencies and masses to 1e-6 of the tank solver's between nodes (measured on the
+/// three-tank benchmark: at most 3e-7 and 6e-7).
+pub const TABLE_SPACING: f64 = 0.02;
 
 /// The mesh of a flight table: two degrees coarser than the tank document's, one graded slab
 /// under the surface instead of two, and the deep slabs 0.75 R long instead of 0.5 R — the

@@ -863,22 +863,23 @@ mod flight {
     /// without one (the tanks composed at every evaluation) and runs, its tanks draining.
     #[test]
     fn very_many_knots_go_without_a_time_table() {
+        // A thrust with 5000 knots (the torque's would not do: the tanks do not see them).
         let base = scenario(r#", "isp": 310"#);
         let knots = 5000;
         let t: Vec<String> = (0..knots)
             .map(|k| format!("{}", 20.0 * k as f64 / (knots - 1) as f64))
             .collect();
-        let v: Vec<String> = (0..knots)
-            .map(|k| format!("[0, {}, 0]", if k % 2 == 0 { 0.0 } else { 1.0 }))
+        let v: Vec<&str> = (0..knots)
+            .map(|k| if k % 2 == 0 { "26000" } else { "18000" })
             .collect();
-        let torque = format!(
-            r#""torque": {{"t": [{}], "value": [{}]}},"#,
+        let thrust = format!(
+            r#""magnitude": {{"t": [{}], "value": [{}]}}"#,
             t.join(","),
             v.join(",")
         );
-        let start = base.find(r#""torque""#).unwrap();
-        let end = start + base[start..].find("\n").unwrap();
-        let json = format!("{}{}{}", &base[..start], torque, &base[end..]);
+        let start = base.find(r#""magnitude""#).unwrap();
+        let end = start + base[start..].find(r#"}, "isp""#).unwrap() + 1;
+        let json = format!("{}{}{}", &base[..start], thrust, &base[end..]);
         let system = Scenario::from_json(&json).unwrap().validate().unwrap();
         assert!(system.tank_times.is_none());
         let result = simulate(&system, None).unwrap();

@@ -712,6 +712,27 @@ impl crate::scenario::System {
         self.thrust.at(t) / (first.base_mass + liquid)
     }
 
+    /// The times in `(0, duration)` where the tanks' state can kink or jump: the thrust's
+    /// knots (the acceleration, and the flow it drives), the flow's own and the dry times. The
+    /// torque's and the commanded attitude's knots are not among them: the tanks do not see them.
+    pub fn tank_breakpoints(&self) -> Vec<f64> {
+        let mut knots: Vec<f64> = self
+            .thrust
+            .knots()
+            .iter()
+            .copied()
+            .chain(self.dry_times().into_iter().map(|(_, t)| t))
+            .chain(match &self.flow {
+                Flow::Rate(rate) => rate.knots().to_vec(),
+                _ => Vec::new(),
+            })
+            .filter(|&t| t > 0.0 && t < self.duration)
+            .collect();
+        knots.sort_by(f64::total_cmp);
+        knots.dedup();
+        knots
+    }
+
     /// Propellant burnt by time `t` (kg): what drains the tanks.
     pub fn burnt_at(&self, t: f64) -> f64 {
         self.tanks.first().map_or(0.0, |k| k.burnt.at(t))
@@ -777,8 +798,9 @@ impl crate::scenario::System {
 /// table, damping law and the rigid body's sum.
 ///
 /// Everything here is a function of time alone (the flow and the thrust are given), smooth
-/// between the run's breakpoints (profile knots, a tank running dry), so the table has one
-/// spline per stretch between breakpoints, its nodes at most [`TIME_SPACING`] apart and at
+/// between the tanks' breakpoints (the thrust's and the flow's knots, a tank running dry:
+/// [`crate::scenario::System::tank_breakpoints`]; a torque pulse's knots are not among them),
+/// so the table has one spline per stretch between those, its nodes at most [`TIME_SPACING`] apart and at
 /// least [`MIN_TIME_NODES`] to a stretch: the spline's error stays within the volume table's
 /// (1e-6; the damping through a 0.5 s throttle ramp is the hardest case, and a test holds it).
 #[derive(Clone, Debug, PartialEq)]
@@ -827,7 +849,7 @@ impl TimeTable {
         let first_mode = system.tanks[0].first_mode;
         let modes = system.modes.len() - first_mode;
         let mut edges = vec![0.0];
-        edges.extend(system.breakpoints());
+        edges.extend(system.tank_breakpoints());
         edges.push(system.duration);
         edges.dedup();
         let nodes: f64 = edges

@@ -321,7 +321,7 @@ impl Scheme for Vern6 {
         let (n, m) = (self.n, self.m);
         let mut q = std::mem::take(&mut self.q);
         for (power, qc) in q.chunks_exact_mut(n).enumerate() {
-            let column: Vec<f64> = tableau::P.iter().map(|p| p[power]).collect();
+            let column: [f64; 10] = std::array::from_fn(|i| tableau::P[i][power]);
             let terms = terms(&column, 1.0);
             combine(&mut qc[..m], None, terms.as_slice(), &self.k, n);
         }

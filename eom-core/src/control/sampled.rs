@@ -66,12 +66,8 @@ impl Held {
         (0..2)
             .filter_map(|i| {
                 let gap = (self.command[i] - self.start[i]).abs();
-                let ramp = match g.time_constant {
-                    Some(tau) => (gap - rate * tau) / rate,
-                    None => gap / rate,
-                };
-                let at = self.t + ramp;
-                (ramp > 0.0 && at > t + 1e-12 * t.abs().max(1.0)).then_some(at)
+                let at = self.t + ramp_time(gap, g.time_constant, rate)?;
+                (at > t + 1e-12 * t.abs().max(1.0)).then_some(at)
             })
             .reduce(f64::min)
     }
@@ -80,6 +76,13 @@ impl Held {
     pub fn torque(&self) -> Vector3<f64> {
         Vector3::from(self.torque)
     }
+}
+
+/// How long the angle ramps at the rate limit `r` across a gap `gap` before the lag (or, without
+/// one, the command) takes over: `(gap − r τ)/r`, or `gap/r`; `None` when it never ramps.
+fn ramp_time(gap: f64, time_constant: Option<f64>, r: f64) -> Option<f64> {
+    let ramp = (gap - r * time_constant.unwrap_or(0.0)) / r;
+    (ramp > 0.0).then_some(ramp)
 }
 
 /// The angle at `dt` after a sample of an actuator that started at `start` and follows the
@@ -97,17 +100,12 @@ pub fn actuator(
         (None, None) => 0.0,
         (None, Some(r)) => (g0 - r * dt).max(0.0),
         (Some(tau), None) => g0 * (-dt / tau).exp(),
-        (Some(tau), Some(r)) => {
+        (Some(tau), Some(r)) => match ramp_time(g0, Some(tau), r) {
             // The lag's rate g/τ exceeds r until the gap has closed to r τ.
-            let knee = g0 - r * tau;
-            if knee <= 0.0 {
-                g0 * (-dt / tau).exp()
-            } else if dt <= knee / r {
-                g0 - r * dt
-            } else {
-                r * tau * (-(dt - knee / r) / tau).exp()
-            }
-        }
+            None => g0 * (-dt / tau).exp(),
+            Some(ramp) if dt <= ramp => g0 - r * dt,
+            Some(ramp) => r * tau * (-(dt - ramp) / tau).exp(),
+        },
     };
     command - gap.signum() * remaining
 }

@@ -488,25 +488,24 @@ impl Solver {
         }
         for bl in 0..layers {
             let b = bl + first;
-            for j in 0..n {
-                let col = &mut a[(bl * n + j) * dim..(bl * n + j + 1) * dim];
-                let (a10, a2, a4) = (
-                    column(&rad.a10, n, j),
-                    column(&rad.a2, n, j),
-                    column(&rad.a4, n, j),
-                );
-                // c[(i, j)] down column j of c, c[(j, i)] down column j of cᵀ.
-                let (c_ij, c_ji) = (column(&rad.c, n, j), column(&rad.c_t, n, j));
-                for al in bl..layers {
-                    let a_ = al + first;
-                    let (b1, b2, b4) = (ax.b1[(a_, b)], ax.b2[(a_, b)], ax.b4[(a_, b)]);
-                    let (d_ab, d_ba) = (ax.d[(a_, b)], ax.d[(b, a_)]);
+            for al in bl..layers {
+                let a_ = al + first;
+                let (b1, b2, b4) = (ax.b1[(a_, b)], ax.b2[(a_, b)], ax.b4[(a_, b)]);
+                let (d_ab, d_ba) = (ax.d[(a_, b)], ax.d[(b, a_)]);
+                for j in 0..n {
+                    // Rows i ≥ j of the diagonal block, all of those below it.
                     let from = if al == bl { j } else { 0 };
-                    let rows = &mut col[al * n + from..al * n + n];
-                    for (k, v) in rows.iter_mut().enumerate() {
-                        let i = from + k;
-                        *v =
-                            b1 * a10[i] + b2 * a2[i] - d_ba * c_ji[i] - d_ab * c_ij[i] + b4 * a4[i];
+                    let col = bl * n + j;
+                    let rows = &mut a[col * dim + al * n + from..col * dim + al * n + n];
+                    // c[(i, j)] down column j of c, c[(j, i)] down column j of cᵀ.
+                    let radial = column(&rad.a10, n, j)[from..]
+                        .iter()
+                        .zip(&column(&rad.a2, n, j)[from..])
+                        .zip(&column(&rad.c_t, n, j)[from..])
+                        .zip(&column(&rad.c, n, j)[from..])
+                        .zip(&column(&rad.a4, n, j)[from..]);
+                    for (v, ((((a10, a2), c_ji), c_ij), a4)) in rows.iter_mut().zip(radial) {
+                        *v = b1 * a10 + b2 * a2 - d_ba * c_ji - d_ab * c_ij + b4 * a4;
                     }
                 }
             }

@@ -780,6 +780,12 @@ pub trait Plant: OdeSystem {
     fn sampler(&self) -> Option<&Sampler> {
         None
     }
+
+    /// With tanks, the system as the last evaluation or load saw it (its modes and rigid body
+    /// at that time); `None` for a plant that keeps none.
+    fn live(&self) -> Option<&System> {
+        None
+    }
 }
 
 impl<S: TermSource> Plant for Dynamics<'_, S> {
@@ -794,6 +800,10 @@ impl<S: TermSource> Plant for Dynamics<'_, S> {
 
     fn sampler(&self) -> Option<&Sampler> {
         self.sampler.as_ref()
+    }
+
+    fn live(&self) -> Option<&System> {
+        self.live.as_deref()
     }
 }
 

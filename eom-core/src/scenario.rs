@@ -807,22 +807,18 @@ impl System {
         self.mass + self.modes.iter().map(|m| m.mass).sum::<f64>()
     }
 
-    /// Every profile knot strictly inside `(0, duration)`, sorted: integration breakpoints.
+    /// Every profile knot strictly inside `(0, duration)`, and the tanks' own breakpoints
+    /// ([`System::tank_breakpoints`]), sorted: integration breakpoints.
     pub fn breakpoints(&self) -> Vec<f64> {
         let command = self.control.as_ref().map_or(&[][..], |c| c.command.knots());
         let mut knots: Vec<f64> = self
-            .thrust
+            .torque
             .knots()
             .iter()
-            .chain(self.torque.knots())
             .chain(command)
             .copied()
-            .chain(self.dry_times().into_iter().map(|(_, t)| t))
-            .chain(match &self.flow {
-                crate::tank::flight::Flow::Rate(rate) => rate.knots().to_vec(),
-                _ => Vec::new(),
-            })
             .filter(|&t| t > 0.0 && t < self.duration)
+            .chain(self.tank_breakpoints())
             .collect();
         knots.sort_by(f64::total_cmp);
         knots.dedup();

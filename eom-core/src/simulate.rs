@@ -245,10 +245,8 @@ pub fn run_plant<P: Plant>(
             crate::tank::flight::DRY_FRACTION * 100.0
         ));
     }
-    // With tanks, the system as it is at each sample (modes and rigid body follow the fill).
-    let mut live = (!system.tanks.is_empty()).then(|| system.clone());
-    // The time table's interval of the last sample.
-    let mut interval = 0;
+    // With tanks and a plant that keeps no live system: the system at each sample, composed here.
+    let mut own: Option<System> = None;
     // The sampled states, one row of `dim` each (the loads need the plant after the solve).
     let x0 = initial_state(system);
     let dim = x0.len();
@@ -279,6 +277,10 @@ pub fn run_plant<P: Plant>(
     };
     let mut loads = vec![crate::dynamics::SloshLoad::ZERO; n];
     for (t, x) in times.iter().zip(states.chunks_exact(dim)) {
+        // First the loads: they bring the plant's live system to `t`, which the records read.
+        dynamics
+            .slosh_loads(*t, x, &mut loads)
+            .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
         out.t.push((t * 1e12).round() / 1e12);
         out.position.push([x[0], x[1], x[2]]);
         out.velocity.push([x[3], x[4], x[5]]);
@@ -296,21 +298,20 @@ pub fn run_plant<P: Plant>(
                 out.gimbal.push(angles);
             }
         }
-        let current = match live.as_mut() {
-            Some(live) => {
-                // The tanks as the right-hand side reads them.
-                let a = match &system.tank_times {
-                    Some(table) => {
-                        table.apply(*t, live, &mut interval);
-                        system.nominal_acceleration(*t)
-                    }
-                    None => system.tanks_at(*t, live),
-                };
-                record_tanks(system, live, *t, a, &mut out.tanks);
-                &*live
+        // The tanks as the right-hand side reads them.
+        let current: &System = match dynamics.live() {
+            _ if system.tanks.is_empty() => system,
+            Some(live) => live,
+            None => {
+                let live = own.get_or_insert_with(|| system.clone());
+                system.tanks_at(*t, live);
+                live
             }
-            None => system,
         };
+        if !system.tanks.is_empty() {
+            let a = system.nominal_acceleration(*t);
+            record_tanks(system, current, *t, a, &mut out.tanks);
+        }
         for (j, (mode, track)) in current.modes.iter().zip(&mut out.slosh).enumerate() {
             let (d, v) = if mode.mass == 0.0 {
                 ([0.0; 2], [0.0; 2])
@@ -320,9 +321,6 @@ pub fn run_plant<P: Plant>(
             track.displacement.push(d);
             track.velocity.push(v);
         }
-        dynamics
-            .slosh_loads(*t, x, &mut loads)
-            .map_err(|e| SolveError::Dynamics(format!("{e} at t = {t} s")))?;
         for (track, load) in out.slosh.iter_mut().zip(&loads) {
             track.force.push(load.force.into());
             track.moment.push(load.moment.into());
@@ -392,9 +390,12 @@ fn record_tanks(system: &System, live: &System, t: f64, a: f64, tracks: &mut [Ta
         track.liquid_mass.push(tank.density * volume);
         let modes = &live.modes[tank.first_mode..tank.first_mode + tank.modes];
         let active = modes.iter().any(|m| m.mass > 0.0);
-        track
-            .height
-            .push(if active { tank.height(volume) } else { 0.0 });
+        track.height.push(if active {
+            let before = track.height.last().copied().filter(|h| *h > 0.0);
+            tank.height(volume, before)
+        } else {
+            0.0
+        });
         for (m, mt) in modes.iter().zip(&mut track.modes) {
             mt.mass.push(m.mass);
             let omega = match m.analogy {

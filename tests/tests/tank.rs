@@ -576,8 +576,9 @@ mod flight {
 
     /// Between its nodes a flight table holds the tank solver's frequencies and masses to 1e-6
     /// (TANKS.md's accuracy): the three-tank benchmark's two spheres and capsule, every 0.5 s of
-    /// the 40 s run, against the tank document solved at each instant's fill. With nodes 5 % of
-    /// a tank's volume apart the capsule's frequency missed by 5.5e-6 and its mass by 1e-5.
+    /// the 40 s run, against the tank document solved at each instant's fill (its finer mesh
+    /// included). With nodes 5 % of a tank's volume apart the capsule's frequency missed by
+    /// 5.5e-6 and its mass by 1e-5.
     #[test]
     fn a_flight_table_holds_the_solver_between_its_nodes() {
         let json = include_str!("../../eom-core/benches/three-tanks-geometry.json");
@@ -606,6 +607,81 @@ mod flight {
                 let want = fill.modes[0].frequency.powi(2);
                 frequency = frequency.max(0.5 * (lambda / want - 1.0).abs());
                 mass = mass.max((track.modes[0].mass[k] / fill.modes[0].mass - 1.0).abs());
+            }
+            eprintln!("{}: frequency {frequency:.1e}, mass {mass:.1e}", track.name);
+            assert!(
+                frequency < 1e-6 && mass < 1e-6,
+                "{}: frequency {frequency:e}, mass {mass:e}",
+                track.name
+            );
+        }
+    }
+
+    /// A sphere drained from 92 % to 4 % full (towards both apexes) and a capsule from 85 % to
+    /// 12 % (across both joints of its wall): between the table's nodes the run's frequencies and
+    /// masses stay within 1e-6 of the tank solver's at every recorded fill. The solver here is
+    /// the table's own (its mesh and its cut below the lowest fill), so the test holds the
+    /// interpolation alone; the two meshes' difference is `rising_fills_agree_…`'s. With the
+    /// nodes of before, evenly spaced in volume 2 % of the tank apart, this test failed on the
+    /// sphere (its first tank) by 5.9e-5 in frequency and 4.6e-5 in mass.
+    #[test]
+    fn a_flight_table_holds_a_deep_drain_and_its_walls_joints() {
+        use eom_core::tank::Shape;
+        use eom_core::tank::flight::table_discretisation;
+        use eom_core::tank::solver::Solver;
+        let json = r#"{
+  "gravity": [0, 0, -1.625],
+  "vehicle": {"mass": 9000, "cg": [0.2, 0.0, 0.0], "inertia": [[14000, 0, 200], [0, 17000, 0], [200, 0, 16000]]},
+  "thrust": {"point": [-2.0, 0, 0], "magnitude": 60000, "mass_flow": 60.75},
+  "tanks": [
+    {"name": "sphere", "shape": {"kind": "sphere", "radius": 0.7}, "position": [0.1, 1.0, 0.0], "density": 880, "liquid_mass": 1163, "analogy": "msd", "damping": {"ratio": 0.004}, "outflow": 0.4576},
+    {"name": "capsule", "shape": {"kind": "capsule", "radius": 0.6, "cylinder_height": 0.6}, "position": [0.0, 0.0, 1.1], "density": 1140, "liquid_mass": 1535, "analogy": "pendulum", "damping": {"ratio": 0.002}, "outflow": 0.5424}
+  ],
+  "initial": {"position": [0, 0, 1500], "velocity": [0, 0, -25], "attitude": [0.7071067811865476, 0, -0.7071067811865476, 0], "rates": [0, 0.02, 0.01]},
+  "duration": 40.0, "output_interval": 0.1
+}"#;
+        let doc: serde_json::Value = serde_json::from_str(json).unwrap();
+        let system = Scenario::from_json(json).unwrap().validate().unwrap();
+        let result = simulate(&system, None).unwrap();
+        for (i, track) in result.tanks.iter().enumerate() {
+            let shape: Shape = serde_json::from_value(doc["tanks"][i]["shape"].clone()).unwrap();
+            let density = doc["tanks"][i]["density"].as_f64().unwrap();
+            let wall = shape.wall();
+            let full = wall.moments_below(wall.top()).volume;
+            let fills: Vec<f64> = track
+                .liquid_mass
+                .iter()
+                .map(|m| m / density / full)
+                .collect();
+            let (first, last) = (fills[0], *fills.last().unwrap());
+            assert!(
+                first > 0.8 && last < 0.13,
+                "{}: {first} to {last}",
+                track.name
+            );
+            // Every recorded fill, lowest first (the solver's rising fills).
+            let mut at: Vec<(f64, usize)> = track
+                .liquid_mass
+                .iter()
+                .enumerate()
+                .map(|(k, m)| (wall.height_of_volume(m / density), k))
+                .collect();
+            at.reverse();
+            let heights: Vec<f64> = at.iter().map(|(h, _)| *h).collect();
+            let solver = Solver::for_fills(
+                wall.clone(),
+                table_discretisation(1),
+                heights[0],
+                *heights.last().unwrap(),
+            );
+            let solved = solver.solve_rising(&heights, 1).unwrap();
+            let (mut frequency, mut mass) = (0.0_f64, 0.0_f64);
+            for ((_, k), fill) in at.iter().zip(&solved) {
+                let a = system.nominal_acceleration(result.t[*k]);
+                let lambda = track.modes[0].frequency[*k].powi(2) / a;
+                frequency = frequency.max(0.5 * (lambda / fill.lambda[0] - 1.0).abs());
+                let want = density * fill.mass[0];
+                mass = mass.max((track.modes[0].mass[*k] / want - 1.0).abs());
             }
             eprintln!("{}: frequency {frequency:.1e}, mass {mass:.1e}", track.name);
             assert!(

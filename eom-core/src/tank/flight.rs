@@ -25,19 +25,18 @@
 //! # The table
 //!
 //! The volumes a run visits are known before it starts (the flow is given), so each tank's table
-//! spans just them: nodes uniform in volume from the end of the run (or the dry level) to the
-//! start, at most 2 % of the tank's volume apart (at least four), each one tank solve, and a
-//! not-a-knot cubic spline through them ([`super::spline`]). A run without flow has one node.
-//! A cubic's error goes as the spacing to the fourth power, and a fill near a change of the
-//! wall (a capsule's cylinder meeting its bottom) bends the parameters the most: at 5 % the
-//! benchmark's capsule had its frequency 5.5e-6 and its mass 1e-5 off the solver's between
-//! nodes, at 2 % 3e-7 and 6e-7 (`tests/tests/tank.rs`).
+//! spans just them, from the end of the run (or the dry level) to the start, in fill height: a
+//! few tank solves and not-a-knot cubic splines through them, split where the wall changes curve
+//! and graded towards a dome's apex ([`super::table`], which says where the nodes go and what
+//! they hold). A run without flow has one node.
 
 use super::damping::Damping;
 use super::document::discretisation_for;
+use super::geometry::VolumeCurve;
 use super::shape::Shape;
 use super::solver::Solver;
 use super::spline::{LANES, Splines};
+use super::table::FillTable;
 use crate::eom::slosh::Analogy;
 use crate::profile::Profile;
 use crate::scenario::{MassProperties, Mode, Problems};
@@ -51,22 +50,28 @@ pub const G0: f64 = 9.80665;
 /// rides with the rigid body.
 pub const DRY_FRACTION: f64 = 0.01;
 
-/// Largest spacing of a tank table's nodes, as a fraction of the tank's volume: the spline then
-/// holds the frequencies and masses to 1e-6 of the tank solver's between nodes (measured on the
-/// three-tank benchmark: at most 3e-7 and 6e-7).
-pub const TABLE_SPACING: f64 = 0.02;
-
-/// The mesh of a flight table: two degrees coarser than the tank document's, one graded slab
-/// under the surface instead of two, and the deep slabs 0.75 R long instead of 0.5 R — the
-/// cylinder's closed forms to 5e-12 for mode 1 and 1e-7 for modes 1–3 at h/R 0.2–4 (the
-/// document's mesh: 7e-11; 9e-8 with 0.5 R slabs), within 5e-8 of the document's mesh for a
-/// half-full sphere's first mode (4e-5 near full, where the corner singularity rules both), below
-/// the table's spline error (1e-6).
+/// The mesh of a flight table: two radial degrees coarser than the tank document's, one graded
+/// slab under the surface instead of two, and the deep slabs 0.75 R long instead of 0.5 R. A
+/// table of one mode also takes three axial degrees fewer and a top slab 0.3 R deep (0.4 R):
+/// only the first mode, the slowest to decay with depth, needs resolving under the surface.
+///
+/// Measured against the cylinder's closed forms at h/R 0.2–4: mode 1 to 3e-10 (one mode) and
+/// modes 1–3 to 1e-7 (three; the one-mode mesh would give 1.5e-6 there); the document's mesh:
+/// 7e-11 and 9e-8. Against a fine mesh (degrees 18 and 12) on the three-tank benchmark's spheres
+/// and capsule across their fills, the one-mode mesh holds `λ₁` to 3e-8 and `m₁` to 6e-8 (near
+/// full a sphere's corner singularity rules every mesh: 4e-5 there), below the table's
+/// interpolation error ([`super::table`]).
 pub fn table_discretisation(modes: usize) -> super::solver::Discretisation {
     let fine = discretisation_for(modes);
+    let (axial_degree, surface_depth) = if modes == 1 {
+        (fine.axial_degree - 3, 0.3)
+    } else {
+        (fine.axial_degree - 2, fine.surface_depth)
+    };
     super::solver::Discretisation {
         radial_degree: fine.radial_degree - 2,
-        axial_degree: fine.axial_degree - 2,
+        axial_degree,
+        surface_depth,
         surface_slabs: 1,
         slab: 0.75,
         ..fine
@@ -249,9 +254,14 @@ pub struct TankModel {
     pub base_mass: f64,
     /// The burnt mass against time (the first tank's is used).
     pub burnt: Burnt,
-    /// Series against volume: `λ_n` (N), `m_n/ρ` (N), `z_n` (N), `m_0/ρ`, `m_0 z_0/ρ`, `I_0/ρ`,
-    /// `ζ` (at the reference acceleration), depth `h`.
-    table: Splines,
+    /// Series against the fill height: `λ_n` (N), `m_n/ρ` (N), `z_n` (N), `m_0/ρ`, `m_0 z_0/ρ`,
+    /// `I_0/ρ`, `ζ` (at the reference acceleration).
+    table: FillTable,
+    /// The fill height of a volume.
+    heights: VolumeCurve,
+    /// The volumes inside the table's range where it is split (the wall's joints): the run's
+    /// time table breaks where a fill crosses one.
+    pub joints: Vec<f64>,
 }
 
 impl TankModel {
@@ -271,15 +281,13 @@ impl TankModel {
 
     /// Series per node.
     fn series(modes: usize) -> usize {
-        3 * modes + 5
+        3 * modes + 4
     }
 
-    /// The liquid depth at `volume` (from the table; valid above the dry level).
-    pub fn height(&self, volume: f64) -> f64 {
-        let mut v = [0.0];
-        let depth = 3 * self.modes + 4;
-        self.table.eval_range(volume, depth..depth + 1, &mut v);
-        v[0]
+    /// The liquid depth at `volume` (exact: the root of the wall's volume cubic), from a guess
+    /// when there is one (the depth a moment before).
+    pub fn height(&self, volume: f64, guess: Option<f64>) -> f64 {
+        self.heights.height_near(volume, guess)
     }
 
     /// The liquid volume at `burnt` kg burnt in all.
@@ -312,8 +320,8 @@ impl TankModel {
             return;
         }
         let n = self.modes;
-        let mut v = [0.0; 3 * super::document::MAX_MODES + 5];
-        self.table.eval(volume, &mut v);
+        let mut v = [0.0; 3 * super::document::MAX_MODES + 4];
+        self.table.eval(self.heights.height(volume), &mut v);
         let zeta = match self.damping {
             DampingLaw::Ratio(r) => r,
             DampingLaw::Correlation {
@@ -574,28 +582,21 @@ fn build_one(
     let v0 = e.liquid_mass / e.density;
     let dry = DRY_FRACTION * tank_volume;
     let v_end = (v0 - e.outflow * burnt_at_end / e.density).max(dry);
-    let nodes = if v0 - v_end <= 1e-12 * tank_volume {
-        1
+    let heights = wall.volume_curve();
+    let (lowest, highest) = if v0 - v_end <= 1e-12 * tank_volume {
+        let h = heights.height(v0);
+        (h, h)
     } else {
-        (((v0 - v_end) / (TABLE_SPACING * tank_volume)).ceil() as usize + 1).max(4)
+        (heights.height(v_end), heights.height(v0))
     };
-    let dv = if nodes > 1 {
-        (v0 - v_end) / (nodes - 1) as f64
-    } else {
-        0.0
-    };
-    let solver = Solver::for_fills(
-        wall.clone(),
-        table_discretisation(e.modes),
-        wall.height_of_volume(v_end),
-        wall.height_of_volume(v0),
-    );
+    let pieces = super::table::nodes(&wall, lowest, highest);
+    let mut nodes: Vec<f64> = pieces.iter().flatten().copied().collect();
+    // Neighbouring pieces share the node on their joint: one solve.
+    nodes.dedup();
+    let solver = Solver::for_fills(wall.clone(), table_discretisation(e.modes), lowest, highest);
     let reference = if reference > 0.0 { reference } else { 1.0 };
-    let heights: Vec<f64> = (0..nodes)
-        .map(|k| wall.height_of_volume(v_end + dv * k as f64))
-        .collect();
     let fills = solver
-        .solve_rising(&heights, e.modes)
+        .solve_rising(&nodes, e.modes)
         .map_err(|err| err.to_string())?;
     let rows: Result<Vec<Vec<f64>>, String> = fills
         .iter()
@@ -629,11 +630,15 @@ fn build_one(
                     .as_ref()
                     .map_or(0.0, |d| d.ratio(&e.shape, h, reference)),
             );
-            row.push(h);
             Ok(row)
         })
         .collect();
-    let table = Splines::new(v_end, dv, &rows?);
+    let table = FillTable::new(&pieces, &nodes, &rows?);
+    let joints = wall
+        .joints_between(lowest, highest)
+        .iter()
+        .map(|&z| wall.moments_below(z).volume)
+        .collect();
     let damping = match &e.damping {
         Some(d) if d.correlation.is_some() => DampingLaw::Correlation {
             reference,
@@ -642,7 +647,7 @@ fn build_one(
         Some(d) => DampingLaw::Ratio(d.ratio.unwrap_or(0.0)),
         None => DampingLaw::Ratio(0.0),
     };
-    let dry_h = wall.height_of_volume(dry);
+    let dry_h = heights.height(dry);
     let dry_moments = wall.moments_below(dry_h);
     let model = TankModel {
         name: e.name.clone().unwrap_or_else(|| format!("tank-{index}")),
@@ -665,6 +670,8 @@ fn build_one(
         base_mass: 0.0,
         burnt: Burnt::default(),
         table,
+        heights,
+        joints,
     };
     let blank = Mode {
         analogy: model.analogy,
@@ -713,8 +720,9 @@ impl crate::scenario::System {
     }
 
     /// The times in `(0, duration)` where the tanks' state can kink or jump: the thrust's
-    /// knots (the acceleration, and the flow it drives), the flow's own and the dry times. The
-    /// torque's and the commanded attitude's knots are not among them: the tanks do not see them.
+    /// knots (the acceleration, and the flow it drives), the flow's own, the dry times and the
+    /// fills crossing their walls' joints. The torque's and the commanded attitude's knots are
+    /// not among them: the tanks do not see them.
     pub fn tank_breakpoints(&self) -> Vec<f64> {
         let mut knots: Vec<f64> = self
             .thrust
@@ -722,6 +730,7 @@ impl crate::scenario::System {
             .iter()
             .copied()
             .chain(self.dry_times().into_iter().map(|(_, t)| t))
+            .chain(self.joint_times())
             .chain(match &self.flow {
                 Flow::Rate(rate) => rate.knots().to_vec(),
                 _ => Vec::new(),
@@ -741,29 +750,45 @@ impl crate::scenario::System {
     /// The times in `(0, duration)` at which a tank falls below its dry level (its modes stop
     /// there: integration breakpoints), with the tank's index.
     pub fn dry_times(&self) -> Vec<(usize, f64)> {
-        let mut out = Vec::new();
-        for (i, tank) in self.tanks.iter().enumerate() {
-            let dry = DRY_FRACTION * tank.tank_volume;
-            let below = |t: f64| tank.volume(self.burnt_at(t)) < dry;
-            if tank.share <= 0.0 || !below(self.duration) {
-                continue;
-            }
-            // The burnt mass never decreases: bisect for the crossing.
-            let (mut lo, mut hi) = (0.0, self.duration);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if below(mid) {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-                if hi - lo <= 1e-12 * self.duration.max(1.0) {
-                    break;
-                }
-            }
-            out.push((i, hi));
+        self.tanks
+            .iter()
+            .enumerate()
+            .filter_map(|(i, tank)| {
+                self.time_below(tank, DRY_FRACTION * tank.tank_volume)
+                    .map(|t| (i, t))
+            })
+            .collect()
+    }
+
+    /// The times in `(0, duration)` at which a tank's fill crosses a joint of its wall (its
+    /// table's splines meet there, and its parameters kink: [`super::table`]).
+    pub fn joint_times(&self) -> Vec<f64> {
+        self.tanks
+            .iter()
+            .flat_map(|tank| tank.joints.iter().filter_map(|&v| self.time_below(tank, v)))
+            .collect()
+    }
+
+    /// When `tank`'s liquid first falls below `volume`, if it does within the run: the burnt
+    /// mass never decreases, so by bisection.
+    fn time_below(&self, tank: &TankModel, volume: f64) -> Option<f64> {
+        let below = |t: f64| tank.volume(self.burnt_at(t)) < volume;
+        if tank.share <= 0.0 || !below(self.duration) || below(0.0) {
+            return None;
         }
-        out
+        let (mut lo, mut hi) = (0.0, self.duration);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if below(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+            if hi - lo <= 1e-12 * self.duration.max(1.0) {
+                break;
+            }
+        }
+        Some(hi)
     }
 }
 

@@ -195,29 +195,246 @@ impl Wall {
         m
     }
 
-    /// The fill height that holds `volume` (m³), by Newton on `V(h)` safeguarded by bisection.
+    /// The fill height that holds `volume` (m³) ([`VolumeCurve::height`]).
     pub fn height_of_volume(&self, volume: f64) -> f64 {
-        let (mut lo, mut hi) = (0.0, self.top());
-        let mut h = 0.5 * (lo + hi);
-        for _ in 0..200 {
-            let v = self.moments_below(h).volume;
-            if v < volume {
-                lo = h;
+        self.volume_curve().height(volume)
+    }
+
+    /// The liquid volume against the fill height, piece by piece ([`VolumeCurve`]).
+    pub fn volume_curve(&self) -> VolumeCurve {
+        let pi = std::f64::consts::PI;
+        let mut v0 = 0.0;
+        let pieces = self
+            .pieces
+            .iter()
+            .map(|p| {
+                let (z0, z1) = p.z_range();
+                let length = z1 - z0;
+                // r² = a + b s + c s² (s = z − z0) through its values at both ends and the middle.
+                let r2 = |s: f64| p.radius_at(z0 + s).powi(2);
+                let (a, m, e) = (r2(0.0), r2(0.5 * length), r2(length));
+                let c = 2.0 * (a + e - 2.0 * m) / (length * length);
+                let b = (e - a - c * length * length) / length;
+                let cubic = [pi * a, pi * b / 2.0, pi * c / 3.0];
+                let piece = VolumePiece {
+                    z0,
+                    length,
+                    v0,
+                    cubic,
+                };
+                v0 += piece.volume(length);
+                piece
+            })
+            .collect();
+        VolumeCurve { pieces }
+    }
+
+    /// The heights strictly between `lo` and `hi` where one piece of the wall gives way to a
+    /// different curve (a capsule's dome meeting its cylinder, a profile's vertices): there the
+    /// wall's curvature or slope jumps, and so do derivatives of the liquid's modes against the
+    /// fill. Two arcs of one circle (a sphere's two halves) or two collinear segments are one
+    /// curve.
+    pub fn joints_between(&self, lo: f64, hi: f64) -> Vec<f64> {
+        self.pieces
+            .windows(2)
+            .filter(|w| !same_curve(&w[0], &w[1]))
+            .map(|w| w[1].z_range().0)
+            .filter(|&z| z > lo && z < hi)
+            .collect()
+    }
+}
+
+/// Whether two adjacent pieces are one curve.
+fn same_curve(a: &Piece, b: &Piece) -> bool {
+    match (*a, *b) {
+        (
+            Piece::Arc {
+                zc: za, radius: ra, ..
+            },
+            Piece::Arc {
+                zc: zb, radius: rb, ..
+            },
+        ) => za == zb && ra == rb,
+        (
+            Piece::Segment { r0, z0, r1, z1 },
+            Piece::Segment {
+                r0: r2,
+                z0: z2,
+                r1: r3,
+                z1: z3,
+            },
+        ) => {
+            // The second segment's direction against the first's (their cross product, relative
+            // to both lengths).
+            let (u, v) = ((r1 - r0, z1 - z0), (r3 - r2, z3 - z2));
+            let cross = u.0 * v.1 - u.1 * v.0;
+            cross.abs() <= 1e-12 * u.0.hypot(u.1) * v.0.hypot(v.1)
+        }
+        _ => false,
+    }
+}
+
+/// One piece of a [`VolumeCurve`]: the volume above its bottom `z0` as a cubic in `s = z − z0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct VolumePiece {
+    z0: f64,
+    length: f64,
+    /// Volume below `z0`.
+    v0: f64,
+    /// `V(z0 + s) − v0 = c0 s + c1 s² + c2 s³`.
+    cubic: [f64; 3],
+}
+
+impl VolumePiece {
+    fn volume(&self, s: f64) -> f64 {
+        let [c0, c1, c2] = self.cubic;
+        s * (c0 + s * (c1 + s * c2))
+    }
+
+    fn area(&self, s: f64) -> f64 {
+        let [c0, c1, c2] = self.cubic;
+        c0 + s * (2.0 * c1 + s * 3.0 * c2)
+    }
+}
+
+/// The liquid volume below a fill height, exactly: on every piece `r²` is a quadratic in `z`
+/// (a cone's or a cylinder's wall, an arc centred on the axis), so `V(h) = π ∫ r² dz` is a cubic,
+/// and the height of a volume is the root of one cubic — Newton from the secant guess,
+/// safeguarded by bisection, a few tens of nanoseconds (it runs at every recorded sample).
+#[derive(Clone, Debug, PartialEq)]
+pub struct VolumeCurve {
+    pieces: Vec<VolumePiece>,
+}
+
+impl VolumeCurve {
+    /// The fill height holding `volume` (m³), clamped to the tank.
+    pub fn height(&self, volume: f64) -> f64 {
+        self.height_near(volume, None)
+    }
+
+    /// [`VolumeCurve::height`], starting Newton from `guess` when the volume lies on the piece
+    /// that holds it (a drain recorded sample by sample: one or two steps instead of five).
+    pub fn height_near(&self, volume: f64, guess: Option<f64>) -> f64 {
+        let Some(last) = self.pieces.last() else {
+            return 0.0;
+        };
+        let on = |p: &VolumePiece| volume >= p.v0 && volume - p.v0 < p.volume(p.length);
+        let i = match guess.and_then(|g| self.pieces.iter().position(|p| g <= p.z0 + p.length)) {
+            Some(i) if on(&self.pieces[i]) => i,
+            _ => self
+                .pieces
+                .partition_point(|p| p.v0 <= volume)
+                .saturating_sub(1),
+        };
+        let p = &self.pieces[i];
+        let target = volume - p.v0;
+        let full = p.volume(p.length);
+        if target >= full {
+            return if i + 1 == self.pieces.len() {
+                last.z0 + last.length
             } else {
-                hi = h;
+                p.z0 + p.length
+            };
+        }
+        if target <= 0.0 {
+            return p.z0;
+        }
+        let start = match guess {
+            Some(g) if (p.z0..=p.z0 + p.length).contains(&g) => g - p.z0,
+            _ => p.length * target / full,
+        };
+        let (mut lo, mut hi) = (0.0, p.length);
+        let mut s = start;
+        for _ in 0..100 {
+            let f = p.volume(s) - target;
+            if f < 0.0 {
+                lo = s;
+            } else {
+                hi = s;
             }
-            let slope = std::f64::consts::PI * self.radius_at(h).powi(2);
-            let newton = h - (v - volume) / slope;
-            let next = if slope > 0.0 && newton > lo && newton < hi {
+            let slope = p.area(s);
+            let newton = s - f / slope;
+            // Inclusive: at the root (f = 0) Newton stays put, and that ends the loop.
+            let next = if slope > 0.0 && newton >= lo && newton <= hi {
                 newton
             } else {
                 0.5 * (lo + hi)
             };
-            if (next - h).abs() <= 1e-15 * self.top() {
-                return next;
+            if (next - s).abs() <= 1e-15 * p.length {
+                s = next;
+                break;
             }
-            h = next;
+            s = next;
         }
-        h
+        p.z0 + s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::tank::Shape;
+
+    fn shapes() -> Vec<Shape> {
+        [
+            r#"{"kind": "cylinder", "radius": 0.8, "height": 2.0}"#,
+            r#"{"kind": "sphere", "radius": 0.7}"#,
+            r#"{"kind": "capsule", "radius": 0.6, "cylinder_height": 0.6}"#,
+            r#"{"kind": "profile", "points": [[0, 0], [0.3, 0.5], [0.6, 0.5], [0.9, 0.5], [1.4, 0.2], [1.5, 0.0]]}"#,
+        ]
+        .iter()
+        .map(|s| serde_json::from_str(s).unwrap())
+        .collect()
+    }
+
+    /// The cubic volume curve inverts the liquid's volume (by quadrature) to the height it came
+    /// from, on every piece of every shape (to the volume at a dome's apex, where the height is
+    /// ill-conditioned), and agrees with the sphere's cap volume.
+    #[test]
+    fn the_volume_curve_gives_back_the_height_of_a_volume() {
+        for shape in shapes() {
+            let wall = shape.wall();
+            let curve = wall.volume_curve();
+            let top = wall.top();
+            for k in 0..=400 {
+                let h = top * k as f64 / 400.0;
+                let v = wall.moments_below(h).volume;
+                let back = curve.height(v);
+                // At a dome's apex V(h) is flat, and only the volume is well defined.
+                let residual = wall.moments_below(back).volume - v;
+                assert!(residual.abs() <= 1e-14, "{shape:?}: h {h} gave {back}");
+                if wall.radius_at(h) > 0.05 {
+                    assert!(
+                        (back - h).abs() <= 1e-13 * top,
+                        "{shape:?}: h {h} gave {back}"
+                    );
+                    // From a guess near it, on another piece, or off the tank: the same.
+                    for guess in [h + 1e-4, h - 0.3, top + 1.0, -1.0] {
+                        let near = curve.height_near(v, Some(guess));
+                        assert!((near - h).abs() <= 1e-13 * top, "{shape:?}: h {h}, {guess}");
+                    }
+                }
+            }
+            assert_eq!(curve.height(-1.0), 0.0);
+            assert_eq!(curve.height(1e9), top);
+        }
+        let r: f64 = 0.7;
+        let curve = Shape::Sphere { radius: r }.wall().volume_curve();
+        for h in [1e-4, 0.1, 0.7, 1.2, 1.39] {
+            let cap = std::f64::consts::PI * h * h * (r - h / 3.0);
+            assert!((curve.height(cap) - h).abs() < 1e-13, "h {h}");
+        }
+    }
+
+    /// Joints are where the wall changes curve: none on a sphere (one circle in two arcs) or a
+    /// cylinder, a capsule's two dome edges, a profile's corners but not its collinear points.
+    #[test]
+    fn joints_are_where_the_wall_changes_curve() {
+        let all = |s: &Shape| s.wall().joints_between(0.0, f64::INFINITY);
+        let shapes = shapes();
+        assert!(all(&shapes[0]).is_empty());
+        assert!(all(&shapes[1]).is_empty());
+        assert_eq!(all(&shapes[2]), vec![0.6, 1.2]);
+        assert_eq!(all(&shapes[3]), vec![0.3, 0.9, 1.4]);
+        assert_eq!(shapes[2].wall().joints_between(0.6, 1.3), vec![1.2]);
     }
 }

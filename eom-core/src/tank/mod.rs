@@ -14,7 +14,8 @@
 //! - [`geometry`]: the wall as segments and arcs; volume, centre of mass, frozen inertia.
 //! - `schur`: the Schur complement by a partial Cholesky (the solver's condensation).
 //! - [`solver`]: the sloshing eigenproblem by spectral elements and the analog from the modes.
-//! - [`spline`]: natural cubic splines on a uniform grid (parameters against volume in flight).
+//! - [`spline`]: not-a-knot cubic splines, several series at once, on even or graded nodes.
+//! - [`table`]: a tank's flight table against the fill height, and where its nodes go.
 //! - [`spectral`]: Gauss–Legendre and Gauss–Lobatto–Legendre rules, the Lagrange basis.
 
 pub mod analog;
@@ -27,6 +28,7 @@ pub mod shape;
 pub mod solver;
 pub mod spectral;
 pub mod spline;
+pub mod table;
 
 pub use analog::{Analog, AnalogMode};
 pub use document::{TankAnswer, TankDocument, TankError, tank_json};

@@ -1,23 +1,23 @@
-//! Cubic splines (not-a-knot) on a uniform grid, several series at once: the tank's parameters against
-//! its liquid volume, read at every right-hand-side evaluation.
+//! Cubic splines (not-a-knot), several series at once: a tank's parameters against its fill
+//! height, and the run's time table against time.
 //!
-//! Written here: the grid is uniform, so a lookup is one index computation and one cubic per
-//! series, with nothing allocated; the second derivatives come from one tridiagonal solve at
-//! build time. A spline (C², unlike linear interpolation) keeps the integrator's error control
-//! free of the kinks a piecewise-linear table would put at every node.
+//! Written here: a lookup is one interval search and one cubic per series, with nothing
+//! allocated; the second derivatives come from one tridiagonal solve at build time. A spline (C²,
+//! unlike linear interpolation) keeps the integrator's error control free of the kinks a
+//! piecewise-linear table would put at every node. Nodes may be spaced unevenly (a tank's table
+//! is graded towards a dome's apex, where its parameters change fastest).
 
-/// Several series `y_k(x)` on the uniform grid `x_0 + i Δ`, `i = 0 … n − 1`.
+/// Several series `y_k(x)` on the grid `x_0 < x_1 < … < x_{n−1}`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Splines {
-    x0: f64,
+    /// The nodes.
+    x: Vec<f64>,
     n: usize,
     series: usize,
     /// `y[i * series + k]`.
     y: Vec<f64>,
-    /// Second derivatives, same layout.
-    m: Vec<f64>,
-    /// `1/dx`.
-    inv_dx: f64,
+    /// Evenly spaced nodes: `(x_0, 1/Δ)`, the interval found by one division.
+    uniform: Option<(f64, f64)>,
     /// Lane groups per interval: `⌈series / LANES⌉`.
     groups: usize,
     /// Per interval and lane group the cubics in the local `t ∈ [0, 1]` of `LANES` series,
@@ -42,32 +42,47 @@ pub fn horner(group: &[[f64; LANES]; 4], t: f64) -> [f64; LANES] {
 }
 
 impl Splines {
-    /// Not-a-knot cubic splines through `values[i][k]` at `x0 + i dx` (four nodes or more; with
-    /// two or three, linear between the nodes; with one, constant).
+    /// Not-a-knot cubic splines through `values[i][k]` at the evenly spaced `x0 + i dx` (see
+    /// [`Splines::through`]).
     pub fn new(x0: f64, dx: f64, values: &[Vec<f64>]) -> Self {
+        let x: Vec<f64> = (0..values.len()).map(|i| x0 + dx * i as f64).collect();
+        let mut s = Self::through(&x, values);
+        s.uniform = Some((x0, 1.0 / dx));
+        s
+    }
+
+    /// Not-a-knot cubic splines through `values[i][k]` at the increasing nodes `x[i]` (four
+    /// nodes or more; with two or three, linear between the nodes; with one, constant).
+    pub fn through(x: &[f64], values: &[Vec<f64>]) -> Self {
         let n = values.len();
+        assert_eq!(x.len(), n, "one node per row of values");
         let series = values.first().map_or(0, Vec::len);
         let y: Vec<f64> = values.iter().flatten().copied().collect();
+        let width: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
         let mut m = vec![0.0; n * series];
         if n > 3 {
-            // m_{i−1} + 4 m_i + m_{i+1} = 6 (y_{i−1} − 2 y_i + y_{i+1}) / Δ² inside, closed by
-            // not-a-knot ends: m_0 = 2 m_1 − m_2 (the third derivative continuous at x_1), which
-            // turns the first row into 6 m_1 = r_1, and likewise at the other end. The Thomas
-            // algorithm, the same factors for every series.
+            // Inside, with h_i = x_{i+1} − x_i:
+            //   h_{i−1} m_{i−1} + 2 (h_{i−1} + h_i) m_i + h_i m_{i+1} = 6 (s_i − s_{i−1}),
+            // s_i the slope of interval i; closed by not-a-knot ends (the third derivative
+            // continuous at x_1 and x_{n−2}): m_0 = m_1 + (h_0/h_1)(m_1 − m_2), which folds into
+            // the first row, and likewise at the other end. The Thomas algorithm, the same
+            // factors for every series.
             let inner = n - 2;
             let mut c = vec![0.0; inner];
             let mut d = vec![0.0; inner * series];
             // Reciprocals once: a division per node and series costs more than the rest.
-            let six_over_dx2 = 6.0 / (dx * dx);
+            let inverse_width: Vec<f64> = width.iter().map(|w| 1.0 / w).collect();
+            let slope = |i: usize, k: usize| {
+                (y[(i + 1) * series + k] - y[i * series + k]) * inverse_width[i]
+            };
             for i in 0..inner {
-                let (a, b, sup_i) = coefficients(i, inner);
-                let inverse = 1.0 / (b - if i > 0 { a * c[i - 1] } else { 0.0 });
-                c[i] = sup_i * inverse;
+                let (sub, diag, sup) = row(&width, i, inner);
+                let inverse = 1.0 / (diag - if i > 0 { sub * c[i - 1] } else { 0.0 });
+                c[i] = sup * inverse;
                 for k in 0..series {
-                    let at = |j: usize| y[j * series + k];
-                    let rhs = six_over_dx2 * (at(i) - 2.0 * at(i + 1) + at(i + 2));
+                    let rhs = 6.0 * (slope(i + 1, k) - slope(i, k));
                     let previous = if i > 0 {
-                        a * d[(i - 1) * series + k]
+                        sub * d[(i - 1) * series + k]
                     } else {
                         0.0
                     };
@@ -84,16 +99,19 @@ impl Splines {
                     m[(i + 1) * series + k] = d[i * series + k] - c[i] * next;
                 }
             }
+            let (first, last) = (width[0] / width[1], width[n - 2] / width[n - 3]);
             for k in 0..series {
-                m[k] = 2.0 * m[series + k] - m[2 * series + k];
-                m[(n - 1) * series + k] = 2.0 * m[(n - 2) * series + k] - m[(n - 3) * series + k];
+                let (m1, m2) = (m[series + k], m[2 * series + k]);
+                let (a, b) = (m[(n - 2) * series + k], m[(n - 3) * series + k]);
+                m[k] = m1 + first * (m1 - m2);
+                m[(n - 1) * series + k] = a + last * (a - b);
             }
         }
-        // y(t) = u y_a + t y_b + Δ²/6 ((u³ − u) m_a + (t³ − t) m_b), u = 1 − t, as a cubic in t.
-        let h2 = dx * dx / 6.0;
+        // y(t) = u y_a + t y_b + h²/6 ((u³ − u) m_a + (t³ − t) m_b), u = 1 − t, as a cubic in t.
         let groups = series.div_ceil(LANES);
         let mut cubic = vec![[[0.0; LANES]; 4]; n.saturating_sub(1) * groups];
         for i in 0..n.saturating_sub(1) {
+            let h2 = width[i] * width[i] / 6.0;
             for k in 0..series {
                 let (ya, yb) = (y[i * series + k], y[(i + 1) * series + k]);
                 let (ma, mb) = (h2 * m[i * series + k], h2 * m[(i + 1) * series + k]);
@@ -106,12 +124,11 @@ impl Splines {
             }
         }
         Splines {
-            x0,
+            x: x.to_vec(),
             n,
             series,
             y,
-            m,
-            inv_dx: 1.0 / dx,
+            uniform: None,
             groups,
             cubic,
         }
@@ -146,9 +163,16 @@ impl Splines {
         if self.n == 1 {
             return Located(None);
         }
-        let s = ((x - self.x0) * self.inv_dx).clamp(0.0, (self.n - 1) as f64);
-        let i = (s.floor() as usize).min(self.n - 2);
-        Located(Some((i, s - i as f64)))
+        let last = self.n - 2;
+        let i = match self.uniform {
+            Some((x0, inv_dx)) => {
+                let s = ((x - x0) * inv_dx).clamp(0.0, (self.n - 1) as f64);
+                (s.floor() as usize).min(last)
+            }
+            None => (self.x[1..=last].partition_point(|&k| k <= x)).min(last),
+        };
+        let t = ((x - self.x[i]) / (self.x[i + 1] - self.x[i])).clamp(0.0, 1.0);
+        Located(Some((i, t)))
     }
 
     /// The series `g·LANES .. (g + 1)·LANES` at `at` (zero past the last series).
@@ -173,14 +197,24 @@ impl Splines {
     }
 }
 
-/// Row `i` of the inner system (sub, diagonal, super): `(1, 4, 1)`, and `(0, 6, 0)` at the two
-/// not-a-knot ends.
-fn coefficients(i: usize, inner: usize) -> (f64, f64, f64) {
-    if i == 0 || i + 1 == inner {
-        (0.0, 6.0, 0.0)
-    } else {
-        (1.0, 4.0, 1.0)
+/// Row `i` of the inner system (sub, diagonal, super) for the interval widths `h`: `(h_{i−1},
+/// 2 (h_{i−1} + h_i), h_i)`, with the not-a-knot ends folded into the first and last rows.
+fn row(h: &[f64], i: usize, inner: usize) -> (f64, f64, f64) {
+    let (a, b) = (h[i], h[i + 1]);
+    let (mut sub, mut diag, mut sup) = (a, 2.0 * (a + b), b);
+    if i == 0 {
+        // m_0 = m_1 (1 + a/b) − m_2 a/b.
+        diag += a * (1.0 + a / b);
+        sup -= a * a / b;
+        sub = 0.0;
     }
+    if i + 1 == inner {
+        // m_{n−1} = m_{n−2} (1 + b/a) − m_{n−3} b/a.
+        diag += b * (1.0 + b / a);
+        sub -= b * b / a;
+        sup = 0.0;
+    }
+    (sub, diag, sup)
 }
 
 #[cfg(test)]
@@ -224,5 +258,52 @@ mod tests {
             "{}",
             out[0]
         );
+    }
+
+    /// On uneven nodes (graded as a tank's table is towards an apex): a cubic is reproduced
+    /// exactly, four nodes give the one cubic through them, and the error on `sin` falls as the
+    /// fourth power of the spacing.
+    #[test]
+    fn uneven_nodes_keep_the_spline_exact_for_cubics_and_fourth_order() {
+        let graded = |n: usize| -> Vec<f64> {
+            (0..n)
+                .map(|i| {
+                    let u = i as f64 / (n - 1) as f64;
+                    1.0 - (1.0 - u) * (1.0 + 0.8 * u)
+                })
+                .collect()
+        };
+        let f = |x: f64| 3.0 * x * x * x - x * x + 0.5 * x - 2.0;
+        for n in [4, 5, 9] {
+            let x = graded(n);
+            let rows: Vec<Vec<f64>> = x.iter().map(|&x| vec![f(x)]).collect();
+            let s = Splines::through(&x, &rows);
+            let mut out = [0.0];
+            for k in 0..=50 {
+                let at = k as f64 / 50.0;
+                s.eval(at, &mut out);
+                assert!(
+                    (out[0] - f(at)).abs() < 1e-13,
+                    "n {n}, x {at}: {}",
+                    out[0] - f(at)
+                );
+            }
+        }
+        let error = |n: usize| -> f64 {
+            let x = graded(n);
+            let rows: Vec<Vec<f64>> = x.iter().map(|&x| vec![(3.0 * x).sin()]).collect();
+            let s = Splines::through(&x, &rows);
+            let mut out = [0.0];
+            (0..=400)
+                .map(|k| {
+                    let at = k as f64 / 400.0;
+                    s.eval(at, &mut out);
+                    (out[0] - (3.0 * at).sin()).abs()
+                })
+                .fold(0.0, f64::max)
+        };
+        let (coarse, fine) = (error(11), error(21));
+        let order = (coarse / fine).log2();
+        assert!(order > 3.7 && order < 4.5, "order {order}");
     }
 }

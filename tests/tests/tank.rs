@@ -617,6 +617,21 @@ mod flight {
         }
     }
 
+    /// A sphere drained from 92 % to 4 % full and a capsule from 85 % to 12 % in 40 s.
+    fn deep_drain() -> &'static str {
+        r#"{
+  "gravity": [0, 0, -1.625],
+  "vehicle": {"mass": 9000, "cg": [0.2, 0.0, 0.0], "inertia": [[14000, 0, 200], [0, 17000, 0], [200, 0, 16000]]},
+  "thrust": {"point": [-2.0, 0, 0], "magnitude": 60000, "mass_flow": 60.75},
+  "tanks": [
+    {"name": "sphere", "shape": {"kind": "sphere", "radius": 0.7}, "position": [0.1, 1.0, 0.0], "density": 880, "liquid_mass": 1163, "analogy": "msd", "damping": {"ratio": 0.004}, "outflow": 0.4576},
+    {"name": "capsule", "shape": {"kind": "capsule", "radius": 0.6, "cylinder_height": 0.6}, "position": [0.0, 0.0, 1.1], "density": 1140, "liquid_mass": 1535, "analogy": "pendulum", "damping": {"ratio": 0.002}, "outflow": 0.5424}
+  ],
+  "initial": {"position": [0, 0, 1500], "velocity": [0, 0, -25], "attitude": [0.7071067811865476, 0, -0.7071067811865476, 0], "rates": [0, 0.02, 0.01]},
+  "duration": 40.0, "output_interval": 0.1
+}"#
+    }
+
     /// A sphere drained from 92 % to 4 % full (towards both apexes) and a capsule from 85 % to
     /// 12 % (across both joints of its wall): between the table's nodes the run's frequencies and
     /// masses stay within 1e-6 of the tank solver's at every recorded fill. The solver here is
@@ -629,17 +644,7 @@ mod flight {
         use eom_core::tank::Shape;
         use eom_core::tank::flight::table_discretisation;
         use eom_core::tank::solver::Solver;
-        let json = r#"{
-  "gravity": [0, 0, -1.625],
-  "vehicle": {"mass": 9000, "cg": [0.2, 0.0, 0.0], "inertia": [[14000, 0, 200], [0, 17000, 0], [200, 0, 16000]]},
-  "thrust": {"point": [-2.0, 0, 0], "magnitude": 60000, "mass_flow": 60.75},
-  "tanks": [
-    {"name": "sphere", "shape": {"kind": "sphere", "radius": 0.7}, "position": [0.1, 1.0, 0.0], "density": 880, "liquid_mass": 1163, "analogy": "msd", "damping": {"ratio": 0.004}, "outflow": 0.4576},
-    {"name": "capsule", "shape": {"kind": "capsule", "radius": 0.6, "cylinder_height": 0.6}, "position": [0.0, 0.0, 1.1], "density": 1140, "liquid_mass": 1535, "analogy": "pendulum", "damping": {"ratio": 0.002}, "outflow": 0.5424}
-  ],
-  "initial": {"position": [0, 0, 1500], "velocity": [0, 0, -25], "attitude": [0.7071067811865476, 0, -0.7071067811865476, 0], "rates": [0, 0.02, 0.01]},
-  "duration": 40.0, "output_interval": 0.1
-}"#;
+        let json = deep_drain();
         let doc: serde_json::Value = serde_json::from_str(json).unwrap();
         let system = Scenario::from_json(json).unwrap().validate().unwrap();
         let result = simulate(&system, None).unwrap();
@@ -880,8 +885,9 @@ mod flight {
     }
 
     /// What the right-hand side reads (the time table) is the tanks' state at that time, between
-    /// its nodes too, to the volume table's own accuracy (the damping through the 0.5 s throttle
-    /// ramp, where the acceleration falls by 30 %, is the hardest).
+    /// its nodes too, to the tank tables' own accuracy: through the 0.5 s throttle ramp, where the
+    /// acceleration falls by 30 % (the damping there is the hardest), and through a fast drain
+    /// (the deep drain's sphere near its apex).
     #[test]
     fn the_time_table_reads_the_tanks_as_they_are() {
         // Four modes, and ten (the table reads eight at a time: a second chunk).
@@ -892,6 +898,9 @@ mod flight {
         for (json, modes) in [(four, 4), (ten, 10)] {
             assert_eq!(time_table_reads_the_tanks(&json), modes);
         }
+        // A fast drain towards a sphere's apex and across a capsule's joints: the nodes follow
+        // the fills through their tables.
+        assert_eq!(time_table_reads_the_tanks(deep_drain()), 2);
     }
 
     /// Checks the time table of `json` against the tanks composed exactly; returns the modes.

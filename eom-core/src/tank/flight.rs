@@ -196,6 +196,21 @@ impl Burnt {
         };
         self.total[i] + dt * (self.rate[i] + 0.5 * slope * dt)
     }
+
+    /// `ṁ(t)` (kg/s), `t ≥ 0`.
+    pub fn rate(&self, t: f64) -> f64 {
+        if self.t.is_empty() {
+            return 0.0;
+        }
+        let i = self.t.partition_point(|&k| k <= t).max(1) - 1;
+        match self.t.get(i + 1) {
+            Some(&next) => {
+                let x = (t - self.t[i]) / (next - self.t[i]);
+                self.rate[i] + x * (self.rate[i + 1] - self.rate[i])
+            }
+            None => self.rate[i],
+        }
+    }
 }
 
 impl Flow {
@@ -288,6 +303,18 @@ impl TankModel {
     /// when there is one (the depth a moment before).
     pub fn height(&self, volume: f64, guess: Option<f64>) -> f64 {
         self.heights.height_near(volume, guess)
+    }
+
+    /// At `volume`: the width in height of the table interval the fill is in, and the free
+    /// surface's area (the fill's rate is the outflow over it); `None` when dry or on a
+    /// one-node table.
+    pub fn table_interval(&self, volume: f64) -> Option<(f64, f64)> {
+        if volume < DRY_FRACTION * self.tank_volume {
+            return None;
+        }
+        let h = self.heights.height(volume);
+        let width = self.table.interval_width(h)?;
+        Some((width, self.heights.area(h)))
     }
 
     /// The liquid volume at `burnt` kg burnt in all.
@@ -742,6 +769,69 @@ impl crate::scenario::System {
         knots
     }
 
+    /// The nodes of a [`TimeTable`] stretch from `a` to `b` (both included, at least
+    /// [`MIN_TIME_NODES`]): at most [`TIME_SPACING`] apart, and closer where a fill moves fast
+    /// through its table — [`TIME_NODES_PER_TABLE_INTERVAL`] nodes to every table interval a fill
+    /// crosses, so that a tank near a dome's apex, where its table is graded, is followed as
+    /// closely in time. `None` past `most` nodes.
+    fn time_nodes(&self, a: f64, b: f64, most: usize) -> Option<Vec<f64>> {
+        let step = |t: f64| self.time_step(t);
+        // March with the step at each step's midpoint, then shrink the steps evenly to land on b.
+        let mut marks = vec![a];
+        let mut t = a;
+        while t < b {
+            if marks.len() > most {
+                return None;
+            }
+            t += step(t + 0.5 * step(t));
+            marks.push(t);
+        }
+        let n = marks.len() - 1;
+        if n < MIN_TIME_NODES - 1 {
+            let n = MIN_TIME_NODES - 1;
+            return Some(
+                (0..=n)
+                    .map(|k| {
+                        if k == n {
+                            b
+                        } else {
+                            a + (b - a) * k as f64 / n as f64
+                        }
+                    })
+                    .collect(),
+            );
+        }
+        let scale = (b - a) / (marks[n] - a);
+        Some(
+            marks
+                .iter()
+                .enumerate()
+                .map(|(k, &m)| if k == n { b } else { a + (m - a) * scale })
+                .collect(),
+        )
+    }
+
+    /// The longest time step from `t` in which no fill crosses more than
+    /// `1/TIME_NODES_PER_TABLE_INTERVAL` of its table's interval, at most [`TIME_SPACING`].
+    fn time_step(&self, t: f64) -> f64 {
+        let Some(first) = self.tanks.first() else {
+            return TIME_SPACING;
+        };
+        let (burnt, rate) = (first.burnt.at(t), first.burnt.rate(t));
+        let mut step = TIME_SPACING;
+        for tank in &self.tanks {
+            let outflow = tank.share * rate / tank.density;
+            if outflow <= 0.0 {
+                continue;
+            }
+            if let Some((width, area)) = tank.table_interval(tank.volume(burnt)) {
+                // The fill falls at outflow/area.
+                step = step.min(width * area / (TIME_NODES_PER_TABLE_INTERVAL * outflow));
+            }
+        }
+        step
+    }
+
     /// Propellant burnt by time `t` (kg): what drains the tanks.
     pub fn burnt_at(&self, t: f64) -> f64 {
         self.tanks.first().map_or(0.0, |k| k.burnt.at(t))
@@ -823,11 +913,16 @@ impl crate::scenario::System {
 /// table, damping law and the rigid body's sum.
 ///
 /// Everything here is a function of time alone (the flow and the thrust are given), smooth
-/// between the tanks' breakpoints (the thrust's and the flow's knots, a tank running dry:
-/// [`crate::scenario::System::tank_breakpoints`]; a torque pulse's knots are not among them),
-/// so the table has one spline per stretch between those, its nodes at most [`TIME_SPACING`] apart and at
-/// least [`MIN_TIME_NODES`] to a stretch: the spline's error stays within the volume table's
-/// (1e-6; the damping through a 0.5 s throttle ramp is the hardest case, and a test holds it).
+/// between the tanks' breakpoints (the thrust's and the flow's knots, a tank running dry, a fill
+/// crossing a joint of its wall: [`crate::scenario::System::tank_breakpoints`]; a torque pulse's
+/// knots are not among them), so the table has one not-a-knot spline per stretch between those,
+/// with at least [`MIN_TIME_NODES`] nodes (a short stretch, such as a throttle ramp, can hold a
+/// fast change of the acceleration), at most [`TIME_SPACING`] apart, and closer where a fill
+/// moves fast through its tank's table: [`TIME_NODES_PER_TABLE_INTERVAL`] to each of its
+/// intervals, so a fill near a dome's apex, where the tank's table is graded, is followed as
+/// closely in time. The spline's error then stays within the tank tables' (1e-6; a test holds
+/// it through a throttle ramp and through a drain from 92 % to 4 % full; with nodes evenly 1 s
+/// apart that drain's frequencies missed by 1.3e-5).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TimeTable {
     /// Start of every interval of every stretch, in order, then the end of the last.
@@ -845,11 +940,16 @@ pub struct TimeTable {
     modes: usize,
 }
 
-/// Longest spacing of a [`TimeTable`]'s nodes (s).
-pub const TIME_SPACING: f64 = 0.25;
+/// Longest spacing of a [`TimeTable`]'s nodes (s): a fill that moves slowly and a thrust
+/// between its knots change little in a second (0.25 s, as before the nodes followed the fills,
+/// gave the same error on the tests' scenarios: the throttle ramp's).
+pub const TIME_SPACING: f64 = 1.0;
 
 /// Largest [`TimeTable`] built (bytes: values, second derivatives and cubics of every node).
 pub const MAX_TIME_TABLE_BYTES: usize = 32 << 20;
+
+/// [`TimeTable`] nodes to every interval of a tank's table a fill crosses.
+pub const TIME_NODES_PER_TABLE_INTERVAL: f64 = 2.0;
 
 /// Fewest nodes of a stretch of a [`TimeTable`] (a short stretch, such as a throttle ramp, can
 /// hold a fast change of the acceleration).
@@ -877,12 +977,16 @@ impl TimeTable {
         edges.extend(system.tank_breakpoints());
         edges.push(system.duration);
         edges.dedup();
-        let nodes: f64 = edges
-            .windows(2)
-            .map(|w| (((w[1] - w[0]) / TIME_SPACING).ceil() + 1.0).max(MIN_TIME_NODES as f64))
-            .sum();
-        if nodes * (Self::series(modes) * 40) as f64 > MAX_TIME_TABLE_BYTES as f64 {
-            return None;
+        let most = MAX_TIME_TABLE_BYTES / (Self::series(modes) * 40);
+        let mut stretches = Vec::with_capacity(edges.len() - 1);
+        let mut nodes = 0;
+        for w in edges.windows(2) {
+            let times = system.time_nodes(w[0], w[1], most.saturating_sub(nodes))?;
+            nodes += times.len();
+            if nodes > most {
+                return None;
+            }
+            stretches.push(times);
         }
         let mut live = system.clone();
         let mut sample = |t: f64| -> Vec<f64> {
@@ -906,7 +1010,7 @@ impl TimeTable {
             row
         };
         // Sized once: the intervals are known (no reallocation of the largest array).
-        let intervals = nodes as usize;
+        let intervals = nodes;
         let mut table = TimeTable {
             knots: Vec::with_capacity(intervals + 1),
             inverse_width: Vec::with_capacity(intervals),
@@ -915,26 +1019,20 @@ impl TimeTable {
             first_mode,
             modes,
         };
-        for w in edges.windows(2) {
-            let (a, b) = (w[0], w[1]);
-            let n = (((b - a) / TIME_SPACING).ceil() as usize + 1).max(MIN_TIME_NODES);
-            let dt = (b - a) / (n - 1) as f64;
+        for times in &stretches {
+            let n = times.len();
+            let (a, b) = (times[0], times[n - 1]);
             // The last node just inside the stretch: a quantity that jumps at its end (a tank
             // running dry) is read from the left.
-            let rows: Vec<Vec<f64>> = (0..n)
-                .map(|k| {
-                    let t = if k + 1 == n {
-                        b - 1e-9 * (b - a)
-                    } else {
-                        a + dt * k as f64
-                    };
-                    sample(t)
-                })
+            let rows: Vec<Vec<f64>> = times
+                .iter()
+                .enumerate()
+                .map(|(k, &t)| sample(if k + 1 == n { b - 1e-9 * (b - a) } else { t }))
                 .collect();
-            let stretch = Splines::new(a, dt, &rows);
-            for i in 0..n - 1 {
-                table.knots.push(a + dt * i as f64);
-                table.inverse_width.push(1.0 / dt);
+            let stretch = Splines::through(times, &rows);
+            for (i, w) in times.windows(2).enumerate() {
+                table.knots.push(w[0]);
+                table.inverse_width.push(1.0 / (w[1] - w[0]));
                 table.cubic.extend_from_slice(stretch.interval_groups(i));
             }
         }

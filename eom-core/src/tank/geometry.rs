@@ -307,6 +307,17 @@ pub struct VolumeCurve {
 }
 
 impl VolumeCurve {
+    /// The area of the free surface at the fill height `h` (m²): `dV/dh`.
+    pub fn area(&self, h: f64) -> f64 {
+        let i = self
+            .pieces
+            .partition_point(|p| p.z0 + p.length < h)
+            .min(self.pieces.len().saturating_sub(1));
+        self.pieces
+            .get(i)
+            .map_or(0.0, |p| p.area((h - p.z0).clamp(0.0, p.length)))
+    }
+
     /// The fill height holding `volume` (m³), clamped to the tank.
     pub fn height(&self, volume: f64) -> f64 {
         self.height_near(volume, None)

@@ -191,6 +191,12 @@ impl Splines {
         }
     }
 
+    /// The width of the interval holding `x` (clamped to the grid; `None` on a one-node grid).
+    pub fn interval_width(&self, x: f64) -> Option<f64> {
+        let (i, _) = self.locate(x).0?;
+        Some(self.x[i + 1] - self.x[i])
+    }
+
     /// The lane groups of interval `i` (`0 ≤ i < n − 1`; none on a one-node grid).
     pub fn interval_groups(&self, i: usize) -> &[[[f64; LANES]; 4]] {
         &self.cubic[i * self.groups..(i + 1) * self.groups]

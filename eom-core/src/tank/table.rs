@@ -158,6 +158,12 @@ impl FillTable {
         }
     }
 
+    /// The width of the interval holding `h` (`None` on a one-node table).
+    pub fn interval_width(&self, h: f64) -> Option<f64> {
+        let i = self.joints.partition_point(|&j| j < h);
+        self.pieces[i].interval_width(h)
+    }
+
     /// Every series at the fill height `h` (clamped to the table) into `out`.
     #[inline]
     pub fn eval(&self, h: f64, out: &mut [f64]) {

@@ -7,6 +7,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use eom_core::tank::TankDocument;
 use eom_core::tank::solver::{Discretisation, Solver};
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 fn document() -> TankDocument {
     let fills: Vec<f64> = (0..50).map(|k| 0.02 + 0.96 * k as f64 / 49.0).collect();
@@ -51,7 +52,9 @@ criterion_main!(benches);
 /// The three-tank 40 s reference run (pub-three-tanks-mixed) with its three slosh entries
 /// replaced by tanks from geometry (two spheres, a capsule) draining at isp 320 s, side by side
 /// with the same system frozen at t = 0 (fixed modes: the tank solver's, and the fixed liquid in
-/// the rigid body). The tank run includes building its tables (validation).
+/// the rigid body). The tank run includes building its tables (validation); the paired bench
+/// runs the two alternately and prints their ratio (the one to read on a machine whose speed
+/// drifts between benches).
 fn flight(c: &mut Criterion) {
     use eom_core::scenario::Scenario;
     use eom_core::simulate::simulate;
@@ -75,5 +78,32 @@ fn flight(c: &mut Criterion) {
     group.bench_function("tanks draining (run only)", |b| {
         b.iter(|| black_box(simulate(&system, None).unwrap()))
     });
+    // The ratio, side by side: each iteration runs the frozen system, then builds and runs the
+    // tanks; the bench's time is the tank runs', and the ratio of the two sums is printed. On a
+    // machine whose speed drifts between benches, only this pairing gives the ratio.
+    let (mut frozen_sum, mut tanks_sum) = (Duration::ZERO, Duration::ZERO);
+    group.bench_function(
+        "tanks draining (tables built + run), paired with frozen",
+        |b| {
+            b.iter_custom(|iters| {
+                let mut tanks = Duration::ZERO;
+                for _ in 0..iters {
+                    let start = Instant::now();
+                    black_box(simulate(&frozen, None).unwrap());
+                    frozen_sum += start.elapsed();
+                    let start = Instant::now();
+                    let system = scenario.validate().unwrap();
+                    black_box(simulate(&system, None).unwrap());
+                    tanks += start.elapsed();
+                }
+                tanks_sum += tanks;
+                tanks
+            })
+        },
+    );
     group.finish();
+    eprintln!(
+        "three-tanks-40s: tanks draining (tables built + run) / frozen, paired: {:.3}",
+        tanks_sum.as_secs_f64() / frozen_sum.as_secs_f64()
+    );
 }

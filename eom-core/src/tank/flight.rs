@@ -58,9 +58,10 @@ pub const DRY_FRACTION: f64 = 0.01;
 /// Measured against the cylinder's closed forms at h/R 0.2–4: mode 1 to 3e-10 (one mode) and
 /// modes 1–3 to 1e-7 (three; the one-mode mesh would give 1.5e-6 there); the document's mesh:
 /// 7e-11 and 9e-8. Against a fine mesh (degrees 18 and 12) on the three-tank benchmark's spheres
-/// and capsule across their fills, the one-mode mesh holds `λ₁` to 3e-8 and `m₁` to 6e-8 (near
-/// full a sphere's corner singularity rules every mesh: 4e-5 there), below the table's
-/// interpolation error ([`super::table`]).
+/// and capsule across their fills, the one-mode mesh holds `λ₁` to 3e-8 and `m₁` to 6e-8, below
+/// the table's interpolation error ([`super::table`]). Near full a sphere's corner singularity
+/// rules: `m₁` 1.2e-5 off at 90 % full, 5e-5 at 95 % (the document's mesh, with two graded slabs:
+/// 1e-6 and 3e-6).
 pub fn table_discretisation(modes: usize) -> super::solver::Discretisation {
     let fine = discretisation_for(modes);
     let (axial_degree, surface_depth) = if modes == 1 {

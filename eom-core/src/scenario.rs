@@ -715,7 +715,7 @@ pub struct System {
     pub dry: MassProperties,
     /// With tanks: what the right-hand side reads of them, against time (shared: the live
     /// copies a run makes of the system do not copy it).
-    pub tank_times: Option<std::sync::Arc<crate::tank::flight::TimeTable>>,
+    pub tank_times: Option<std::sync::Arc<crate::tank::time_table::TimeTable>>,
 }
 
 impl Mode {
@@ -1430,7 +1430,7 @@ impl Scenario {
             system.cg = live.cg;
             system.inertia = live.inertia;
             system.tank_times =
-                crate::tank::flight::TimeTable::build(&system).map(std::sync::Arc::new);
+                crate::tank::time_table::TimeTable::build(&system).map(std::sync::Arc::new);
         }
         Ok(system)
     }

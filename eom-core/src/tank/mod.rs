@@ -16,6 +16,7 @@
 //! - [`solver`]: the sloshing eigenproblem by spectral elements and the analog from the modes.
 //! - [`spline`]: not-a-knot cubic splines, several series at once, on even or graded nodes.
 //! - [`table`]: a tank's flight table against the fill height, and where its nodes go.
+//! - [`time_table`]: the run's table in time, what the right-hand side reads of the tanks.
 //! - [`spectral`]: Gauss–Legendre and Gauss–Lobatto–Legendre rules, the Lagrange basis.
 
 pub mod analog;
@@ -29,6 +30,7 @@ pub mod solver;
 pub mod spectral;
 pub mod spline;
 pub mod table;
+pub mod time_table;
 
 pub use analog::{Analog, AnalogMode};
 pub use document::{TankAnswer, TankDocument, TankError, tank_json};

@@ -510,6 +510,28 @@ mod flight {
         assert!((pendulum.anchor.x - (0.1 + fill.modes[0].hinge_height)).abs() < 1e-7);
     }
 
+    /// The flow's rate (which spaces the time table's nodes) is the thrust over `isp g₀`, and the
+    /// derivative of the burnt mass, inside the knot intervals and after the last knot.
+    #[test]
+    fn the_burnt_mass_and_its_rate_agree() {
+        let system = Scenario::from_json(&scenario(r#", "isp": 310"#))
+            .unwrap()
+            .validate()
+            .unwrap();
+        let burnt = &system.tanks[0].burnt;
+        for t in [0.3, 5.0, 10.2, 10.4, 15.0, 19.7, 25.0] {
+            let rate = burnt.rate(t);
+            let want = system.thrust.at(t) / (310.0 * eom_core::tank::flight::G0);
+            assert!((rate / want - 1.0).abs() < 1e-12, "t {t}: {rate} vs {want}");
+            let h = 1e-4;
+            let slope = (burnt.at(t + h) - burnt.at(t - h)) / (2.0 * h);
+            assert!(
+                (slope / rate - 1.0).abs() < 1e-8,
+                "t {t}: {slope} vs {rate}"
+            );
+        }
+    }
+
     /// With the engine burning (isp), the total mass follows the integral of the flow exactly,
     /// each tank gives up its share, and the frequencies follow fill and acceleration.
     #[test]
@@ -647,6 +669,17 @@ mod flight {
         let json = deep_drain();
         let doc: serde_json::Value = serde_json::from_str(json).unwrap();
         let system = Scenario::from_json(json).unwrap().validate().unwrap();
+        // The capsule's fill crosses both joints of its wall: each crossing is a breakpoint of
+        // the run, where the capsule holds the volume below the joint.
+        let capsule = &system.tanks[1];
+        assert_eq!(capsule.joints.len(), 2);
+        let breaks = system.tank_breakpoints();
+        for &joint in &capsule.joints {
+            let at = breaks
+                .iter()
+                .find(|&&t| (capsule.volume(system.burnt_at(t)) / joint - 1.0).abs() < 1e-9);
+            assert!(at.is_some(), "no breakpoint at the joint volume {joint}");
+        }
         let result = simulate(&system, None).unwrap();
         for (i, track) in result.tanks.iter().enumerate() {
             let shape: Shape = serde_json::from_value(doc["tanks"][i]["shape"].clone()).unwrap();

@@ -184,32 +184,31 @@ impl Burnt {
     /// `M(t)` (kg), `t ≥ 0`.
     #[inline]
     pub fn at(&self, t: f64) -> f64 {
+        self.segment(t).map_or(0.0, |(i, dt, slope)| {
+            self.total[i] + dt * (self.rate[i] + 0.5 * slope * dt)
+        })
+    }
+
+    /// `ṁ(t)` (kg/s), `t ≥ 0`.
+    pub fn rate(&self, t: f64) -> f64 {
+        self.segment(t)
+            .map_or(0.0, |(i, dt, slope)| self.rate[i] + slope * dt)
+    }
+
+    /// The knot interval of `t`: its index, `t` less its start, and the rate's slope in it (none
+    /// after the last knot, where the rate is held). `None` without flow.
+    #[inline]
+    fn segment(&self, t: f64) -> Option<(usize, f64, f64)> {
         if self.t.is_empty() {
-            return 0.0;
+            return None;
         }
         let i = self.t.partition_point(|&k| k <= t).max(1) - 1;
-        let dt = t - self.t[i];
         let slope = if i + 1 < self.t.len() {
             (self.rate[i + 1] - self.rate[i]) / (self.t[i + 1] - self.t[i])
         } else {
             0.0
         };
-        self.total[i] + dt * (self.rate[i] + 0.5 * slope * dt)
-    }
-
-    /// `ṁ(t)` (kg/s), `t ≥ 0`.
-    pub fn rate(&self, t: f64) -> f64 {
-        if self.t.is_empty() {
-            return 0.0;
-        }
-        let i = self.t.partition_point(|&k| k <= t).max(1) - 1;
-        match self.t.get(i + 1) {
-            Some(&next) => {
-                let x = (t - self.t[i]) / (next - self.t[i]);
-                self.rate[i] + x * (self.rate[i + 1] - self.rate[i])
-            }
-            None => self.rate[i],
-        }
+        Some((i, t - self.t[i], slope))
     }
 }
 

@@ -16,8 +16,6 @@ pub struct Splines {
     series: usize,
     /// `y[i * series + k]`.
     y: Vec<f64>,
-    /// Evenly spaced nodes: `(x_0, 1/Δ)`, the interval found by one division.
-    uniform: Option<(f64, f64)>,
     /// Lane groups per interval: `⌈series / LANES⌉`.
     groups: usize,
     /// Per interval and lane group the cubics in the local `t ∈ [0, 1]` of `LANES` series,
@@ -42,15 +40,6 @@ pub fn horner(group: &[[f64; LANES]; 4], t: f64) -> [f64; LANES] {
 }
 
 impl Splines {
-    /// Not-a-knot cubic splines through `values[i][k]` at the evenly spaced `x0 + i dx` (see
-    /// [`Splines::through`]).
-    pub fn new(x0: f64, dx: f64, values: &[Vec<f64>]) -> Self {
-        let x: Vec<f64> = (0..values.len()).map(|i| x0 + dx * i as f64).collect();
-        let mut s = Self::through(&x, values);
-        s.uniform = Some((x0, 1.0 / dx));
-        s
-    }
-
     /// Not-a-knot cubic splines through `values[i][k]` at the increasing nodes `x[i]` (four
     /// nodes or more; with two or three, linear between the nodes; with one, constant).
     pub fn through(x: &[f64], values: &[Vec<f64>]) -> Self {
@@ -128,7 +117,6 @@ impl Splines {
             n,
             series,
             y,
-            uniform: None,
             groups,
             cubic,
         }
@@ -164,13 +152,7 @@ impl Splines {
             return Located(None);
         }
         let last = self.n - 2;
-        let i = match self.uniform {
-            Some((x0, inv_dx)) => {
-                let s = ((x - x0) * inv_dx).clamp(0.0, (self.n - 1) as f64);
-                (s.floor() as usize).min(last)
-            }
-            None => (self.x[1..=last].partition_point(|&k| k <= x)).min(last),
-        };
+        let i = self.x[1..=last].partition_point(|&k| k <= x).min(last);
         let t = ((x - self.x[i]) / (self.x[i + 1] - self.x[i])).clamp(0.0, 1.0);
         Located(Some((i, t)))
     }
@@ -235,7 +217,10 @@ mod tests {
                 vec![2.0 * x - 1.0, x.sin()]
             })
             .collect();
-        let s = Splines::new(0.0, 0.1, &values);
+        let s = Splines::through(
+            &(0..11).map(|i| i as f64 * 0.1).collect::<Vec<_>>(),
+            &values,
+        );
         let mut out = [0.0; 2];
         for (i, v) in values.iter().enumerate() {
             s.eval(i as f64 * 0.1, &mut out);
@@ -257,7 +242,7 @@ mod tests {
         let cubic: Vec<Vec<f64>> = (0..6)
             .map(|i| vec![(i as f64).powi(3) - 2.0 * i as f64])
             .collect();
-        let c = Splines::new(0.0, 1.0, &cubic);
+        let c = Splines::through(&(0..6).map(|i| i as f64).collect::<Vec<_>>(), &cubic);
         c.eval(2.3, &mut out);
         assert!(
             (out[0] - (2.3f64.powi(3) - 4.6)).abs() < 1e-12,

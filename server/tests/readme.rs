@@ -205,9 +205,9 @@ fn tank_table(json: &str) -> String {
             f.height,
             m.frequency,
             m.mass,
-            m.spring_height,
+            m.spring_height.expect("a first mode has mass"),
             m.pendulum_length,
-            m.hinge_height,
+            m.hinge_height.expect("a first mode has mass"),
             f.fixed.mass,
             f.fixed.height,
             f.fixed.inertia,
@@ -272,4 +272,135 @@ fn the_campaign_table_is_what_slosh_monte_carlo_answers() {
         body, table,
         "README's campaign table differs from:\n{table}"
     );
+}
+
+/// Every JSON block of the documentation under `docs/` is an example the tools accept: each is
+/// marked (`<!-- example: KIND -->` on the line before its fence) and run by its kind — a
+/// scenario simulated, a compare, danger-zone, tank or campaign document analysed, a fragment
+/// (`tanks fragment`, `control fragment`) merged into the bundled lander and validated — and an
+/// `answer` block's fields are all in the answer of the document before it (a documented field
+/// that the tools do not write fails).
+#[test]
+fn the_docs_examples_are_documents_the_tools_accept() {
+    use serde_json::Value;
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs"));
+    let mut checked = 0;
+    let mut pages: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        .collect();
+    pages.sort();
+    for page in pages {
+        let text = std::fs::read_to_string(&page).unwrap();
+        let name = page.file_name().unwrap().to_string_lossy().to_string();
+        let lines: Vec<&str> = text.lines().collect();
+        let mut previous: Option<Value> = None;
+        let mut i = 0;
+        while i < lines.len() {
+            if lines[i].trim_start() != "```json" {
+                i += 1;
+                continue;
+            }
+            let kind = i
+                .checked_sub(1)
+                .and_then(|k| lines[k].strip_prefix("<!-- example: "))
+                .and_then(|k| k.strip_suffix(" -->"))
+                .unwrap_or_else(|| {
+                    panic!(
+                        "{name}:{}: a JSON block without its `<!-- example: KIND -->` marker",
+                        i + 1
+                    )
+                });
+            let end = i
+                + 1
+                + lines[i + 1..]
+                    .iter()
+                    .position(|l| l.trim() == "```")
+                    .unwrap();
+            let block = lines[i + 1..end].join("\n");
+            let at = format!("{name}:{}", i + 1);
+            let answer: Value = match kind {
+                "scenario" => serde_json::to_value(
+                    eom_core::simulate::simulate_json(&block, None)
+                        .unwrap_or_else(|e| panic!("{at}: {e}")),
+                )
+                .unwrap(),
+                "compare" => serde_json::to_value(
+                    eom_core::compare::compare_json(&block, None)
+                        .unwrap_or_else(|e| panic!("{at}: {e}")),
+                )
+                .unwrap(),
+                "danger-zone" => serde_json::to_value(
+                    eom_core::danger::danger_zone_json(&block, None)
+                        .unwrap_or_else(|e| panic!("{at}: {e}")),
+                )
+                .unwrap(),
+                "tank" => serde_json::to_value(
+                    eom_core::tank::tank_json(&block, None).unwrap_or_else(|e| panic!("{at}: {e}")),
+                )
+                .unwrap(),
+                "campaign" => serde_json::to_value(
+                    eom_core::campaign::CampaignDocument::from_json(&block)
+                        .unwrap_or_else(|e| panic!("{at}: {e}"))
+                        .run(),
+                )
+                .unwrap(),
+                "tanks fragment" | "control fragment" => {
+                    let mut lander: Value =
+                        serde_json::from_str(eom_core::bundled::LANDER_PITCHOVER).unwrap();
+                    let fragment: Value = serde_json::from_str(&block)
+                        .unwrap_or_else(|e| panic!("{at}: not JSON: {e}"));
+                    for (k, v) in fragment.as_object().unwrap() {
+                        lander[k] = v.clone();
+                    }
+                    eom_core::scenario::Scenario::from_json(&lander.to_string())
+                        .and_then(|s| s.validate().map(|_| ()))
+                        .unwrap_or_else(|e| panic!("{at}: {e}"));
+                    Value::Null
+                }
+                "answer" => {
+                    let shown: Value = serde_json::from_str(&block)
+                        .unwrap_or_else(|e| panic!("{at}: not JSON: {e}"));
+                    let real = previous
+                        .as_ref()
+                        .unwrap_or_else(|| panic!("{at}: an answer with no document before it"));
+                    fields_are_in(&shown, real, "", &at);
+                    Value::Null
+                }
+                other => panic!("{at}: unknown example kind `{other}`"),
+            };
+            if kind != "answer" {
+                previous = Some(answer);
+            }
+            checked += 1;
+            i = end + 1;
+        }
+    }
+    // The examples of model.md, tanks.md and campaigns.md, at the least.
+    assert!(checked >= 9, "{checked} examples");
+}
+
+/// Every object key of `shown` (recursively; an array's elements against the real array's
+/// first) is in `real`.
+fn fields_are_in(shown: &serde_json::Value, real: &serde_json::Value, path: &str, at: &str) {
+    use serde_json::Value;
+    match (shown, real) {
+        (Value::Object(s), Value::Object(r)) => {
+            for (k, v) in s {
+                let here = format!("{path}/{k}");
+                let found = r.get(k).unwrap_or_else(|| {
+                    panic!("{at}: documented field {here} is not in the answer")
+                });
+                fields_are_in(v, found, &here, at);
+            }
+        }
+        (Value::Array(s), Value::Array(r)) => {
+            if let (Some(s0), Some(r0)) = (s.first(), r.first()) {
+                fields_are_in(s0, r0, &format!("{path}/0"), at);
+            }
+        }
+        (Value::Object(_), _) => panic!("{at}: {path} is not an object in the answer"),
+        _ => {}
+    }
 }

@@ -6,7 +6,7 @@
 //! * `rhs/hand-dense-lu/N`: the first baseline — the same physics written by hand without the
 //!   generator, assembled into the dense (6+2N)² mass matrix and solved with nalgebra's LU;
 //! * `rhs/hand-schur-cholesky/N`: the second baseline, the plain hand-written form of the
-//!   formulation the generated code implements (DESIGN.md): the same hand-written blocks, each
+//!   formulation the generated code implements (the mode blocks condensed into the vehicle rows): the same hand-written blocks, each
 //!   mode eliminated into the vehicle's 6×6 block, nalgebra's Cholesky, back-substitution;
 //! * `scenario/three-tanks-40s/{dop853,rk4}`: the 40 s three-tank reference end to end in
 //!   process (integration, loads, invariants, summary), DOP853 at its default tolerance and RK4
@@ -194,7 +194,7 @@ fn hand_dense_lu(sys: &System, t: f64, x: &[f64], dx: &mut [f64]) {
     hand_derivative(x, &r, u.as_slice(), dx);
 }
 
-/// The second baseline, the plain hand-written form of DESIGN.md's formulation: the same blocks,
+/// The second baseline, the plain hand-written form of the formulation: the same blocks,
 /// each mode eliminated into the vehicle's 6×6 block (Schur complement, nalgebra's 2×2 inverse),
 /// the 6×6 system solved by nalgebra's Cholesky, each mode back-substituted. Writes ẋ.
 fn hand_schur_cholesky(sys: &System, t: f64, x: &[f64], dx: &mut [f64], u: &mut Vec<f64>) {

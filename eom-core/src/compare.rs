@@ -2,7 +2,7 @@
 //! two pendulum alignments of an analogy-neutral mode) and formulations (multibody against the
 //! integrated practice).
 //!
-//! A compare document (MODEL.md) holds a scenario and a list of variants. Each variant is the
+//! A compare document (docs/model.md) holds a scenario and a list of variants. Each variant is the
 //! scenario with its `model` section changed: a compile-time variant name and/or run-time term
 //! switches (applied on top of the scenario's own), an analogy mapping, a formulation. The first
 //! variant, or the one marked `"baseline": true`, is the baseline; every variant's result is
@@ -40,6 +40,12 @@ pub struct CompareDocument {
     /// What to put in the answer besides the differences.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub output: Option<CompareOutput>,
+    /// The time window `[from, to]` (s) the differences and scores are taken over (default the
+    /// whole run): over a long run the phase drift of two nearly equal models dominates a
+    /// whole-run maximum, and the first second says more of how they differ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
+    pub window: Option<[f64; 2]>,
 }
 
 /// One variant of a compare document.
@@ -94,6 +100,40 @@ pub struct Difference {
     pub max_relative: f64,
 }
 
+/// The signed difference of one component (variant minus baseline) over the samples.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SignedDifference {
+    /// The difference of largest magnitude, with its sign.
+    pub max: f64,
+    /// The time of it (s).
+    pub at: f64,
+    /// The mean difference (the bias).
+    pub mean: f64,
+}
+
+/// Per-mode signed component differences, in B.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SloshComponents {
+    /// Lateral displacement `y`, `z` (m).
+    pub displacement: [SignedDifference; 2],
+    /// Force on the vehicle `x` (axial), `y`, `z` (lateral) (N).
+    pub force: [SignedDifference; 3],
+    /// Moment on the vehicle about its centre of mass `c0`: roll, pitch, yaw (N·m).
+    pub moment: [SignedDifference; 3],
+}
+
+/// Signed component differences beside the magnitudes: which way a variant differs.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Components {
+    /// Rates `p`, `q`, `r` (rad/s).
+    pub rates: [SignedDifference; 3],
+    /// Per mode, in scenario order.
+    pub slosh: Vec<SloshComponents>,
+}
+
 /// Per-mode differences.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -116,6 +156,8 @@ pub struct Differences {
     pub attitude: Difference,
     /// Per mode, in scenario order.
     pub slosh: Vec<SloshDifference>,
+    /// The signed difference of each component.
+    pub components: Components,
 }
 
 /// A variant's own peaks.
@@ -214,6 +256,9 @@ impl CompareDocument {
             if m.formulation.is_some() {
                 model.formulation = m.formulation;
             }
+            if m.lump.is_some() {
+                model.lump = m.lump;
+            }
         }
         if v.analogy.is_some() {
             model.analogy = v.analogy;
@@ -290,6 +335,27 @@ impl CompareDocument {
                         pointer: variant_pointer(i, &f.pointer),
                         message: f.message,
                     }));
+                }
+            }
+        }
+        if let Some([from, to]) = self.window {
+            let end = self.scenario.duration;
+            if !(from.is_finite() && to.is_finite() && from >= 0.0 && from < to && to <= end) {
+                p.push(
+                    "/window",
+                    format!("must be [from, to] with 0 ≤ from < to ≤ the duration ({end} s), found [{from}, {to}]"),
+                );
+            } else {
+                // Samples at k·dt: the first at or after `from`, the last at or before `to`.
+                let dt = self.scenario.output_interval;
+                if dt.is_finite()
+                    && dt > 0.0
+                    && ((from - 1e-9) / dt).ceil() > ((to + 1e-9) / dt).floor()
+                {
+                    p.push(
+                        "/window",
+                        format!("holds no sample of the run (every {dt} s)"),
+                    );
                 }
             }
         }
@@ -391,40 +457,101 @@ fn moments_about(c0: &[f64; 3], track: &crate::simulate::SloshTrack) -> Vec<[f64
         .collect()
 }
 
-/// The differences of `result` from `baseline` (same grid), slosh moments taken about the
-/// vehicle's centre of mass `c0` (B).
+/// The signed differences `a − b` of each component of two series of rows.
+fn signed<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], t: &[f64]) -> [SignedDifference; N] {
+    std::array::from_fn(|c| {
+        let mut out = SignedDifference::default();
+        let mut sum = 0.0;
+        for ((x, y), &tk) in a.iter().zip(b).zip(t) {
+            let d = x[c] - y[c];
+            sum += d;
+            if d.abs() > out.max.abs() {
+                out.max = d;
+                out.at = tk;
+            }
+        }
+        out.mean = if t.is_empty() {
+            0.0
+        } else {
+            sum / t.len() as f64
+        };
+        out
+    })
+}
+
+/// The samples of a result inside `[from, to]` (s): the window of [`differences`].
+pub fn window_range(t: &[f64], window: Option<[f64; 2]>) -> std::ops::Range<usize> {
+    let Some([from, to]) = window else {
+        return 0..t.len();
+    };
+    let first = t.partition_point(|&tk| tk < from - 1e-9);
+    let last = t.partition_point(|&tk| tk <= to + 1e-9);
+    first..last.max(first)
+}
+
+/// The differences of `result` from `baseline` (same grid) over the samples in `window` (all
+/// of them with `None`), slosh moments taken about the vehicle's centre of mass `c0` (B). The
+/// scales of `max_relative` are the baseline's peaks over the window.
 pub fn differences(
     result: &SimulationResult,
     baseline: &SimulationResult,
     c0: &[f64; 3],
+    window: Option<[f64; 2]>,
 ) -> Differences {
+    let k = window_range(&baseline.t, window);
+    let t = &baseline.t[k.clone()];
+    let (result_rates, base_rates) = (&result.rates[k.clone()], &baseline.rates[k.clone()]);
     let rates = difference(
-        result
-            .rates
+        result_rates
             .iter()
-            .zip(&baseline.rates)
+            .zip(base_rates)
             .map(|(a, b)| diff_norm(a, b)),
-        peak(&baseline.rates),
+        peak(base_rates),
         0.01,
     );
     let start = baseline.attitude[0];
     let attitude = difference(
-        result
-            .attitude
+        result.attitude[k.clone()]
             .iter()
-            .zip(&baseline.attitude)
+            .zip(&baseline.attitude[k.clone()])
             .map(|(a, b)| rotation_angle(a, b)),
-        baseline
-            .attitude
+        baseline.attitude[k.clone()]
             .iter()
             .map(|q| rotation_angle(q, &start))
             .fold(0.0, f64::max),
         0.1,
     );
-    let slosh = result
+    let windowed = |s: &crate::simulate::SloshTrack| crate::simulate::SloshTrack {
+        label: s.label.clone(),
+        displacement: s.displacement[k.clone()].to_vec(),
+        velocity: s.velocity[k.clone()].to_vec(),
+        force: s.force[k.clone()].to_vec(),
+        moment: s.moment[k.clone()].to_vec(),
+        point: s
+            .point
+            .get(k.clone())
+            .map(<[_]>::to_vec)
+            .unwrap_or_default(),
+    };
+    let tracks: Vec<_> = result
         .slosh
         .iter()
         .zip(&baseline.slosh)
+        .map(|(r, b)| (windowed(r), windowed(b)))
+        .collect();
+    let components = Components {
+        rates: signed(result_rates, base_rates, t),
+        slosh: tracks
+            .iter()
+            .map(|(r, b)| SloshComponents {
+                displacement: signed(&r.displacement, &b.displacement, t),
+                force: signed(&r.force, &b.force, t),
+                moment: signed(&moments_about(c0, r), &moments_about(c0, b), t),
+            })
+            .collect(),
+    };
+    let slosh = tracks
+        .iter()
         .map(|(r, b)| SloshDifference {
             displacement: difference(
                 r.displacement
@@ -453,6 +580,7 @@ pub fn differences(
         rates,
         attitude,
         slosh,
+        components,
     }
 }
 
@@ -486,6 +614,7 @@ fn downsample(result: &mut SimulationResult, k: usize) {
         keep(&mut s.velocity, k);
         keep(&mut s.force, k);
         keep(&mut s.moment, k);
+        keep(&mut s.point, k);
     }
 }
 
@@ -518,7 +647,7 @@ pub fn compare(
     };
     let answer = |i: usize, system: &System, result: &SimulationResult, baseline| {
         let c0 = system.cg.into();
-        let differences = differences(result, baseline, &c0);
+        let differences = differences(result, baseline, &c0, doc.window);
         let peaks = Peaks {
             rate: peak(&result.rates),
             slosh_displacement: result.slosh.iter().map(|s| peak(&s.displacement)).collect(),
@@ -627,5 +756,6 @@ pub fn ablation(scenario: &Scenario) -> CompareDocument {
             results: false,
             interval: None,
         }),
+        window: None,
     }
 }

@@ -21,7 +21,7 @@
 //! ## The pendulum's chart: a rod that may point anywhere
 //!
 //! A spherical pendulum has two degrees of freedom on the sphere of rod directions, and no two
-//! coordinates cover a sphere without a singularity (the lateral offset `(y, z)` of MODEL.md is
+//! coordinates cover a sphere without a singularity (the lateral offset `(y, z)` of docs/model.md is
 //! singular where the rod is horizontal). So a pendulum's `(y, z)` are taken on a *chart*: the
 //! bob sits at `h + C (−√(L² − y² − z²), y, z)`, `C` a rotation from the chart's frame to B
 //! stored as a unit quaternion in the state. Over a step `C` is constant (its derivative is zero,
@@ -34,7 +34,7 @@
 //! does at a profile knot. A chart is valid up to 90° from its centre, so each step has 46° of
 //! margin. An MSD's chart is the identity and is never read.
 //!
-//! The outputs are MODEL.md's, defined everywhere: the lateral part of (bob − hinge) in B and its
+//! The outputs are docs/model.md's, defined everywhere: the lateral part of (bob − hinge) in B and its
 //! rate, from the generated kinematics.
 
 use crate::control::sampled::{Held, Sampler};
@@ -177,7 +177,7 @@ pub fn recentre_charts(system: &System, x: &mut [f64]) -> bool {
     any
 }
 
-/// The lateral displacement `(y, z)` of MODEL.md (MSD: offset from `position`; pendulum: bob −
+/// The lateral displacement `(y, z)` of docs/model.md (MSD: offset from `position`; pendulum: bob −
 /// hinge, in B) and its rate, of mode `j` at state `x`: defined for every rod direction.
 pub fn lateral(mode: &Mode, x: &[f64], j: usize) -> ([f64; 2], [f64; 2]) {
     let md = mode_inputs(mode, x, j);
@@ -592,7 +592,8 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         slosh::vehicle(terms, &v0, &mut vehicle_mass, &mut SVector::zeros());
         Dynamics {
             vehicle_mass,
-            live: (!system.tanks.is_empty()).then(|| Box::new(system.clone())),
+            live: (!system.tanks.is_empty() || system.follows_acceleration())
+                .then(|| Box::new(system.clone())),
             interval: 0,
             sampler: Sampler::for_control(system.control.as_ref()),
             factors: vec![ShareFactors::zeros(); system.modes.len()],
@@ -630,7 +631,13 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     fn refresh(&mut self, t: f64) {
         if let Some(live) = self.live.as_deref_mut() {
             match &self.system.tank_times {
-                Some(table) => table.apply(t, live, &mut self.interval),
+                Some(table) => {
+                    table.apply(t, live, &mut self.interval);
+                    if self.system.follows_acceleration() {
+                        let a = self.system.nominal_acceleration(t);
+                        self.system.follow_acceleration(a, live);
+                    }
+                }
                 None => {
                     self.system.tanks_at(t, live);
                 }
@@ -642,7 +649,8 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
     pub fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), DynamicsError> {
         self.refresh(t);
         let system = self.live.as_deref().unwrap_or(self.system);
-        let vehicle_mass = self.live.is_none().then_some(&self.vehicle_mass);
+        // The vehicle's mass properties change only with tanks.
+        let vehicle_mass = self.system.tanks.is_empty().then_some(&self.vehicle_mass);
         let r = rotation(&x[6..10]);
         let held = self.sampler.as_ref().and_then(Sampler::current);
         let v = vehicle_inputs(system, t, x, &r, held);
@@ -720,7 +728,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
             x,
             &mut self.scratch,
             Some(&mut *shares),
-            self.live.is_none().then_some(&self.vehicle_mass),
+            self.system.tanks.is_empty().then_some(&self.vehicle_mass),
         )?;
         for (share, load) in shares.iter().zip(out) {
             *load = SloshLoad::from_rows(&(share.f - share.s * u));
@@ -737,7 +745,7 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         x: &[f64],
     ) -> Result<Option<SVector<f64, 6>>, DynamicsError> {
         let system = self.live.as_deref().unwrap_or(self.system);
-        let vehicle_mass = self.live.is_none().then_some(&self.vehicle_mass);
+        let vehicle_mass = self.system.tanks.is_empty().then_some(&self.vehicle_mass);
         let (mut s_vv, mut f_v) = vehicle_system(self.terms, v, vehicle_mass);
         let modes = system.modes.iter().zip(&mut self.scratch);
         for (j, ((mode, s), fac)) in modes.zip(&mut self.factors).enumerate() {
@@ -958,11 +966,13 @@ mod tests {
             let mut d = Dynamics::new(&system, slosh::TermSet::from_bits(variant.bits));
             let r = rotation(&x[6..10]);
             let v = vehicle_inputs(&system, 0.3, &x, &r, None);
-            // Rank one where the slosh and vehicle rows keep the same terms; `launch-vehicle`
-            // drops terms from the slosh rows only, so its share is general and kept 6×6.
+            // Rank one where every moment is the mass's arm times its force; `launch-vehicle`
+            // drops terms from the slosh rows only, and `neutral-arms` keeps the pendulum's k3
+            // lever (its rod's force at the hinge) with a neutral arm, so their shares are
+            // general and kept 6×6.
             assert_eq!(
                 d.factored(&v, &x).unwrap().is_some(),
-                variant.name != "launch-vehicle",
+                !["launch-vehicle", "neutral-arms"].contains(&variant.name),
                 "{}: factored",
                 variant.name
             );

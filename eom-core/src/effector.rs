@@ -76,7 +76,8 @@ impl SloshEffector {
         let n = system.modes.len();
         SloshEffector {
             system: system.clone(),
-            base: (!system.tanks.is_empty()).then(|| Box::new(system.clone())),
+            base: (!system.tanks.is_empty() || system.follows_acceleration())
+                .then(|| Box::new(system.clone())),
             terms: system.terms,
             x: vec![0.0; state_len(n)],
             scratch: vec![ModeScratch::default(); n],
@@ -92,7 +93,8 @@ impl SloshEffector {
 
     /// With tanks: takes the modes as the tanks are at time `t` of the scenario's burn (fill
     /// and axial acceleration, `System::tanks_at`); a dry tank's modes carry no mass and no
-    /// load from then on. Without tanks the modes are fixed and this does nothing.
+    /// load from then on. An MSD given by its frequency parameter takes its stiffness at the
+    /// acceleration then. Otherwise the modes are fixed and this does nothing.
     pub fn set_time(&mut self, t: f64) {
         if let Some(base) = self.base.as_deref() {
             base.tanks_at(t, &mut self.system);

@@ -31,10 +31,12 @@
 //! The mass position is written `ρ = r + δ`: `r` is the mode's neutral point (the MSD's `position`;
 //! `h − L x_b` for a pendulum) and `δ` its displacement from it. That split is what lets the
 //! *displaced arm* and the *offset moment* (the "k3" effect, `m δ × (a_c0 − g)`) be switched off on
-//! their own.
+//! their own. The offset moment is the MSD's: a pendulum's `m δ × (a_c0 − g)` is its rod's lateral
+//! force acting at the hinge (with the neutral arm, `h − L x_b`, it makes the moment of the rod
+//! force about O), so each analogy names its lever `k3_lever` and only the MSD's is switched.
 //!
 //! **Where a switched-off term acts.** Euler, centrifugal and Coriolis are switched off in the
-//! slosh equations only, the vehicle equations whole (the launch-vehicle practice, and MODEL.md):
+//! slosh equations only, the vehicle equations whole (the launch-vehicle practice, and docs/model.md):
 //! the slosh no longer feels the term, the vehicle still carries the slosh masses' full rigid-body
 //! inertia. Their parts in the vehicle equations are second switches, `euler_reaction`,
 //! `centrifugal_reaction` and `coriolis_reaction`: both off removes the term from every
@@ -43,7 +45,7 @@
 //! rotation rows is `c0 ×` (its translation piece) plus its moment about `c0`, so the solution —
 //! of the full model and of every reduced one — is the same wherever O is.
 //!
-//! Every term is defined precisely on [`slosh::Term`]; all on is the full model of MODEL.md.
+//! Every term is defined precisely on [`slosh::Term`]; all on is the full model of docs/model.md.
 
 eom_macros::eom! {
     /// The generated slosh dynamics: one rigid vehicle and one slosh mode (MSD or pendulum).
@@ -62,7 +64,7 @@ eom_macros::eom! {
         relative "ρ̈ = J q̈ + J̇ q̇",
         /// Gyroscopic moment of the rigid vehicle, ω × J₀ ω. Off: removed from the vehicle's rotation equation.
         gyroscopic "ω × J₀ ω",
-        /// Moment of the proper acceleration acting on the displaced slosh mass, m δ × (a_c₀ − g): the "k3" effect. Off: removed from the vehicle's rotation equation.
+        /// Moment of the proper acceleration acting on the displaced MSD mass, m δ × (a_c₀ − g): the "k3" effect, a term of the MSD's rotation equation only. Off: removed from the vehicle's rotation equation for MSD modes. A pendulum carries the effect inherently (its rod's lateral force at the hinge), so switching the term off leaves pendulum modes untouched.
         offset_moment "m δ × (a_c₀ − g)",
         /// Displaced moment arm: ρ − c₀ = (r − c₀) + δ instead of the neutral arm r − c₀ in the rotating-frame terms and in the moment of the relative acceleration. Off: those arms end at the neutral point, in every equation.
         displaced_arm "ρ − c₀ = (r − c₀) + δ",
@@ -81,13 +83,13 @@ eom_macros::eom! {
     }
 
     variants {
-        /// The full nonlinear model of MODEL.md: every term on.
+        /// The full nonlinear model of docs/model.md: every term on.
         full = all;
         /// The slides' launch-vehicle simplification: no Coriolis, no centrifugal, no Euler terms in the slosh equations (the vehicle equations whole).
         launch_vehicle = all - [coriolis, centrifugal, euler];
         /// Slosh driven by the vehicle but not acting back on it (one-way coupling).
         one_way = all - [slosh_reaction];
-        /// The full model without the offset moment (k3) and the displaced arm: moments taken at the neutral points.
+        /// The full model without the offset moment (k3) and the displaced arm: MSD moments taken at the neutral points (a pendulum keeps its rod's force at the hinge).
         neutral_arms = all - [offset_moment, displaced_arm];
     }
 
@@ -112,6 +114,8 @@ eom_macros::eom! {
             let neutral = anchor;
             let spring_force = -k * (position - neutral);
             let damping_force = -c * dt(position);
+            // The lever of the k3 moment: the mass's displacement, switched by `offset_moment`.
+            let k3_lever = offset_moment(position - neutral);
         }
         /// Spherical pendulum hanging from the hinge `anchor` (rod length L), on a chart: `(y, z)` are the
         /// bob's offsets across the chart's centre direction `−chart x`, a rotation of B's `−x_b` that
@@ -121,6 +125,9 @@ eom_macros::eom! {
             let neutral = anchor - vec3(length, 0, 0);
             let spring_force = vec3(0, 0, 0);
             let damping_force = -(c / (length * length)) * dt(position);
+            // The bob's displacement: with the neutral arm it puts the rod's force at the hinge, so it
+            // is part of the pendulum itself, not of `offset_moment`.
+            let k3_lever = position - neutral;
         }
 
         let a_c0 = a_o + omega_dot.cross(c0) + omega.cross(omega.cross(c0));
@@ -136,7 +143,7 @@ eom_macros::eom! {
         equation translation += slosh_reaction(m * (proper + a_rel));
         equation rotation += slosh_reaction(
             m * (neutral.cross(proper + a_rel) + displaced_arm(delta).cross(a_rel))
-                + offset_moment(m * delta.cross(proper))
+                + m * k3_lever.cross(proper)
         );
         equation generalized = jacobian(position).transpose()
             * (m * (proper + a_rel) - spring(spring_force) - damping(damping_force));

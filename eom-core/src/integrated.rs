@@ -31,9 +31,9 @@ use crate::dynamics::{
     normalise_attitude, recentre_charts, rotation, solve6, state_len, vehicle_inputs,
     write_derivative,
 };
-use crate::eom::slosh::{self, ModeElimination, Term, TermSet, TermSource};
+use crate::eom::slosh::{self, Analogy, ModeElimination, Term, TermSet, TermSource};
 use crate::integrate::{OdeSystem, SolveError};
-use crate::scenario::System;
+use crate::scenario::{Lump, System};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 /// The integrated formulation of a [`System`] with a term source, as an [`OdeSystem`].
@@ -41,6 +41,8 @@ pub struct Integrated<'a, S: TermSource> {
     system: &'a System,
     /// The rigid body with every slosh mass lumped at its neutral point.
     lumped: System,
+    /// With MSDs whose stiffness follows the acceleration: the system at the last evaluation.
+    live: Option<Box<System>>,
     terms: S,
     /// Per mode: the last evaluation's feedback rows and elimination (sized once).
     rows: Vec<Feedback>,
@@ -81,10 +83,26 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0)
 }
 
+/// Where the integrated formulation lumps a mode's mass: an MSD's at its neutral point, a
+/// pendulum's at its bob at rest (`h − L x_b`, [`Lump::Bob`]) or at its hinge ([`Lump::Hinge`]).
+pub fn lump_point(mode: &crate::scenario::Mode, lump: Lump) -> Vector3<f64> {
+    match (mode.analogy, lump) {
+        (Analogy::Pendulum, Lump::Hinge) => mode.anchor,
+        _ => mode.neutral(),
+    }
+}
+
 impl<'a, S: TermSource> Integrated<'a, S> {
-    /// Lumps the slosh masses into the vehicle.
+    /// Lumps the slosh masses into the vehicle, each at its [`lump_point`].
     pub fn new(system: &'a System, terms: S) -> Self {
-        let composite = system.composite();
+        let mut at_lumps = system.clone();
+        for m in &mut at_lumps.modes {
+            if m.analogy == Analogy::Pendulum && system.lump == Lump::Hinge {
+                // A pendulum of no length is its mass at the hinge: its neutral point.
+                m.length = 0.0;
+            }
+        }
+        let composite = at_lumps.composite();
         let mut lumped = system.clone();
         lumped.mass = composite.mass;
         lumped.cg = composite.cg;
@@ -93,6 +111,9 @@ impl<'a, S: TermSource> Integrated<'a, S> {
         Integrated {
             system,
             lumped,
+            live: system
+                .follows_acceleration()
+                .then(|| Box::new(system.clone())),
             terms,
             rows: vec![Feedback::default(); system.modes.len()],
             sampler: Sampler::for_control(system.control.as_ref()),
@@ -109,6 +130,10 @@ impl<'a, S: TermSource> Integrated<'a, S> {
         held: Option<Held>,
     ) -> Result<SVector<f64, 6>, DynamicsError> {
         let held = held.as_ref();
+        if let Some(live) = self.live.as_deref_mut() {
+            self.system.tanks_at(t, live);
+        }
+        let current: &System = self.live.as_deref().unwrap_or(self.system);
         let v_lumped = vehicle_inputs(&self.lumped, t, x, r, held);
         let mut m_vv = SMatrix::<f64, 6, 6>::zeros();
         let mut f_v = SVector::<f64, 6>::zeros();
@@ -118,13 +143,7 @@ impl<'a, S: TermSource> Integrated<'a, S> {
         let v = vehicle_inputs(self.system, t, x, r, held);
         let reaction = TermSet::from_bits(self.terms.bits()).contains(Term::SloshReaction);
         let lateral = Matrix3::from_diagonal(&Vector3::new(0.0, 1.0, 1.0));
-        for (j, (mode, fb)) in self
-            .system
-            .modes
-            .iter()
-            .zip(self.rows.iter_mut())
-            .enumerate()
-        {
+        for (j, (mode, fb)) in current.modes.iter().zip(self.rows.iter_mut()).enumerate() {
             let md = checked_mode_inputs(mode, x, j)?;
             let (mut share_m, mut share_f) = (SMatrix::<f64, 6, 6>::zeros(), SVector::zeros());
             let cpl = slosh::mode(
@@ -139,7 +158,7 @@ impl<'a, S: TermSource> Integrated<'a, S> {
             if reaction {
                 // The rigid rows of a point mass at r: the generated vehicle rows of a body of
                 // mass m centred at r, without inertia, thrust or torque.
-                let rn = mode.neutral();
+                let rn = lump_point(mode, self.system.lump);
                 let point = slosh::VehicleInputs {
                     m0: mode.mass,
                     c0: rn,

@@ -3,7 +3,7 @@
 //! A lunar lander is one rigid body carrying propellant that sloshes. Each slosh mode is modelled
 //! by a mechanical analogy — a lateral mass–spring–damper (MSD) or a spherical pendulum — whose
 //! point mass moves inside the body frame. This crate holds the *full* nonlinear motion of that
-//! system (MODEL.md): no small-angle, small-displacement or slow-rotation approximation, every
+//! system (docs/model.md): no small-angle, small-displacement or slow-rotation approximation, every
 //! tank coupled to the vehicle and through it to every other tank.
 //!
 //! The pipeline is a chain of plain functions, each of the previous one's value:

@@ -13,6 +13,10 @@ pub struct TermInfo {
     /// The equations it enters (`translation`, `rotation`, `generalized`): the ones switching
     /// it off changes.
     pub enters: &'static [&'static str],
+    /// The analogies whose modes carry the term (`msd`, `pendulum`); empty for a term of the
+    /// vehicle's own (`gyroscopic`). Switching the term off leaves modes of any other analogy
+    /// untouched: `offset_moment` is the MSD's, a pendulum carries the k3 effect in its rod.
+    pub analogies: &'static [&'static str],
     /// For a second switch of a term: that term. `euler_reaction` is part of `euler`, switching
     /// it in the vehicle equations; both off remove the term from every equation.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -1,4 +1,4 @@
-//! The scenario document of MODEL.md, its validation, and the [`System`] it describes.
+//! The scenario document of docs/model.md, its validation, and the [`System`] it describes.
 //!
 //! Parsing is strict: an unknown field is an error naming it (a misspelt `"torqeu"` must not
 //! silently mean "no torque"). Validation then collects *every* problem, each named by a JSON
@@ -15,6 +15,9 @@ use std::fmt;
 
 /// Largest number of samples one result may hold.
 pub const MAX_SAMPLES: usize = 2_000_000;
+/// A run's notes name the fixed-stiffness MSDs when the axial acceleration changes by more than
+/// this fraction over the run.
+pub const FIXED_STIFFNESS_NOTE: f64 = 0.05;
 /// Longest simulated duration (s).
 pub const MAX_DURATION: f64 = 3_600.0;
 /// Most slosh modes in one scenario.
@@ -50,7 +53,7 @@ pub struct Scenario {
     #[serde(default)]
     #[cfg_attr(feature = "openapi", schema(max_items = 64))]
     pub slosh: Vec<SloshMode>,
-    /// Tanks described by geometry and propellant (TANKS.md): their modes follow the `slosh`
+    /// Tanks described by geometry and propellant (docs/tanks.md): their modes follow the `slosh`
     /// entries, with parameters that follow the fill and the acceleration.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     #[cfg_attr(feature = "openapi", schema(max_items = 16))]
@@ -69,7 +72,7 @@ pub struct Scenario {
     /// Integration method and tolerances (absent: DOP853 at the defaults).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub integrator: Option<IntegratorOptions>,
-    /// Attitude control (CAMPAIGNS.md; absent: thrust direction and torque are open loop).
+    /// Attitude control (docs/campaigns.md; absent: thrust direction and torque are open loop).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub control: Option<crate::control::ControlSection>,
 }
@@ -139,9 +142,17 @@ pub enum SloshMode {
         /// `r`: the mass's neutral position in B (m).
         #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
         position: [f64; 3],
-        /// `k` (N/m).
+        /// `k` (N/m), fixed; or give `frequency_parameter` instead.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
-        stiffness: f64,
+        stiffness: Option<f64>,
+        /// `λ` (1/m): the frequency follows the proper acceleration, `ω² = λ k3(t)`, and the
+        /// stiffness with it, `k = m λ k3(t)` (`k3` the nominal axial acceleration: thrust over
+        /// the current total mass) — as a pendulum's frequency follows it through its length, and
+        /// a tank's modes do. Instead of `stiffness`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+        frequency_parameter: Option<f64>,
         /// `c` (N·s/m).
         #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         damping: f64,
@@ -199,7 +210,10 @@ mod entry {
     pub struct Msd {
         pub mass: f64,
         pub position: [f64; 3],
-        pub stiffness: f64,
+        #[serde(default)]
+        pub stiffness: Option<f64>,
+        #[serde(default)]
+        pub frequency_parameter: Option<f64>,
         pub damping: f64,
         #[serde(default)]
         pub initial: Option<ModeInitial>,
@@ -252,6 +266,7 @@ impl<'de> Deserialize<'de> for SloshMode {
                     mass: e.mass,
                     position: e.position,
                     stiffness: e.stiffness,
+                    frequency_parameter: e.frequency_parameter,
                     damping: e.damping,
                     initial: e.initial,
                 }
@@ -351,6 +366,9 @@ impl AnalogyMap {
             damping,
             anchor,
             length,
+            // An MSD's frequency follows the proper acceleration as the pendulum's does through
+            // its length: `ω² = (ω₀²/a) k3(t)`, `ω₀` at the nominal acceleration `a`.
+            frequency_parameter: (analogy == Analogy::Msd && a > 0.0).then(|| w * w / a),
             displacement: [0.0; 2],
             velocity: [0.0; 2],
             rod: None,
@@ -372,7 +390,7 @@ impl AnalogyMap {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Formulation {
-    /// The true multibody system of MODEL.md (default).
+    /// The true multibody system of docs/model.md (default).
     #[default]
     Multibody,
     /// The slides' "integrated dynamics" practice: every slosh mass lumped into the rigid vehicle
@@ -380,6 +398,20 @@ pub enum Formulation {
     /// lateral force (plus, with `offset_moment` on, the moment of the displaced mass's
     /// pseudo-weight) fed back at the attachment point. See [`crate::integrated`].
     Integrated,
+}
+
+/// Where the integrated formulation lumps a pendulum's mass into the rigid vehicle (an MSD's is
+/// lumped at its neutral point either way).
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Lump {
+    /// At the bob at rest, `h − L x_b` (default): where the pendulum's mass is.
+    #[default]
+    Bob,
+    /// At the hinge `h`: with the hinge at the MSD mass (case (b)), the lumped body is the MSD
+    /// model's, which is the slides' mitigation of the double-counted k3 moment.
+    Hinge,
 }
 
 /// Initial lateral displacement `(y, z)` and velocity `(ẏ, ż)` of a mode, relative to B.
@@ -449,6 +481,10 @@ pub struct ModelOptions {
     /// `multibody` (default) or `integrated`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub formulation: Option<Formulation>,
+    /// With the integrated formulation: where each pendulum's mass is lumped (`bob`, default,
+    /// or `hinge`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lump: Option<Lump>,
 }
 
 /// The `integrator` section.
@@ -645,8 +681,13 @@ pub struct Mode {
     pub analogy: Analogy,
     /// `m` (kg).
     pub mass: f64,
-    /// `k` (N/m); 0 for a pendulum.
+    /// `k` (N/m); 0 for a pendulum. With a frequency parameter, the value at the time the
+    /// system was last brought to ([`System::tanks_at`]).
     pub stiffness: f64,
+    /// An MSD's `λ` (1/m) when its stiffness follows the nominal axial acceleration,
+    /// `k = m λ k3(t)`; `None`: the stiffness is fixed (or the mode is a tank's, whose tables
+    /// carry it).
+    pub frequency_parameter: Option<f64>,
     /// `c`: N·s/m for the MSD, the hinge's N·m·s/rad for a pendulum.
     pub damping: f64,
     /// MSD: `r`; pendulum: the hinge `h` (m, B).
@@ -702,6 +743,8 @@ pub struct System {
     pub variant: &'static str,
     /// Multibody (default) or integrated.
     pub formulation: Formulation,
+    /// Where the integrated formulation lumps each pendulum's mass.
+    pub lump: Lump,
     /// Integration settings.
     pub settings: Settings,
     /// The attitude control law (`None`: open loop).
@@ -786,7 +829,10 @@ impl System {
     /// the whole run.
     pub fn notes(&self) -> Vec<String> {
         let a = self.thrust.at(0.0) / self.total_mass();
-        self.modes
+        let mut notes = self.untouched_by_terms_off();
+        notes.extend(self.fixed_stiffness_note());
+        let fast = self
+            .modes
             .iter()
             .enumerate()
             .filter_map(|(j, m)| {
@@ -797,6 +843,91 @@ impl System {
                 let hz = omega / std::f64::consts::TAU;
                 (hz > SLOSH_FREQUENCY_NOTE).then(|| {
                     format!("mode {j}: its natural frequency is {hz:.1} Hz, far above any propellant slosh (≤ {SLOSH_FREQUENCY_NOTE} Hz); it sets the step size of the whole run")
+                })
+            });
+        notes.extend(fast);
+        notes
+    }
+
+    /// Each mode's name, in the order of [`System::modes`]: `slosh j` for the scenario's `slosh`
+    /// entry `j`, `TANK mode n` for mode `n` (from 1) of the tank named TANK.
+    pub fn mode_labels(&self) -> Vec<String> {
+        let first_tank = self
+            .tanks
+            .first()
+            .map_or(self.modes.len(), |k| k.first_mode);
+        let mut labels: Vec<String> = (0..first_tank).map(|j| format!("slosh {j}")).collect();
+        for tank in &self.tanks {
+            labels.extend((1..=tank.modes).map(|n| format!("{} mode {n}", tank.name)));
+        }
+        labels.resize_with(self.modes.len(), String::new);
+        labels
+    }
+
+    /// When the nominal axial acceleration changes by more than [`FIXED_STIFFNESS_NOTE`] over
+    /// the run, the `slosh` MSDs of fixed stiffness: their frequency stays `√(k/m)` while a
+    /// pendulum's, a tank's and a frequency parameter's follow the acceleration, so the same
+    /// mode described two ways differs by bookkeeping, not physics.
+    fn fixed_stiffness_note(&self) -> Option<String> {
+        let first_tank = self
+            .tanks
+            .first()
+            .map_or(self.modes.len(), |k| k.first_mode);
+        let fixed: Vec<String> = (self.modes[..first_tank].iter().enumerate())
+            .filter(|(_, m)| m.analogy == Analogy::Msd && m.frequency_parameter.is_none())
+            .map(|(j, _)| j.to_string())
+            .collect();
+        if fixed.is_empty() || !(self.duration.is_finite() && self.duration > 0.0) {
+            return None;
+        }
+        let times = (0..=16).map(|k| self.duration * k as f64 / 16.0).chain(
+            self.thrust
+                .knots()
+                .iter()
+                .copied()
+                .filter(|&t| t > 0.0 && t < self.duration),
+        );
+        let (lo, hi) = times
+            .map(|t| self.nominal_acceleration(t))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), a| {
+                (lo.min(a), hi.max(a))
+            });
+        (hi.is_finite() && hi > 0.0 && hi > (1.0 + FIXED_STIFFNESS_NOTE) * lo).then(|| {
+            format!(
+                "the axial acceleration goes from {lo:.4} to {hi:.4} m/s² over the run, but MSD mode(s) {} keep the frequency of their fixed stiffness, while a pendulum's follows the acceleration (by about {:.0} % here); give `frequency_parameter` (1/m) instead of `stiffness` to have it follow",
+                fixed.join(", "),
+                100.0 * ((hi / lo.max(f64::MIN_POSITIVE)).sqrt() - 1.0)
+            )
+        })
+    }
+
+    /// For each switched-off term that acts on some analogies only (`offset_moment`: MSD modes),
+    /// the modes of this run it leaves untouched.
+    fn untouched_by_terms_off(&self) -> Vec<String> {
+        Term::ALL
+            .into_iter()
+            .filter(|t| !self.terms.contains(*t) && !t.info().analogies.is_empty())
+            .filter_map(|t| {
+                let acts_on = t.info().analogies;
+                let untouched: Vec<String> = self
+                    .modes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, m)| !acts_on.contains(&m.analogy.name()))
+                    .map(|(j, m)| format!("{j} ({})", m.analogy.name()))
+                    .collect();
+                (!untouched.is_empty()).then(|| {
+                    format!(
+                        "`{}` is off, but it acts on {} modes only: mode(s) {} are untouched by it{}",
+                        t.name(),
+                        acts_on.join(" and "),
+                        untouched.join(", "),
+                        if t == Term::OffsetMoment {
+                            " (a pendulum carries the k3 effect in its rod's force at the hinge)"
+                        } else {
+                            ""
+                        }
+                    )
                 })
             })
             .collect()
@@ -1031,7 +1162,20 @@ impl Scenario {
         if let Some(a) = model.and_then(|m| m.axial_acceleration) {
             return p.positive(&at("/model/axial_acceleration"), a).then_some(a);
         }
-        if !needed {
+        // An MSD's frequency parameter (given, or an analogy-neutral mode mapped to an MSD)
+        // is its stiffness at this acceleration: wanted, but not needed (no thrust at t = 0:
+        // a mapped MSD keeps `k = m ω²`, a given one starts without a spring).
+        let wanted = self.slosh.iter().any(|m| {
+            matches!(m, SloshMode::Mode { .. })
+                || matches!(
+                    m,
+                    SloshMode::Msd {
+                        frequency_parameter: Some(_),
+                        ..
+                    }
+                )
+        });
+        if !needed && !wanted {
             return None;
         }
         let total: f64 = self.vehicle.mass
@@ -1058,6 +1202,8 @@ impl Scenario {
         let a = thrust / total;
         if a.is_finite() && a > 0.0 {
             Some(a)
+        } else if !needed {
+            None
         } else {
             p.push(
                 at("/model/analogy"),
@@ -1136,24 +1282,54 @@ impl Scenario {
         let mut modes = Vec::new();
         for (i, mode) in self.slosh.iter().enumerate() {
             let base = at(&format!("/slosh/{i}"));
-            let (analogy, mass, anchor, stiffness, damping, length, initial) = match mode {
+            let (analogy, mass, anchor, stiffness, damping, length, initial, lambda) = match mode {
                 SloshMode::Msd {
                     mass,
                     position,
                     stiffness,
+                    frequency_parameter,
                     damping,
                     initial,
                 } => {
                     p.finite(&format!("{base}/position"), position);
-                    p.non_negative(&format!("{base}/stiffness"), *stiffness);
+                    let k = match (stiffness, frequency_parameter) {
+                        (Some(k), None) => {
+                            p.non_negative(&format!("{base}/stiffness"), *k);
+                            *k
+                        }
+                        (None, Some(lambda)) => {
+                            p.positive(&format!("{base}/frequency_parameter"), *lambda);
+                            // At t = 0; the run follows the acceleration from there.
+                            *lambda * *mass * nominal.unwrap_or(0.0)
+                        }
+                        (Some(_), Some(_)) => {
+                            p.push(
+                                format!("{base}/frequency_parameter"),
+                                "give `stiffness` (N/m, fixed) or `frequency_parameter` (1/m, following the acceleration), not both",
+                            );
+                            0.0
+                        }
+                        (None, None) => {
+                            p.push(
+                                format!("{base}/stiffness"),
+                                "is required (N/m; or give `frequency_parameter` in 1/m)",
+                            );
+                            0.0
+                        }
+                    };
+                    let lambda = stiffness
+                        .is_none()
+                        .then_some(*frequency_parameter)
+                        .flatten();
                     (
                         Analogy::Msd,
                         *mass,
                         *position,
-                        *stiffness,
+                        k,
                         *damping,
                         0.0,
                         initial,
+                        lambda,
                     )
                 }
                 SloshMode::Pendulum {
@@ -1173,6 +1349,7 @@ impl Scenario {
                         *damping,
                         *length,
                         initial,
+                        None,
                     )
                 }
                 SloshMode::Mode {
@@ -1188,7 +1365,12 @@ impl Scenario {
                     // A pendulum mapping without a nominal acceleration has its problem
                     // recorded already; any positive stand-in keeps the rest checkable.
                     let a = nominal.filter(|_| w_ok).unwrap_or(*frequency * *frequency);
-                    let m = mapping.map(*mass, *frequency, *damping_ratio, (*position).into(), a);
+                    let mut m =
+                        mapping.map(*mass, *frequency, *damping_ratio, (*position).into(), a);
+                    if nominal.is_none() {
+                        // No acceleration to refer the frequency to: a fixed stiffness.
+                        m.frequency_parameter = None;
+                    }
                     (
                         m.analogy,
                         m.mass,
@@ -1197,6 +1379,7 @@ impl Scenario {
                         m.damping,
                         m.length,
                         initial,
+                        m.frequency_parameter,
                     )
                 }
             };
@@ -1230,6 +1413,7 @@ impl Scenario {
                 damping,
                 anchor: Vector3::from(anchor),
                 length,
+                frequency_parameter: lambda,
                 displacement,
                 velocity,
                 rod,
@@ -1285,6 +1469,15 @@ impl Scenario {
             p.push(
                 at("/model/formulation"),
                 "the integrated formulation with tanks is not built yet: its lumped body would need the draining mass too",
+            );
+        }
+        if let Some(m) = self.model.as_ref()
+            && m.lump.is_some()
+            && m.formulation != Some(Formulation::Integrated)
+        {
+            p.push(
+                at("/model/lump"),
+                "applies to the integrated formulation only (`\"formulation\": \"integrated\"`)",
             );
         }
         let mut tank_models = Vec::with_capacity(tanks.len());
@@ -1415,6 +1608,7 @@ impl Scenario {
                 .as_ref()
                 .and_then(|m| m.formulation)
                 .unwrap_or_default(),
+            lump: self.model.as_ref().and_then(|m| m.lump).unwrap_or_default(),
             settings,
             control,
             tanks: tank_models,

@@ -2,6 +2,7 @@
 
 use crate::control::sampled::RcsTotals;
 use crate::dynamics::{Dynamics, Plant, initial_state, invariants, lateral};
+use crate::eom::slosh::Analogy;
 use crate::eom::slosh::{self, TermSource};
 use crate::integrate::{Control, Sampling, SolveError, Stats, solve};
 use crate::integrated::Integrated;
@@ -9,7 +10,7 @@ use crate::scenario::{Formulation, InvalidDocument, Scenario, System};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 
-/// The result document of MODEL.md, with the extra outputs this project adds.
+/// The result document of docs/model.md, with the extra outputs this project adds.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimulationResult {
@@ -46,7 +47,7 @@ pub struct SimulationResult {
     /// With `control`: the attitude error `θ` (B, rad) per sample.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub attitude_error: Vec<[f64; 3]>,
-    /// With `tanks`: each tank's liquid and modes per sample (TANKS.md).
+    /// With `tanks`: each tank's liquid and modes per sample (docs/tanks.md).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub tanks: Vec<TankTrack>,
     /// Peaks, drift and cost of the run.
@@ -62,6 +63,10 @@ pub struct SimulationResult {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SloshTrack {
+    /// The mode's name: `slosh j` for the scenario's `slosh` entry `j`, `TANK mode n`
+    /// for a tank's mode `n` (from 1).
+    #[serde(default)]
+    pub label: String,
     /// `(y, z)` relative to B (m): MSD offset from `position`, pendulum bob minus hinge.
     pub displacement: Vec<[f64; 2]>,
     /// `(ẏ, ż)` (m/s).
@@ -72,6 +77,10 @@ pub struct SloshTrack {
     /// Moment of the slosh mass on the vehicle about O, B (N·m).
     #[serde(default)]
     pub moment: Vec<[f64; 3]>,
+    /// Where the force acts on the vehicle, B (m): an MSD's mass (`moment = point × force`), a
+    /// pendulum's hinge (`moment = point × force` plus the hinge damper's couple).
+    #[serde(default)]
+    pub point: Vec<[f64; 3]>,
 }
 
 /// The samples of one tank.
@@ -144,9 +153,9 @@ pub enum SimulationError {
 /// The bytes a run of `modes` modes and `samples` samples holds while it runs and once done:
 /// the sampled states (`13 + 8N` numbers a sample) and the result (`22 + 10N`: time, position,
 /// velocity, attitude, rates, energy, momenta, damping power; per mode displacement, velocity,
-/// force, moment). What a service checks against its work budget before any work starts.
+/// force, moment, point of application). What a service checks against its work budget before any work starts.
 pub fn result_bytes(modes: usize, samples: usize) -> u64 {
-    let per_sample = (crate::dynamics::state_len(modes) + 22 + 10 * modes) as u64;
+    let per_sample = (crate::dynamics::state_len(modes) + 22 + 13 * modes) as u64;
     per_sample * samples as u64 * 8
 }
 
@@ -205,12 +214,16 @@ pub fn run_plant<P: Plant>(
         velocity: Vec::with_capacity(samples),
         attitude: Vec::with_capacity(samples),
         rates: Vec::with_capacity(samples),
-        slosh: (0..n)
-            .map(|_| SloshTrack {
+        slosh: system
+            .mode_labels()
+            .into_iter()
+            .map(|label| SloshTrack {
+                label,
                 displacement: Vec::with_capacity(samples),
                 velocity: Vec::with_capacity(samples),
                 force: Vec::with_capacity(samples),
                 moment: Vec::with_capacity(samples),
+                point: Vec::with_capacity(samples),
             })
             .collect(),
         energy: Vec::with_capacity(samples),
@@ -300,8 +313,8 @@ pub fn run_plant<P: Plant>(
         }
         // The tanks as the right-hand side reads them.
         let current: &System = match dynamics.live() {
-            _ if system.tanks.is_empty() => system,
             Some(live) => live,
+            None if system.tanks.is_empty() && !system.follows_acceleration() => system,
             None => {
                 let live = own.get_or_insert_with(|| system.clone());
                 system.tanks_at(*t, live);
@@ -320,6 +333,10 @@ pub fn run_plant<P: Plant>(
             };
             track.displacement.push(d);
             track.velocity.push(v);
+            track.point.push(match mode.analogy {
+                Analogy::Msd => (mode.anchor + nalgebra::Vector3::new(0.0, d[0], d[1])).into(),
+                Analogy::Pendulum => mode.anchor.into(),
+            });
         }
         for (track, load) in out.slosh.iter_mut().zip(&loads) {
             track.force.push(load.force.into());
@@ -468,6 +485,10 @@ impl SimulationResult {
                     "n_m",
                     &s.moment,
                 );
+            }
+            if !s.point.is_empty() {
+                let axes = ["x", "y", "z"];
+                vector(&mut cols, &format!("{prefix}point_"), &axes, "m", &s.point);
             }
         }
         if !self.energy.is_empty() {

@@ -114,12 +114,17 @@ fn oracle_mode(
     let a_c0 = a_o + wd.cross(&v.c0) + w.cross(&w.cross(&v.c0));
     let proper = a_c0 - v.g;
     let sr = on(terms, Term::SloshReaction);
+    // The k3 moment is the MSD's term; a pendulum's rod force at the hinge carries it always.
+    let k3 = match analogy {
+        Analogy::Msd => on(terms, Term::OffsetMoment),
+        Analogy::Pendulum => 1.0,
+    };
     let translation = sr * md.m * (proper + a_rel_v);
     let rotation = sr
         * (md.m
             * (neutral.cross(&(proper + a_rel_v))
                 + on(terms, Term::DisplacedArm) * delta.cross(&a_rel_v))
-            + on(terms, Term::OffsetMoment) * md.m * delta.cross(&proper));
+            + k3 * md.m * delta.cross(&proper));
     let (spring, damping) = match analogy {
         Analogy::Msd => (-md.k * delta, -md.c * rho_dot),
         Analogy::Pendulum => (
@@ -387,38 +392,40 @@ fn switching_any_term_off_changes_the_blocks() {
             (m, f, c)
         };
         let full = eval(TermSet::ALL);
+        // The relative change of every block when a term is switched off. (`ALL` runs the
+        // specialised `full` path, whose sums may associate differently from the run-time path
+        // that any other set takes: a term that changes nothing changes the blocks by rounding.)
+        let change = |t: Term| {
+            let (m, f, c) = eval(TermSet::ALL.without(t));
+            [
+                (m - full.0).amax() / full.0.amax(),
+                (f - full.1).amax() / full.1.amax(),
+                (c.m_qv - full.2.m_qv).amax() / full.2.m_qv.amax(),
+                (c.m_qq - full.2.m_qq).amax() / full.2.m_qq.amax(),
+                (c.f_q - full.2.f_q).amax() / full.2.f_q.amax(),
+            ]
+            .into_iter()
+            .fold(0.0_f64, f64::max)
+        };
         for t in Term::ALL {
-            if analogy == Analogy::Pendulum && t == Term::Spring {
-                continue; // the pendulum has no spring: its restoring force is the proper acceleration
+            // The pendulum has no spring (its restoring force is the proper acceleration) and
+            // carries the k3 moment in its rod: those two leave its blocks as they are.
+            let inert =
+                analogy == Analogy::Pendulum && matches!(t, Term::Spring | Term::OffsetMoment);
+            let c = change(t);
+            if inert {
+                assert!(
+                    c < 1e-14,
+                    "{analogy:?}: {} off changed the blocks by {c:e}",
+                    t.name()
+                );
+            } else {
+                assert!(
+                    c > 1e-6,
+                    "{analogy:?}: {} off changed the blocks by only {c:e}",
+                    t.name()
+                );
             }
-            assert_ne!(
-                eval(TermSet::ALL.without(t)),
-                full,
-                "{analogy:?}: switching {} off changed nothing",
-                t.name()
-            );
-        }
-        // The pendulum has no spring: switching it off leaves its blocks unchanged up to rounding
-        // (`ALL` runs the specialised `full` path, whose sums may associate differently from the
-        // run-time path that any other set takes), while for the MSD it matters.
-        let (m, f, c) = eval(TermSet::ALL.without(Term::Spring));
-        let change = [
-            (m - full.0).amax() / full.0.amax(),
-            (f - full.1).amax() / full.1.amax(),
-            (c.f_q - full.2.f_q).amax() / full.2.f_q.amax(),
-        ]
-        .into_iter()
-        .fold(0.0_f64, f64::max);
-        if analogy == Analogy::Pendulum {
-            assert!(
-                change < 1e-14,
-                "pendulum: spring off changed the blocks by {change:e}"
-            );
-        } else {
-            assert!(
-                change > 1e-6,
-                "msd: spring off changed the blocks by only {change:e}"
-            );
         }
     }
 }

@@ -1,7 +1,7 @@
 //! # The C ABI of sloshgen
 //!
 //! For host simulations written in C, C++ or anything that calls C (a 6-DOF code, a Simulink
-//! S-function, an FMU): two opaque objects made from a scenario document (MODEL.md, JSON text),
+//! S-function, an FMU): two opaque objects made from a scenario document (docs/model.md, JSON text),
 //! and plain arrays of `double` in and out. The header is `include/sloshgen.h` (cbindgen; a
 //! test holds it equal to what this source generates).
 //!

@@ -489,6 +489,16 @@ fn emit(
             quote!(&[#(#list),*])
         })
         .collect();
+    let term_analogies: Vec<TokenStream> = (0..term_names.len())
+        .map(|b| {
+            let list: Vec<String> = lowered
+                .analogies_of
+                .get(&b)
+                .map(|s| s.iter().cloned().collect())
+                .unwrap_or_default();
+            quote!(&[#(#list),*])
+        })
+        .collect();
     let term_count = term_names.len();
     let term_indices: Vec<usize> = (0..term_count).collect();
 
@@ -964,7 +974,7 @@ fn emit(
 
             /// Metadata of every term: name, equation, the equations it enters, description.
             pub const TERMS: [#meta::TermInfo; #term_count] = [
-                #( #meta::TermInfo { name: #term_names, equation: #term_eqs, enters: #term_enters, part_of: #term_part_of, description: #term_docs }, )*
+                #( #meta::TermInfo { name: #term_names, equation: #term_eqs, enters: #term_enters, analogies: #term_analogies, part_of: #term_part_of, description: #term_docs }, )*
             ];
 
             /// A run-time set of enabled terms (one bit per [`Term`]).
@@ -1243,6 +1253,8 @@ struct Lowered {
     vehicle_outputs: Vec<Output>,
     analogies: Vec<AnalogyExpansion>,
     enters: BTreeMap<usize, BTreeSet<String>>,
+    /// Per term (by bit), the analogies whose mode contributions carry it.
+    analogies_of: BTreeMap<usize, BTreeSet<String>>,
 }
 
 /// Lowers both blocks. With `fixed` set, term wrappers are resolved on the spot (an enabled term is
@@ -1263,6 +1275,7 @@ fn lower_model(
     let mut vehicle_rows: BTreeMap<String, (usize, usize)> = BTreeMap::new();
     let mut vehicle_outputs = Vec::new();
     let mut enters: BTreeMap<usize, BTreeSet<String>> = BTreeMap::new();
+    let mut analogies_of: BTreeMap<usize, BTreeSet<String>> = BTreeMap::new();
     {
         let mut lowerer = Lowerer::new(graph, cx, tables, &[vehicle_scope], false, fixed);
         let equations = lowerer.run(&model.vehicle.stmts);
@@ -1407,6 +1420,11 @@ fn lower_model(
                     continue;
                 }
                 note_enters(&eq.value.pieces, &eq.name, &mut enters);
+                note_enters(
+                    &eq.value.pieces,
+                    &analogy.name.to_string(),
+                    &mut analogies_of,
+                );
                 extract(
                     graph,
                     cx,
@@ -1439,6 +1457,11 @@ fn lower_model(
                     continue;
                 }
                 note_enters(&eq.value.pieces, &eq.name, &mut enters);
+                note_enters(
+                    &eq.value.pieces,
+                    &analogy.name.to_string(),
+                    &mut analogies_of,
+                );
                 extract(
                     graph,
                     cx,
@@ -1480,5 +1503,6 @@ fn lower_model(
         vehicle_outputs,
         analogies: analogy_outputs,
         enters,
+        analogies_of,
     }
 }

@@ -118,7 +118,7 @@ fn system_of(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<(Scenario, Syst
     Ok((scenario, system))
 }
 
-/// Simulates a scenario (MODEL.md); the result document.
+/// Simulates a scenario (docs/model.md); the result document.
 #[pyfunction]
 fn simulate<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let (scenario, system) = system_of(py, doc)?;
@@ -153,7 +153,7 @@ fn danger_zone<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<
     }
 }
 
-/// Tabulates a tank document (TANKS.md); its answer.
+/// Tabulates a tank document (docs/tanks.md); its answer.
 #[pyfunction]
 fn tank<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let text = json_text(doc)?;
@@ -164,7 +164,7 @@ fn tank<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, Py
     }
 }
 
-/// Runs a Monte Carlo campaign (CAMPAIGNS.md) on every core; its answer.
+/// Runs a Monte Carlo campaign (docs/campaigns.md) on every core; its answer.
 #[pyfunction]
 fn monte_carlo<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let text = json_text(doc)?;

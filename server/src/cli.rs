@@ -5,7 +5,7 @@
 use crate::service::{AppState, Config, Limits};
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
-use eom_core::bundled::LANDER_PITCHOVER;
+use eom_core::bundled::LANDER_TANKS;
 use eom_core::compare::{self, CompareAnswer, CompareDocument, CompareError};
 use eom_core::danger::{self, DangerZoneError};
 use eom_core::eom::slosh;
@@ -41,7 +41,7 @@ pub enum Command {
         plot: Option<PathBuf>,
     },
     /// Compare model variants on one scenario (a compare document; none: the ablation of the
-    /// bundled scenario, every fidelity term off in turn).
+    /// bundled lander with tanks that `slosh simulate` runs, every fidelity term off in turn).
     Compare {
         /// Compare document (JSON); `-` reads stdin; omitted: the bundled ablation.
         file: Option<String>,
@@ -54,8 +54,12 @@ pub enum Command {
         /// Also draw the variants' time histories, overlaid, to this SVG file.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Draw each signed component on its own panel instead of the magnitudes (the lateral
+        /// slosh force, which `|F|`'s axial part hides).
+        #[arg(long)]
+        components: bool,
     },
-    /// Run a Monte Carlo campaign (a campaign document, CAMPAIGNS.md) on every core; `merge`
+    /// Run a Monte Carlo campaign (a campaign document, docs/campaigns.md) on every core; `merge`
     /// as the file joins the parts of a sharded campaign.
     MonteCarlo {
         /// Campaign document (JSON); `-` reads stdin; `merge` followed by the parts' files.
@@ -100,9 +104,12 @@ pub enum Command {
         /// The SVG file to write.
         #[arg(short, long)]
         output: PathBuf,
+        /// A compare answer: each signed component on its own panel instead of the magnitudes.
+        #[arg(long)]
+        components: bool,
     },
-    /// The slosh danger zone (a danger-zone document; none: the bundled scenario at t = 0,
-    /// pitch plane).
+    /// The slosh danger zone (a danger-zone document; none: the bundled lander with tanks that
+    /// `slosh simulate` runs, at t = 0, pitch plane).
     DangerZone {
         /// Danger-zone document (JSON); `-` reads stdin; omitted: the bundled scenario.
         file: Option<String>,
@@ -113,7 +120,7 @@ pub enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
-    /// A tank's slosh parameters against fill (a tank document, TANKS.md; none: the bundled
+    /// A tank's slosh parameters against fill (a tank document, docs/tanks.md; none: the bundled
     /// spherical tank).
     Tank {
         /// Tank document (JSON); `-` reads stdin; omitted: the bundled sphere.
@@ -497,12 +504,21 @@ fn write_output(
     }
 }
 
+/// The drawing style the `--components` flag asks for.
+fn style(components: bool) -> crate::history::Style {
+    if components {
+        crate::history::Style::Components
+    } else {
+        crate::history::Style::Magnitudes
+    }
+}
+
 /// Draws time histories to an SVG file.
 fn write_history(
     path: &std::path::Path,
     results: &[(&str, &SimulationResult)],
 ) -> Result<(), Failure> {
-    let svg = crate::history::history_svg(results)
+    let svg = crate::history::history_svg(results, crate::history::Style::Magnitudes)
         .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
     std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
@@ -538,7 +554,7 @@ pub fn summary_text(scenario: &Scenario, result: &SimulationResult) -> String {
                 eom_core::scenario::SloshMode::Pendulum { .. } => "pendulum",
                 eom_core::scenario::SloshMode::Mode { .. } => "mode",
             };
-            s.push_str(&format!("tank {j} ({kind}): peak slosh {:.4} m\n", peak));
+            s.push_str(&format!("slosh {j} ({kind}): peak slosh {:.4} m\n", peak));
         }
         let first_tank = scenario.slosh.len();
         for (i, (entry, track)) in scenario.tanks.iter().zip(&result.tanks).enumerate() {
@@ -640,7 +656,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         } => {
             let (text, default_format) = match file.as_deref() {
                 Some(f) => (read_input(f)?, Format::Json),
-                None => (eom_core::bundled::LANDER_TANKS.to_string(), Format::Summary),
+                None => (LANDER_TANKS.to_string(), Format::Summary),
             };
             let scenario = Scenario::from_json(&text)?;
             let system = scenario.validate()?;
@@ -749,7 +765,11 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                 sloshgen::fmi2::FmuKind::Lander
             },
         ),
-        Command::Plot { file, output } => {
+        Command::Plot {
+            file,
+            output,
+            components,
+        } => {
             let value: serde_json::Value = serde_json::from_str(&read_input(&file)?)
                 .map_err(|e| Failure::invalid(format!("{file}: not JSON: {e}")))?;
             if value.get("statistics").is_some() && value.get("failures").is_some() {
@@ -759,7 +779,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             } else if value.get("variants").is_some() {
                 let answer: CompareAnswer = serde_json::from_value(value)
                     .map_err(|e| Failure::invalid(format!("{file}: not a compare answer: {e}")))?;
-                let svg = crate::history::compare_svg(&answer)
+                let svg = crate::history::compare_svg(&answer, style(components))
                     .map_err(|e| Failure::invalid(format!("{file}: {e}")))?;
                 std::fs::write(&output, svg)
                     .with_context(|| format!("writing {}", output.display()))?;
@@ -775,10 +795,11 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             format,
             output,
             plot,
+            components,
         } => {
             let mut doc = match file.as_deref() {
                 Some(f) => CompareDocument::from_json(&read_input(f)?)?,
-                None => compare::ablation(&Scenario::from_json(LANDER_PITCHOVER)?),
+                None => compare::ablation(&Scenario::from_json(LANDER_TANKS)?),
             };
             // A plot needs the results; the answer keeps them only if it was asked to.
             let asked = doc.output_choice().0;
@@ -792,7 +813,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             }
             let mut answer = compare::compare(&doc, None)?;
             if let Some(path) = plot {
-                let svg = crate::history::compare_svg(&answer)
+                let svg = crate::history::compare_svg(&answer, style(components))
                     .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
                 std::fs::write(&path, svg)
                     .with_context(|| format!("writing {}", path.display()))?;
@@ -812,7 +833,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             let text = match file.as_deref() {
                 Some(f) => read_input(f)?,
                 None => {
-                    format!(r#"{{"scenario": {LANDER_PITCHOVER}, "time": 0, "plane": "pitch"}}"#)
+                    format!(r#"{{"scenario": {LANDER_TANKS}, "time": 0, "plane": "pitch"}}"#)
                 }
             };
             let answer = danger::danger_zone_json(&text, None)?;

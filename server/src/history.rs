@@ -4,7 +4,8 @@
 //!
 //! One result: every component of each quantity (`p`, `q`, `r`; `y`, `z`; …). Several (the
 //! variants of a compare): one line per variant and quantity — the magnitude, so that the
-//! variants can be told apart — with a legend. The attitude is the rotation angle from the
+//! variants can be told apart, or with [`Style::Components`] each signed component on its own
+//! panel — with a legend. The attitude is the rotation angle from the
 //! initial attitude, in degrees.
 
 use eom_core::compare::CompareAnswer;
@@ -55,13 +56,56 @@ fn angle_deg(a: &[f64; 4], b: &[f64; 4]) -> f64 {
     eom_core::compare::rotation_angle(a, b).to_degrees()
 }
 
+/// How several results are drawn: each vector field's magnitude (one panel a field), or each
+/// of its signed components (one panel a component; one result always shows its components).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Style {
+    /// Magnitudes: the variants told apart at a glance.
+    #[default]
+    Magnitudes,
+    /// Signed components: which way each variant differs (a lateral slosh force hidden under
+    /// the axial weight of the mass in `|F|`).
+    Components,
+}
+
+/// A panel title's name for mode `j` of `r`: its label, or `slosh j`.
+fn mode_name(r: &SimulationResult, j: usize) -> String {
+    match r.slosh[j].label.as_str() {
+        "" => format!("slosh {j}"),
+        label => label.to_string(),
+    }
+}
+
 /// The panels of one or more results, labelled by `labels`.
-fn panels(results: &[(&str, &SimulationResult)]) -> Vec<Panel> {
+fn panels(results: &[(&str, &SimulationResult)], style: Style) -> Vec<Panel> {
     let single = results.len() == 1;
+    let split = !single && style == Style::Components;
     let mut out = Vec::new();
-    // A panel of a per-sample vector field: components for one result, magnitudes for several.
+    // A panel of a per-sample vector field: components for one result, magnitudes for several
+    // (or one panel a component, with `Style::Components`).
     let mut vector_panel =
         |title: String, get: &dyn Fn(&SimulationResult, usize) -> Vec<f64>, components: &[&str]| {
+            if split {
+                for (c, name) in components.iter().enumerate() {
+                    let (quantity, unit) = title.rsplit_once(" (").unwrap_or((&title, ")"));
+                    let lines = results
+                        .iter()
+                        .enumerate()
+                        .map(|(v, (label, r))| Line {
+                            label: label.to_string(),
+                            color: COLORS[v % COLORS.len()],
+                            points: (0..r.t.len()).map(|k| (r.t[k], get(r, k)[c])).collect(),
+                        })
+                        .collect();
+                    let title = if components.len() > 1 {
+                        format!("{quantity}, {name} ({unit}")
+                    } else {
+                        title.clone()
+                    };
+                    out.push(Panel { title, lines });
+                }
+                return;
+            }
             let mut lines = Vec::new();
             for (v, (label, r)) in results.iter().enumerate() {
                 if single {
@@ -82,7 +126,7 @@ fn panels(results: &[(&str, &SimulationResult)]) -> Vec<Panel> {
             }
             out.push(Panel { title, lines });
         };
-    let which = if single { "" } else { " (magnitude)" };
+    let which = if single || split { "" } else { " (magnitude)" };
     vector_panel(
         format!("rates{which} (rad/s)"),
         &|r, k| r.rates[k].to_vec(),
@@ -117,19 +161,20 @@ fn panels(results: &[(&str, &SimulationResult)]) -> Vec<Panel> {
         .min()
         .unwrap_or(0);
     for j in 0..modes {
+        let mode = mode_name(results[0].1, j);
         vector_panel(
-            format!("slosh {j}: displacement{which} (m)"),
+            format!("{mode}: displacement{which} (m)"),
             &|r, k| r.slosh[j].displacement[k].to_vec(),
             &["y", "z"],
         );
         if results.iter().all(|(_, r)| !r.slosh[j].force.is_empty()) {
             vector_panel(
-                format!("slosh {j}: force on the vehicle{which} (N)"),
+                format!("{mode}: force on the vehicle{which} (N)"),
                 &|r, k| r.slosh[j].force[k].to_vec(),
                 &["x", "y", "z"],
             );
             vector_panel(
-                format!("slosh {j}: moment on the vehicle about O{which} (N·m)"),
+                format!("{mode}: moment on the vehicle about O{which} (N·m)"),
                 &|r, k| r.slosh[j].moment[k].to_vec(),
                 &["x", "y", "z"],
             );
@@ -139,11 +184,11 @@ fn panels(results: &[(&str, &SimulationResult)]) -> Vec<Panel> {
 }
 
 /// Draws the time histories of `results` (label, result) as one SVG document.
-pub fn history_svg(results: &[(&str, &SimulationResult)]) -> Result<String, String> {
+pub fn history_svg(results: &[(&str, &SimulationResult)], style: Style) -> Result<String, String> {
     if results.is_empty() || results.iter().any(|(_, r)| r.t.is_empty()) {
         return Err("no samples to draw".into());
     }
-    let panels = panels(results);
+    let panels = panels(results, style);
     let height = 40 + legend_height(results.len()) + 170 * panels.len() as u32;
     let mut svg = String::new();
     {
@@ -156,7 +201,7 @@ pub fn history_svg(results: &[(&str, &SimulationResult)]) -> Result<String, Stri
 
 /// Draws a compare answer's variants overlaid, one legend entry a variant. The answer must carry
 /// its results (`"output": {"results": true}`); the error says so otherwise.
-pub fn compare_svg(answer: &CompareAnswer) -> Result<String, String> {
+pub fn compare_svg(answer: &CompareAnswer, style: Style) -> Result<String, String> {
     let results: Vec<(&str, &SimulationResult)> = answer
         .variants
         .iter()
@@ -168,7 +213,7 @@ pub fn compare_svg(answer: &CompareAnswer) -> Result<String, String> {
                 .into(),
         );
     }
-    history_svg(&results)
+    history_svg(&results, style)
 }
 
 /// Height of the shared legend (several results only: one result's panels carry their own).

@@ -215,7 +215,7 @@ fn check_campaign(doc: &CampaignDocument, state: &AppState) -> Result<(), Proble
 /// Start a Monte Carlo campaign.
 #[utoipa::path(
     post, path = "/v1/monte-carlo", tag = "slosh", operation_id = "start_campaign",
-    request_body(content = CampaignDocument, content_type = "application/json", description = "A campaign document (CAMPAIGNS.md)"),
+    request_body(content = CampaignDocument, content_type = "application/json", description = "A campaign document (docs/campaigns.md)"),
     responses(
         (status = 202, description = "Accepted: the job's status, its URL in `Location`", body = JobStatus),
         crate::service::DocumentProblems,

@@ -91,19 +91,31 @@ fn tighten(schemas: &mut Value) {
 
 /// Exactly one of the three distributions (`CampaignDocument::validate`).
 fn dispersion(schema: &mut Value) {
-    exactly_one(schema, ["normal", "uniform", "truncated_normal"]);
+    exactly_one(
+        schema,
+        &["normal", "uniform", "truncated_normal", "rotation"],
+    );
 }
 
-/// Exactly one of three fields given (present and not `null`), as nested `if`/`then`/`else`.
-fn exactly_one(schema: &mut Value, [a, b, c]: [&str; 3]) {
+/// Exactly one of the fields given (present and not `null`), as nested `if`/`then`/`else`:
+/// if the first is given the others are absent, else exactly one of the rest.
+fn exactly_one(schema: &mut Value, fields: &[&str]) {
     let absent = json!({"type": "null"});
-    schema["if"] = given(a);
-    schema["then"] = json!({"properties": {b: absent, c: absent}});
-    schema["else"] = json!({
-        "if": given(b),
-        "then": {"properties": {c: absent}},
-        "else": given(c)
-    });
+    match fields {
+        [] => {}
+        [last] => *schema = given(last),
+        [first, rest @ ..] => {
+            schema["if"] = given(first);
+            let others: serde_json::Map<String, Value> = rest
+                .iter()
+                .map(|f| (f.to_string(), absent.clone()))
+                .collect();
+            schema["then"] = json!({ "properties": others });
+            let mut otherwise = json!({});
+            exactly_one(&mut otherwise, rest);
+            schema["else"] = otherwise;
+        }
+    }
 }
 
 /// A ratio, or a correlation with its viscosity (`Damping::check`).
@@ -164,7 +176,7 @@ fn fills(schema: &mut Value) {
         p["minItems"] = json!(1);
         p["maxItems"] = json!(eom_core::tank::document::MAX_FILLS);
     }
-    exactly_one(schema, lists);
+    exactly_one(schema, &lists);
 }
 
 #[cfg(test)]

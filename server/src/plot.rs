@@ -34,6 +34,8 @@ fn draw<DB: DrawingBackend>(
             m.hinge_station,
             m.k3_extended[0],
             m.k3_extended[1],
+            m.pendulum_hinge[0],
+            m.pendulum_hinge[1],
         ]);
     }
     xs.extend(a.sweep.max_real_part.iter().map(|p| p[0]));
@@ -54,7 +56,7 @@ fn draw<DB: DrawingBackend>(
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(70)
-        .build_cartesian_2d(lo..hi, -1.0..rows + 0.5)?;
+        .build_cartesian_2d(lo..hi, -1.0..rows + 0.6)?;
     chart
         .configure_mesh()
         .disable_y_mesh()
@@ -91,17 +93,38 @@ fn draw<DB: DrawingBackend>(
     }
     for (j, m) in a.modes.iter().enumerate() {
         let y = j as f64 + 0.5;
-        let band = |r: [f64; 2], dy: f64, color: RGBAColor| {
-            Rectangle::new([(r[0], y - dy), (r[1], y + dy)], color.filled())
+        let band = |r: [f64; 2], centre: f64, dy: f64, color: RGBAColor| {
+            Rectangle::new(
+                [(r[0], y + centre - dy), (r[1], y + centre + dy)],
+                color.filled(),
+            )
         };
+        // Two lanes a mode: the spring mass's zones above, the pendulum equivalent's hinge zone
+        // below, so that neither covers the other.
+        let (mass_lane, hinge_lane) = (y + 0.12, y - 0.25);
         chart.draw_series([
-            band(m.k3_extended, 0.28, RGBAColor(230, 120, 0, 0.25)),
-            band(m.classical, 0.18, RGBAColor(200, 0, 0, 0.35)),
+            band(
+                m.k3_extended,
+                mass_lane - y,
+                0.16,
+                RGBAColor(230, 120, 0, 0.25),
+            ),
+            band(m.classical, mass_lane - y, 0.1, RGBAColor(200, 0, 0, 0.35)),
+            band(
+                m.pendulum_hinge,
+                hinge_lane - y,
+                0.1,
+                RGBAColor(0, 90, 200, 0.25),
+            ),
         ])?;
-        // The pendulum equivalent's hinge (hollow), then the spring mass (filled).
-        chart.draw_series([Circle::new((m.hinge_station, y), 5, BLACK.stroke_width(1))])?;
+        // The pendulum equivalent's hinge (hollow) in its lane, then the spring mass (filled).
+        chart.draw_series([Circle::new(
+            (m.hinge_station, hinge_lane),
+            5,
+            BLACK.stroke_width(1),
+        )])?;
         let color = if m.inside { RED } else { RGBColor(0, 130, 0) };
-        chart.draw_series([Circle::new((m.station, y), 6, color.filled())])?;
+        chart.draw_series([Circle::new((m.station, mass_lane), 6, color.filled())])?;
         chart.draw_series([Text::new(
             format!(
                 "mode {j}: {} (margin {:+.3} m, ζ_req {})",
@@ -116,12 +139,20 @@ fn draw<DB: DrawingBackend>(
         )])?;
     }
 
-    chart.draw_series([Text::new(
-        "dark band: classical zone (CG to centre of percussion); light band: k3-extended zone; \
-         filled dot: slosh mass (red inside, green outside); ring: pendulum-equivalent hinge",
-        (lo + 0.01 * (hi - lo), rows + 0.35),
-        ("sans-serif", 11),
-    )])?;
+    for (k, line) in [
+        "upper lane: classical zone (dark: CG to centre of percussion), k3-extended zone (light), \
+         slosh mass (dot: red inside, green outside)",
+        "lower lane: the pendulum equivalent's hinge (ring) and its zone (blue)",
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        chart.draw_series([Text::new(
+            line,
+            (lo + 0.01 * (hi - lo), rows + 0.42 - 0.22 * k as f64),
+            ("sans-serif", 11),
+        )])?;
+    }
 
     // The sweep: the largest real part of the closed-loop roots against the moving station.
     let curve = &a.sweep.max_real_part;
@@ -145,6 +176,7 @@ fn draw<DB: DrawingBackend>(
         .configure_mesh()
         .x_desc("station (m)")
         .y_desc("max Re(s) (1/s)")
+        .y_label_formatter(&|v| tick(*v, span))
         .draw()?;
     lower.draw_series(LineSeries::new(
         [(lo, 0.0), (hi, 0.0)],
@@ -236,4 +268,31 @@ fn draw_burn<DB: DrawingBackend>(
         .position(SeriesLabelPosition::UpperRight)
         .draw()?;
     Ok(())
+}
+
+/// A tick label with the decimals that ticks a tenth of the axis's `span` apart need, and an
+/// exact `0` where the value is zero to that precision (never `−0.0`).
+fn tick(v: f64, span: f64) -> String {
+    let decimals = (-(span.abs().max(1e-300) / 10.0).log10().floor()).clamp(0.0, 12.0) as usize;
+    let scale = 10f64.powi(decimals as i32);
+    if (v * scale).round() == 0.0 {
+        return "0".into();
+    }
+    format!("{v:.decimals$}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick;
+
+    #[test]
+    fn ticks_have_the_axis_precision_and_no_negative_zero() {
+        assert_eq!(tick(-1e-12, 0.02), "0");
+        assert_eq!(tick(-0.00004, 0.02), "0");
+        assert_eq!(tick(0.0, 0.02), "0");
+        assert_eq!(tick(-0.005, 0.02), "-0.005");
+        assert_eq!(tick(0.0125, 0.05), "0.013");
+        assert_eq!(tick(150.0, 400.0), "150");
+        assert_eq!(tick(0.009, 0.0095), "0.0090");
+    }
 }

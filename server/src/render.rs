@@ -163,6 +163,8 @@ impl<W: Write> Chunked<'_, W> {
     fn track(&mut self, track: &SloshTrack) -> std::io::Result<()> {
         let mut first = true;
         self.raw(b"{");
+        self.key(&mut first, "label");
+        self.serde(&track.label)?;
         self.key(&mut first, "displacement");
         self.rows(&track.displacement)?;
         self.key(&mut first, "velocity");
@@ -171,6 +173,8 @@ impl<W: Write> Chunked<'_, W> {
         self.rows(&track.force)?;
         self.key(&mut first, "moment");
         self.rows(&track.moment)?;
+        self.key(&mut first, "point");
+        self.rows(&track.point)?;
         self.raw(b"}");
         Ok(())
     }

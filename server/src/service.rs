@@ -2,7 +2,7 @@
 //! `/v1/models`, `/openapi.json`, `/healthz`, and campaigns as jobs (`POST /v1/monte-carlo`,
 //! `GET`/`DELETE /v1/monte-carlo/{id}`: [`crate::jobs`]).
 //!
-//! Requests and answers are the CLI's documents (MODEL.md), parsed by the same `eom-core`
+//! Requests and answers are the CLI's documents (docs/model.md), parsed by the same `eom-core`
 //! functions. CPU work never runs on the async runtime: each job goes to tokio's blocking pool,
 //! at most `workers` at a time, with at most `queue` more waiting for a worker; beyond that the
 //! service answers 503 with `Retry-After`. Every job has a deadline (queueing included); when
@@ -583,7 +583,7 @@ fn cap_steps(system: &mut eom_core::scenario::System, limits: &Limits) {
 #[utoipa::path(
     post, path = "/v1/simulate", tag = "slosh", operation_id = "simulate",
     params(FormatQuery),
-    request_body(content = Scenario, content_type = "application/json", description = "A scenario document (MODEL.md)"),
+    request_body(content = Scenario, content_type = "application/json", description = "A scenario document (docs/model.md)"),
     responses(
         (status = 200, description = "The result document (CSV with `?format=csv`, the time histories drawn with `?format=svg`)",
          content((SimulationResult = "application/json"), (String = "text/csv"), (String = "image/svg+xml"))),
@@ -618,8 +618,11 @@ async fn simulate_handler(
             OutputFormat::Csv => Ok((result.to_csv().into_bytes(), "text/csv; charset=utf-8")),
             OutputFormat::Svg => {
                 let label = result.name.clone().unwrap_or_else(|| "result".into());
-                crate::history::history_svg(&[(label.as_str(), &result)])
-                    .map(|s| (s.into_bytes(), SVG))
+                crate::history::history_svg(
+                    &[(label.as_str(), &result)],
+                    crate::history::Style::Magnitudes,
+                )
+                .map(|s| (s.into_bytes(), SVG))
             }
         })
     })
@@ -637,7 +640,7 @@ async fn simulate_handler(
 #[utoipa::path(
     post, path = "/v1/compare", tag = "slosh", operation_id = "compare",
     params(AnswerFormatQuery),
-    request_body(content = CompareDocument, content_type = "application/json", description = "A compare document (MODEL.md)"),
+    request_body(content = CompareDocument, content_type = "application/json", description = "A compare document (docs/model.md)"),
     responses(
         (status = 200, description = "Each variant's differences from the baseline, ranked (with `?format=svg`: the variants' time histories overlaid)",
          content((CompareAnswer = "application/json"), (String = "image/svg+xml"))),
@@ -692,8 +695,11 @@ async fn compare_handler(
     );
     let seconds = limits.deadline_seconds;
     let answer = run_job(&state, move |cancel| {
-        compare::compare(&doc, Some(cancel))
-            .map(|a| rendered(format, &a, crate::history::compare_svg))
+        compare::compare(&doc, Some(cancel)).map(|a| {
+            rendered(format, &a, |a| {
+                crate::history::compare_svg(a, crate::history::Style::Magnitudes)
+            })
+        })
     })
     .await?;
     let (body, content_type) = answer
@@ -716,7 +722,7 @@ async fn compare_handler(
 #[utoipa::path(
     post, path = "/v1/danger-zone", tag = "slosh", operation_id = "danger_zone",
     params(AnswerFormatQuery),
-    request_body(content = DangerZoneDocument, content_type = "application/json", description = "A danger-zone document (MODEL.md)"),
+    request_body(content = DangerZoneDocument, content_type = "application/json", description = "A danger-zone document (docs/model.md)"),
     responses(
         (status = 200, description = "Zones, classification, margins, required damping, sweep (with `?format=svg`: the zones drawn)",
          content((DangerZoneAnswer = "application/json"), (String = "image/svg+xml"))),
@@ -765,7 +771,7 @@ async fn danger_zone_handler(
 #[utoipa::path(
     post, path = "/v1/tank", tag = "slosh", operation_id = "tank",
     params(AnswerFormatQuery),
-    request_body(content = TankDocument, content_type = "application/json", description = "A tank document (TANKS.md)"),
+    request_body(content = TankDocument, content_type = "application/json", description = "A tank document (docs/tanks.md)"),
     responses(
         (status = 200, description = "The analog at every fill, in the document's order (with `?format=svg`: against fill, drawn)",
          content((TankAnswer = "application/json"), (String = "image/svg+xml"))),

@@ -33,18 +33,19 @@ pub fn tank_svg(answer: &TankAnswer, title: &str) -> Result<String, String> {
             .filter_map(|a| f(a).map(|v| (a.volume_fraction, v)))
             .collect()
     };
-    let mode_lines = |what: &str, f: &dyn Fn(&eom_core::tank::AnalogMode) -> f64, dashed: bool| {
-        (0..modes)
-            .map(|n| Line {
-                label: format!("{what} {}", n + 1),
-                color: COLORS[n % COLORS.len()],
-                dashed,
-                points: series(&|a| a.modes.get(n).map(f)),
-            })
-            .collect::<Vec<_>>()
-    };
-    let frequency = mode_lines("mode", &|m| m.frequency, false);
-    let mut mass = mode_lines("mode", &|m| 0.0 + m.mass, false);
+    let mode_lines =
+        |what: &str, f: &dyn Fn(&eom_core::tank::AnalogMode) -> Option<f64>, dashed: bool| {
+            (0..modes)
+                .map(|n| Line {
+                    label: format!("{what} {}", n + 1),
+                    color: COLORS[n % COLORS.len()],
+                    dashed,
+                    points: series(&|a| a.modes.get(n).and_then(f)),
+                })
+                .collect::<Vec<_>>()
+        };
+    let frequency = mode_lines("mode", &|m| Some(m.frequency), false);
+    let mut mass = mode_lines("mode", &|m| Some(m.mass), false);
     for (line, n) in mass.iter_mut().zip(0..) {
         line.points = series(&|a| a.modes.get(n).map(|m| m.mass / a.liquid_mass));
     }

@@ -1,5 +1,7 @@
 //! The `slosh` binary end to end: documents in, JSON/CSV out, one-line errors and exit codes.
 
+mod common;
+
 use std::io::Write;
 use std::process::{Command, Output, Stdio};
 use tests::{compare, load_reference, worst};
@@ -77,8 +79,8 @@ fn simulate_reads_stdin_and_writes_csv_to_a_file() {
     assert_eq!(header[0], "t_s");
     assert_eq!(
         header.len(),
-        14 + 4 * 10 + 8,
-        "vehicle columns, 10 per mode, energy, momenta and damping power"
+        14 + 4 * 13 + 8,
+        "vehicle columns, 13 per mode, energy, momenta and damping power"
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
@@ -259,7 +261,17 @@ fn danger_zone_without_a_file_analyses_the_bundled_lander() {
         String::from_utf8_lossy(&out.stderr)
     );
     let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(answer["modes"].as_array().unwrap().len(), 3);
+    // The lander `slosh simulate` runs: with its tanks (two fuel spheres, a capsule of two modes).
+    let expected = eom_core::danger::danger_zone_json(
+        &format!(
+            r#"{{"scenario": {}, "time": 0, "plane": "pitch"}}"#,
+            eom_core::bundled::LANDER_TANKS
+        ),
+        None,
+    )
+    .unwrap();
+    assert_eq!(answer["modes"].as_array().unwrap().len(), 4);
+    assert_eq!(answer, serde_json::to_value(&expected).unwrap());
     assert_eq!(answer["plane"], "pitch");
 }
 
@@ -437,11 +449,11 @@ fn csv_has_every_column_of_the_json_with_units() {
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
     assert_eq!(rows.len(), result["t"].as_array().unwrap().len());
-    // 1 + 3 + 3 + 4 + 3, per mode 2 + 2 + 3 + 3, energy, two momenta, damping power, gimbal,
-    // attitude error.
+    // 1 + 3 + 3 + 4 + 3, per mode 2 + 2 + 3 + 3 + 3 (displacement, velocity, force, moment,
+    // point), energy, two momenta, damping power, gimbal, attitude error.
     assert_eq!(
         header.len(),
-        14 + 2 * 10 + 1 + 3 + 3 + 1 + 2 + 3,
+        14 + 2 * 13 + 1 + 3 + 3 + 1 + 2 + 3,
         "{header:?}"
     );
     let column = |name: &str| {
@@ -806,7 +818,7 @@ fn tank_tabulates_the_bundled_sphere_and_draws_the_chart() {
     let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let fills = answer["fills"].as_array().unwrap();
     assert_eq!(fills.len(), 19);
-    // TANKS.md's example: the half-full sphere of radius 1.2 at 1.625 m/s².
+    // docs/tanks.md's example: the half-full sphere of radius 1.2 at 1.625 m/s².
     let half = &fills[9];
     let mode = &half["modes"][0];
     let near =
@@ -873,14 +885,22 @@ fn a_campaign_plot_draws_its_bands_and_histograms() {
     );
     let text = std::fs::read_to_string(&svg).unwrap();
     for caption in [
-        "msd: displacement/0 (m), 12 runs",
-        "pendulum-hinge-aligned: rate (rad/s), 12 runs",
-        "msd: peak_displacement/0: runs per bin",
+        "msd: displacement of slosh 0 (12 runs, 5 drawn)",
+        "pendulum-hinge-aligned: rate (12 runs, 5 drawn)",
+        "msd: peak_displacement of slosh 0: runs per bin",
         "pendulum-hinge-aligned: peak_rate: runs per bin",
-        "p0.135–p99.865",
+        "the band p0.135 to p99.865",
+        // Units on the axes: the signals', the metrics'.
+        "\nrad/s\n",
+        "\npeak_displacement (m)\n",
+        "\nruns\n",
     ] {
         assert!(text.contains(caption), "no `{caption}` in the picture");
     }
+    // No element with an opacity of its own: a rasteriser composites each such element on a
+    // surface of its own, which made the bundled campaign's figure take 20 s (97 s on another
+    // machine) to draw at 1800 px.
+    assert!(!text.contains("opacity=\"0"), "a translucent element");
     let out = slosh(
         &[
             "plot",
@@ -917,5 +937,55 @@ fn a_campaign_plot_draws_its_bands_and_histograms() {
         stderr.contains("merge") && stderr.lines().count() == 1,
         "{stderr}"
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The bundled campaign's figure (200 runs, every run overlaid, in two analogies) rasterises at
+/// 1800 px: librsvg takes 2.0 s here. Its translucent grid and bars took 20 s (97 s on another
+/// machine): the bound, 15 s, is a guard against that regression, not a measurement.
+#[test]
+fn the_bundled_campaign_figure_rasterises_at_1800_px() {
+    let rsvg = std::path::Path::new("/usr/bin/rsvg-convert");
+    let Some(rsvg) = common::required(rsvg.exists(), rsvg, "rsvg-convert (librsvg2-bin)") else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("slosh-cli-rsvg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (svg, png) = (dir.join("c.svg"), dir.join("c.png"));
+    let out = slosh(
+        &[
+            "monte-carlo",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../eom-core/scenarios/campaign-closed-loop.json"
+            ),
+            "--plot",
+            svg.to_str().unwrap(),
+            "-o",
+            dir.join("a.json").to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("every run drawn") && text.contains("of oxidiser mode 1"));
+    let start = std::time::Instant::now();
+    let status = Command::new(rsvg)
+        .args([
+            "-w",
+            "1800",
+            svg.to_str().unwrap(),
+            "-o",
+            png.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    let took = start.elapsed().as_secs_f64();
+    assert!(status.success());
+    assert!(took < 15.0, "rasterising took {took:.1} s");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -180,7 +180,7 @@ async fn tank_answers_its_document_and_names_bad_fields() {
     });
     let (status, answer) = post("/v1/tank", &doc.to_string()).await;
     assert_eq!(status, StatusCode::OK, "{answer}");
-    // slosh-literature §1.2: R = 1, h = 1.5, a = 1.625.
+    // docs/literature.md §1.2: R = 1, h = 1.5, a = 1.625.
     let mode = &answer["fills"][1]["modes"][0];
     assert!(
         (mode["frequency"].as_f64().unwrap() - 1.722_827).abs() < 2e-6,

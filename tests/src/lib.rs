@@ -50,14 +50,25 @@ fn diff(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
-/// Rotation angle between two unit quaternions, sign-blind.
+/// The larger of two errors, NaN if either is: a sample that is not a number is the worst
+/// error there is, never a zero one (`f64::max` would drop it).
+fn worse(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// Rotation angle between two unit quaternions, sign-blind; NaN if either is not a number.
 pub fn angle_between(a: &[f64; 4], b: &[f64; 4]) -> f64 {
     let na = norm(a);
     let nb = norm(b);
-    let dot = (a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() / (na * nb))
-        .abs()
-        .min(1.0);
-    2.0 * dot.acos()
+    let dot = (a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() / (na * nb)).abs();
+    if dot.is_nan() {
+        return f64::NAN;
+    }
+    2.0 * dot.min(1.0).acos()
 }
 
 fn vector_signal<const N: usize>(
@@ -83,7 +94,7 @@ fn vector_signal<const N: usize>(
         .iter()
         .zip(reference)
         .map(|(a, b)| diff(a, b))
-        .fold(0.0, f64::max);
+        .fold(0.0, worse);
     Ratio {
         signal: name.to_string(),
         ratio: worst / scale,
@@ -120,7 +131,7 @@ pub fn compare(ours: &SimulationResult, reference: &SimulationResult) -> Vec<Rat
         .iter()
         .zip(&reference.attitude)
         .map(|(a, b)| angle_between(a, b))
-        .fold(0.0, f64::max);
+        .fold(0.0, worse);
     out.push(Ratio {
         signal: "attitude".into(),
         ratio: att_err / att_scale,
@@ -149,16 +160,21 @@ pub fn compare(ours: &SimulationResult, reference: &SimulationResult) -> Vec<Rat
     out
 }
 
-/// The largest ratio over every signal, with its name.
+/// The largest ratio over every signal, with its name; a NaN ratio is the worst (and fails any
+/// `ratio <= tolerance`).
 pub fn worst(ratios: &[Ratio]) -> (String, f64) {
     ratios
         .iter()
         .map(|r| (r.signal.clone(), r.ratio))
-        .fold(
-            (String::new(), 0.0),
-            |acc, r| if r.1 > acc.1 { r } else { acc },
-        )
+        .fold((String::new(), 0.0), |acc, r| {
+            if acc.1.is_nan() || !(r.1.is_nan() || r.1 > acc.1) {
+                acc
+            } else {
+                r
+            }
+        })
 }
+
 
 /// Random edits of a valid document for property tests: at the place `path` leads to (each
 /// index taken modulo the object's or array's size), a number replaced, a sign flipped, or the
@@ -210,3 +226,32 @@ pub const CATALOGUE: [&str; 10] = [
     "spring",
     "damping",
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One NaN sample anywhere makes the signal's ratio NaN and the worst ratio that signal's:
+    /// the reference test's `ratio <= 1e-6` then fails, where folding with `f64::max` scored it
+    /// zero.
+    #[test]
+    fn a_nan_sample_is_the_worst_error() {
+        let (_, text) = load_reference("pub-pitch-slew-two-tanks");
+        let reference: SimulationResult = serde_json::from_str(&text).unwrap();
+        let mut ours = reference.clone();
+        assert_eq!(worst(&compare(&ours, &reference)).1, 0.0);
+        ours.rates[7][1] = f64::NAN;
+        let (signal, ratio) = worst(&compare(&ours, &reference));
+        assert!(ratio.is_nan() && signal == "rates", "{signal}: {ratio}");
+        let mut ours = reference.clone();
+        ours.attitude[3][0] = f64::NAN;
+        let (signal, ratio) = worst(&compare(&ours, &reference));
+        assert!(ratio.is_nan() && signal == "attitude", "{signal}: {ratio}");
+        assert!(angle_between(&[f64::NAN, 0.0, 0.0, 0.0], &[1.0, 0.0, 0.0, 0.0]).is_nan());
+        let mut ours = reference.clone();
+        ours.slosh[1].velocity[2][0] = f64::NAN;
+        // The reference tests' check, `ratio <= 1e-6`, fails on it.
+        let ratio = worst(&compare(&ours, &reference)).1;
+        assert!(ratio.partial_cmp(&1e-6) != Some(std::cmp::Ordering::Less));
+    }
+}

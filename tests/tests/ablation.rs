@@ -381,10 +381,12 @@ impl Hand {
             rates: Vec::new(),
             slosh: (0..n)
                 .map(|_| SloshTrack {
+                    label: String::new(),
                     displacement: Vec::new(),
                     velocity: Vec::new(),
                     force: Vec::new(),
                     moment: Vec::new(),
+                    point: Vec::new(),
                 })
                 .collect(),
             energy: Vec::new(),
@@ -513,4 +515,53 @@ fn reduced_models_drop_the_term_from_the_slosh_equations_only() {
             );
         }
     }
+}
+
+/// `offset_moment` is the MSD's k3 moment: a pendulum carries the effect in its rod's force at
+/// the hinge (the slides' point), so on a lander whose slosh is all pendulums the term switched
+/// off changes nothing (to 1e-12 of each signal's peak), the catalogue says it acts on `msd`
+/// modes only, and the run's notes say which modes it left untouched. On the MSDs of the same
+/// lander it does act (a wrong gate that switched it off nowhere would pass the first half).
+#[test]
+fn offset_moment_off_leaves_a_pendulum_untouched() {
+    use eom_core::eom::slosh::Term;
+    assert_eq!(Term::OffsetMoment.info().analogies, ["msd"]);
+    assert_eq!(Term::Gyroscopic.info().analogies, [] as [&str; 0]);
+    assert_eq!(Term::Coriolis.info().analogies, ["msd", "pendulum"]);
+    let mut doc = lander([0.3, 0.05, -0.04]);
+    let pendulum = doc["slosh"][2].clone();
+    let run = |doc: &Value, k3: bool| {
+        let mut d = doc.clone();
+        d["model"] = json!({"terms": {"offset_moment": k3}});
+        let system = Scenario::from_json(&d.to_string())
+            .unwrap()
+            .validate()
+            .unwrap();
+        (simulate(&system, None).unwrap(), system.notes())
+    };
+    let close = |a: &[[f64; 3]], b: &[[f64; 3]]| {
+        let peak = b.iter().flatten().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let diff = a.iter().flatten().zip(b.iter().flatten());
+        diff.fold(0.0_f64, |m, (x, y)| m.max((x - y).abs())) / peak
+    };
+    // Both analogies: switching the term off changes the run (through the MSDs).
+    let (full, _) = run(&doc, true);
+    let (reduced, _) = run(&doc, false);
+    assert!(close(&reduced.rates, &full.rates) > 1e-3);
+    // Pendulums only: nothing changes.
+    doc["slosh"] = json!([pendulum]);
+    let (full, _) = run(&doc, true);
+    let (reduced, notes) = run(&doc, false);
+    assert!(close(&reduced.rates, &full.rates) < 1e-12);
+    assert!(close(&reduced.position, &full.position) < 1e-12);
+    for (a, b) in reduced.slosh.iter().zip(&full.slosh) {
+        assert!(close(&a.moment, &b.moment) < 1e-12);
+        assert!(close(&a.force, &b.force) < 1e-12);
+    }
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("`offset_moment` is off") && n.contains("0 (pendulum)")),
+        "{notes:?}"
+    );
 }

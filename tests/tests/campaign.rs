@@ -1,4 +1,4 @@
-//! Monte Carlo campaigns (CAMPAIGNS.md): reproducible to the bit on any number of threads, each
+//! Monte Carlo campaigns (docs/campaigns.md): reproducible to the bit on any number of threads, each
 //! run's draws its own, statistics that are the draws' own where the metric is the draw, failed
 //! runs counted with their reason, and bad documents refused at the field.
 
@@ -115,7 +115,61 @@ fn a_run_made_invalid_by_its_draw_is_a_counted_failure() {
             .all(|r| r.reason.as_deref().unwrap().contains("/vehicle/mass"))
     );
     assert_eq!(answer.statistics["peak_rate"].count, 60 - negative);
+    // The failures are grouped by their kind, whatever the drawn number in each message: one
+    // group, naming the field, with every failed run's index in order.
+    let failed: Vec<usize> = answer
+        .runs
+        .iter()
+        .filter(|r| r.status == "failed")
+        .map(|r| r.index)
+        .collect();
+    assert_eq!(
+        answer.failure_reasons.len(),
+        1,
+        "{:?}",
+        answer.failure_reasons
+    );
+    let (kind, group) = answer.failure_reasons.iter().next().unwrap();
+    assert_eq!(kind, "invalid after its draws at /vehicle/mass");
+    assert_eq!((group.count, &group.runs), (negative, &failed));
 }
+
+/// Run `i`'s draws are pinned: the generator, its seeding, its stream per run and the
+/// transforms (uniform from the top 53 bits, Box–Muller's first of a pair) give these numbers
+/// and no others. A change to any of them (`set_stream(index + 1)`, another generator) fails
+/// here even when every other campaign test, which compares a campaign with itself, passes.
+#[test]
+fn the_draws_of_a_seed_and_a_run_are_pinned() {
+    let doc = spinning(
+        3,
+        json!([
+            {"pointer": "/initial/rates/0", "uniform": {"low": 0.1, "high": 0.2}},
+            {"pointer": "/slosh/0/damping", "normal": {"mean": 5.0, "sd": 1.0}},
+            {"pointer": "/slosh/0/stiffness", "truncated_normal": {"mean": 900.0, "sd": 50.0, "low": 880.0, "high": 1000.0}}
+        ]),
+        false,
+    );
+    let golden: [[f64; 3]; 3] = GOLDEN_DRAWS;
+    for (i, want) in golden.iter().enumerate() {
+        let values: Vec<f64> = doc
+            .draws(i)
+            .unwrap()
+            .into_iter()
+            .map(|d| match d {
+                eom_core::campaign::Draw::Value(v) => v,
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(values, want, "run {i}");
+    }
+}
+
+/// Recorded from this build: seed 7, runs 0 to 2.
+const GOLDEN_DRAWS: [[f64; 3]; 3] = [
+    [0.11577960970206194, 4.828149859584334, 940.9043760504555],
+    [0.19921087752234984, 4.976073836165569, 957.1992822591001],
+    [0.13001283809047115, 5.005237257996183, 883.6661395521235],
+];
 
 #[test]
 fn bad_campaign_documents_name_the_field() {
@@ -379,7 +433,7 @@ fn bad_envelopes_and_analogies_name_the_field() {
             "/output/overlay",
             json!({"envelopes": ["rate"], "overlay": 50}),
             json!([]),
-            "at most 20",
+            "at most the campaign's 10 runs",
         ),
         // A million runs of 2000 points of ten signals: more than the envelopes may keep.
         (
@@ -416,4 +470,105 @@ fn bad_envelopes_and_analogies_name_the_field() {
         );
     }
     let _ = with;
+}
+
+/// A mode's settled amplitude is its largest lateral displacement over the run's final window
+/// (by default the last fifth): here, read back from the runs' own results.
+#[test]
+fn the_settled_amplitude_is_the_largest_displacement_over_the_final_window() {
+    let mut doc = spinning(2, json!([]), true);
+    doc.output = serde_json::from_value(json!({"runs": true, "settle_window": 0.5})).unwrap();
+    let answer = doc.run();
+    let scenario: eom_core::scenario::Scenario =
+        serde_json::from_value(doc.scenario.clone()).unwrap();
+    let result = eom_core::simulate::simulate(&scenario.validate().unwrap(), None).unwrap();
+    let tail = |from: f64| {
+        result
+            .t
+            .iter()
+            .zip(&result.slosh[0].displacement)
+            .filter(|(t, _)| **t >= from - 1e-9)
+            .map(|(_, d)| d[0].hypot(d[1]))
+            .fold(0.0, f64::max)
+    };
+    assert_eq!(answer.runs[0].metrics["settled_amplitude/0"], tail(1.5));
+    assert!(tail(1.5) < tail(0.0), "the window must matter here");
+    assert_eq!(answer.mode_labels, ["slosh 0"]);
+    // Without a window: the last fifth of the 2 s run.
+    doc.output = None;
+    assert_eq!(doc.run().runs[0].metrics["settled_amplitude/0"], tail(1.6));
+    // A window longer than the run is refused at its field.
+    let mut bad: Value = serde_json::to_value(&doc).unwrap();
+    bad["output"] = json!({"settle_window": 3});
+    let err = CampaignDocument::from_json(&bad.to_string())
+        .and_then(|d| d.validate())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("/output/settle_window"), "{err}");
+}
+
+/// An attitude is dispersed by a rotation composed on it, never component by component: 100
+/// runs of 0.03 rad about each axis all fly (dispersing two quaternion components by 0.03 broke
+/// the unit norm in 34 of 100), each run's attitude is `q ⊗ exp(θ/2)` of its recorded draws —
+/// rebuilt here and flown alone, it gives the run's metrics — the draws spread as asked, and a
+/// commanded profile turns knot by knot.
+#[test]
+fn an_attitude_is_dispersed_by_a_rotation() {
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+    let doc = spinning(
+        100,
+        json!([{"pointer": "/initial/attitude", "rotation": {"sd": [0.03, 0.03, 0.03]}}]),
+        true,
+    );
+    doc.validate().unwrap();
+    let answer = doc.run();
+    assert_eq!(answer.failures, 0, "{:?}", answer.failure_reasons);
+    for axis in ["roll", "pitch", "yaw"] {
+        let key = format!("/initial/attitude/{axis}");
+        let v: Vec<f64> = answer.runs.iter().map(|r| r.inputs[&key]).collect();
+        let sd = (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+        // 100 draws: the sample sd within ±25 % of 0.03 (about 3.5 standard errors).
+        assert!((sd / 0.03 - 1.0).abs() < 0.25, "{axis}: sd {sd}");
+    }
+    for run in &answer.runs[..3] {
+        let theta = Vector3::new(
+            run.inputs["/initial/attitude/roll"],
+            run.inputs["/initial/attitude/pitch"],
+            run.inputs["/initial/attitude/yaw"],
+        );
+        let q = UnitQuaternion::new_normalize(Quaternion::new(1.0, 0.0, 0.0, 0.0))
+            * UnitQuaternion::from_scaled_axis(theta);
+        let mut scenario = doc.scenario.clone();
+        scenario["initial"]["attitude"] = json!([q.w, q.i, q.j, q.k]);
+        let s: eom_core::scenario::Scenario = serde_json::from_value(scenario).unwrap();
+        let r = eom_core::simulate::simulate(&s.validate().unwrap(), None).unwrap();
+        let peak = r.summary.unwrap().peak_rate;
+        assert!((run.metrics["peak_rate"] - peak).abs() <= 1e-12 * peak);
+    }
+    // Not an attitude, a bad spread, a pointer dispersed twice: refused at the field.
+    for (dispersions, pointer) in [
+        (
+            json!([{"pointer": "/vehicle/mass", "rotation": {"sd": [0.1, 0.1, 0.1]}}]),
+            "/dispersions/0/pointer",
+        ),
+        (
+            json!([{"pointer": "/initial/attitude", "rotation": {"sd": [0.1, -1, 0.1]}}]),
+            "/dispersions/0/rotation/sd/1",
+        ),
+        (
+            json!([{"pointer": "/vehicle/mass", "normal": {"mean": 9000, "sd": 1}},
+                   {"pointer": "/vehicle/mass", "normal": {"mean": 9000, "sd": 2}}]),
+            "/dispersions/1/pointer",
+        ),
+    ] {
+        let mut bad = serde_json::to_value(&doc).unwrap();
+        bad["dispersions"] = dispersions;
+        let err = CampaignDocument::from_json(&bad.to_string())
+            .and_then(|d| d.validate())
+            .unwrap_err();
+        assert!(
+            err.errors.iter().any(|e| e.pointer == pointer),
+            "{pointer}: {err}"
+        );
+    }
 }

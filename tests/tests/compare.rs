@@ -294,3 +294,265 @@ fn bad_compare_documents_name_the_field() {
     let err = compare_json(&doc, None).unwrap_err().to_string();
     assert!(err.contains("/output/interval"), "{err}");
 }
+
+/// The slides' three statements on the integrated formulation, with where a pendulum's mass is
+/// lumped as a choice (`model.lump`): the integrated MSD is the multibody model (second order);
+/// the integrated pendulum (a), lumped at its bob, counts the k3 moment twice (its lateral
+/// reaction acts at the hinge, a rod length from the mass); with the hinge at the MSD point
+/// (case (b)) and the mass lumped there — the slides' mitigation — most of that error goes.
+/// Each is the integrated variant against the multibody model of the same analogy.
+#[test]
+fn lumping_a_case_b_pendulum_at_its_hinge_removes_most_of_the_double_counting() {
+    let error = |analogy: &str, lump: &str| {
+        let answer = run(&format!(
+            r#"[
+            {{"label": "multibody", "analogy": "{analogy}"}},
+            {{"label": "integrated", "analogy": "{analogy}", "formulation": "integrated", "model": {{"lump": "{lump}"}}}}
+        ]"#
+        ));
+        label(&answer, "integrated").differences.rates.max_relative
+    };
+    let msd = error("msd", "bob");
+    let a_bob = error("pendulum-mass-aligned", "bob");
+    let b_bob = error("pendulum-hinge-aligned", "bob");
+    let b_hinge = error("pendulum-hinge-aligned", "hinge");
+    let a_hinge = error("pendulum-mass-aligned", "hinge");
+    println!(
+        "integrated vs multibody, rates max_relative: msd {msd:.3e}, (a) bob {a_bob:.3e}, (a) hinge {a_hinge:.3e}, (b) bob {b_bob:.3e}, (b) hinge {b_hinge:.3e}"
+    );
+    // An MSD's lumped point is its neutral point whatever `lump` says.
+    assert_eq!(msd, error("msd", "hinge"));
+    assert!(msd < 1e-4, "{msd}");
+    assert!(a_bob > 0.03, "(a) {a_bob}");
+    // Measured 3.8e-5 against 9.0e-2: lumped where its reaction acts, the mass no longer adds
+    // the k3 moment a second time.
+    assert!(
+        b_hinge < 1e-2 * a_bob,
+        "(b) at the hinge {b_hinge} vs (a) {a_bob}"
+    );
+    assert!(
+        b_hinge < b_bob,
+        "(b) at the hinge {b_hinge} vs at the bob {b_bob}"
+    );
+}
+
+/// `model.lump` means nothing to the multibody model: refused there, naming the field.
+#[test]
+fn a_lump_without_the_integrated_formulation_is_refused() {
+    let doc = format!(
+        r#"{{"scenario": {}, "variants": [{{"label": "m"}}, {{"label": "l", "model": {{"lump": "hinge"}}}}]}}"#,
+        scenario("")
+    );
+    let err = compare_json(&doc, None).unwrap_err().to_string();
+    assert!(
+        err.contains("/variants/1/model/lump: applies to the integrated formulation only"),
+        "{err}"
+    );
+}
+
+/// A compare's `window` takes every difference over the samples inside it, and the signed
+/// components say which way a variant differs: both checked here against the variants' own
+/// results, sample by sample.
+#[test]
+fn a_window_and_signed_components_are_taken_from_the_samples_inside_it() {
+    let doc = format!(
+        r#"{{"scenario": {}, "window": [0.5, 1.5], "variants": [
+            {{"label": "msd"}}, {{"label": "pendulum (b)", "analogy": "pendulum-hinge-aligned"}}]}}"#,
+        scenario("")
+    );
+    let answer = compare_json(&doc, None).unwrap();
+    let (base, b) = (label(&answer, "msd"), label(&answer, "pendulum (b)"));
+    let (rb, rv) = (base.result.as_ref().unwrap(), b.result.as_ref().unwrap());
+    let inside: Vec<usize> = (0..rb.t.len())
+        .filter(|&k| rb.t[k] >= 0.5 - 1e-9 && rb.t[k] <= 1.5 + 1e-9)
+        .collect();
+    assert_eq!(inside.len(), 51);
+    // Magnitudes: the largest rate difference inside the window.
+    let dq = |k: usize| rv.rates[k][1] - rb.rates[k][1];
+    let norm = |k: usize| {
+        (0..3)
+            .map(|i| (rv.rates[k][i] - rb.rates[k][i]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let max = inside.iter().map(|&k| norm(k)).fold(0.0, f64::max);
+    assert!(
+        (b.differences.rates.max - max).abs() <= 1e-15 * max,
+        "{max}"
+    );
+    let whole = (0..rb.t.len()).map(norm).fold(0.0, f64::max);
+    assert!(
+        whole > 2.0 * max,
+        "the window must matter here: {whole} vs {max}"
+    );
+    // Signed: the pitch-rate difference of largest magnitude, its time, its mean.
+    let c = b.differences.components.rates[1];
+    let k = *inside
+        .iter()
+        .max_by(|&&i, &&j| dq(i).abs().total_cmp(&dq(j).abs()))
+        .unwrap();
+    assert_eq!((c.max, c.at), (dq(k), rb.t[k]));
+    let mean = inside.iter().map(|&k| dq(k)).sum::<f64>() / inside.len() as f64;
+    assert!((c.mean - mean).abs() <= 1e-12 * mean.abs().max(1e-12));
+    // The lateral force component z of mode 0, signed, from the results' forces.
+    let fz = b.differences.components.slosh[0].force[2];
+    let dfz = |k: usize| rv.slosh[0].force[k][2] - rb.slosh[0].force[k][2];
+    let kz = *inside
+        .iter()
+        .max_by(|&&i, &&j| dfz(i).abs().total_cmp(&dfz(j).abs()))
+        .unwrap();
+    assert_eq!(fz.max, dfz(kz));
+    // A window with no sample in it, or outside the run, is refused at /window.
+    for bad in ["[0.501, 0.509]", "[2, 1]", "[0, 31]"] {
+        let doc = format!(
+            r#"{{"scenario": {}, "window": {bad}, "variants": [{{"label": "m"}}]}}"#,
+            scenario("")
+        );
+        let err = compare_json(&doc, None).unwrap_err().to_string();
+        assert!(err.starts_with("/window: "), "{bad}: {err}");
+    }
+}
+
+/// Each mode's force comes with where it acts: an MSD's at its mass (the moment about O is
+/// `point × force` exactly), a pendulum's at its hinge (with no hinge damping, `point × force`
+/// again: the rod carries the whole load).
+#[test]
+fn each_modes_force_acts_at_its_point() {
+    for (analogy, damping) in [("msd", "0.002"), ("pendulum-mass-aligned", "0")] {
+        let doc = scenario(&format!(r#", "model": {{"analogy": "{analogy}"}}"#)).replace(
+            r#""damping_ratio": 0.002"#,
+            &format!(r#""damping_ratio": {damping}"#),
+        );
+        let r = eom_core::simulate::simulate_json(&doc, None).unwrap();
+        let s = &r.slosh[0];
+        assert_eq!(s.point.len(), r.t.len());
+        let peak = s
+            .moment
+            .iter()
+            .flatten()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+        for ((p, f), m) in s.point.iter().zip(&s.force).zip(&s.moment) {
+            let pxf = [
+                p[1] * f[2] - p[2] * f[1],
+                p[2] * f[0] - p[0] * f[2],
+                p[0] * f[1] - p[1] * f[0],
+            ];
+            for i in 0..3 {
+                assert!(
+                    (pxf[i] - m[i]).abs() <= 1e-9 * peak,
+                    "{analogy}: {pxf:?} vs {m:?}"
+                );
+            }
+        }
+        if analogy == "msd" {
+            // The mass moves: its point follows the displacement.
+            assert!((s.point[10][2] - s.displacement[10][1]).abs() < 1e-15);
+        } else {
+            assert!(
+                s.point.iter().all(|p| *p == s.point[0]),
+                "a hinge is fixed in B"
+            );
+        }
+        assert_eq!(s.label, "slosh 0");
+    }
+}
+
+/// Under a throttle-down the proper acceleration drops by a third. A pendulum's frequency
+/// follows it through its length, `ω² = k3/L`; an MSD given by its frequency parameter follows
+/// it too, `k = m λ k3(t)`, and an analogy-neutral mode mapped to an MSD is one. So the MSD and
+/// case (a) describe one mode alike through the throttle change (second order, as at constant
+/// thrust), while an MSD of fixed stiffness drifts away from both — by bookkeeping, not
+/// physics — and its run's notes say so.
+#[test]
+fn an_msd_frequency_follows_the_acceleration_like_a_pendulums() {
+    let throttled = scenario("").replace(
+        r#""magnitude": 17875"#,
+        r#""magnitude": {"t": [0, 3, 4, 30], "value": [17875, 17875, 11000, 11000]}"#,
+    );
+    let neutral: serde_json::Value = serde_json::from_str(&throttled).unwrap();
+    // The same mode written as an MSD of fixed stiffness k = m ω² (its value at t = 0).
+    let mut fixed = neutral.clone();
+    fixed["slosh"][0] = serde_json::json!({"type": "msd", "mass": 1000, "position": [1.2, 0, 0],
+        "stiffness": 1000.0 * 1.8 * 1.8, "damping": 2.0 * 0.002 * 1000.0 * 1.8,
+        "initial": {"displacement": [0, 0.01]}});
+    let compare = |scenario: &serde_json::Value, variants: &str| {
+        let doc = format!(
+            r#"{{"scenario": {scenario}, "variants": {variants}, "output": {{"results": false}}}}"#
+        );
+        compare_json(&doc, None).unwrap()
+    };
+    let answer = compare(
+        &neutral,
+        r#"[{"label": "msd"}, {"label": "pendulum (a)", "analogy": "pendulum-mass-aligned"}]"#,
+    );
+    let following = label(&answer, "pendulum (a)").differences.clone();
+    // The fixed-stiffness MSD against the same pendulum (a).
+    let mut pendulum = neutral.clone();
+    pendulum["model"] = serde_json::json!({"analogy": "pendulum-mass-aligned"});
+    let run = |s: &serde_json::Value| {
+        let system = eom_core::scenario::Scenario::from_json(&s.to_string())
+            .unwrap()
+            .validate()
+            .unwrap();
+        (
+            eom_core::simulate::simulate(&system, None).unwrap(),
+            system.notes(),
+        )
+    };
+    let ((fixed_run, notes), (pendulum_run, _)) = (run(&fixed), run(&pendulum));
+    let c0 = [0.0; 3];
+    let drift = eom_core::compare::differences(&fixed_run, &pendulum_run, &c0, None);
+    println!(
+        "against pendulum (a) through the throttle-down, rates max_relative: following MSD {:.2e}, fixed-stiffness MSD {:.2e}",
+        following.rates.max_relative, drift.rates.max_relative
+    );
+    assert!(following.rates.max_relative < 1e-2, "{:?}", following.rates);
+    assert!(following.slosh[0].moment.max_relative < 1e-2);
+    assert!(
+        drift.rates.max_relative > 5.0 * following.rates.max_relative,
+        "{:?}",
+        drift.rates
+    );
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("MSD mode(s) 0 keep the frequency of their fixed stiffness")),
+        "{notes:?}"
+    );
+    // Written with its frequency parameter, the same MSD follows, and no note is made.
+    let mut lambda = fixed.clone();
+    lambda["slosh"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("stiffness");
+    lambda["slosh"][0]["frequency_parameter"] = serde_json::json!(1.8 * 1.8 / 1.7875);
+    let (lambda_run, notes) = run(&lambda);
+    assert!(notes.is_empty(), "{notes:?}");
+    let d = eom_core::compare::differences(&lambda_run, &pendulum_run, &c0, None);
+    assert!(d.rates.max_relative < 1e-2, "{:?}", d.rates);
+    // Both, or neither: refused at the field.
+    for (entry, pointer) in [
+        (
+            r#"{"stiffness": 3240, "frequency_parameter": 1.8}"#,
+            "/slosh/0/frequency_parameter",
+        ),
+        (r#"{}"#, "/slosh/0/stiffness"),
+    ] {
+        let mut bad = fixed.clone();
+        let slot = bad["slosh"][0].as_object_mut().unwrap();
+        slot.remove("stiffness");
+        for (k, v) in
+            serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(entry).unwrap()
+        {
+            slot.insert(k, v);
+        }
+        let err = eom_core::scenario::Scenario::from_json(&bad.to_string())
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert!(
+            err.errors.iter().any(|e| e.pointer == pointer),
+            "{pointer}: {err}"
+        );
+    }
+}

@@ -1,4 +1,4 @@
-//! Attitude control through the gimbal (CAMPAIGNS.md), beyond the closed-loop reference: the
+//! Attitude control through the gimbal (docs/campaigns.md), beyond the closed-loop reference: the
 //! rigid vehicle's second-order response to its gains, the sampled controller, the actuator's
 //! limits and lag, reaction control's limit cycle, and bad sections.
 

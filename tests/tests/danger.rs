@@ -1,4 +1,4 @@
-//! The danger zone against the literature's worked case (`slosh-literature.md` §2.3, §3, §6):
+//! The danger zone against the literature's worked case (`docs/literature.md` §2.3, §3, §6):
 //! the analytic bounds, the numerical sweep of the linearised generated full model, the
 //! required damping, the limit cycle, the MSD–pendulum equivalence, a nonlinear closed-loop
 //! simulation, and bad input.
@@ -407,7 +407,7 @@ fn sweep_stations_without_rigid_inertia_are_skipped_with_a_note() {
     );
 }
 
-/// The scenario's closed loop (`control.gimbal`, CAMPAIGNS.md) and the danger-zone analysis are
+/// The scenario's closed loop (`control.gimbal`, docs/campaigns.md) and the danger-zone analysis are
 /// the same law: the worked lander written as a scenario with the analysis's gains, started
 /// with 1 cm of slosh, grows inside the zone and decays outside it at the rate the linearised
 /// model's `max_real_part` predicts — the slope of ln(peak |z|) against time, fitted over the
@@ -460,5 +460,100 @@ fn a_scenario_under_gimbal_control_grows_and_decays_at_the_predicted_rate() {
         );
         // Inside the zone it grows, forward of the centre of percussion it decays.
         assert_eq!(fitted > 0.0, station < 1.0, "station {station}: {fitted}");
+    }
+}
+
+/// The bundled lander with `control.gimbal` merged in (and whatever else `control` is given).
+fn with_gimbal(control: &str) -> String {
+    let mut s: serde_json::Value =
+        serde_json::from_str(eom_core::bundled::LANDER_PITCHOVER).unwrap();
+    s["control"] = serde_json::from_str(control).unwrap();
+    s.to_string()
+}
+
+/// A scenario flown under its own gimbal law is analysed with that law's gains (the analyst's
+/// finding: the default 1 rad/s, 0.7 gains were used whatever the scenario flew). The answer
+/// with the scenario's kp 2 / kd 3 equals, to the bit, the answer for the same scenario without
+/// control given those gains in the document, differs from the default gains' answer, and says
+/// where its gains came from; the burn sweep uses them too.
+#[test]
+fn a_scenario_with_a_gimbal_law_is_analysed_with_its_gains() {
+    use eom_core::danger::GainsSource;
+    let flown = danger_zone_json(
+        &format!(
+            r#"{{"scenario": {}, "time": 0, "burn": {{"points": 3}}}}"#,
+            with_gimbal(r#"{"gimbal": {"kp": 2, "kd": 3}}"#)
+        ),
+        None,
+    )
+    .unwrap();
+    let given = danger_zone_json(
+        &format!(
+            r#"{{"scenario": {}, "time": 0, "control": {{"kp": 2, "kd": 3}}, "burn": {{"points": 3}}}}"#,
+            eom_core::bundled::LANDER_PITCHOVER
+        ),
+        None,
+    )
+    .unwrap();
+    let default = danger_zone_json(
+        &format!(
+            r#"{{"scenario": {}, "time": 0}}"#,
+            eom_core::bundled::LANDER_PITCHOVER
+        ),
+        None,
+    )
+    .unwrap();
+    assert_eq!((flown.control.kp, flown.control.kd), (2.0, 3.0));
+    assert_eq!(flown.control.source, GainsSource::Scenario);
+    assert_eq!(given.control.source, GainsSource::Document);
+    assert_eq!(default.control.source, GainsSource::Bandwidth);
+    let zeta = |a: &eom_core::danger::DangerZoneAnswer| -> Vec<Option<f64>> {
+        a.modes.iter().map(|m| m.required_damping_ratio).collect()
+    };
+    assert_eq!(zeta(&flown), zeta(&given));
+    assert_eq!(flown.max_real_part, given.max_real_part);
+    assert_eq!(flown.sweep.max_real_part, given.sweep.max_real_part);
+    assert_eq!(flown.burn, given.burn);
+    // The default gains give another required damping for the mode inside the zone.
+    let inside = default.modes.iter().position(|m| m.inside).unwrap();
+    let (a, b) = (
+        zeta(&flown)[inside].unwrap(),
+        zeta(&default)[inside].unwrap(),
+    );
+    assert!((a - b).abs() > 1e-3 * b, "{a} against {b}");
+    // The burn's first point is the analysis at t = 0 with the same gains.
+    let burn = flown.burn.as_ref().unwrap();
+    for (m, z) in burn[0].modes.iter().zip(zeta(&flown)) {
+        assert_eq!(m.required_damping_ratio, z);
+    }
+}
+
+/// Gains in both places are refused at `/control`; what the linear analysis leaves out of the
+/// scenario's law (lag, limits, sampling) is named in the notes.
+#[test]
+fn a_scenario_law_with_a_lag_is_noted_and_gains_in_two_places_refused() {
+    let both = format!(
+        r#"{{"scenario": {}, "control": {{"kp": 1, "kd": 1}}}}"#,
+        with_gimbal(r#"{"gimbal": {"kp": 2, "kd": 3}}"#)
+    );
+    let err = danger_zone_json(&both, None).unwrap_err().to_string();
+    assert!(
+        err.contains("/control: the scenario's control.gimbal sets the gains"),
+        "{err}"
+    );
+    let lagged = format!(
+        r#"{{"scenario": {}}}"#,
+        with_gimbal(
+            r#"{"gimbal": {"kp": 2, "kd": 3, "limit": 0.1, "time_constant": 0.05}, "sample_rate": 50}"#
+        )
+    );
+    let answer = danger_zone_json(&lagged, None).unwrap();
+    let note = answer
+        .notes
+        .iter()
+        .find(|n| n.contains("scenario's gimbal gains"))
+        .unwrap_or_else(|| panic!("{:?}", answer.notes));
+    for part in ["actuator lag (0.05 s)", "angle limit (0.1 rad)", "50 Hz"] {
+        assert!(note.contains(part), "{note}");
     }
 }

@@ -151,10 +151,12 @@ fn host_run(name: &str, coupling: Coupling, h: f64) -> SimulationResult {
         rates: vec![],
         slosh: (0..n)
             .map(|_| SloshTrack {
+                label: String::new(),
                 displacement: vec![],
                 velocity: vec![],
                 force: vec![],
                 moment: vec![],
+                point: vec![],
             })
             .collect(),
         energy: vec![],

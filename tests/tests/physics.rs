@@ -419,29 +419,50 @@ fn slosh_change(a: &SimulationResult, b: &SimulationResult) -> f64 {
     worst
 }
 
+/// Every term of the catalogue, switched off alone, moves the slosh of the public pitch-slew
+/// reference by far more than the references' 1e-6 — each by at least a tenth of what it was
+/// measured to move it (`MEASURED`), so a term whose switch stopped working, or that lost most
+/// of its effect, fails here. `relative` (the mass's own inertia) is structural: off, the
+/// modes have no inertia of their own and the run is not a model of anything.
 #[test]
 fn every_named_term_matters_on_a_fast_manoeuvre() {
     let name = "pub-pitch-slew-two-tanks";
     let full = reference_run(name, TermSet::ALL);
-    // Each of these must move the slosh by far more than the 1e-6 reference tolerance; the
-    // reference README measured ≥ 5 % for the first three (the figures are indicative).
-    for (term, at_least) in [
-        (Term::Coriolis, 0.05),
-        (Term::Centrifugal, 0.05),
-        (Term::Euler, 0.05),
-        (Term::OffsetMoment, 1e-3),
-        (Term::DisplacedArm, 1e-3),
-        (Term::Gyroscopic, 1e-3),
-    ] {
+    for term in Term::ALL {
+        if term == Term::Relative {
+            continue;
+        }
+        let measured = MEASURED
+            .iter()
+            .find(|(t, _)| *t == term.name())
+            .unwrap_or_else(|| panic!("{}: no measured change", term.name()))
+            .1;
         let reduced = reference_run(name, TermSet::ALL.without(term));
         let change = slosh_change(&reduced, &full);
         assert!(
-            change > at_least,
-            "switching {} off changed the slosh by only {change:.3e} of its peak",
+            change > 0.1 * measured,
+            "switching {} off changed the slosh by only {change:.3e} of its peak (measured {measured:.3e})",
             term.name()
         );
     }
 }
+
+/// What switching each term off changed the pitch-slew reference's slosh by (largest change over
+/// its peak), measured 2026-12-20.
+const MEASURED: [(&str, f64); 12] = [
+    ("euler", 1.119),
+    ("centrifugal", 1.377e-1),
+    ("coriolis", 1.010),
+    ("gyroscopic", 3.883e-3),
+    ("offset_moment", 3.017e-1),
+    ("displaced_arm", 4.021e-2),
+    ("slosh_reaction", 3.033),
+    ("spring", 3.471e2),
+    ("damping", 3.585e-1),
+    ("euler_reaction", 4.495e-1),
+    ("centrifugal_reaction", 3.089e-3),
+    ("coriolis_reaction", 9.987e-2),
+];
 
 /// The slosh loads in a result are what the vehicle feels: at every sample of the bundled
 /// lander (thrust, torque profiles, a pitch slew, MSD and pendulum tanks), the rigid vehicle's

@@ -1,5 +1,5 @@
 //! The tank solver (eom_core::tank) against what is known exactly: the closed forms of the
-//! flat-bottom cylinder (slosh-literature §1.1 and its worked example §1.2), the sphere's hinges at
+//! flat-bottom cylinder (docs/literature.md §1.1 and its worked example §1.2), the sphere's hinges at
 //! its centre, its half-full and shallow-fill frequencies, the static tilt of the free surface (the
 //! sum rule), and the equalities between shapes that describe the same wall.
 
@@ -7,7 +7,7 @@ use eom_core::tank::solver::{Discretisation, FillModes, Solver};
 use eom_core::tank::{Shape, TankDocument};
 use std::f64::consts::PI;
 
-/// ξ_n, the roots of J₁′ (slosh-literature §1.1).
+/// ξ_n, the roots of J₁′ (docs/literature.md §1.1).
 const XI: [f64; 3] = [
     1.841_183_781_340_659,
     5.331_442_773_525_033,
@@ -56,7 +56,7 @@ fn cylinder_matches_the_closed_forms_for_modes_one_to_three() {
     assert!(worst < 1e-9, "worst relative error {worst:e}");
 }
 
-/// The worked example of slosh-literature §1.2 through the document, in physical units.
+/// The worked example of docs/literature.md §1.2 through the document, in physical units.
 #[test]
 fn the_worked_cylinder_example_through_the_document() {
     let doc = TankDocument::from_json(
@@ -74,8 +74,8 @@ fn the_worked_cylinder_example_through_the_document() {
     assert!(close(mode.frequency, 1.722_827), "{}", mode.frequency);
     assert!(close(mode.mass / m_f, 0.300_597), "{}", mode.mass / m_f);
     assert!(close(mode.pendulum_length, 0.547_482));
-    assert!(close(mode.hinge_height, 1.090_326));
-    assert!(close(mode.spring_height, 0.75 - 0.207_156));
+    assert!(close(mode.hinge_height.unwrap(), 1.090_326));
+    assert!(close(mode.spring_height.unwrap(), 0.75 - 0.207_156));
     assert!(close(fill.fixed.mass / m_f, 0.699_403));
     assert!(close(fill.fixed.height, 0.839_034), "{}", fill.fixed.height);
     assert!(close(fill.volume_fraction, 0.5));
@@ -504,10 +504,10 @@ mod flight {
         // (`table_discretisation`): the two agree to its error.
         let mode = &system.modes[0];
         assert!((mode.mass / fill.modes[0].mass - 1.0).abs() < 1e-7);
-        assert!((mode.anchor.x - (0.1 + fill.modes[0].spring_height)).abs() < 1e-7);
+        assert!((mode.anchor.x - (0.1 + fill.modes[0].spring_height.unwrap())).abs() < 1e-7);
         let pendulum = &system.modes[1];
         assert!((pendulum.length - fill.modes[0].pendulum_length).abs() < 1e-7);
-        assert!((pendulum.anchor.x - (0.1 + fill.modes[0].hinge_height)).abs() < 1e-7);
+        assert!((pendulum.anchor.x - (0.1 + fill.modes[0].hinge_height.unwrap())).abs() < 1e-7);
     }
 
     /// The flow's rate (which spaces the time table's nodes) is the thrust over `isp g₀`, and the
@@ -597,7 +597,7 @@ mod flight {
     }
 
     /// Between its nodes a flight table holds the tank solver's frequencies and masses to 1e-6
-    /// (TANKS.md's accuracy): the three-tank benchmark's two spheres and capsule, every 0.5 s of
+    /// (docs/tanks.md's accuracy): the three-tank benchmark's two spheres and capsule, every 0.5 s of
     /// the 40 s run, against the tank document solved at each instant's fill (its finer mesh
     /// included). With nodes 5 % of a tank's volume apart the capsule's frequency missed by
     /// 5.5e-6 and its mass by 1e-5.
@@ -1012,4 +1012,38 @@ mod flight {
                 && result.rates.iter().flatten().all(|x| x.is_finite())
         );
     }
+}
+
+/// A 45° cone: `φ = x z` is harmonic, has no flux through the wall `r = z`, and meets the free
+/// surface condition with `λ = 1/h`, so it is the first lateral mode exactly, and its shape on the
+/// surface is the rigid lateral motion's. Every other mode is orthogonal to it there and carries
+/// no slosh mass (the solver gives ≈ 1e-28 of the liquid): the spring and hinge heights of those
+/// modes, a static moment over that mass, are 0/0, reported as `null` with a note.
+#[test]
+fn modes_without_slosh_mass_report_no_heights() {
+    let doc = TankDocument::from_json(
+        r#"{"shape": {"kind": "profile", "points": [[0, 0], [1, 1], [2, 1]]},
+            "density": 1000.0, "acceleration": 1.625, "modes": 3, "fills": {"height": [0.6]}}"#,
+    )
+    .unwrap();
+    let answer = doc.run(None).unwrap();
+    let fill = &answer.fills[0];
+    let first = &fill.modes[0];
+    assert!(
+        (first.frequency / (1.625_f64 / 0.6).sqrt() - 1.0).abs() < 1e-6,
+        "{}",
+        first.frequency
+    );
+    assert!(first.spring_height.is_some_and(f64::is_finite));
+    for m in &fill.modes[1..] {
+        assert!(m.mass.abs() < 1e-9 * fill.liquid_mass, "{}", m.mass);
+        assert_eq!((m.spring_height, m.hinge_height), (None, None), "{m:?}");
+    }
+    assert!(
+        answer.notes.len() == 1 && answer.notes[0].contains("mode(s) 2, 3 carry no slosh mass"),
+        "{:?}",
+        answer.notes
+    );
+    let json = serde_json::to_value(&answer).unwrap();
+    assert!(json["fills"][0]["modes"][1]["spring_height"].is_null());
 }

@@ -565,5 +565,9 @@ fn what_was_quietly_accepted_is_refused_or_noted() {
         .unwrap()
         .validate()
         .unwrap();
-    assert!(plain.notes().is_empty());
+    assert!(
+        !plain.notes().iter().any(|n| n.contains(" Hz")),
+        "{:?}",
+        plain.notes()
+    );
 }

@@ -1,4 +1,4 @@
-//! Monte Carlo campaigns (CAMPAIGNS.md): one scenario, dispersions of any of its numbers by JSON
+//! Monte Carlo campaigns (docs/campaigns.md): one scenario, dispersions of any of its numbers by JSON
 //! pointer, a seed and a number of runs; per run its draws and metrics, over the campaign each
 //! metric's statistics.
 //!
@@ -13,7 +13,10 @@
 //! (n − 1), min, max and the percentiles p50, p99 and p99.865 (the one-sided 3σ point that GN&C
 //! requirements quote), each by linear interpolation between order statistics (Hyndman & Fan's
 //! type 7, as numpy's default). A run that fails — invalid after its draws, or an integration
-//! that stops — is counted with its reason, and the campaign goes on.
+//! that stops — keeps its reason, the answer groups the failed runs by the kind of failure
+//! ([`Failure::kind`]: the fields named, how the integration stopped) with their indices, and
+//! the campaign goes on. Each mode's *settled amplitude* over the run's final window is a metric
+//! too: its distribution is that of the limit cycles the slosh settles into.
 //!
 //! **Envelopes.** `output.envelopes` names time-history signals ([`signals`]); each run keeps
 //! each signal on a grid of at most `output.points` instants (default 200) spread over the
@@ -57,13 +60,15 @@ pub const DEFAULT_POINTS: usize = 200;
 pub const DEFAULT_PERCENTILES: [f64; 3] = [0.135, 50.0, 99.865];
 /// Runs overlaid on each envelope by default.
 pub const DEFAULT_OVERLAY: usize = 5;
+/// The final window of `settled_amplitude`, as a fraction of the duration, by default.
+pub const DEFAULT_SETTLE_FRACTION: f64 = 0.2;
 
 /// A campaign document.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CampaignDocument {
-    /// Any scenario (MODEL.md), with or without control.
+    /// Any scenario (docs/model.md), with or without control.
     #[cfg_attr(feature = "openapi", schema(value_type = crate::scenario::Scenario))]
     pub scenario: Value,
     /// Number of runs (≥ 1).
@@ -101,6 +106,70 @@ pub struct Dispersion {
     /// Normal draw truncated to `[low, high]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub truncated_normal: Option<TruncatedNormal>,
+    /// A random rotation composed on the attitude at `pointer` (`/initial/attitude`, or
+    /// `/control/command/attitude`: a quaternion, or a profile whose every knot turns alike).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<RotationDraw>,
+}
+
+/// A random rotation: a rotation vector in body axes whose components are normal, of mean 0
+/// and these standard deviations, composed on the nominal attitude `q` as `q ⊗ exp(θ/2)` — so
+/// that the dispersed attitude is a unit quaternion whatever the spread (dispersing a
+/// quaternion's components one by one leaves the unit sphere).
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotationDraw {
+    /// Standard deviations about roll (`x_b`), pitch (`y_b`) and yaw (`z_b`) (rad, ≥ 0).
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
+    pub sd: [f64; 3],
+}
+
+/// One dispersion's draw for a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Draw {
+    /// The number put at the pointer.
+    Value(f64),
+    /// A rotation vector (rad; roll, pitch, yaw in body axes) composed on the attitude there.
+    Rotation([f64; 3]),
+}
+
+/// The body axes of a rotation draw, as its inputs are named (`/initial/attitude/pitch`).
+pub const ROTATION_AXES: [&str; 3] = ["roll", "pitch", "yaw"];
+
+/// Whether a scenario value is an attitude a rotation draw can turn: a quaternion, or a
+/// profile of them.
+fn is_attitude(v: &Value) -> bool {
+    let quaternion = |q: &Value| {
+        q.as_array()
+            .is_some_and(|a| a.len() == 4 && a.iter().all(Value::is_number))
+    };
+    quaternion(v)
+        || v.get("value")
+            .and_then(Value::as_array)
+            .is_some_and(|qs| !qs.is_empty() && qs.iter().all(quaternion))
+}
+
+/// Composes the rotation vector `theta` (body axes) on the attitude(s) at `slot`: `q ⊗ exp(θ/2)`.
+fn rotate(slot: &mut Value, theta: [f64; 3]) -> Result<(), String> {
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+    let turn = UnitQuaternion::from_scaled_axis(Vector3::from(theta));
+    let one = |q: &mut Value| -> Result<(), String> {
+        let c: Vec<f64> = q
+            .as_array()
+            .map(|a| a.iter().filter_map(Value::as_f64).collect())
+            .unwrap_or_default();
+        let [w, x, y, z] = c[..] else {
+            return Err("not a quaternion".into());
+        };
+        let r = UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z)) * turn;
+        *q = serde_json::json!([r.w, r.i, r.j, r.k]);
+        Ok(())
+    };
+    match slot.get_mut("value").and_then(Value::as_array_mut) {
+        Some(knots) => knots.iter_mut().try_for_each(one),
+        None => one(slot),
+    }
 }
 
 /// A normal distribution.
@@ -165,18 +234,80 @@ pub struct CampaignOutput {
     /// The envelopes' percentiles, in percent (default `[0.135, 50, 99.865]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub percentiles: Option<Vec<f64>>,
-    /// Runs drawn in full over each band (default 5, at most 20).
-    #[cfg_attr(feature = "openapi", schema(maximum = 20))]
+    /// Runs drawn in full over each band (default 5, at most every run).
+    #[cfg_attr(feature = "openapi", schema(maximum = 1_000_000))]
     #[serde(
         default,
         skip_serializing_if = "Option::is_none",
         deserialize_with = "crate::parse::whole_opt"
     )]
     pub overlay: Option<usize>,
+    /// The final window of each run over which `settled_amplitude/j` is measured (s, > 0, at
+    /// most the duration; default a fifth of the duration).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+    pub settle_window: Option<f64>,
 }
 
 fn yes() -> bool {
     true
+}
+
+/// The runs that failed in one way.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FailureGroup {
+    /// How many runs failed so.
+    pub count: usize,
+    /// Their indices, in order (at most [`MAX_LISTED_FAILURES`]).
+    pub runs: Vec<usize>,
+}
+
+/// Most run indices a failure group lists.
+pub const MAX_LISTED_FAILURES: usize = 1000;
+
+/// Why a run failed, by kind: the answer groups its failed runs by [`Failure::kind`], and each
+/// run keeps the whole message.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Failure {
+    /// A draw could not be made (a truncated normal with no mass inside its bounds).
+    #[error("{0}")]
+    Draw(String),
+    /// The scenario with its draws put in is invalid.
+    #[error("invalid after its draws: {0}")]
+    Invalid(#[from] InvalidDocument),
+    /// The simulation stopped.
+    #[error("simulation failed: {0}")]
+    Simulation(#[from] crate::simulate::SimulationError),
+    /// The campaign was cancelled before the run.
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl Failure {
+    /// The kind of failure, without the numbers of the run: the fields an invalid scenario
+    /// names, or how the integration stopped.
+    pub fn kind(&self) -> String {
+        use crate::integrate::SolveError;
+        use crate::simulate::SimulationError;
+        match self {
+            Failure::Draw(_) => "no draw".into(),
+            Failure::Invalid(e) => {
+                let mut fields: Vec<&str> = e.errors.iter().map(|f| f.pointer.as_str()).collect();
+                fields.dedup();
+                format!("invalid after its draws at {}", fields.join(", "))
+            }
+            Failure::Simulation(SimulationError::Invalid(e)) => Failure::Invalid(e.clone()).kind(),
+            Failure::Simulation(SimulationError::Solve(e)) => match e {
+                SolveError::StepBudget(..) => "step budget exhausted".into(),
+                SolveError::Cancelled(_) => "cancelled".into(),
+                SolveError::StepSizeUnderflow(_) => "step size underflow".into(),
+                SolveError::NonFinite(_) => "the state became non-finite".into(),
+                other => format!("simulation failed: {other}"),
+            },
+            Failure::Cancelled => "cancelled".into(),
+        }
+    }
 }
 
 /// One run of the answer.
@@ -187,9 +318,12 @@ pub struct RunAnswer {
     pub index: usize,
     /// `ok` or `failed`.
     pub status: String,
-    /// Why it failed.
+    /// Why it failed (the whole message).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// The kind of its failure ([`Failure::kind`], per analogy): what `failure_reasons` groups.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
     /// The drawn value of each dispersed pointer.
     pub inputs: BTreeMap<String, f64>,
     /// Its scalar metrics (per-mode ones as `name/j`).
@@ -211,14 +345,19 @@ pub struct CampaignAnswer {
     pub statistics: BTreeMap<String, Statistics>,
     /// Runs that failed.
     pub failures: usize,
-    /// Each failure reason and how many runs it stopped.
-    pub failure_reasons: BTreeMap<String, usize>,
+    /// The failed runs grouped by the kind of failure ([`RunAnswer::failure`]): how many, and
+    /// which (the first [`MAX_LISTED_FAILURES`] indices of each kind).
+    pub failure_reasons: BTreeMap<String, FailureGroup>,
     /// Per metric, its histogram over the runs.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub histograms: BTreeMap<String, Histogram>,
     /// Per requested signal (and analogy), its band over time.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub envelopes: Vec<Envelope>,
+    /// The name of each mode `j` of the per-mode metrics and signals (`fuel-left mode 1`,
+    /// `slosh 0 (msd)`: [`crate::scenario::System::mode_labels`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mode_labels: Vec<String>,
 }
 
 impl crate::parse::Checked for CampaignDocument {
@@ -262,26 +401,50 @@ impl CampaignDocument {
         }
         for (i, d) in self.dispersions.iter().enumerate() {
             let at = |f: &str| format!("/dispersions/{i}{f}");
-            if !self
-                .scenario
-                .pointer(&d.pointer)
-                .is_some_and(Value::is_number)
-            {
+            let target = self.scenario.pointer(&d.pointer);
+            if d.rotation.is_some() {
+                if !target.is_some_and(is_attitude) {
+                    p.push(
+                        at("/pointer"),
+                        format!(
+                            "`{}` names no attitude of the scenario (a quaternion, or a profile of them) for a rotation",
+                            d.pointer
+                        ),
+                    );
+                }
+            } else if !target.is_some_and(Value::is_number) {
                 p.push(
                     at("/pointer"),
                     format!("`{}` names no number of the scenario", d.pointer),
+                );
+            }
+            if self.dispersions[..i].iter().any(|e| e.pointer == d.pointer) {
+                p.push(
+                    at("/pointer"),
+                    format!(
+                        "`{}` is dispersed twice: the second draw would overwrite the first",
+                        d.pointer
+                    ),
                 );
             }
             let given = [
                 d.normal.is_some(),
                 d.uniform.is_some(),
                 d.truncated_normal.is_some(),
+                d.rotation.is_some(),
             ];
             if given.iter().filter(|g| **g).count() != 1 {
                 p.push(
                     at(""),
-                    "needs exactly one of `normal`, `uniform`, `truncated_normal`",
+                    "needs exactly one of `normal`, `uniform`, `truncated_normal`, `rotation`",
                 );
+            }
+            if let Some(r) = d.rotation
+                && p.finite(&at("/rotation/sd"), &r.sd)
+            {
+                for (k, sd) in r.sd.iter().enumerate() {
+                    p.non_negative(&at(&format!("/rotation/sd/{k}")), *sd);
+                }
             }
             if let Some(n) = d.normal {
                 p.finite(&at("/normal/mean"), &[n.mean]);
@@ -360,8 +523,22 @@ impl CampaignDocument {
                 }
             }
         }
-        if o.overlay.is_some_and(|n| n > 20) {
-            p.push("/output/overlay", "must be at most 20 runs");
+        if o.overlay.is_some_and(|n| n > self.runs) {
+            p.push(
+                "/output/overlay",
+                format!("must be at most the campaign's {} runs", self.runs),
+            );
+        }
+        if let (Some(w), Some(system)) = (o.settle_window, system)
+            && !(w.is_finite() && w > 0.0 && w <= system.duration)
+        {
+            p.push(
+                "/output/settle_window",
+                format!(
+                    "must be a time in (0, {}] s (the scenario's duration), found {w}",
+                    system.duration
+                ),
+            );
         }
         let values = self.envelope_values();
         if values > MAX_ENVELOPE_VALUES as u128 {
@@ -450,7 +627,7 @@ impl CampaignDocument {
 
     /// Run `index`'s draws, one per dispersion, from `(seed, index)` alone; `Err` if a truncated
     /// normal found no value in its interval (after 100 000 tries).
-    pub fn draws(&self, index: usize) -> Result<Vec<f64>, String> {
+    pub fn draws(&self, index: usize) -> Result<Vec<Draw>, Failure> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(index as u64);
         // Uniform on [0, 1) from the top 53 bits.
@@ -465,21 +642,24 @@ impl CampaignDocument {
             .iter()
             .map(|d| {
                 if let Some(n) = d.normal {
-                    Ok(n.mean + n.sd * gauss(&mut unit))
+                    Ok(Draw::Value(n.mean + n.sd * gauss(&mut unit)))
                 } else if let Some(u) = d.uniform {
-                    Ok(u.low + (u.high - u.low) * unit())
+                    Ok(Draw::Value(u.low + (u.high - u.low) * unit()))
+                } else if let Some(r) = d.rotation {
+                    Ok(Draw::Rotation(r.sd.map(|sd| sd * gauss(&mut unit))))
                 } else if let Some(t) = d.truncated_normal {
                     (0..100_000)
                         .map(|_| t.mean + t.sd * gauss(&mut unit))
                         .find(|v| (t.low..=t.high).contains(v))
+                        .map(Draw::Value)
                         .ok_or_else(|| {
-                            format!(
+                            Failure::Draw(format!(
                                 "no draw of the truncated normal of {} in [{}, {}]",
                                 d.pointer, t.low, t.high
-                            )
+                            ))
                         })
                 } else {
-                    Err("no distribution".into())
+                    Err(Failure::Draw(format!("{}: no distribution", d.pointer)))
                 }
             })
             .collect()
@@ -540,10 +720,15 @@ impl CampaignDocument {
     /// every metric over the runs that measured it, failures by reason, and the envelopes.
     pub fn answer(&self, mut runs: Vec<RunAnswer>) -> CampaignAnswer {
         let mut values: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-        let mut failure_reasons: BTreeMap<String, usize> = BTreeMap::new();
+        let mut failure_reasons: BTreeMap<String, FailureGroup> = BTreeMap::new();
         for r in &runs {
             if let Some(reason) = &r.reason {
-                *failure_reasons.entry(reason.clone()).or_default() += 1;
+                let kind = r.failure.clone().unwrap_or_else(|| reason.clone());
+                let group = failure_reasons.entry(kind).or_default();
+                group.count += 1;
+                if group.runs.len() < MAX_LISTED_FAILURES {
+                    group.runs.push(r.index);
+                }
             }
             for (k, v) in &r.metrics {
                 values.entry(k.clone()).or_default().push(*v);
@@ -562,7 +747,13 @@ impl CampaignDocument {
             r.series.clear();
         }
         let keep = self.output.as_ref().is_none_or(|o| o.runs);
+        let mode_labels = serde_json::from_value::<Scenario>(self.scenario.clone())
+            .ok()
+            .and_then(|s| s.validate().ok())
+            .map(|system| system.mode_labels())
+            .unwrap_or_default();
         CampaignAnswer {
+            mode_labels,
             failures: runs.iter().filter(|r| r.reason.is_some()).count(),
             runs: if keep { runs } else { Vec::new() },
             statistics,
@@ -615,34 +806,59 @@ impl CampaignDocument {
             index,
             status: "ok".into(),
             reason: None,
+            failure: None,
             inputs: BTreeMap::new(),
             metrics: BTreeMap::new(),
             series: BTreeMap::new(),
         };
-        if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+        let failed = |mut answer: RunAnswer, failures: &[(String, Failure)]| {
+            let joined = |f: &dyn Fn(&Failure) -> String| {
+                let parts: Vec<String> = failures
+                    .iter()
+                    .map(|(p, e)| format!("{p}{}", f(e)))
+                    .collect();
+                parts.join("; ")
+            };
             answer.status = "failed".into();
-            answer.reason = Some("cancelled".into());
-            return answer;
+            answer.reason = Some(joined(&|e| e.to_string()));
+            answer.failure = Some(joined(&Failure::kind));
+            answer
+        };
+        if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+            return failed(answer, &[(String::new(), Failure::Cancelled)]);
         }
         let doc = self.draws(index).and_then(|draws| {
             let mut doc = self.scenario.clone();
-            for (d, v) in self.dispersions.iter().zip(&draws) {
-                answer.inputs.insert(d.pointer.clone(), *v);
-                if let Some(slot) = doc.pointer_mut(&d.pointer) {
-                    *slot = serde_json::Number::from_f64(*v)
-                        .map(Value::Number)
-                        .ok_or("a draw is not a finite number")?;
+            for (d, draw) in self.dispersions.iter().zip(&draws) {
+                let Some(slot) = doc.pointer_mut(&d.pointer) else {
+                    continue;
+                };
+                match *draw {
+                    Draw::Value(v) => {
+                        answer.inputs.insert(d.pointer.clone(), v);
+                        *slot = serde_json::Number::from_f64(v)
+                            .map(Value::Number)
+                            .ok_or_else(|| {
+                                Failure::Draw(format!(
+                                    "the draw of {} is not a finite number",
+                                    d.pointer
+                                ))
+                            })?;
+                    }
+                    Draw::Rotation(theta) => {
+                        for (axis, v) in ROTATION_AXES.iter().zip(theta) {
+                            answer.inputs.insert(format!("{}/{axis}", d.pointer), v);
+                        }
+                        rotate(slot, theta)
+                            .map_err(|e| Failure::Draw(format!("{}: {e}", d.pointer)))?;
+                    }
                 }
             }
             Ok(doc)
         });
         let doc = match doc {
             Ok(doc) => doc,
-            Err(reason) => {
-                answer.status = "failed".into();
-                answer.reason = Some(reason);
-                return answer;
-            }
+            Err(failure) => return failed(answer, &[(String::new(), failure)]),
         };
         let signals: Vec<(String, signals::Signal)> = self
             .output
@@ -650,34 +866,88 @@ impl CampaignDocument {
             .flat_map(|o| &o.envelopes)
             .filter_map(|n| Some((n.clone(), signals::Signal::parse(n).ok()?)))
             .collect();
-        let mut reasons = Vec::new();
+        let mut failures = Vec::new();
         for arm in self.arms() {
             let prefix = Self::prefix(arm);
-            let outcome = (|| {
+            let outcome = (|| -> Result<_, Failure> {
                 let scenario: Scenario =
-                    serde_json::from_value(self.arm_scenario(doc.clone(), arm))
-                        .map_err(|e| format!("invalid after its draws: {e}"))?;
-                let system = scenario
-                    .validate()
-                    .map_err(|e| format!("invalid after its draws: {e}"))?;
-                simulate(&system, cancel).map_err(|e| format!("simulation failed: {e}"))
+                    serde_json::from_value(self.arm_scenario(doc.clone(), arm)).map_err(|e| {
+                        InvalidDocument::single("/scenario", format!("not a scenario: {e}"))
+                    })?;
+                let system = scenario.validate()?;
+                let result = simulate(&system, cancel)?;
+                Ok((system.duration, result))
             })();
             match outcome {
-                Ok(result) => {
-                    signals::metrics(&result, &prefix, &mut answer.metrics);
+                Ok((duration, result)) => {
+                    let window = self
+                        .output
+                        .as_ref()
+                        .and_then(|o| o.settle_window)
+                        .unwrap_or(DEFAULT_SETTLE_FRACTION * duration);
+                    signals::metrics(&result, &prefix, duration - window, &mut answer.metrics);
                     for (name, signal) in &signals {
                         answer
                             .series
                             .insert(format!("{prefix}{name}"), signal.on_grid(&result, grid));
                     }
                 }
-                Err(reason) => reasons.push(format!("{prefix}{reason}")),
+                Err(failure) => failures.push((prefix, failure)),
             }
         }
-        if !reasons.is_empty() {
-            answer.status = "failed".into();
-            answer.reason = Some(reasons.join("; "));
+        if failures.is_empty() {
+            answer
+        } else {
+            failed(answer, &failures)
         }
-        answer
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{is_attitude, rotate};
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+    use serde_json::json;
+
+    /// A rotation turns a quaternion, or every knot of a profile, by `q ⊗ exp(θ/2)`: about the
+    /// body's own axes, after the nominal attitude.
+    #[test]
+    fn a_rotation_turns_a_quaternion_and_every_knot_of_a_profile() {
+        let theta = [0.01, -0.02, 0.03];
+        let turn = UnitQuaternion::from_scaled_axis(Vector3::from(theta));
+        let q0 = UnitQuaternion::from_scaled_axis(Vector3::new(0.0, -0.7, 0.1));
+        let as_json = |q: UnitQuaternion<f64>| json!([q.w, q.i, q.j, q.k]);
+        let mut one = as_json(q0);
+        rotate(&mut one, theta).unwrap();
+        let want = q0 * turn;
+        let got: Vec<f64> = one
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let got = UnitQuaternion::new_normalize(Quaternion::new(got[0], got[1], got[2], got[3]));
+        assert!(got.angle_to(&want) < 1e-15);
+        // Body axes: a pure pitch draw on a pitched attitude adds to its pitch.
+        let mut pitched = as_json(UnitQuaternion::from_scaled_axis(Vector3::new(
+            0.0, 0.5, 0.0,
+        )));
+        rotate(&mut pitched, [0.0, 0.1, 0.0]).unwrap();
+        assert!((pitched[2].as_f64().unwrap() - (0.3f64).sin()).abs() < 1e-15);
+        let q1 = UnitQuaternion::identity();
+        let mut profile = json!({"t": [0, 10], "value": [as_json(q0), as_json(q1)]});
+        assert!(is_attitude(&profile) && is_attitude(&one) && !is_attitude(&json!(3.0)));
+        rotate(&mut profile, theta).unwrap();
+        for (k, q) in [q0, q1].into_iter().enumerate() {
+            let v: Vec<f64> = profile["value"][k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            let got = UnitQuaternion::new_normalize(Quaternion::new(v[0], v[1], v[2], v[3]));
+            assert!(got.angle_to(&(q * turn)) < 1e-15, "knot {k}");
+        }
+        assert_eq!(profile["t"], json!([0, 10]));
     }
 }

@@ -1,6 +1,6 @@
-//! What a campaign measures of each run: its scalar metrics (the summary's peaks, and with
-//! control the peak attitude error and gimbal angle), and the time-history signals whose bands
-//! an envelope draws.
+//! What a campaign measures of each run: its scalar metrics (the summary's peaks, with control
+//! the peak attitude error and gimbal angle, and each mode's settled amplitude over the run's
+//! final window), and the time-history signals whose bands an envelope draws.
 //!
 //! Signals, each a number per sample of a result:
 //!
@@ -129,13 +129,29 @@ impl Signal {
     }
 }
 
-/// The scalar metrics of a result, per-mode ones as `name/j`, each key prefixed by `prefix`.
-pub fn metrics(result: &SimulationResult, prefix: &str, out: &mut BTreeMap<String, f64>) {
+/// The scalar metrics of a result, per-mode ones as `name/j`, each key prefixed by `prefix`:
+/// the summary's peaks, with control the peak attitude error and gimbal angle, and per mode its
+/// *settled amplitude*, the largest lateral displacement `‖(y, z)‖` from `settle_from` (s) to
+/// the end: the size of the limit cycle a mode has settled on (0 for a mode that decays).
+pub fn metrics(
+    result: &SimulationResult,
+    prefix: &str,
+    settle_from: f64,
+    out: &mut BTreeMap<String, f64>,
+) {
     if let Some(summary) = &result.summary {
         out.insert(format!("{prefix}peak_rate"), summary.peak_rate);
         for (j, p) in summary.peak_displacement.iter().enumerate() {
             out.insert(format!("{prefix}peak_displacement/{j}"), *p);
         }
+    }
+    let first = result.t.partition_point(|&t| t < settle_from - 1e-9);
+    for (j, track) in result.slosh.iter().enumerate() {
+        let settled = track.displacement[first.min(track.displacement.len())..]
+            .iter()
+            .map(|d| d[0].hypot(d[1]))
+            .fold(0.0, f64::max);
+        out.insert(format!("{prefix}settled_amplitude/{j}"), settled);
     }
     let peak = |xs: &mut dyn Iterator<Item = f64>| xs.fold(0.0, f64::max);
     if !result.attitude_error.is_empty() {
@@ -148,9 +164,35 @@ pub fn metrics(result: &SimulationResult, prefix: &str, out: &mut BTreeMap<Strin
     }
 }
 
+/// The unit of a metric (its name without an analogy prefix or mode index), for figures.
+pub fn metric_unit(name: &str) -> &'static str {
+    let base = name
+        .rsplit('/')
+        .find(|p| p.parse::<usize>().is_err())
+        .unwrap_or(name);
+    match base {
+        "peak_rate" => "rad/s",
+        "peak_displacement" | "settled_amplitude" => "m",
+        "peak_attitude_error" | "peak_gimbal" => "rad",
+        _ => "",
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn metric_units_read_through_prefixes_and_indices() {
+        assert_eq!(metric_unit("peak_rate"), "rad/s");
+        assert_eq!(metric_unit("msd/peak_displacement/3"), "m");
+        assert_eq!(
+            metric_unit("pendulum-hinge-aligned/settled_amplitude/0"),
+            "m"
+        );
+        assert_eq!(metric_unit("peak_gimbal"), "rad");
+        assert_eq!(metric_unit("something"), "");
+    }
 
     #[test]
     fn signal_names_read_back_and_bad_ones_are_refused() {

@@ -28,6 +28,7 @@ pub struct Statistics {
     /// 99th percentile.
     pub p99: f64,
     /// 99.865th percentile (one-sided 3σ).
+    #[serde(rename = "p99.865")]
     pub p99_865: f64,
 }
 

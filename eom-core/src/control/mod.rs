@@ -1,4 +1,4 @@
-//! Attitude control in a scenario (CAMPAIGNS.md): a commanded attitude, PD control through the
+//! Attitude control in a scenario (docs/campaigns.md): a commanded attitude, PD control through the
 //! engine gimbal with its actuator, and on/off reaction control.
 //!
 //! The attitude error is the small-rotation vector of `q_cmd⁻¹ ⊗ q`, `θ = 2 vec(q_err)` with the

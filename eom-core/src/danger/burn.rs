@@ -103,9 +103,9 @@ pub fn burn(
         let planar = planar_from_scenario(scenario, t, plane, &mut p);
         let gains = planar
             .as_ref()
-            .and_then(|pl| gains_of(doc.control.as_ref(), pl, &mut p));
+            .and_then(|(pl, law)| gains_of(doc.control.as_ref(), law.as_ref(), pl, &mut p));
         p.into_result()?;
-        let (Some(planar), Some(gains)) = (planar, gains) else {
+        let (Some((planar, _)), Some(gains)) = (planar, gains) else {
             continue;
         };
         let modes = planar

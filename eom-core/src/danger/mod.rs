@@ -12,7 +12,7 @@
 //! `l_s` (its pendulum equivalent hangs from `l_h = l_s + L`, `L = k3/ω_s²`). Control is
 //! attitude-only PD through the gimbal, `δ = −(K_p θ + K_d θ̇)`.
 //!
-//! ## Analytic bounds (one mode with the vehicle; `slosh-literature.md` §2.3)
+//! ## Analytic bounds (one mode with the vehicle; `docs/literature.md` §2.3)
 //!
 //! ```text
 //! centre of percussion   x_cp = I / (m_T l_g)
@@ -39,6 +39,7 @@
 
 pub mod burn;
 
+use crate::control::Control;
 use crate::dynamics::{
     ModeScratch, accelerations_from, dynamic_len, mode_offset, normalise_attitude, rest_state,
     rotation, state_len, vehicle_inputs, write_derivative,
@@ -62,7 +63,7 @@ pub const MAX_MODES: usize = 16;
 /// Growth rates below this (1/s) count as neutral, not unstable, in the sweep.
 pub const NEUTRAL: f64 = 1e-9;
 
-/// The danger-zone document (MODEL.md): direct planar parameters, or a scenario at a time.
+/// The danger-zone document (docs/model.md): direct planar parameters, or a scenario at a time.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -219,7 +220,7 @@ pub struct Planar {
     pub plane: Plane,
 }
 
-/// PD gains.
+/// PD gains, and where they came from.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Gains {
@@ -227,6 +228,21 @@ pub struct Gains {
     pub kp: f64,
     /// `K_d` (s).
     pub kd: f64,
+    /// Where the gains came from.
+    pub source: GainsSource,
+}
+
+/// Where a danger-zone analysis took its gains from.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GainsSource {
+    /// The scenario's `control.gimbal` (the law its runs fly).
+    Scenario,
+    /// The document's `control.kp` and `control.kd`.
+    Document,
+    /// Chosen for the document's (or the default) rigid-body bandwidth and damping.
+    Bandwidth,
 }
 
 /// The analytic zone of one mode, and what it means for it.
@@ -345,12 +361,19 @@ impl DangerZoneDocument {
     /// scenario read at a time when the axial acceleration is not what it was at t = 0 gives an
     /// MSD the frequency of its fixed stiffness, `√(k/m)`, while a pendulum's follows the
     /// acceleration, `√(a/L)`: the same tank written both ways then gets two different `ζ_req`.
+    ///
+    /// A scenario's control law enters as its gimbal gains; what the linear analysis leaves out of
+    /// it (an actuator lag, limits, sampling, reaction control) is named.
     pub fn notes(&self) -> Vec<String> {
-        let (Some(s), Some(t)) = (&self.scenario, self.time) else {
+        let Some(s) = &self.scenario else {
             return Vec::new();
         };
         let Ok(system) = s.validate() else {
             return Vec::new();
+        };
+        let mut notes = law_notes(system.control.as_ref());
+        let Some(t) = self.time else {
+            return notes;
         };
         let total = system.total_mass();
         let (now, start) = (system.thrust.at(t) / total, system.thrust.at(0.0) / total);
@@ -364,16 +387,17 @@ impl DangerZoneDocument {
             .iter()
             .take(fixed)
             .enumerate()
-            .filter(|(_, m)| m.analogy == Analogy::Msd)
+            .filter(|(_, m)| m.analogy == Analogy::Msd && m.frequency_parameter.is_none())
             .map(|(i, _)| i.to_string())
             .collect();
         if msd.is_empty() || (now - start).abs() <= 1e-9 * start.abs().max(now.abs()) {
-            return Vec::new();
+            return notes;
         }
-        vec![format!(
+        notes.push(format!(
             "at t = {t} s the axial acceleration is {now:.6} m/s², {start:.6} at t = 0: MSD mode(s) {} keep the frequency of their fixed stiffness, while a pendulum's follows the acceleration, so the same tank described both ways gets different required damping; describe it in `tanks` to have its parameters follow the fill and the acceleration",
             msd.join(", ")
-        )]
+        ));
+        notes
     }
 
     /// Parses a danger-zone document strictly.
@@ -385,9 +409,13 @@ impl DangerZoneDocument {
     pub fn validate(&self) -> Result<(Planar, Gains, SweepPlan), InvalidDocument> {
         let mut p = Problems::default();
         let plane = self.plane.unwrap_or_default();
+        let mut law = None;
         let planar = match (&self.scenario, &self.vehicle, &self.modes) {
             (Some(s), None, None) => {
-                planar_from_scenario(s, self.time.unwrap_or(0.0), plane, &mut p)
+                planar_from_scenario(s, self.time.unwrap_or(0.0), plane, &mut p).map(|(pl, c)| {
+                    law = c;
+                    pl
+                })
             }
             (None, Some(v), Some(m)) => {
                 if self.time.is_some() {
@@ -417,7 +445,7 @@ impl DangerZoneDocument {
         };
         let gains = planar
             .as_ref()
-            .and_then(|pl| gains_of(self.control.as_ref(), pl, &mut p));
+            .and_then(|pl| gains_of(self.control.as_ref(), law.as_ref(), pl, &mut p));
         let plan = planar
             .as_ref()
             .and_then(|pl| sweep_plan(self.sweep.as_ref(), pl, &mut p));
@@ -563,8 +591,14 @@ fn planar_direct(
     Some(planar)
 }
 
-/// The planar parameters of a scenario at time `t` in `plane`.
-fn planar_from_scenario(s: &Scenario, t: f64, plane: Plane, p: &mut Problems) -> Option<Planar> {
+/// The planar parameters of a scenario at time `t` in `plane`, and the scenario's control law
+/// (its gimbal gains are the analysis's when it has them).
+fn planar_from_scenario(
+    s: &Scenario,
+    t: f64,
+    plane: Plane,
+    p: &mut Problems,
+) -> Option<(Planar, Option<Control>)> {
     if !(t.is_finite() && t >= 0.0) {
         p.push("/time", "must be a finite number ≥ 0");
         return None;
@@ -649,29 +683,61 @@ fn planar_from_scenario(s: &Scenario, t: f64, plane: Plane, p: &mut Problems) ->
             return None;
         }
     }
-    Some(Planar {
+    let planar = Planar {
         mass: total,
         inertia: composite.inertia[(axis, axis)],
         gimbal_distance: l_g,
         axial_acceleration: k3,
         modes,
         plane,
-    })
+    };
+    Some((planar, system.control))
 }
 
-fn gains_of(spec: Option<&ControlSpec>, pl: &Planar, p: &mut Problems) -> Option<Gains> {
+/// The gains of the analysis: the scenario's gimbal law when it has one (the law the run flies),
+/// else the document's `control`, else chosen for a rigid-body bandwidth of 1 rad/s and damping
+/// 0.7. Giving both the scenario's law and `control` is refused: the answer would be for gains
+/// the scenario does not fly, or the document's would be ignored.
+fn gains_of(
+    spec: Option<&ControlSpec>,
+    law: Option<&Control>,
+    pl: &Planar,
+    p: &mut Problems,
+) -> Option<Gains> {
     let torque_per_rad = pl.mass * pl.axial_acceleration * pl.gimbal_distance;
     let from_bandwidth = |wn: f64, zeta: f64| Gains {
         kp: wn * wn * pl.inertia / torque_per_rad,
         kd: 2.0 * zeta * wn * pl.inertia / torque_per_rad,
+        source: GainsSource::Bandwidth,
     };
+    if let Some(g) = law.and_then(|c| c.gimbal) {
+        if spec.is_some() {
+            p.push(
+                "/control",
+                format!(
+                    "the scenario's control.gimbal sets the gains (kp {}, kd {}): give them in one place",
+                    g.kp, g.kd
+                ),
+            );
+            return None;
+        }
+        return Some(Gains {
+            kp: g.kp,
+            kd: g.kd,
+            source: GainsSource::Scenario,
+        });
+    }
     let Some(c) = spec else {
         return Some(from_bandwidth(1.0, 0.7));
     };
     match (c.kp, c.kd, c.bandwidth, c.damping) {
         (Some(kp), Some(kd), None, None) => {
             let ok = p.positive("/control/kp", kp) & p.positive("/control/kd", kd);
-            ok.then_some(Gains { kp, kd })
+            ok.then_some(Gains {
+                kp,
+                kd,
+                source: GainsSource::Document,
+            })
         }
         (None, None, bw, d) => {
             let wn = bw.unwrap_or(1.0);
@@ -687,6 +753,42 @@ fn gains_of(spec: Option<&ControlSpec>, pl: &Planar, p: &mut Problems) -> Option
             None
         }
     }
+}
+
+/// What the linear analysis leaves out of a scenario's control law, for the answer's notes: it
+/// is the continuous PD law `δ = −(K_p θ + K_d θ̇)`, unsaturated.
+fn law_notes(law: Option<&Control>) -> Vec<String> {
+    let Some(c) = law else {
+        return Vec::new();
+    };
+    let mut left_out = Vec::new();
+    if let Some(g) = c.gimbal {
+        if let Some(tau) = g.time_constant {
+            left_out.push(format!("the actuator lag ({tau} s)"));
+        }
+        if let Some(r) = g.rate_limit {
+            left_out.push(format!("the rate limit ({r} rad/s)"));
+        }
+        if let Some(l) = g.limit {
+            left_out.push(format!("the angle limit ({l} rad)"));
+        }
+    }
+    if let Some(t) = c.period {
+        left_out.push(format!(
+            "the sampling at {} Hz (a zero-order hold lags the loop by ωT/2)",
+            1.0 / t
+        ));
+    }
+    if c.rcs.is_some() {
+        left_out.push("reaction control".to_string());
+    }
+    if left_out.is_empty() {
+        return Vec::new();
+    }
+    vec![format!(
+        "the analysis uses the scenario's gimbal gains as the continuous, unsaturated PD law; it leaves out {}",
+        left_out.join(", ")
+    )]
 }
 
 fn sweep_plan(spec: Option<&SweepSpec>, pl: &Planar, p: &mut Problems) -> Option<SweepPlan> {
@@ -801,6 +903,7 @@ impl Planar {
             terms: slosh::TermSet::ALL,
             variant: "full",
             formulation: crate::scenario::Formulation::Multibody,
+            lump: crate::scenario::Lump::Bob,
             settings: Settings::default(),
             control: None,
             tanks: Vec::new(),

@@ -1,8 +1,13 @@
-//! The mechanical analog of one fill in physical units (TANKS.md's answer): the solver's modes at
+//! The mechanical analog of one fill in physical units (docs/tanks.md's answer): the solver's modes at
 //! a density and an axial acceleration.
 
 use super::solver::FillModes;
 use serde::{Deserialize, Serialize};
+
+/// A mode whose slosh mass is below this fraction of the liquid's does not move the tank's
+/// centre of mass laterally (an axisymmetric wave, or a cone's modes 2–3 at ≈ 1e-28 of the
+/// liquid): its spring height, the static moment over the mass, is a 0/0 and is not reported.
+pub const NEGLIGIBLE_MASS: f64 = 1e-12;
 
 /// One slosh mode of the analog.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -12,12 +17,13 @@ pub struct AnalogMode {
     pub frequency: f64,
     /// Slosh mass `m_n` (kg).
     pub mass: f64,
-    /// Height `z_n` of the spring–mass (and of the pendulum bob at rest) above the datum (m).
-    pub spring_height: f64,
+    /// Height `z_n` of the spring–mass (and of the pendulum bob at rest) above the datum (m);
+    /// `null` for a mode with no slosh mass ([`NEGLIGIBLE_MASS`]), whose height is a 0/0.
+    pub spring_height: Option<f64>,
     /// Pendulum length `L_n = a/ω_n²` (m).
     pub pendulum_length: f64,
-    /// Hinge height `z_n + L_n` (m).
-    pub hinge_height: f64,
+    /// Hinge height `z_n + L_n` (m); `null` with `spring_height`.
+    pub hinge_height: Option<f64>,
     /// Spring stiffness `m_n ω_n²` (N/m).
     pub stiffness: f64,
     /// Damping ratio ζ (when the document gives damping).
@@ -62,6 +68,23 @@ pub struct Analog {
 }
 
 impl Analog {
+    /// What the answer should say of this fill: the modes with no slosh mass, whose heights are
+    /// left out.
+    pub fn notes(&self) -> Vec<String> {
+        let massless: Vec<String> = (self.modes.iter().enumerate())
+            .filter(|(_, m)| m.spring_height.is_none())
+            .map(|(n, _)| (n + 1).to_string())
+            .collect();
+        if massless.is_empty() {
+            return Vec::new();
+        }
+        vec![format!(
+            "at {:.4} full, mode(s) {} carry no slosh mass (below {NEGLIGIBLE_MASS:e} of the liquid): their spring and hinge heights are undefined (0/0) and reported as null",
+            self.volume_fraction,
+            massless.join(", ")
+        )]
+    }
+
     /// The analog of `modes` for a liquid of `density` (kg/m³) at the axial acceleration
     /// `acceleration` (m/s²), in a tank of volume `tank_volume` (m³).
     pub fn new(modes: &FillModes, density: f64, acceleration: f64, tank_volume: f64) -> Self {
@@ -79,12 +102,13 @@ impl Analog {
             slosh += mass;
             moment += mass * z;
             second += mass * z * z;
+            let located = mass > NEGLIGIBLE_MASS * liquid_mass;
             out_modes.push(AnalogMode {
                 frequency: omega2.sqrt(),
                 mass,
-                spring_height: z,
+                spring_height: located.then_some(z),
                 pendulum_length: 1.0 / lambda,
-                hinge_height: z + 1.0 / lambda,
+                hinge_height: located.then_some(z + 1.0 / lambda),
                 stiffness: mass * omega2,
                 damping_ratio: None,
             });

@@ -1,4 +1,4 @@
-//! Smooth-wall damping of the first slosh mode (slosh-literature §1.4), from the liquid's
+//! Smooth-wall damping of the first slosh mode (docs/literature.md §1.4), from the liquid's
 //! kinematic viscosity `ν`, the tank radius `R`, the depth `h` and the axial acceleration `a`.
 //! All are laminar boundary-layer laws: `ζ ∝ Ga^{−1/2}` with the Galileo number
 //! `Ga = R^{3/2} a^{1/2} / ν`. The ratio is applied to every mode of the tank (the correlations are
@@ -166,7 +166,7 @@ pub fn mikishev_sphere(nu: f64, r: f64, h: f64, a: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// slosh-literature §1.4's worked numbers (R = 1, h = 1.5, a = 1.625).
+    /// docs/literature.md §1.4's worked numbers (R = 1, h = 1.5, a = 1.625).
     #[test]
     fn correlations_give_the_literature_numbers() {
         for (nu, mikishev, stephens) in [

@@ -57,7 +57,7 @@ pub struct Fills {
     pub liquid_mass: Option<Vec<f64>>,
 }
 
-/// A tank and the fills at which to give its mechanical analog (TANKS.md).
+/// A tank and the fills at which to give its mechanical analog (docs/tanks.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -93,6 +93,9 @@ pub struct TankAnswer {
     pub tank_volume: f64,
     /// One entry per fill.
     pub fills: Vec<Analog>,
+    /// What applies to the answer (modes with no slosh mass, whose heights are `null`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 impl crate::parse::Checked for TankDocument {
@@ -194,8 +197,13 @@ impl TankDocument {
                 Ok(a)
             })
             .collect();
-        let fills = fills?;
-        Ok(TankAnswer { tank_volume, fills })
+        let fills: Vec<Analog> = fills?;
+        let notes = fills.iter().flat_map(Analog::notes).collect();
+        Ok(TankAnswer {
+            tank_volume,
+            fills,
+            notes,
+        })
     }
 }
 

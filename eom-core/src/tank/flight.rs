@@ -1,4 +1,4 @@
-//! Tanks in a scenario (TANKS.md "Tanks in a scenario"): each tank's modes are slosh modes of the
+//! Tanks in a scenario (docs/tanks.md "Tanks in a scenario"): each tank's modes are slosh modes of the
 //! full model whose parameters follow the fill and the axial acceleration, and the propellant the
 //! engine burns drains the tanks.
 //!
@@ -14,7 +14,7 @@
 //! inertia `I_0` and none about the axis: an inviscid liquid does not spin with its tank), so the
 //! total mass is `m_dry + Σ ρ_i V_i` exactly.
 //!
-//! The equations are those of MODEL.md at the current masses: the engine's exhaust leaves with
+//! The equations are those of docs/model.md at the current masses: the engine's exhaust leaves with
 //! the thrust, which already holds its momentum flux. Left out, as in the quasi-steady practice
 //! of the slosh literature: the rates of the parameters (the relative velocity of a slosh mass
 //! whose neutral point moves as the tank drains, `ż_n` ≈ mm/s; `ṁ_n`), the migration of the
@@ -93,7 +93,7 @@ pub enum TankAnalogy {
     Pendulum,
 }
 
-/// A tank of a scenario (TANKS.md).
+/// A tank of a scenario (docs/tanks.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -706,6 +706,7 @@ fn build_one(
         damping: 0.0,
         anchor: Vector3::zeros(),
         length: 0.0,
+        frequency_parameter: None,
         displacement: [0.0; 2],
         velocity: [0.0; 2],
         rod: None,
@@ -717,9 +718,14 @@ impl crate::scenario::System {
     /// Writes into `live` (a copy of this system) what the tanks make of time `t`: their modes'
     /// parameters and the rigid body (dry vehicle plus fixed liquid); returns the nominal axial
     /// acceleration. A system without tanks leaves `live` as it is.
+    ///
+    /// The `slosh` entries that give a frequency parameter follow the same acceleration:
+    /// their stiffness becomes `m λ a` ([`System::follow_acceleration`]).
     pub fn tanks_at(&self, t: f64, live: &mut crate::scenario::System) -> f64 {
         let Some(first) = self.tanks.first() else {
-            return self.thrust.at(t) / self.total_mass();
+            let a = self.thrust.at(t) / self.total_mass();
+            self.follow_acceleration(a, live);
+            return a;
         };
         let burnt = first.burnt.at(t);
         let a = self.nominal_acceleration(t);
@@ -731,7 +737,23 @@ impl crate::scenario::System {
         live.mass = props.mass;
         live.cg = props.cg;
         live.inertia = props.inertia;
+        self.follow_acceleration(a, live);
         a
+    }
+
+    /// Whether some `slosh` entry's stiffness follows the acceleration (a frequency parameter).
+    pub fn follows_acceleration(&self) -> bool {
+        self.modes.iter().any(|m| m.frequency_parameter.is_some())
+    }
+
+    /// Sets the stiffness of every mode given by its frequency parameter `λ` to `m λ a`, for the
+    /// nominal axial acceleration `a` (m/s²; none when `a` is not positive: the engine is off).
+    pub fn follow_acceleration(&self, a: f64, live: &mut crate::scenario::System) {
+        for (m, out) in self.modes.iter().zip(live.modes.iter_mut()) {
+            if let Some(lambda) = m.frequency_parameter {
+                out.stiffness = m.mass * lambda * a.max(0.0);
+            }
+        }
     }
 
     /// The nominal axial acceleration at `t` (m/s²): the thrust over the whole mass then (the
@@ -824,10 +846,14 @@ impl crate::scenario::System {
     /// linearisation) works on. A system without tanks is returned as it is.
     pub fn frozen_at(&self, t: f64) -> crate::scenario::System {
         let mut out = self.clone();
+        self.tanks_at(t, &mut out);
+        // Frozen: the stiffness at `t` stays.
+        out.modes
+            .iter_mut()
+            .for_each(|m| m.frequency_parameter = None);
         if self.tanks.is_empty() {
             return out;
         }
-        self.tanks_at(t, &mut out);
         // Dry tanks' modes have no mass: drop them.
         out.modes.retain(|m| m.mass > 0.0);
         out.tanks.clear();

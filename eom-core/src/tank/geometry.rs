@@ -2,7 +2,7 @@
 //! volume, centre of mass and frozen moment of inertia below a fill height, and the fill height of a
 //! given volume.
 //!
-//! Heights `z` run along the tank axis from the lowest point (TANKS.md's datum), radii `r` from the
+//! Heights `z` run along the tank axis from the lowest point (docs/tanks.md's datum), radii `r` from the
 //! axis. Every shape is a chain of [`Piece`]s over increasing `z`: straight segments (a cylinder's
 //! wall, a profile's) and circular arcs centred on the axis (a sphere, a capsule's domes). An arc is
 //! kept as an arc, not a polygon, so a sphere is a sphere to the last bit — the hinge at the centre

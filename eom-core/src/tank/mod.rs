@@ -1,4 +1,4 @@
-//! Tanks: slosh parameters from geometry, fill and acceleration (TANKS.md).
+//! Tanks: slosh parameters from geometry, fill and acceleration (docs/tanks.md).
 //!
 //! A tank is an axisymmetric container partly filled with an inviscid liquid held to its bottom by
 //! the axial (proper) acceleration `a`. Its lateral sloshing is replaced by the equivalent
@@ -7,7 +7,7 @@
 //! at `z_n + L_n`, plus a fixed mass `m_0` at `z_0` with its own pitch inertia `I_0`.
 //!
 //! - [`document`]: the tank document and its answer (`slosh tank`, `POST /v1/tank`).
-//! - [`shape`]: the shapes of TANKS.md, read and checked, and their walls.
+//! - [`shape`]: the shapes of docs/tanks.md, read and checked, and their walls.
 //! - [`analog`]: the analog in physical units at a density and an acceleration.
 //! - [`damping`]: smooth-wall damping correlations.
 //! - [`flight`]: tanks in a scenario: draining, parameters that follow fill and acceleration.

@@ -1,4 +1,4 @@
-//! The shapes of TANKS.md: read with their paths, checked, and turned into walls.
+//! The shapes of docs/tanks.md: read with their paths, checked, and turned into walls.
 
 use super::geometry::{Piece, Wall};
 use crate::scenario::Problems;
@@ -15,7 +15,7 @@ pub const MIN_RISE: f64 = 1e-3;
 /// Largest radius or height accepted (m): a bound on nonsense, not on tanks.
 pub const MAX_SIZE: f64 = 1000.0;
 
-/// A tank's shape (TANKS.md): heights from the lowest point, along the axis.
+/// A tank's shape (docs/tanks.md): heights from the lowest point, along the axis.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]

@@ -175,7 +175,6 @@ pub fn worst(ratios: &[Ratio]) -> (String, f64) {
         })
 }
 
-
 /// Random edits of a valid document for property tests: at the place `path` leads to (each
 /// index taken modulo the object's or array's size), a number replaced, a sign flipped, or the
 /// value retyped (string, null, array, object).

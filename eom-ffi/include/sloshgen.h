@@ -59,13 +59,13 @@ void slosh_effector_free(struct SloshEffector *effector);
 //
 // # Safety
 // `e` is null or a live pointer from `slosh_effector_new`.
-size_t slosh_effector_modes(struct SloshEffector *e);
+size_t slosh_effector_modes(const struct SloshEffector *e);
 
 // Length of the slosh state (`8 × modes`: per mode `y, z, ẏ, ż`, then per mode its chart).
 //
 // # Safety
 // `e` is null or a live pointer from `slosh_effector_new`.
-size_t slosh_effector_state_len(struct SloshEffector *e);
+size_t slosh_effector_state_len(const struct SloshEffector *e);
 
 // With tanks: takes the modes as the tanks are at time `t` (s) of the scenario's burn; without,
 // nothing changes.
@@ -78,7 +78,7 @@ int slosh_effector_set_time(struct SloshEffector *e, double t);
 //
 // # Safety
 // `e` is null or live; `out` is null or has `len` writable doubles.
-int slosh_effector_initial_state(struct SloshEffector *e, double *out, size_t len);
+int slosh_effector_initial_state(const struct SloshEffector *e, double *out, size_t len);
 
 // The implicit form: at the vehicle's `omega` (rad/s), `gravity` (m/s²) and rigid centre of
 // mass `cg` (m from O), all B, and slosh state `state`, adds every mode's share to the host's
@@ -87,7 +87,8 @@ int slosh_effector_initial_state(struct SloshEffector *e, double *out, size_t le
 //
 // # Safety
 // `e` is null or live; `omega`, `gravity`, `cg` are null or 3 doubles; `state` is null or `len`
-// doubles; `s` is null or 36 writable doubles, `f` null or 6.
+// doubles; `s` is null or 36 writable doubles, `f` null or 6. No output buffer overlaps
+// another buffer of the call (`s` and `f` are written while the inputs are read).
 int slosh_effector_condense(struct SloshEffector *e,
                             const double *omega,
                             const double *gravity,
@@ -101,14 +102,16 @@ int slosh_effector_condense(struct SloshEffector *e,
 // `out` (`len` = 6 × modes), force (N) then moment about O (N·m), B.
 //
 // # Safety
-// `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles.
+// `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles, not
+// overlapping `u`.
 int slosh_effector_loads(struct SloshEffector *e, const double *u, double *out, size_t len);
 
 // After `slosh_effector_condense`: the slosh state derivative at the host's accelerations `u`
 // into `out` (`len` = the state length; zero for the charts).
 //
 // # Safety
-// `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles.
+// `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles, not
+// overlapping `u`.
 int slosh_effector_derivative(struct SloshEffector *e, const double *u, double *out, size_t len);
 
 // After a host step: re-centres the pendulum charts of `state` in place. Returns 1 if a chart
@@ -136,27 +139,28 @@ void slosh_model_free(struct SloshModel *model);
 //
 // # Safety
 // `model` is null or a live pointer from `slosh_model_new`.
-double slosh_model_time(struct SloshModel *model);
+double slosh_model_time(const struct SloshModel *model);
 
 // Number of slosh modes (0 for a null model).
 //
 // # Safety
 // `model` is null or a live pointer from `slosh_model_new`.
-size_t slosh_model_modes(struct SloshModel *model);
+size_t slosh_model_modes(const struct SloshModel *model);
 
 // Length of the state (`13 + 8 × modes`; 0 for a null model).
 //
 // # Safety
 // `model` is null or a live pointer from `slosh_model_new`.
-size_t slosh_model_state_len(struct SloshModel *model);
+size_t slosh_model_state_len(const struct SloshModel *model);
 
 // Copies the state into `out` (`len` = `slosh_model_state_len`): position (m), velocity (m/s),
 // attitude quaternion `[w, x, y, z]`, rates (rad/s, B), then per mode `y, z, ẏ, ż` and per mode
 // its chart quaternion.
 //
 // # Safety
-// `model` is null or live; `out` is null or has `len` writable doubles.
-int slosh_model_state(struct SloshModel *model, double *out, size_t len);
+// `model` is null or live; `out` is null or has `len` writable doubles, and is not the
+// model's own memory.
+int slosh_model_state(const struct SloshModel *model, double *out, size_t len);
 
 // Sets what the host adds to the scenario's thrust magnitude (N) and torque (B, N·m, three
 // numbers), held until set again.

@@ -57,14 +57,22 @@ unsafe fn effector<'a>(e: *mut SloshEffector) -> Result<&'a mut SloshEffector, F
     Ok(unsafe { &mut *e })
 }
 
+/// # Safety
+/// `e` is null or a live pointer from `slosh_effector_new`, not written during the call.
+unsafe fn effector_ref<'a>(e: *const SloshEffector) -> Result<&'a SloshEffector, Failure> {
+    // SAFETY: live and not written during the call (the caller's promise); null is refused.
+    unsafe { e.as_ref() }
+        .ok_or_else(|| Failure(crate::SLOSH_NULL, "the effector is a null pointer".into()))
+}
+
 /// Number of slosh modes (0 for a null effector).
 ///
 /// # Safety
 /// `e` is null or a live pointer from `slosh_effector_new`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn slosh_effector_modes(e: *mut SloshEffector) -> usize {
+pub unsafe extern "C" fn slosh_effector_modes(e: *const SloshEffector) -> usize {
     // SAFETY: forwarded.
-    guard(0, || Ok(unsafe { effector(e) }?.loads.len())).0
+    guard(0, || Ok(unsafe { effector_ref(e) }?.loads.len())).0
 }
 
 /// Length of the slosh state (`8 × modes`: per mode `y, z, ẏ, ż`, then per mode its chart).
@@ -72,9 +80,9 @@ pub unsafe extern "C" fn slosh_effector_modes(e: *mut SloshEffector) -> usize {
 /// # Safety
 /// `e` is null or a live pointer from `slosh_effector_new`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn slosh_effector_state_len(e: *mut SloshEffector) -> usize {
+pub unsafe extern "C" fn slosh_effector_state_len(e: *const SloshEffector) -> usize {
     // SAFETY: forwarded.
-    guard(0, || Ok(unsafe { effector(e) }?.effector.state_len())).0
+    guard(0, || Ok(unsafe { effector_ref(e) }?.effector.state_len())).0
 }
 
 /// With tanks: takes the modes as the tanks are at time `t` (s) of the scenario's burn; without,
@@ -101,13 +109,13 @@ pub unsafe extern "C" fn slosh_effector_set_time(e: *mut SloshEffector, t: f64) 
 /// `e` is null or live; `out` is null or has `len` writable doubles.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn slosh_effector_initial_state(
-    e: *mut SloshEffector,
+    e: *const SloshEffector,
     out: *mut f64,
     len: usize,
 ) -> c_int {
     status(|| {
         // SAFETY: forwarded.
-        let e = unsafe { effector(e) }?;
+        let e = unsafe { effector_ref(e) }?;
         length(len, e.effector.state_len(), "the state array")?;
         // SAFETY: forwarded.
         unsafe { output(out, len, "the state array") }?
@@ -123,7 +131,8 @@ pub unsafe extern "C" fn slosh_effector_initial_state(
 ///
 /// # Safety
 /// `e` is null or live; `omega`, `gravity`, `cg` are null or 3 doubles; `state` is null or `len`
-/// doubles; `s` is null or 36 writable doubles, `f` null or 6.
+/// doubles; `s` is null or 36 writable doubles, `f` null or 6. No output buffer overlaps
+/// another buffer of the call (`s` and `f` are written while the inputs are read).
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn slosh_effector_condense(
     e: *mut SloshEffector,
@@ -173,7 +182,8 @@ pub unsafe extern "C" fn slosh_effector_condense(
 /// `out` (`len` = 6 × modes), force (N) then moment about O (N·m), B.
 ///
 /// # Safety
-/// `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles.
+/// `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles, not
+/// overlapping `u`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn slosh_effector_loads(
     e: *mut SloshEffector,
@@ -199,7 +209,8 @@ pub unsafe extern "C" fn slosh_effector_loads(
 /// into `out` (`len` = the state length; zero for the charts).
 ///
 /// # Safety
-/// `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles.
+/// `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles, not
+/// overlapping `u`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn slosh_effector_derivative(
     e: *mut SloshEffector,

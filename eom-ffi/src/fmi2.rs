@@ -576,17 +576,23 @@ unsafe fn instance<'a>(c: *mut c_void) -> Option<&'a mut Instance> {
 
 /// Runs `f` on the instance, turning an error into `fmi2Error` (logged) and a panic into
 /// `fmi2Fatal`.
-fn with(c: *mut c_void, f: impl FnOnce(&mut Instance) -> Result<Status, String>) -> Status {
-    // SAFETY: FMI hosts pass the component `fmi2Instantiate` returned.
+///
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate` (not yet freed), used by no other
+/// call while this one runs (FMI 2.0: a component is not used from two threads at once).
+unsafe fn with(c: *mut c_void, f: impl FnOnce(&mut Instance) -> Result<Status, String>) -> Status {
+    // SAFETY: the caller's promise.
     let Some(inst) = (unsafe { instance(c) }) else {
         return ERROR;
     };
-    let inst_ptr: *mut Instance = inst;
     match catch_unwind(AssertUnwindSafe(|| f(inst))) {
         Ok(Ok(s)) => s,
         Ok(Err(message)) => {
-            // SAFETY: the same live instance; the closure's borrow has ended.
-            unsafe { &*inst_ptr }.log(ERROR, &message);
+            // SAFETY: the same live component, derived again from the caller's pointer: the
+            // closure's borrow of it has ended.
+            if let Some(inst) = unsafe { instance(c) } {
+                inst.log(ERROR, &message);
+            }
             ERROR
         }
         Err(_) => FATAL,
@@ -641,11 +647,15 @@ pub fn system_of(text: &str) -> Result<System, String> {
         .map_err(|e| format!("invalid scenario: {e}"))
 }
 
-fn cstr<'a>(p: *const c_char) -> &'a str {
+/// The text of a C string; empty for null or invalid UTF-8.
+///
+/// # Safety
+/// `p` is null or points to a NUL-terminated string that lives and is not written for `'a`.
+unsafe fn cstr<'a>(p: *const c_char) -> &'a str {
     if p.is_null() {
         return "";
     }
-    // SAFETY: FMI strings are NUL-terminated.
+    // SAFETY: the caller's promise.
     unsafe { CStr::from_ptr(p) }.to_str().unwrap_or("")
 }
 
@@ -678,15 +688,19 @@ pub unsafe extern "C" fn fmi2Instantiate(
     let made = catch_unwind(|| {
         // SAFETY: null or the host's callbacks, alive for the instance's life (FMI 2.0).
         let callbacks = unsafe { functions.as_ref() };
-        let name = std::ffi::CString::new(cstr(instance_name)).unwrap_or_default();
+        // SAFETY: FMI 2.0's strings, NUL-terminated and alive during the call.
+        let name = std::ffi::CString::new(unsafe { cstr(instance_name) }).unwrap_or_default();
         let logger = callbacks.and_then(|c| c.logger);
         let environment = callbacks.map_or(std::ptr::null_mut(), |c| c.environment);
         let system = (|| {
             if fmu_type != 1 {
                 return Err("this FMU is Co-Simulation only".to_string());
             }
-            let (text, fmu) = scenario_text(cstr(resource_location))?;
-            if self::guid(&text, fmu) != cstr(guid) {
+            // SAFETY: as above.
+            let (text, fmu) = scenario_text(unsafe { cstr(resource_location) })?;
+            // SAFETY: as above.
+            let given = unsafe { cstr(guid) };
+            if self::guid(&text, fmu) != given {
                 return Err("the GUID does not match resources/scenario.json: the model description is of another scenario".into());
             }
             Ok((system_of(&text)?, fmu))
@@ -732,8 +746,11 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
 }
 
 /// `fmi2SetDebugLogging` (the logger is always used for errors).
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2SetDebugLogging(
+pub unsafe extern "C" fn fmi2SetDebugLogging(
     _c: *mut c_void,
     _on: c_int,
     _n: usize,
@@ -743,8 +760,11 @@ pub extern "C" fn fmi2SetDebugLogging(
 }
 
 /// `fmi2SetupExperiment`: a start time other than 0 is refused.
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2SetupExperiment(
+pub unsafe extern "C" fn fmi2SetupExperiment(
     c: *mut c_void,
     _tolerance_defined: c_int,
     _tolerance: f64,
@@ -752,44 +772,67 @@ pub extern "C" fn fmi2SetupExperiment(
     _stop_defined: c_int,
     _stop: f64,
 ) -> Status {
-    with(c, |_| {
-        if start != 0.0 {
-            return Err(format!("the scenario starts at t = 0, not {start}"));
-        }
-        Ok(OK)
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |_| {
+            if start != 0.0 {
+                return Err(format!("the scenario starts at t = 0, not {start}"));
+            }
+            Ok(OK)
+        })
+    }
 }
 
 /// `fmi2EnterInitializationMode`.
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
-    with(c, |_| Ok(OK))
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
+    // SAFETY: the caller's promise (this function's).
+    unsafe { with(c, |_| Ok(OK)) }
 }
 
 /// `fmi2ExitInitializationMode`: the parameters are fixed from here.
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
-    with(c, |inst| match inst.fmu {
-        FmuKind::Lander => inst.stepper().map(|_| OK),
-        FmuKind::Effector => inst.effector().map(|_| OK),
-    })
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |inst| match inst.fmu {
+            FmuKind::Lander => inst.stepper().map(|_| OK),
+            FmuKind::Effector => inst.effector().map(|_| OK),
+        })
+    }
 }
 
 /// `fmi2Terminate`.
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
-    with(c, |_| Ok(OK))
+pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
+    // SAFETY: the caller's promise (this function's).
+    unsafe { with(c, |_| Ok(OK)) }
 }
 
 /// `fmi2Reset`: back to the scenario's initial state, parameters kept.
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
-    with(c, |inst| {
-        inst.stepper = None;
-        inst.effector = None;
-        inst.inputs = HostInputs::default();
-        Ok(OK)
-    })
+pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |inst| {
+            inst.stepper = None;
+            inst.effector = None;
+            inst.inputs = HostInputs::default();
+            Ok(OK)
+        })
+    }
 }
 
 /// The value references and the values a get call writes: `n` each (empty for `n = 0`).
@@ -843,7 +886,8 @@ unsafe fn read<'a, T>(
 /// `fmi2GetReal`.
 ///
 /// # Safety
-/// `vr` and `value` hold `n` entries.
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// `vr` and `value` are null or hold `n` entries each, and do not overlap.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetReal(
     c: *mut c_void,
@@ -851,20 +895,24 @@ pub unsafe extern "C" fn fmi2GetReal(
     n: usize,
     value: *mut f64,
 ) -> Status {
-    with(c, |inst| {
-        // SAFETY: `n` entries each (FMI 2.0).
-        let (vr, value) = unsafe { written(vr, n, value) }?;
-        for (r, v) in vr.iter().zip(value) {
-            *v = inst.get(*r)?;
-        }
-        Ok(OK)
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |inst| {
+            // SAFETY: `n` entries each (FMI 2.0).
+            let (vr, value) = written(vr, n, value)?;
+            for (r, v) in vr.iter().zip(value) {
+                *v = inst.get(*r)?;
+            }
+            Ok(OK)
+        })
+    }
 }
 
 /// `fmi2SetReal`: inputs any time, parameters before initialization ends.
 ///
 /// # Safety
-/// `vr` and `value` hold `n` entries.
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// `vr` and `value` are null or hold `n` entries each, and do not overlap.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SetReal(
     c: *mut c_void,
@@ -872,20 +920,24 @@ pub unsafe extern "C" fn fmi2SetReal(
     n: usize,
     value: *const f64,
 ) -> Status {
-    with(c, |inst| {
-        // SAFETY: `n` entries each (FMI 2.0).
-        let (vr, value) = unsafe { read(vr, n, value) }?;
-        for (r, v) in vr.iter().zip(value) {
-            inst.set(*r, *v)?;
-        }
-        Ok(OK)
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |inst| {
+            // SAFETY: `n` entries each (FMI 2.0).
+            let (vr, value) = read(vr, n, value)?;
+            for (r, v) in vr.iter().zip(value) {
+                inst.set(*r, *v)?;
+            }
+            Ok(OK)
+        })
+    }
 }
 
 /// `fmi2GetBoolean`: the term switches.
 ///
 /// # Safety
-/// `vr` and `value` hold `n` entries.
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// `vr` and `value` are null or hold `n` entries each, and do not overlap.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetBoolean(
     c: *mut c_void,
@@ -893,20 +945,24 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     n: usize,
     value: *mut c_int,
 ) -> Status {
-    with(c, |inst| {
-        // SAFETY: `n` entries each (FMI 2.0).
-        let (vr, value) = unsafe { written(vr, n, value) }?;
-        for (r, v) in vr.iter().zip(value) {
-            *v = c_int::from(inst.get(*r)? != 0.0);
-        }
-        Ok(OK)
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |inst| {
+            // SAFETY: `n` entries each (FMI 2.0).
+            let (vr, value) = written(vr, n, value)?;
+            for (r, v) in vr.iter().zip(value) {
+                *v = c_int::from(inst.get(*r)? != 0.0);
+            }
+            Ok(OK)
+        })
+    }
 }
 
 /// `fmi2SetBoolean`: the term switches, before initialization ends.
 ///
 /// # Safety
-/// `vr` and `value` hold `n` entries.
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// `vr` and `value` are null or hold `n` entries each, and do not overlap.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SetBoolean(
     c: *mut c_void,
@@ -914,127 +970,173 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     n: usize,
     value: *const c_int,
 ) -> Status {
-    with(c, |inst| {
-        // SAFETY: `n` entries each (FMI 2.0).
-        let (vr, value) = unsafe { read(vr, n, value) }?;
-        for (r, v) in vr.iter().zip(value) {
-            inst.set(*r, f64::from(u8::from(*v != 0)))?;
-        }
-        Ok(OK)
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |inst| {
+            // SAFETY: `n` entries each (FMI 2.0).
+            let (vr, value) = read(vr, n, value)?;
+            for (r, v) in vr.iter().zip(value) {
+                inst.set(*r, f64::from(u8::from(*v != 0)))?;
+            }
+            Ok(OK)
+        })
+    }
 }
 
 /// `fmi2GetInteger`, `fmi2SetInteger`, `fmi2GetString`, `fmi2SetString`: this FMU has no such
 /// variables.
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2GetInteger(
+pub unsafe extern "C" fn fmi2GetInteger(
     c: *mut c_void,
     _vr: *const c_uint,
     n: usize,
     _v: *mut c_int,
 ) -> Status {
-    with(c, |_| {
-        if n == 0 {
-            Ok(OK)
-        } else {
-            Err("this FMU has no Integer variables".into())
-        }
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |_| {
+            if n == 0 {
+                Ok(OK)
+            } else {
+                Err("this FMU has no Integer variables".into())
+            }
+        })
+    }
 }
 
 /// See [`fmi2GetInteger`].
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2SetInteger(
+pub unsafe extern "C" fn fmi2SetInteger(
     c: *mut c_void,
     _vr: *const c_uint,
     n: usize,
     _v: *const c_int,
 ) -> Status {
-    with(c, |_| {
-        if n == 0 {
-            Ok(OK)
-        } else {
-            Err("this FMU has no Integer variables".into())
-        }
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |_| {
+            if n == 0 {
+                Ok(OK)
+            } else {
+                Err("this FMU has no Integer variables".into())
+            }
+        })
+    }
 }
 
 /// See [`fmi2GetInteger`].
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2GetString(
+pub unsafe extern "C" fn fmi2GetString(
     c: *mut c_void,
     _vr: *const c_uint,
     n: usize,
     _v: *mut *const c_char,
 ) -> Status {
-    with(c, |_| {
-        if n == 0 {
-            Ok(OK)
-        } else {
-            Err("this FMU has no String variables".into())
-        }
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |_| {
+            if n == 0 {
+                Ok(OK)
+            } else {
+                Err("this FMU has no String variables".into())
+            }
+        })
+    }
 }
 
 /// See [`fmi2GetInteger`].
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2SetString(
+pub unsafe extern "C" fn fmi2SetString(
     c: *mut c_void,
     _vr: *const c_uint,
     n: usize,
     _v: *const *const c_char,
 ) -> Status {
-    with(c, |_| {
-        if n == 0 {
-            Ok(OK)
-        } else {
-            Err("this FMU has no String variables".into())
-        }
-    })
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |_| {
+            if n == 0 {
+                Ok(OK)
+            } else {
+                Err("this FMU has no String variables".into())
+            }
+        })
+    }
 }
 
 /// `fmi2DoStep`: integrates from `t` (the model's time) by `h`.
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2DoStep(c: *mut c_void, t: f64, h: f64, _no_set_state_prior: c_int) -> Status {
-    with(c, |inst| {
-        if !(h.is_finite() && h > 0.0) {
-            return Err(format!("a communication step must be > 0 s, found {h}"));
-        }
-        let now = match inst.fmu {
-            FmuKind::Lander => inst.stepper()?.time(),
-            FmuKind::Effector => inst.effector()?.t,
-        };
-        if (now - t).abs() > 1e-9 * t.abs().max(1.0) {
-            return Err(format!(
-                "the model is at t = {now} s, asked to step from {t} s"
-            ));
-        }
-        match inst.fmu {
-            FmuKind::Lander => {
-                inst.stepper()?.step(h, None).map_err(|e| e.to_string())?;
+pub unsafe extern "C" fn fmi2DoStep(
+    c: *mut c_void,
+    t: f64,
+    h: f64,
+    _no_set_state_prior: c_int,
+) -> Status {
+    // SAFETY: the caller's promise (this function's).
+    unsafe {
+        with(c, |inst| {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(format!("a communication step must be > 0 s, found {h}"));
             }
-            FmuKind::Effector => {
-                let k = inst.kinematics;
-                inst.effector()?.step(&k, h)?;
+            let now = match inst.fmu {
+                FmuKind::Lander => inst.stepper()?.time(),
+                FmuKind::Effector => inst.effector()?.t,
+            };
+            if (now - t).abs() > 1e-9 * t.abs().max(1.0) {
+                return Err(format!(
+                    "the model is at t = {now} s, asked to step from {t} s"
+                ));
             }
-        }
-        Ok(OK)
-    })
+            match inst.fmu {
+                FmuKind::Lander => {
+                    inst.stepper()?.step(h, None).map_err(|e| e.to_string())?;
+                }
+                FmuKind::Effector => {
+                    let k = inst.kinematics;
+                    inst.effector()?.step(&k, h)?;
+                }
+            }
+            Ok(OK)
+        })
+    }
 }
 
 /// `fmi2CancelStep`: steps are synchronous; nothing to cancel.
+/// # Safety
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
+/// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
-pub extern "C" fn fmi2CancelStep(c: *mut c_void) -> Status {
-    with(c, |_| Ok(WARNING))
+pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> Status {
+    // SAFETY: the caller's promise (this function's).
+    unsafe { with(c, |_| Ok(WARNING)) }
 }
 
 macro_rules! refused {
     ($($name:ident ( $($arg:ident : $ty:ty),* );)*) => {$(
         /// Not offered by this FMU: answers `fmi2Error`.
+        ///
+        /// # Safety
+        /// `c` is null or a live component from `fmi2Instantiate`.
         #[unsafe(no_mangle)]
-        pub extern "C" fn $name(c: *mut c_void, $($arg: $ty),*) -> Status {
+        pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $ty),*) -> Status {
             $(let _ = $arg;)*
-            with(c, |_| Err(concat!(stringify!($name), " is not offered by this FMU").into()))
+            // SAFETY: the caller's promise.
+            unsafe { with(c, |_| Err(concat!(stringify!($name), " is not offered by this FMU").into())) }
         }
     )*};
 }

@@ -49,14 +49,27 @@ unsafe fn model<'a>(model: *mut SloshModel) -> Result<&'a mut Stepper, Failure> 
     Ok(&mut unsafe { &mut *model }.0)
 }
 
+/// # Safety
+/// `model` is null or a live pointer from `slosh_model_new`, not written during the call.
+unsafe fn model_ref<'a>(model: *const SloshModel) -> Result<&'a Stepper, Failure> {
+    // SAFETY: live and not written during the call (the caller's promise); null is refused.
+    match unsafe { model.as_ref() } {
+        Some(m) => Ok(&m.0),
+        None => Err(Failure(
+            crate::SLOSH_NULL,
+            "the model is a null pointer".into(),
+        )),
+    }
+}
+
 /// The model's current time (s); NaN for a null model.
 ///
 /// # Safety
 /// `model` is null or a live pointer from `slosh_model_new`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn slosh_model_time(model: *mut SloshModel) -> f64 {
+pub unsafe extern "C" fn slosh_model_time(model: *const SloshModel) -> f64 {
     // SAFETY: forwarded.
-    guard(f64::NAN, || Ok(unsafe { self::model(model) }?.time())).0
+    guard(f64::NAN, || Ok(unsafe { model_ref(model) }?.time())).0
 }
 
 /// Number of slosh modes (0 for a null model).
@@ -64,10 +77,10 @@ pub unsafe extern "C" fn slosh_model_time(model: *mut SloshModel) -> f64 {
 /// # Safety
 /// `model` is null or a live pointer from `slosh_model_new`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn slosh_model_modes(model: *mut SloshModel) -> usize {
+pub unsafe extern "C" fn slosh_model_modes(model: *const SloshModel) -> usize {
     guard(0, || {
         // SAFETY: forwarded.
-        Ok(unsafe { self::model(model) }?.system().modes.len())
+        Ok(unsafe { model_ref(model) }?.system().modes.len())
     })
     .0
 }
@@ -77,9 +90,9 @@ pub unsafe extern "C" fn slosh_model_modes(model: *mut SloshModel) -> usize {
 /// # Safety
 /// `model` is null or a live pointer from `slosh_model_new`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn slosh_model_state_len(model: *mut SloshModel) -> usize {
+pub unsafe extern "C" fn slosh_model_state_len(model: *const SloshModel) -> usize {
     // SAFETY: forwarded.
-    guard(0, || Ok(unsafe { self::model(model) }?.state().len())).0
+    guard(0, || Ok(unsafe { model_ref(model) }?.state().len())).0
 }
 
 /// Copies the state into `out` (`len` = `slosh_model_state_len`): position (m), velocity (m/s),
@@ -87,16 +100,17 @@ pub unsafe extern "C" fn slosh_model_state_len(model: *mut SloshModel) -> usize 
 /// its chart quaternion.
 ///
 /// # Safety
-/// `model` is null or live; `out` is null or has `len` writable doubles.
+/// `model` is null or live; `out` is null or has `len` writable doubles, and is not the
+/// model's own memory.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn slosh_model_state(
-    model: *mut SloshModel,
+    model: *const SloshModel,
     out: *mut f64,
     len: usize,
 ) -> c_int {
     status(|| {
         // SAFETY: forwarded.
-        let m = unsafe { self::model(model) }?;
+        let m = unsafe { model_ref(model) }?;
         length(len, m.state().len(), "the state array")?;
         // SAFETY: forwarded.
         unsafe { output(out, len, "the state array") }?.copy_from_slice(m.state());

@@ -13,7 +13,8 @@ pub fn danger_zone_svg(answer: &DangerZoneAnswer) -> Result<String, String> {
         let (zone, burn) = root.split_vertically(620);
         draw(&zone, answer).map_err(|e| e.to_string())?;
         if let Some(points) = &answer.burn {
-            draw_burn(&burn, points).map_err(|e| e.to_string())?;
+            let labels: Vec<&str> = answer.modes.iter().map(|m| m.label.as_str()).collect();
+            draw_burn(&burn, points, &labels).map_err(|e| e.to_string())?;
         }
         root.present().map_err(|e| e.to_string())?;
     }
@@ -127,7 +128,8 @@ fn draw<DB: DrawingBackend>(
         chart.draw_series([Circle::new((m.station, mass_lane), 6, color.filled())])?;
         chart.draw_series([Text::new(
             format!(
-                "mode {j}: {} (margin {:+.3} m, ζ_req {})",
+                "{}: {} (margin {:+.3} m, ζ_req {})",
+                m.label,
                 if m.inside { "inside" } else { "outside" },
                 m.margin,
                 m.required_damping_ratio
@@ -200,6 +202,7 @@ fn draw<DB: DrawingBackend>(
 fn draw_burn<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     points: &[eom_core::danger::burn::BurnPoint],
+    labels: &[&str],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     const COLORS: [RGBColor; 4] = [
         RGBColor(31, 119, 180),
@@ -248,7 +251,11 @@ fn draw_burn<DB: DrawingBackend>(
                     .filter_map(|p| zeta(p, j).map(|z| (p.time, z))),
                 color.stroke_width(2),
             ))?
-            .label(format!("mode {j}"))
+            .label(
+                labels
+                    .get(j)
+                    .map_or_else(|| format!("mode {j}"), |l| l.to_string()),
+            )
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
             });

@@ -557,3 +557,34 @@ fn a_scenario_law_with_a_lag_is_noted_and_gains_in_two_places_refused() {
         assert!(note.contains(part), "{note}");
     }
 }
+
+/// The zones are named by the scenario's mode labels: its `slosh` entries as `slosh j`, a tank's
+/// modes by the tank; planar parameters as `mode j`.
+#[test]
+fn each_zone_carries_its_modes_label() {
+    let tanks = danger_zone_json(
+        &format!(r#"{{"scenario": {}}}"#, eom_core::bundled::LANDER_TANKS),
+        None,
+    )
+    .unwrap();
+    let labels: Vec<&str> = tanks.modes.iter().map(|m| m.label.as_str()).collect();
+    assert_eq!(
+        labels,
+        [
+            "fuel-left mode 1",
+            "fuel-right mode 1",
+            "oxidiser mode 1",
+            "oxidiser mode 2"
+        ]
+    );
+    let fixed = danger_zone_json(
+        &format!(r#"{{"scenario": {}}}"#, eom_core::bundled::LANDER_PITCHOVER),
+        None,
+    )
+    .unwrap();
+    assert_eq!(fixed.modes[1].label, "slosh 1");
+    assert_eq!(
+        danger_zone_json(WORKED, None).unwrap().modes[0].label,
+        "mode 0"
+    );
+}

@@ -917,17 +917,18 @@ mod tests {
         let turn = UnitQuaternion::from_scaled_axis(Vector3::from(theta));
         let q0 = UnitQuaternion::from_scaled_axis(Vector3::new(0.0, -0.7, 0.1));
         let as_json = |q: UnitQuaternion<f64>| json!([q.w, q.i, q.j, q.k]);
+        let read = |v: &serde_json::Value| {
+            let c: Vec<f64> = v
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            UnitQuaternion::new_normalize(Quaternion::new(c[0], c[1], c[2], c[3]))
+        };
         let mut one = as_json(q0);
         rotate(&mut one, theta).unwrap();
-        let want = q0 * turn;
-        let got: Vec<f64> = one
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect();
-        let got = UnitQuaternion::new_normalize(Quaternion::new(got[0], got[1], got[2], got[3]));
-        assert!(got.angle_to(&want) < 1e-15);
+        assert!(read(&one).angle_to(&(q0 * turn)) < 1e-15);
         // Body axes: a pure pitch draw on a pitched attitude adds to its pitch.
         let mut pitched = as_json(UnitQuaternion::from_scaled_axis(Vector3::new(
             0.0, 0.5, 0.0,
@@ -939,13 +940,7 @@ mod tests {
         assert!(is_attitude(&profile) && is_attitude(&one) && !is_attitude(&json!(3.0)));
         rotate(&mut profile, theta).unwrap();
         for (k, q) in [q0, q1].into_iter().enumerate() {
-            let v: Vec<f64> = profile["value"][k]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|v| v.as_f64().unwrap())
-                .collect();
-            let got = UnitQuaternion::new_normalize(Quaternion::new(v[0], v[1], v[2], v[3]));
+            let got = read(&profile["value"][k]);
             assert!(got.angle_to(&(q * turn)) < 1e-15, "knot {k}");
         }
         assert_eq!(profile["t"], json!([0, 10]));

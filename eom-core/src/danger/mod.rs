@@ -216,6 +216,8 @@ pub struct Planar {
     pub axial_acceleration: f64,
     /// The modes.
     pub modes: Vec<PlanarMode>,
+    /// Each mode's name (a scenario's mode labels; `mode j` for planar parameters).
+    pub labels: Vec<String>,
     /// The plane.
     pub plane: Plane,
 }
@@ -249,6 +251,8 @@ pub enum GainsSource {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModeZone {
+    /// The mode's name (`fuel-left mode 1`, `slosh 0`; `mode j` for planar parameters).
+    pub label: String,
     /// The mode's station (m, forward of the CG).
     pub station: f64,
     /// The pendulum equivalent's length `L = k3/ω²` (m) and hinge station `l_s + L` (m).
@@ -578,6 +582,7 @@ fn planar_direct(
         gimbal_distance: v.gimbal_distance,
         axial_acceleration: v.axial_acceleration,
         modes: modes.to_vec(),
+        labels: (0..modes.len()).map(|j| format!("mode {j}")).collect(),
         plane,
     };
     let rigid = planar.rigid_part().inertia[(0, 0)];
@@ -610,9 +615,9 @@ fn planar_from_scenario(
         );
         return None;
     }
-    let system = match s.validate_at("/scenario") {
+    let (system, labels) = match s.validate_at("/scenario") {
         // With tanks: their parameters and the rigid body as they are at `t`.
-        Ok(sys) => sys.frozen_at(t),
+        Ok(sys) => sys.frozen_labelled(t),
         Err(e) => {
             p.0.extend(e.errors);
             return None;
@@ -689,6 +694,7 @@ fn planar_from_scenario(
         gimbal_distance: l_g,
         axial_acceleration: k3,
         modes,
+        labels,
         plane,
     };
     Some((planar, system.control))
@@ -924,6 +930,7 @@ impl Planar {
     pub fn alone(&self, j: usize) -> Planar {
         let mut out = self.clone();
         out.modes = vec![self.modes[j]];
+        out.labels = self.labels.get(j).cloned().into_iter().collect();
         out
     }
 
@@ -1093,6 +1100,11 @@ pub fn analyse(
             _ => None,
         };
         modes.push(ModeZone {
+            label: planar
+                .labels
+                .get(j)
+                .cloned()
+                .unwrap_or_else(|| format!("mode {j}")),
             station: m.station,
             pendulum_length: length,
             hinge_station: m.station + length,

@@ -845,6 +845,13 @@ impl crate::scenario::System {
     /// fixed parameters and no flow — what a fixed-parameter analysis (the danger zone at `t`, a
     /// linearisation) works on. A system without tanks is returned as it is.
     pub fn frozen_at(&self, t: f64) -> crate::scenario::System {
+        self.frozen_labelled(t).0
+    }
+
+    /// [`System::frozen_at`], with the labels of the modes it keeps
+    /// ([`System::mode_labels`]; a dry tank's modes are gone).
+    pub fn frozen_labelled(&self, t: f64) -> (crate::scenario::System, Vec<String>) {
+        let mut labels = self.mode_labels();
         let mut out = self.clone();
         self.tanks_at(t, &mut out);
         // Frozen: the stiffness at `t` stays.
@@ -852,9 +859,11 @@ impl crate::scenario::System {
             .iter_mut()
             .for_each(|m| m.frequency_parameter = None);
         if self.tanks.is_empty() {
-            return out;
+            return (out, labels);
         }
         // Dry tanks' modes have no mass: drop them.
+        let mut kept = out.modes.iter().map(|m| m.mass > 0.0);
+        labels.retain(|_| kept.next().unwrap_or(false));
         out.modes.retain(|m| m.mass > 0.0);
         out.tanks.clear();
         out.tank_times = None;
@@ -864,6 +873,6 @@ impl crate::scenario::System {
             cg: out.cg,
             inertia: out.inertia,
         };
-        out
+        (out, labels)
     }
 }

@@ -81,59 +81,67 @@ fn panels(results: &[(&str, &SimulationResult)], style: Style) -> Vec<Panel> {
     let single = results.len() == 1;
     let split = !single && style == Style::Components;
     let mut out = Vec::new();
-    // A panel of a per-sample vector field: components for one result, magnitudes for several
-    // (or one panel a component, with `Style::Components`).
-    let mut vector_panel =
-        |title: String, get: &dyn Fn(&SimulationResult, usize) -> Vec<f64>, components: &[&str]| {
-            if split {
-                for (c, name) in components.iter().enumerate() {
-                    let (quantity, unit) = title.rsplit_once(" (").unwrap_or((&title, ")"));
-                    let lines = results
-                        .iter()
-                        .enumerate()
-                        .map(|(v, (label, r))| Line {
-                            label: label.to_string(),
-                            color: COLORS[v % COLORS.len()],
-                            points: (0..r.t.len()).map(|k| (r.t[k], get(r, k)[c])).collect(),
-                        })
-                        .collect();
-                    let title = if components.len() > 1 {
-                        format!("{quantity}, {name} ({unit}")
-                    } else {
-                        title.clone()
-                    };
-                    out.push(Panel { title, lines });
-                }
-                return;
-            }
-            let mut lines = Vec::new();
-            for (v, (label, r)) in results.iter().enumerate() {
-                if single {
-                    for (c, name) in components.iter().enumerate() {
-                        lines.push(Line {
-                            label: name.to_string(),
-                            color: COLORS[c % COLORS.len()],
-                            points: (0..r.t.len()).map(|k| (r.t[k], get(r, k)[c])).collect(),
-                        });
-                    }
-                } else {
-                    lines.push(Line {
+    // A panel of a per-sample vector field, titled `quantity (unit)`: components for one
+    // result, magnitudes for several (or one panel a component, with `Style::Components`).
+    let which = if single || split { "" } else { " (magnitude)" };
+    let mut vector_panel = |quantity: String,
+                            unit: &str,
+                            get: &dyn Fn(&SimulationResult, usize) -> Vec<f64>,
+                            components: &[&str]| {
+        if split {
+            for (c, name) in components.iter().enumerate() {
+                let lines = results
+                    .iter()
+                    .enumerate()
+                    .map(|(v, (label, r))| Line {
                         label: label.to_string(),
                         color: COLORS[v % COLORS.len()],
-                        points: (0..r.t.len()).map(|k| (r.t[k], norm(&get(r, k)))).collect(),
+                        points: (0..r.t.len()).map(|k| (r.t[k], get(r, k)[c])).collect(),
+                    })
+                    .collect();
+                let title = if components.len() > 1 {
+                    format!("{quantity}, {name} ({unit})")
+                } else {
+                    format!("{quantity} ({unit})")
+                };
+                out.push(Panel { title, lines });
+            }
+            return;
+        }
+        let mut lines = Vec::new();
+        for (v, (label, r)) in results.iter().enumerate() {
+            if single {
+                for (c, name) in components.iter().enumerate() {
+                    lines.push(Line {
+                        label: name.to_string(),
+                        color: COLORS[c % COLORS.len()],
+                        points: (0..r.t.len()).map(|k| (r.t[k], get(r, k)[c])).collect(),
                     });
                 }
+            } else {
+                lines.push(Line {
+                    label: label.to_string(),
+                    color: COLORS[v % COLORS.len()],
+                    points: (0..r.t.len()).map(|k| (r.t[k], norm(&get(r, k)))).collect(),
+                });
             }
-            out.push(Panel { title, lines });
-        };
-    let which = if single || split { "" } else { " (magnitude)" };
+        }
+        // A one-component field is its own magnitude.
+        let which = if components.len() > 1 { which } else { "" };
+        out.push(Panel {
+            title: format!("{quantity}{which} ({unit})"),
+            lines,
+        });
+    };
     vector_panel(
-        format!("rates{which} (rad/s)"),
+        "rates".into(),
+        "rad/s",
         &|r, k| r.rates[k].to_vec(),
         &["p", "q", "r"],
     );
     vector_panel(
-        "attitude: rotation from the initial attitude (deg)".into(),
+        "attitude: rotation from the initial attitude".into(),
+        "deg",
         &|r, k| vec![angle_deg(&r.attitude[0], &r.attitude[k])],
         &["angle"],
     );
@@ -143,14 +151,16 @@ fn panels(results: &[(&str, &SimulationResult)], style: Style) -> Vec<Panel> {
         .all(|(_, r)| r.attitude_error.len() == r.t.len())
     {
         vector_panel(
-            format!("attitude error θ{which} (rad)"),
+            "attitude error θ".into(),
+            "rad",
             &|r, k| r.attitude_error[k].to_vec(),
             &["roll", "pitch", "yaw"],
         );
     }
     if results.iter().all(|(_, r)| r.gimbal.len() == r.t.len()) {
         vector_panel(
-            format!("gimbal angle{which} (rad)"),
+            "gimbal angle".into(),
+            "rad",
             &|r, k| r.gimbal[k].to_vec(),
             &["pitch", "yaw"],
         );
@@ -163,18 +173,21 @@ fn panels(results: &[(&str, &SimulationResult)], style: Style) -> Vec<Panel> {
     for j in 0..modes {
         let mode = mode_name(results[0].1, j);
         vector_panel(
-            format!("{mode}: displacement{which} (m)"),
+            format!("{mode}: displacement"),
+            "m",
             &|r, k| r.slosh[j].displacement[k].to_vec(),
             &["y", "z"],
         );
         if results.iter().all(|(_, r)| !r.slosh[j].force.is_empty()) {
             vector_panel(
-                format!("{mode}: force on the vehicle{which} (N)"),
+                format!("{mode}: force on the vehicle"),
+                "N",
                 &|r, k| r.slosh[j].force[k].to_vec(),
                 &["x", "y", "z"],
             );
             vector_panel(
-                format!("{mode}: moment on the vehicle about O{which} (N·m)"),
+                format!("{mode}: moment on the vehicle about O"),
+                "N·m",
                 &|r, k| r.slosh[j].moment[k].to_vec(),
                 &["x", "y", "z"],
             );

@@ -989,3 +989,43 @@ fn the_bundled_campaign_figure_rasterises_at_1800_px() {
     assert!(took < 15.0, "rasterising took {took:.1} s");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--components` draws each signed component of a compare on its own panel (the lateral slosh
+/// force apart from the axial weight of the mass); without it, the magnitudes.
+#[test]
+fn a_compare_plot_draws_signed_components_on_request() {
+    let dir = std::env::temp_dir().join(format!("slosh-cli-components-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let doc = format!(
+        r#"{{"scenario": {}, "variants": [{{"label": "full"}}, {{"label": "lv", "model": {{"variant": "launch-vehicle"}}}}],
+            "output": {{"results": false}}}}"#,
+        std::fs::read_to_string(reference_path("pub-pitch-slew-two-tanks")).unwrap()
+    );
+    for (flag, wanted, unwanted) in [
+        (true, "slosh 0: force on the vehicle, z (N)", "(magnitude)"),
+        (
+            false,
+            "slosh 0: force on the vehicle (magnitude) (N)",
+            ", z (N)",
+        ),
+    ] {
+        let svg = dir.join(format!("c-{flag}.svg"));
+        let mut args = vec!["compare", "-", "--plot", svg.to_str().unwrap()];
+        if flag {
+            args.push("--components");
+        }
+        let out = slosh(&args, Some(&doc));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(text.contains(wanted), "--components {flag}: no `{wanted}`");
+        assert!(
+            !text.contains(unwanted),
+            "--components {flag}: `{unwanted}`"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -2,7 +2,7 @@
 //! dispersions, on one thread and on two (rayon pools of that size), the same campaign.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use eom_core::campaign::CampaignDocument;
+use eom_core::analysis::campaign::CampaignDocument;
 use std::time::Duration;
 
 fn campaign(c: &mut Criterion) {

@@ -22,16 +22,16 @@
 //! The baseline is measured in the same run, so the ratio is what to read.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use eom_core::dynamics::{
+use eom_core::document::integrator::{Method, Settings};
+use eom_core::document::scenario::Scenario;
+use eom_core::eom::slosh::{self, Analogy, TermSet};
+use eom_core::model::dynamics::{
     Dynamics, dynamic_len, initial_state, mode_offset, modes_of, normalise_attitude, rotation,
     state_len,
 };
-use eom_core::eom::slosh::{self, Analogy, TermSet};
-use eom_core::integrate::{
-    Control, Method, OdeSystem, Sampling, Settings, SolveError, Stats, solve,
-};
-use eom_core::scenario::{Scenario, System};
-use eom_core::simulate::simulate;
+use eom_core::model::system::System;
+use eom_core::solve::integrate::{Control, OdeSystem, Sampling, SolveError, Stats, solve};
+use eom_core::solve::simulate::simulate;
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use std::hint::black_box;
 use std::time::Duration;
@@ -81,7 +81,7 @@ fn hand_vehicle(
 
 /// One mode's blocks by hand (MSD or exact pendulum).
 fn hand_mode(
-    mode: &eom_core::scenario::Mode,
+    mode: &eom_core::model::mode::Mode,
     x: &[f64],
     j: usize,
     g: &Vector3<f64>,

@@ -4,8 +4,9 @@
 //! (no shared lower slabs), on one core.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use eom_core::tank::TankDocument;
-use eom_core::tank::solver::{Discretisation, Solver};
+use eom_core::document::tank::TankDocument;
+use eom_core::model::tank::geometry::Wall;
+use eom_core::model::tank::solver::{Discretisation, Solver};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -38,7 +39,7 @@ fn table(c: &mut Criterion) {
         b.iter(|| {
             for &h in &heights {
                 // A new solver per fill: nothing below the fill is shared.
-                let s = Solver::new(doc.shape.wall(), Discretisation::default());
+                let s = Solver::new(Wall::of(&doc.shape), Discretisation::default());
                 black_box(s.solve(h, 3).unwrap());
             }
         })
@@ -56,8 +57,8 @@ criterion_main!(benches);
 /// runs the two alternately and prints their ratio (the one to read on a machine whose speed
 /// drifts between benches).
 fn flight(c: &mut Criterion) {
-    use eom_core::scenario::Scenario;
-    use eom_core::simulate::simulate;
+    use eom_core::document::scenario::Scenario;
+    use eom_core::solve::simulate::simulate;
     let json = include_str!("three-tanks-geometry.json");
     let scenario = Scenario::from_json(json).unwrap();
     let frozen = scenario.validate().unwrap().frozen_at(0.0);

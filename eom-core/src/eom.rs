@@ -119,7 +119,7 @@ eom_macros::eom! {
         }
         /// Spherical pendulum hanging from the hinge `anchor` (rod length L), on a chart: `(y, z)` are the
         /// bob's offsets across the chart's centre direction `−chart x`, a rotation of B's `−x_b` that
-        /// the simulator re-centres on the rod as it swings (`crate::dynamics`), so the rod may point anywhere.
+        /// the simulator re-centres on the rod as it swings (`crate::model::dynamics`), so the rod may point anywhere.
         analogy pendulum {
             let position = anchor + chart * vec3(-sqrt(length * length - y * y - z * z), y, z);
             let neutral = anchor - vec3(length, 0, 0);

@@ -1,8 +1,8 @@
 //! `SloshEffector`: the slosh of a scenario's modes, for a host that integrates the vehicle.
 
 use crate::{Failure, guard, input, length, output, status, system, text, write_loads};
-use eom_core::dynamics::SloshLoad;
-use eom_core::effector::{Kinematics, SloshEffector as Effector};
+use eom_core::model::dynamics::SloshLoad;
+use eom_core::model::effector::{Kinematics, SloshEffector as Effector};
 use nalgebra::{SMatrix, SVector, Vector3};
 use std::ffi::{c_char, c_int};
 

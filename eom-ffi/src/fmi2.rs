@@ -23,10 +23,11 @@
 //! `step`). Model Exchange, FMU state get/set and directional derivatives are not offered (their
 //! calls answer `fmi2Error`).
 
-use eom_core::dynamics::lateral;
+use eom_core::document::scenario::Scenario;
 use eom_core::eom::slosh::{Analogy, TERMS, Term};
-use eom_core::scenario::{Scenario, System};
-use eom_core::stepper::{HostInputs, Stepper};
+use eom_core::model::dynamics::lateral;
+use eom_core::model::system::System;
+use eom_core::solve::stepper::{HostInputs, Stepper};
 use std::ffi::{CStr, c_char, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -295,10 +296,10 @@ pub struct Instance {
 
 /// The slosh an effector FMU integrates.
 struct EffectorRun {
-    effector: eom_core::effector::SloshEffector,
+    effector: eom_core::model::effector::SloshEffector,
     state: Vec<f64>,
     t: f64,
-    loads: Vec<eom_core::dynamics::SloshLoad>,
+    loads: Vec<eom_core::model::dynamics::SloshLoad>,
     /// RK4's start, stages and argument, sized once.
     scratch: [Vec<f64>; 6],
 }
@@ -309,21 +310,26 @@ pub const EFFECTOR_STEP: f64 = 1e-3;
 
 impl EffectorRun {
     fn new(system: &System) -> Self {
-        let effector = eom_core::effector::SloshEffector::new(system);
+        let effector = eom_core::model::effector::SloshEffector::new(system);
         let n = effector.state_len();
         EffectorRun {
             scratch: std::array::from_fn(|_| vec![0.0; n]),
             state: effector.initial_state(),
-            loads: vec![eom_core::dynamics::SloshLoad::ZERO; system.modes.len()],
+            loads: vec![eom_core::model::dynamics::SloshLoad::ZERO; system.modes.len()],
             effector,
             t: 0.0,
         }
     }
 
-    fn split(k: &[f64; 15]) -> (eom_core::effector::Kinematics, nalgebra::SVector<f64, 6>) {
+    fn split(
+        k: &[f64; 15],
+    ) -> (
+        eom_core::model::effector::Kinematics,
+        nalgebra::SVector<f64, 6>,
+    ) {
         let v = |i: usize| nalgebra::Vector3::new(k[i], k[i + 1], k[i + 2]);
         (
-            eom_core::effector::Kinematics {
+            eom_core::model::effector::Kinematics {
                 omega: v(6),
                 gravity: v(9),
                 cg: v(12),
@@ -345,9 +351,9 @@ impl EffectorRun {
             ..
         } = self;
         let [x, k1, k2, k3, k4, tmp] = scratch;
-        let f = |effector: &mut eom_core::effector::SloshEffector, at: &[f64], out: &mut [f64]| {
-            derivative(effector, k, at, out)
-        };
+        let f = |effector: &mut eom_core::model::effector::SloshEffector,
+                 at: &[f64],
+                 out: &mut [f64]| { derivative(effector, k, at, out) };
         for step in 0..steps {
             // With tanks the modes follow the burn, taken at each step's middle.
             effector.set_time(t0 + (step as f64 + 0.5) * dt);
@@ -375,7 +381,7 @@ impl EffectorRun {
     }
 
     /// The loads now, under the held kinematics.
-    fn loads(&mut self, k: &[f64; 15]) -> Result<&[eom_core::dynamics::SloshLoad], String> {
+    fn loads(&mut self, k: &[f64; 15]) -> Result<&[eom_core::model::dynamics::SloshLoad], String> {
         self.effector.set_time(self.t);
         let (kin, u) = Self::split(k);
         let (mut s, mut f) = (
@@ -392,7 +398,7 @@ impl EffectorRun {
 
 /// The slosh state derivative at `state` under the held kinematics `k`.
 fn derivative(
-    effector: &mut eom_core::effector::SloshEffector,
+    effector: &mut eom_core::model::effector::SloshEffector,
     k: &[f64; 15],
     state: &[f64],
     out: &mut [f64],
@@ -488,7 +494,7 @@ impl Instance {
                 let (d, v) = match self.fmu {
                     FmuKind::Lander => lateral(&mode, self.stepper()?.state(), j),
                     FmuKind::Effector => {
-                        let mut full = eom_core::dynamics::rest_state::<f64>(0);
+                        let mut full = eom_core::model::dynamics::rest_state::<f64>(0);
                         full.extend_from_slice(&self.effector()?.state);
                         lateral(&mode, &full, j)
                     }

@@ -9,7 +9,7 @@
 //!   (`slosh_model_step`) with the project's integrator; the host reads its state and each
 //!   mode's loads, and may add thrust and torque to the scenario's profiles.
 //! - **`SloshEffector`**: the slosh alone, for a host that integrates the vehicle itself
-//!   (`eom_core::effector`): per host evaluation `slosh_effector_condense` adds every mode's
+//!   (`eom_core::model::effector`): per host evaluation `slosh_effector_condense` adds every mode's
 //!   share `S_j, F_j` to the host's 6×6 system (the implicit form, no algebraic loop), then
 //!   `slosh_effector_loads` and `slosh_effector_derivative` at the host's solved accelerations.
 //!
@@ -23,8 +23,9 @@
 //! `(a_O, ω̇)`; a 6×6 matrix is row-major; a mode's load is six numbers, force (N) then moment
 //! about O (N·m).
 
-use eom_core::dynamics::SloshLoad;
-use eom_core::scenario::{Scenario, System};
+use eom_core::document::scenario::Scenario;
+use eom_core::model::dynamics::SloshLoad;
+use eom_core::model::system::System;
 use std::cell::RefCell;
 use std::ffi::{CStr, CString, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};

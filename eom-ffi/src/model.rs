@@ -1,7 +1,7 @@
 //! `SloshModel`: the whole lander of a scenario, stepped by the host.
 
 use crate::{Failure, guard, input, length, output, status, system, text, write_loads};
-use eom_core::stepper::{HostInputs, Stepper};
+use eom_core::solve::stepper::{HostInputs, Stepper};
 use std::ffi::{c_char, c_int};
 
 /// The whole lander of a scenario (opaque).

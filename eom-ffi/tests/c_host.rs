@@ -2,9 +2,9 @@
 //! and the shared library, run, and its numbers checked against the Rust API: the same to the
 //! bit (the same code runs behind the boundary), and every misuse answered with its status.
 
-use eom_core::effector::{Kinematics, SloshEffector};
-use eom_core::scenario::Scenario;
-use eom_core::stepper::Stepper;
+use eom_core::document::scenario::Scenario;
+use eom_core::model::effector::{Kinematics, SloshEffector};
+use eom_core::solve::stepper::Stepper;
 use nalgebra::{SMatrix, SVector, Vector3};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -17,7 +17,7 @@ fn target_dir() -> PathBuf {
 }
 
 /// Loads as the C ABI writes them: six numbers a mode, force then moment.
-fn flat(loads: &[eom_core::dynamics::SloshLoad]) -> Vec<f64> {
+fn flat(loads: &[eom_core::model::dynamics::SloshLoad]) -> Vec<f64> {
     loads
         .iter()
         .flat_map(|l| l.force.iter().chain(l.moment.iter()).copied())
@@ -103,19 +103,21 @@ fn a_c_host_gets_the_numbers_of_the_rust_api() {
     let mut dx = vec![0.0; effector.state_len()];
     effector.derivative(&u, &mut dx);
     assert_eq!(printed["derivative"], dx);
-    let mut out = vec![eom_core::dynamics::SloshLoad::ZERO; system.modes.len()];
+    let mut out = vec![eom_core::model::dynamics::SloshLoad::ZERO; system.modes.len()];
     effector.loads(&u, &mut out);
     assert_eq!(printed["effload"], flat(&out));
     // The model moved: the numbers are not the initial ones.
-    assert!(printed["state"][2] != eom_core::dynamics::initial_state(&system)[2]);
+    assert!(printed["state"][2] != eom_core::model::dynamics::initial_state(&system)[2]);
 }
 
 /// The README's C host, compiled and run from the repository's root.
 #[test]
 fn the_readme_c_host_compiles_and_runs() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
-    let start = readme.find("<!-- c-host -->").expect("the README's C host");
+    let readme = std::fs::read_to_string(root.join("docs/hosts.md")).unwrap();
+    let start = readme
+        .find("<!-- c-host -->")
+        .expect("docs/hosts.md's C host");
     let block = &readme[start..];
     let code =
         &block[block.find("```c\n").unwrap() + 5..block.find("```\n<!-- /c-host -->").unwrap()];
@@ -155,7 +157,7 @@ fn the_readme_c_host_compiles_and_runs() {
     let mut system = Scenario::from_json(&scenario).unwrap().validate().unwrap();
     system.duration = 1.0;
     system.output_interval = 1.0;
-    let result = eom_core::simulate::simulate(&system, None).unwrap();
+    let result = eom_core::solve::simulate::simulate(&system, None).unwrap();
     let expected = format!("q = {:.6} rad/s", result.rates[1][1]);
     assert!(
         out.starts_with("t = 1.00 s: ") && out.contains(&expected),

@@ -11,8 +11,10 @@
 //! Besides the documents: `terms()` (the term catalogue), `Effector` (the slosh for a host that
 //! integrates the vehicle: the implicit form) and `Model` (the whole lander stepped in time).
 
-use eom_core::dynamics::SloshLoad;
-use eom_core::scenario::{InvalidDocument, Scenario, System};
+use eom_core::document::problems::InvalidDocument;
+use eom_core::document::scenario::Scenario;
+use eom_core::model::dynamics::SloshLoad;
+use eom_core::model::system::System;
 use nalgebra::{SMatrix, SVector, Vector3};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -123,7 +125,7 @@ fn system_of(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<(Scenario, Syst
 fn simulate<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let (scenario, system) = system_of(py, doc)?;
     let mut result = py
-        .detach(|| eom_core::simulate::simulate(&system, None))
+        .detach(|| eom_core::solve::simulate::simulate(&system, None))
         .map_err(failed)?;
     result.name = scenario.name;
     answer(py, &result)
@@ -133,10 +135,10 @@ fn simulate<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py
 #[pyfunction]
 fn compare<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let text = json_text(doc)?;
-    let a = py.detach(|| eom_core::compare::compare_json(&text, None));
+    let a = py.detach(|| eom_core::analysis::compare::compare_json(&text, None));
     match a {
         Ok(a) => answer(py, &a),
-        Err(eom_core::compare::CompareError::Invalid(e)) => Err(invalid(py, e)),
+        Err(eom_core::analysis::compare::CompareError::Invalid(e)) => Err(invalid(py, e)),
         Err(e) => Err(failed(e)),
     }
 }
@@ -145,10 +147,11 @@ fn compare<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py,
 #[pyfunction]
 fn danger_zone<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let text = json_text(doc)?;
-    let doc = eom_core::danger::DangerZoneDocument::from_json(&text).map_err(|e| invalid(py, e))?;
-    match py.detach(|| eom_core::danger::run(&doc, None)) {
+    let doc = eom_core::analysis::danger::DangerZoneDocument::from_json(&text)
+        .map_err(|e| invalid(py, e))?;
+    match py.detach(|| eom_core::analysis::danger::run(&doc, None)) {
         Ok(a) => answer(py, &a),
-        Err(eom_core::danger::DangerZoneError::Invalid(e)) => Err(invalid(py, e)),
+        Err(eom_core::analysis::danger::DangerZoneError::Invalid(e)) => Err(invalid(py, e)),
         Err(e) => Err(failed(e)),
     }
 }
@@ -157,9 +160,9 @@ fn danger_zone<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<
 #[pyfunction]
 fn tank<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let text = json_text(doc)?;
-    match py.detach(|| eom_core::tank::tank_json(&text, None)) {
+    match py.detach(|| eom_core::analysis::tank::tank_json(&text, None)) {
         Ok(a) => answer(py, &a),
-        Err(eom_core::tank::TankError::Invalid(e)) => Err(invalid(py, e)),
+        Err(eom_core::analysis::tank::TankError::Invalid(e)) => Err(invalid(py, e)),
         Err(e) => Err(failed(e)),
     }
 }
@@ -168,7 +171,8 @@ fn tank<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, Py
 #[pyfunction]
 fn monte_carlo<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let text = json_text(doc)?;
-    let doc = eom_core::campaign::CampaignDocument::from_json(&text).map_err(|e| invalid(py, e))?;
+    let doc = eom_core::analysis::campaign::CampaignDocument::from_json(&text)
+        .map_err(|e| invalid(py, e))?;
     py.detach(|| doc.validate()).map_err(|e| invalid(py, e))?;
     let a = py.detach(|| doc.run());
     answer(py, &a)
@@ -215,7 +219,7 @@ type Share<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
 /// solves `(M + S) u = f + F` for `u = (a_O, ω̇)`, then `loads(u)` and `derivative(u)`).
 #[pyclass]
 struct Effector {
-    inner: eom_core::effector::SloshEffector,
+    inner: eom_core::model::effector::SloshEffector,
     loads: Vec<SloshLoad>,
 }
 
@@ -227,7 +231,7 @@ impl Effector {
         let (_, system) = system_of(py, doc)?;
         Ok(Effector {
             loads: vec![SloshLoad::ZERO; system.modes.len()],
-            inner: eom_core::effector::SloshEffector::new(&system),
+            inner: eom_core::model::effector::SloshEffector::new(&system),
         })
     }
 
@@ -262,7 +266,7 @@ impl Effector {
         state: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Share<'py>> {
         let v3 = |a, w| vector(a, 3, w).map(|v| Vector3::from_column_slice(&v));
-        let kinematics = eom_core::effector::Kinematics {
+        let kinematics = eom_core::model::effector::Kinematics {
             omega: v3(omega, "omega")?,
             gravity: v3(gravity, "gravity")?,
             cg: v3(cg, "cg")?,
@@ -308,7 +312,7 @@ impl Effector {
 /// The whole lander of a scenario, stepped in time (`step(dt)`), its state and loads read.
 #[pyclass]
 struct Model {
-    inner: eom_core::stepper::Stepper,
+    inner: eom_core::solve::stepper::Stepper,
 }
 
 #[pymethods]
@@ -318,7 +322,7 @@ impl Model {
     fn new(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<Self> {
         let (_, system) = system_of(py, doc)?;
         Ok(Model {
-            inner: eom_core::stepper::Stepper::new(system).map_err(PyValueError::new_err)?,
+            inner: eom_core::solve::stepper::Stepper::new(system).map_err(PyValueError::new_err)?,
         })
     }
 
@@ -341,7 +345,7 @@ impl Model {
         if !thrust.is_finite() {
             return Err(PyValueError::new_err("thrust is not finite"));
         }
-        self.inner.set_inputs(eom_core::stepper::HostInputs {
+        self.inner.set_inputs(eom_core::solve::stepper::HostInputs {
             thrust,
             torque: [t[0], t[1], t[2]],
         });

@@ -165,11 +165,8 @@ async fn the_readme_screenshot_is_the_page() {
             path.exists(),
             "docs/web-page.png: SLOSHGEN_BLESS=1 writes it"
         );
-        let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-        assert!(
-            readme.contains("(docs/web-page.png)"),
-            "the README shows it"
-        );
+        let page = std::fs::read_to_string(root().join("docs/service.md")).unwrap();
+        assert!(page.contains("(web-page.png)"), "docs/service.md shows it");
         return;
     }
     let addr = start().await;

@@ -262,7 +262,7 @@ fn danger_zone_without_a_file_analyses_the_bundled_lander() {
     );
     let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     // The lander `slosh simulate` runs: with its tanks (two fuel spheres, a capsule of two modes).
-    let expected = eom_core::danger::danger_zone_json(
+    let expected = eom_core::analysis::danger::danger_zone_json(
         &format!(
             r#"{{"scenario": {}, "time": 0, "plane": "pitch"}}"#,
             eom_core::bundled::LANDER_TANKS

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{required, root, serve_on_loopback as start, stdout_of, venv_python};
-use eom_core::campaign::CampaignDocument;
+use eom_core::analysis::campaign::CampaignDocument;
 use serde_json::{Value, json};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -63,7 +63,7 @@ fn campaign() -> Value {
 }
 
 fn example(name: &str) -> String {
-    (server::web::example(name).unwrap().document)().to_string()
+    (server::service::web::example(name).unwrap().document)().to_string()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -118,7 +118,7 @@ async fn a_generated_python_client_calls_every_endpoint_and_gets_the_in_process_
     );
     assert_eq!(got["examples"][0], "lander");
 
-    let r = eom_core::simulate::simulate_json(&example("fixed-modes"), None).unwrap();
+    let r = eom_core::solve::simulate::simulate_json(&example("fixed-modes"), None).unwrap();
     assert_eq!(got["simulate"]["samples"], r.t.len());
     assert_eq!(
         got["simulate"]["final_rates"],
@@ -133,18 +133,18 @@ async fn a_generated_python_client_calls_every_endpoint_and_gets_the_in_process_
         json!({"status": 422, "pointer": "/vehicle/mass"})
     );
 
-    let doc = eom_core::compare::CompareDocument::from_json(&example("compare")).unwrap();
-    let c = eom_core::compare::compare(&doc, None).unwrap();
+    let doc = eom_core::analysis::compare::CompareDocument::from_json(&example("compare")).unwrap();
+    let c = eom_core::analysis::compare::compare(&doc, None).unwrap();
     for v in &c.variants {
         assert_eq!(got["compare"][&v.label], json!(v.score), "{}", v.label);
     }
-    let d = eom_core::danger::danger_zone_json(&example("danger-zone"), None).unwrap();
+    let d = eom_core::analysis::danger::danger_zone_json(&example("danger-zone"), None).unwrap();
     assert_eq!(
         got["danger_zone"]["required_damping_ratio"],
         json!(d.modes[0].required_damping_ratio)
     );
     assert_eq!(got["danger_zone"]["margin"], json!(d.modes[0].margin));
-    let t = eom_core::tank::tank_json(&example("tank"), None).unwrap();
+    let t = eom_core::analysis::tank::tank_json(&example("tank"), None).unwrap();
     assert_eq!(got["tank"]["fills"], t.fills.len());
     assert_eq!(
         got["tank"]["first_frequency"],
@@ -170,10 +170,10 @@ async fn a_generated_python_client_calls_every_endpoint_and_gets_the_in_process_
 async fn the_readme_client_block_runs_and_prints_the_runs_peak_rate() {
     let Some(bin) = venv() else { return };
     let addr = start().await;
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(root().join("docs/service.md")).unwrap();
     let start = readme
         .find("<!-- python-client -->")
-        .expect("the README's client section");
+        .expect("docs/service.md's client section");
     let block = &readme[start..];
     let code = block[block.find("```python\n").unwrap() + 10
         ..block.find("```\n<!-- /python-client -->").unwrap()]
@@ -189,7 +189,7 @@ async fn the_readme_client_block_runs_and_prints_the_runs_peak_rate() {
     })
     .await
     .unwrap();
-    let r = eom_core::simulate::simulate_json(&example("fixed-modes"), None).unwrap();
+    let r = eom_core::solve::simulate::simulate_json(&example("fixed-modes"), None).unwrap();
     assert_eq!(printed.trim(), r.summary.unwrap().peak_rate.to_string());
     let _ = std::fs::remove_dir_all(&dir);
 }

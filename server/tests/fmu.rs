@@ -86,10 +86,10 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
     );
     eprintln!("{}", String::from_utf8_lossy(&check.stdout));
     // The README's fmpy block, beside the FMU, prints the simulation's pitch rate at 40 s.
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(root().join("docs/hosts.md")).unwrap();
     let block = &readme[readme
         .find("<!-- fmu-host -->")
-        .expect("the README's FMU block")..];
+        .expect("docs/hosts.md's FMU block")..];
     let code = &block
         [block.find("```python\n").unwrap() + 10..block.find("```\n<!-- /fmu-host -->").unwrap()];
     let run = Command::new(&python)

@@ -87,10 +87,10 @@ async fn a_campaign_job_is_accepted_polled_to_its_answer_and_deleted() {
     assert_eq!(done["completed"], 24);
     assert!(done["expires_in_seconds"].as_f64().unwrap() > 0.0);
     // The answer is the campaign's, to the bit.
-    let direct = eom_core::campaign::CampaignDocument::from_json(&doc.to_string())
+    let direct = eom_core::analysis::campaign::CampaignDocument::from_json(&doc.to_string())
         .unwrap()
         .run();
-    let answer: eom_core::campaign::CampaignAnswer =
+    let answer: eom_core::analysis::campaign::CampaignAnswer =
         serde_json::from_value(done["answer"].clone()).unwrap();
     assert_eq!(answer, direct);
     // DELETE forgets it.

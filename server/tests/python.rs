@@ -43,16 +43,16 @@ fn the_python_module_passes_its_tests() {
 #[test]
 fn the_readme_python_section_runs_and_prints_the_runs_numbers() {
     let Some(python) = python() else { return };
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(root().join("docs/hosts.md")).unwrap();
     let start = readme
         .find("<!-- python-host -->")
-        .expect("the README's Python section");
+        .expect("docs/hosts.md's Python section");
     let block = &readme[start..];
     let code = &block[block.find("```python\n").unwrap() + 10
         ..block.find("```\n<!-- /python-host -->").unwrap()];
     let printed = stdout_of(Command::new(python).args(["-c", code]).current_dir(root()));
     let (scenario, _) = tests::load_reference("pub-three-tanks-mixed");
-    let r = eom_core::simulate::simulate_json(&scenario, None).unwrap();
+    let r = eom_core::solve::simulate::simulate_json(&scenario, None).unwrap();
     let expected = format!(
         "({}, 3) peak rate {} rad/s\nrefused: /vehicle\n",
         r.t.len(),

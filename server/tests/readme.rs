@@ -1,9 +1,30 @@
-//! The README's examples, executed: what it shows is what the tools answer.
+//! The documentation's examples, executed: what the README and the pages under `docs/` show is
+//! what the tools answer.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The documentation's pages: the README, then every page under `docs/`, in name order.
+fn pages() -> Vec<PathBuf> {
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+    let mut pages: Vec<PathBuf> = std::fs::read_dir(root.join("docs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        .collect();
+    pages.sort();
+    pages.insert(0, root.join("README.md"));
+    pages
+}
+
+/// The whole documentation as one text (the README and `docs/`): a summary, table or example is
+/// looked for wherever it is.
 fn readme() -> String {
-    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap()
+    pages()
+        .iter()
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[test]
@@ -27,7 +48,8 @@ fn the_danger_zone_example_gives_the_numbers_the_readme_quotes() {
         .find(r#"{"vehicle": {"mass": 15000"#)
         .expect("example document");
     let doc_end = doc_start + text[doc_start..].find("\n```").unwrap();
-    let answer = eom_core::danger::danger_zone_json(&text[doc_start..doc_end], None).unwrap();
+    let answer =
+        eom_core::analysis::danger::danger_zone_json(&text[doc_start..doc_end], None).unwrap();
     let m = &answer.modes[0];
     let quoted = |s: &str| assert!(text.contains(s), "README no longer quotes {s}");
     quoted("`centre_of_percussion` 1.33333 m");
@@ -132,7 +154,7 @@ async fn the_http_examples_are_what_the_service_answers() {
     use tower::ServiceExt;
     let text = readme();
     let mut count = 0;
-    for chunk in text.split("<!-- example -->").skip(1) {
+    for chunk in text.split("<!-- example: http -->").skip(1) {
         let sh = &chunk[chunk.find("```sh\n").unwrap() + 6..];
         let sh = &sh[..sh.find("```").unwrap()];
         let json = &chunk[chunk.find("```json\n").unwrap() + 8..];
@@ -193,7 +215,7 @@ async fn the_http_examples_are_what_the_service_answers() {
 
 /// The tank table the README shows, from its example document.
 fn tank_table(json: &str) -> String {
-    let answer = eom_core::tank::tank_json(json, None).unwrap();
+    let answer = eom_core::analysis::tank::tank_json(json, None).unwrap();
     let mut t = String::from(
         "| fill | depth (m) | ω₁ (rad/s) | m₁ (kg) | z₁ (m) | L₁ (m) | hinge (m) | m₀ (kg) | z₀ (m) | I₀ (kg m²) | frozen (kg m²) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -233,7 +255,7 @@ fn the_tank_table_is_what_slosh_tank_answers() {
 }
 
 /// The campaign table the README shows: per peak metric, mean and p99.865 for each analogy.
-fn campaign_table(answer: &eom_core::campaign::CampaignAnswer) -> String {
+fn campaign_table(answer: &eom_core::analysis::campaign::CampaignAnswer) -> String {
     let mut t = String::from(
         "| metric | MSD mean | MSD p99.865 | pendulum (hinge-aligned) mean | pendulum p99.865 |\n|---|---|---|---|---|\n",
     );
@@ -256,9 +278,10 @@ fn campaign_table(answer: &eom_core::campaign::CampaignAnswer) -> String {
 #[test]
 fn the_campaign_table_is_what_slosh_monte_carlo_answers() {
     let text = readme();
-    let doc =
-        eom_core::campaign::CampaignDocument::from_json(eom_core::bundled::CAMPAIGN_CLOSED_LOOP)
-            .unwrap();
+    let doc = eom_core::analysis::campaign::CampaignDocument::from_json(
+        eom_core::bundled::CAMPAIGN_CLOSED_LOOP,
+    )
+    .unwrap();
     doc.validate().unwrap();
     let answer = doc.run();
     assert_eq!(answer.failures, 0);
@@ -274,24 +297,19 @@ fn the_campaign_table_is_what_slosh_monte_carlo_answers() {
     );
 }
 
-/// Every JSON block of the documentation under `docs/` is an example the tools accept: each is
-/// marked (`<!-- example: KIND -->` on the line before its fence) and run by its kind — a
-/// scenario simulated, a compare, danger-zone, tank or campaign document analysed, a fragment
-/// (`tanks fragment`, `control fragment`) merged into the bundled lander and validated — and an
-/// `answer` block's fields are all in the answer of the document before it (a documented field
-/// that the tools do not write fails).
+/// Every JSON block of the documentation (the README and `docs/`) is an example the tools
+/// accept: each is marked (`<!-- example: KIND -->` on the line before its fence) and run by its
+/// kind — a scenario simulated, a compare, danger-zone, tank or campaign document analysed, a
+/// compare whose scenario is written as changes to the bundled lander (`compare on the lander`),
+/// a fragment (`scenario fragment`, `tanks fragment`, `control fragment`) merged into the
+/// bundled lander and validated, an `http answer` checked against the service by
+/// [`the_http_examples_are_what_the_service_answers`] — and an `answer` block's fields are all in
+/// the answer of the document before it (a documented field that the tools do not write fails).
 #[test]
 fn the_docs_examples_are_documents_the_tools_accept() {
     use serde_json::Value;
-    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs"));
     let mut checked = 0;
-    let mut pages: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "md"))
-        .collect();
-    pages.sort();
-    for page in pages {
+    for page in pages() {
         let text = std::fs::read_to_string(&page).unwrap();
         let name = page.file_name().unwrap().to_string_lossy().to_string();
         let lines: Vec<&str> = text.lines().collect();
@@ -322,31 +340,53 @@ fn the_docs_examples_are_documents_the_tools_accept() {
             let at = format!("{name}:{}", i + 1);
             let answer: Value = match kind {
                 "scenario" => serde_json::to_value(
-                    eom_core::simulate::simulate_json(&block, None)
+                    eom_core::solve::simulate::simulate_json(&block, None)
                         .unwrap_or_else(|e| panic!("{at}: {e}")),
                 )
                 .unwrap(),
                 "compare" => serde_json::to_value(
-                    eom_core::compare::compare_json(&block, None)
+                    eom_core::analysis::compare::compare_json(&block, None)
                         .unwrap_or_else(|e| panic!("{at}: {e}")),
                 )
                 .unwrap(),
                 "danger-zone" => serde_json::to_value(
-                    eom_core::danger::danger_zone_json(&block, None)
+                    eom_core::analysis::danger::danger_zone_json(&block, None)
                         .unwrap_or_else(|e| panic!("{at}: {e}")),
                 )
                 .unwrap(),
                 "tank" => serde_json::to_value(
-                    eom_core::tank::tank_json(&block, None).unwrap_or_else(|e| panic!("{at}: {e}")),
+                    eom_core::analysis::tank::tank_json(&block, None)
+                        .unwrap_or_else(|e| panic!("{at}: {e}")),
                 )
                 .unwrap(),
                 "campaign" => serde_json::to_value(
-                    eom_core::campaign::CampaignDocument::from_json(&block)
+                    eom_core::analysis::campaign::CampaignDocument::from_json(&block)
                         .unwrap_or_else(|e| panic!("{at}: {e}"))
                         .run(),
                 )
                 .unwrap(),
-                "tanks fragment" | "control fragment" => {
+                "compare on the lander" => {
+                    // A compare document whose scenario is written as the changes it makes to
+                    // the bundled lander (`"…"` stands for the rest of it).
+                    let mut doc: Value = serde_json::from_str(&block)
+                        .unwrap_or_else(|e| panic!("{at}: not JSON: {e}"));
+                    let mut lander: Value =
+                        serde_json::from_str(eom_core::bundled::LANDER_PITCHOVER).unwrap();
+                    for (k, v) in doc["scenario"].as_object().unwrap() {
+                        if k != "…" {
+                            lander[k] = v.clone();
+                        }
+                    }
+                    doc["scenario"] = lander;
+                    serde_json::to_value(
+                        eom_core::analysis::compare::compare_json(&doc.to_string(), None)
+                            .unwrap_or_else(|e| panic!("{at}: {e}")),
+                    )
+                    .unwrap()
+                }
+                // Checked against the service by the_http_examples_are_what_the_service_answers.
+                "http answer" => Value::Null,
+                "tanks fragment" | "control fragment" | "scenario fragment" => {
                     let mut lander: Value =
                         serde_json::from_str(eom_core::bundled::LANDER_PITCHOVER).unwrap();
                     let fragment: Value = serde_json::from_str(&block)
@@ -354,7 +394,7 @@ fn the_docs_examples_are_documents_the_tools_accept() {
                     for (k, v) in fragment.as_object().unwrap() {
                         lander[k] = v.clone();
                     }
-                    eom_core::scenario::Scenario::from_json(&lander.to_string())
+                    eom_core::document::scenario::Scenario::from_json(&lander.to_string())
                         .and_then(|s| s.validate().map(|_| ()))
                         .unwrap_or_else(|e| panic!("{at}: {e}"));
                     Value::Null
@@ -377,8 +417,8 @@ fn the_docs_examples_are_documents_the_tools_accept() {
             i = end + 1;
         }
     }
-    // The examples of model.md, tanks.md and campaigns.md, at the least.
-    assert!(checked >= 9, "{checked} examples");
+    // The examples of model.md, tanks.md, campaigns.md and the tutorials, at the least.
+    assert!(checked >= 17, "{checked} examples");
 }
 
 /// Every object key of `shown` (recursively; an array's elements against the real array's
@@ -403,4 +443,35 @@ fn fields_are_in(shown: &serde_json::Value, real: &serde_json::Value, path: &str
         (Value::Object(_), _) => panic!("{at}: {path} is not an object in the answer"),
         _ => {}
     }
+}
+
+/// The DSL page's excerpt of the equations is an excerpt: every line of it but the elisions
+/// (`…`) is in `eom-core/src/eom.rs`, whitespace aside, so an edit of the equations that the page
+/// does not follow fails here.
+#[test]
+fn the_dsl_excerpt_is_the_equations_file() {
+    let page =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/dsl.md")).unwrap();
+    let start = page.find("```rust,ignore\n").expect("the excerpt") + "```rust,ignore\n".len();
+    let excerpt = &page[start..start + page[start..].find("```").unwrap()];
+    let squeeze = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
+    let equations = squeeze(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../eom-core/src/eom.rs"
+        ))
+        .unwrap(),
+    );
+    let mut lines = 0;
+    for line in excerpt.lines().map(str::trim) {
+        if line.is_empty() || line.contains('…') {
+            continue;
+        }
+        assert!(
+            equations.contains(&squeeze(line)),
+            "docs/dsl.md's excerpt has a line eom.rs does not: {line}"
+        );
+        lines += 1;
+    }
+    assert!(lines > 20, "{lines} lines checked");
 }

@@ -8,7 +8,7 @@
 //! change from the initial value (≥ 1 m, ≥ 0.1 m/s), slosh displacement and velocity by their
 //! peak norm (≥ 1 mm, ≥ 1 mm/s).
 
-use eom_core::simulate::SimulationResult;
+use eom_core::solve::simulate::SimulationResult;
 use std::path::PathBuf;
 
 /// Where the reference data lives in the repository.

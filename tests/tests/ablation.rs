@@ -12,9 +12,11 @@
 //!    equations (about its centre of mass) whole, the pendulum on its lateral offsets, solved as
 //!    one dense system and integrated with a plain RK4 at 0.25 ms.
 
-use eom_core::compare::{CompareAnswer, CompareDocument, CompareVariant, ablation, compare};
-use eom_core::scenario::{ModelOptions, Scenario};
-use eom_core::simulate::{SimulationResult, SloshTrack, simulate};
+use eom_core::analysis::compare::{
+    CompareAnswer, CompareDocument, CompareVariant, ablation, compare,
+};
+use eom_core::document::scenario::{ModelOptions, Scenario};
+use eom_core::solve::simulate::{SimulationResult, SloshTrack, simulate};
 use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
 use tests::{compare as metric, worst};
@@ -98,7 +100,7 @@ fn reduced_models(scenario: &Scenario) -> CompareDocument {
         baseline: false,
         model: None,
         analogy: None,
-        formulation: Some(eom_core::scenario::Formulation::Integrated),
+        formulation: Some(eom_core::document::scenario::Formulation::Integrated),
     });
     doc
 }
@@ -249,8 +251,8 @@ struct Hand {
     g: Vector3<f64>,
     point: Vector3<f64>,
     direction: Vector3<f64>,
-    thrust: eom_core::profile::Profile<f64>,
-    torque: eom_core::profile::Profile<[f64; 3]>,
+    thrust: eom_core::document::profile::Profile<f64>,
+    torque: eom_core::document::profile::Profile<[f64; 3]>,
     modes: Vec<HandMode>,
     /// Which rotating-frame terms the slosh equations keep: (Euler, centrifugal, Coriolis).
     keep: (f64, f64, f64),
@@ -466,8 +468,8 @@ fn reduced_models_drop_the_term_from_the_slosh_equations_only() {
         keep,
     };
     let x0: Vec<f64> = {
-        let x = eom_core::dynamics::initial_state(&system);
-        x[..eom_core::dynamics::dynamic_len(system.modes.len())].to_vec()
+        let x = eom_core::model::dynamics::initial_state(&system);
+        x[..eom_core::model::dynamics::dynamic_len(system.modes.len())].to_vec()
     };
     let cases = [
         ("full", None, (1.0, 1.0, 1.0)),
@@ -481,7 +483,7 @@ fn reduced_models_drop_the_term_from_the_slosh_equations_only() {
         let mut s = system.clone();
         match off {
             Some("launch-vehicle") => {
-                s.terms = eom_core::scenario::resolve_terms(
+                s.terms = eom_core::model::validate::resolve_terms(
                     Some(&ModelOptions {
                         variant: Some("launch-vehicle".into()),
                         ..ModelOptions::default()

@@ -2,7 +2,7 @@
 //! run's draws its own, statistics that are the draws' own where the metric is the draw, failed
 //! runs counted with their reason, and bad documents refused at the field.
 
-use eom_core::campaign::{CampaignAnswer, CampaignDocument};
+use eom_core::analysis::campaign::{CampaignAnswer, CampaignDocument};
 use serde_json::{Value, json};
 
 /// A lander spinning about its principal x axis, no torque, no thrust, its MSD on that axis:
@@ -156,7 +156,7 @@ fn the_draws_of_a_seed_and_a_run_are_pinned() {
             .unwrap()
             .into_iter()
             .map(|d| match d {
-                eom_core::campaign::Draw::Value(v) => v,
+                eom_core::analysis::campaign::Draw::Value(v) => v,
                 other => panic!("{other:?}"),
             })
             .collect();
@@ -311,7 +311,7 @@ fn an_envelope_is_the_band_of_the_runs_at_each_instant() {
     // Sharded in three and merged: the same answer, envelopes included.
     let parts: Vec<_> = (0..3).map(|k| doc.shard(k, 3, &|| {})).collect();
     assert!(parts[0].runs.iter().all(|r| r.series.len() == 3));
-    assert_eq!(eom_core::campaign::merge(parts).unwrap(), answer);
+    assert_eq!(eom_core::analysis::campaign::merge(parts).unwrap(), answer);
     // Every metric has its histogram, over every run.
     let h = &answer.histograms["peak_rate"];
     assert_eq!(h.counts.iter().sum::<usize>(), 301);
@@ -357,11 +357,11 @@ fn the_same_cases_run_with_two_analogies_side_by_side() {
             let mut s = scenario.clone();
             s["slosh"][0]["frequency"] = json!(run.inputs["/slosh/0/frequency"]);
             s["model"] = json!({ "analogy": analogy });
-            let system = eom_core::scenario::Scenario::from_json(&s.to_string())
+            let system = eom_core::document::scenario::Scenario::from_json(&s.to_string())
                 .unwrap()
                 .validate()
                 .unwrap();
-            let alone = eom_core::simulate::simulate(&system, None).unwrap();
+            let alone = eom_core::solve::simulate::simulate(&system, None).unwrap();
             let summary = alone.summary.unwrap();
             assert_eq!(
                 run.metrics[&format!("{analogy}/peak_displacement/0")],
@@ -479,9 +479,9 @@ fn the_settled_amplitude_is_the_largest_displacement_over_the_final_window() {
     let mut doc = spinning(2, json!([]), true);
     doc.output = serde_json::from_value(json!({"runs": true, "settle_window": 0.5})).unwrap();
     let answer = doc.run();
-    let scenario: eom_core::scenario::Scenario =
+    let scenario: eom_core::document::scenario::Scenario =
         serde_json::from_value(doc.scenario.clone()).unwrap();
-    let result = eom_core::simulate::simulate(&scenario.validate().unwrap(), None).unwrap();
+    let result = eom_core::solve::simulate::simulate(&scenario.validate().unwrap(), None).unwrap();
     let tail = |from: f64| {
         result
             .t
@@ -540,8 +540,8 @@ fn an_attitude_is_dispersed_by_a_rotation() {
             * UnitQuaternion::from_scaled_axis(theta);
         let mut scenario = doc.scenario.clone();
         scenario["initial"]["attitude"] = json!([q.w, q.i, q.j, q.k]);
-        let s: eom_core::scenario::Scenario = serde_json::from_value(scenario).unwrap();
-        let r = eom_core::simulate::simulate(&s.validate().unwrap(), None).unwrap();
+        let s: eom_core::document::scenario::Scenario = serde_json::from_value(scenario).unwrap();
+        let r = eom_core::solve::simulate::simulate(&s.validate().unwrap(), None).unwrap();
         let peak = r.summary.unwrap().peak_rate;
         assert!((run.metrics["peak_rate"] - peak).abs() <= 1e-12 * peak);
     }

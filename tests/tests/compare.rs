@@ -1,7 +1,7 @@
 //! Compare: ablation, analogy mappings of analogy-neutral modes, and the integrated formulation
 //! against the multibody one — the slides' findings, as numbers.
 
-use eom_core::compare::{CompareAnswer, VariantAnswer, compare_json};
+use eom_core::analysis::compare::{CompareAnswer, VariantAnswer, compare_json};
 
 /// A lander thrusting at 1.1 g_lunar, one analogy-neutral mode 1.2 m forward of the rigid CG,
 /// displaced 1 cm, with a small pitch-torque doublet: small-amplitude motion.
@@ -132,9 +132,10 @@ fn integrated_loads_are_the_same_quantity_as_the_multibody_loads() {
 #[test]
 fn ablation_of_the_bundled_scenario_ranks_every_term() {
     let scenario =
-        eom_core::scenario::Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER).unwrap();
-    let doc = eom_core::compare::ablation(&scenario);
-    let answer = eom_core::compare::compare(&doc, None).unwrap();
+        eom_core::document::scenario::Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER)
+            .unwrap();
+    let doc = eom_core::analysis::compare::ablation(&scenario);
+    let answer = eom_core::analysis::compare::compare(&doc, None).unwrap();
     assert_eq!(answer.baseline, "full");
     assert_eq!(answer.ranking.len(), answer.variants.len() - 1);
     for v in answer.variants.iter().filter(|v| !v.baseline) {
@@ -144,7 +145,7 @@ fn ablation_of_the_bundled_scenario_ranks_every_term() {
     // Each score again, independently of compare.rs: every variant simulated on its own and its
     // largest difference from the full model taken here (rates and slosh displacement by vector
     // norm, attitude by the rotation angle, each over the full model's peak or its floor).
-    use eom_core::simulate::simulate;
+    use eom_core::solve::simulate::simulate;
     let run = |i: usize| simulate(&doc.variant_scenario(i).validate().unwrap(), None).unwrap();
     let full = run(0);
     let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -181,7 +182,7 @@ fn ablation_of_the_bundled_scenario_ranks_every_term() {
             .fold(0.0, f64::max);
         score = score.max(att / turn);
         for (a, b) in r.slosh.iter().zip(&full.slosh) {
-            let d = |t: &eom_core::simulate::SloshTrack| {
+            let d = |t: &eom_core::solve::simulate::SloshTrack| {
                 t.displacement
                     .iter()
                     .map(|x| x.to_vec())
@@ -423,7 +424,7 @@ fn each_modes_force_acts_at_its_point() {
             r#""damping_ratio": 0.002"#,
             &format!(r#""damping_ratio": {damping}"#),
         );
-        let r = eom_core::simulate::simulate_json(&doc, None).unwrap();
+        let r = eom_core::solve::simulate::simulate_json(&doc, None).unwrap();
         let s = &r.slosh[0];
         assert_eq!(s.point.len(), r.t.len());
         let peak = s
@@ -490,18 +491,18 @@ fn an_msd_frequency_follows_the_acceleration_like_a_pendulums() {
     let mut pendulum = neutral.clone();
     pendulum["model"] = serde_json::json!({"analogy": "pendulum-mass-aligned"});
     let run = |s: &serde_json::Value| {
-        let system = eom_core::scenario::Scenario::from_json(&s.to_string())
+        let system = eom_core::document::scenario::Scenario::from_json(&s.to_string())
             .unwrap()
             .validate()
             .unwrap();
         (
-            eom_core::simulate::simulate(&system, None).unwrap(),
+            eom_core::solve::simulate::simulate(&system, None).unwrap(),
             system.notes(),
         )
     };
     let ((fixed_run, notes), (pendulum_run, _)) = (run(&fixed), run(&pendulum));
     let c0 = [0.0; 3];
-    let drift = eom_core::compare::differences(&fixed_run, &pendulum_run, &c0, None);
+    let drift = eom_core::analysis::compare::differences(&fixed_run, &pendulum_run, &c0, None);
     println!(
         "against pendulum (a) through the throttle-down, rates max_relative: following MSD {:.2e}, fixed-stiffness MSD {:.2e}",
         following.rates.max_relative, drift.rates.max_relative
@@ -528,7 +529,7 @@ fn an_msd_frequency_follows_the_acceleration_like_a_pendulums() {
     lambda["slosh"][0]["frequency_parameter"] = serde_json::json!(1.8 * 1.8 / 1.7875);
     let (lambda_run, notes) = run(&lambda);
     assert!(notes.is_empty(), "{notes:?}");
-    let d = eom_core::compare::differences(&lambda_run, &pendulum_run, &c0, None);
+    let d = eom_core::analysis::compare::differences(&lambda_run, &pendulum_run, &c0, None);
     assert!(d.rates.max_relative < 1e-2, "{:?}", d.rates);
     // Both, or neither: refused at the field.
     for (entry, pointer) in [
@@ -546,7 +547,7 @@ fn an_msd_frequency_follows_the_acceleration_like_a_pendulums() {
         {
             slot.insert(k, v);
         }
-        let err = eom_core::scenario::Scenario::from_json(&bad.to_string())
+        let err = eom_core::document::scenario::Scenario::from_json(&bad.to_string())
             .unwrap()
             .validate()
             .unwrap_err();

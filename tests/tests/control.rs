@@ -2,8 +2,8 @@
 //! rigid vehicle's second-order response to its gains, the sampled controller, the actuator's
 //! limits and lag, reaction control's limit cycle, and bad sections.
 
-use eom_core::scenario::Scenario;
-use eom_core::simulate::simulate;
+use eom_core::document::scenario::Scenario;
+use eom_core::solve::simulate::simulate;
 use serde_json::{Value, json};
 
 /// A rigid lander (no slosh) thrusting 20 kN from 2 m behind its centre of mass, commanded
@@ -117,7 +117,7 @@ fn a_sampled_controller_departs_from_the_continuous_law_at_first_order_in_its_pe
 /// a pure rate limit and a plain hold, in both directions.
 #[test]
 fn the_actuator_closed_form_matches_an_integration_of_its_equation() {
-    use eom_core::control::sampled::actuator;
+    use eom_core::model::control::sampled::actuator;
     let integrate = |start: f64, c: f64, t: f64, tau: Option<f64>, r: Option<f64>| {
         let rate = |d: f64| {
             let v = match tau {
@@ -164,7 +164,7 @@ fn the_actuator_closed_form_matches_an_integration_of_its_equation() {
 /// angle, the earlier first, and nothing once both are past or beyond the hold.
 #[test]
 fn the_hold_reports_where_the_rate_limit_lets_go() {
-    use eom_core::control::sampled::{Held, actuator};
+    use eom_core::model::control::sampled::{Held, actuator};
     let control = sampled_lander(50.0, None).control.unwrap();
     let (tau, r) = (0.05, 0.3);
     let held = Held {
@@ -383,7 +383,7 @@ fn bad_control_is_refused_at_its_field() {
 
 /// The three-tank reference lander under the contract's example controller sampled at `rate`,
 /// its `integrator` section as given.
-fn sampled_lander(rate: f64, integrator: Option<Value>) -> eom_core::scenario::System {
+fn sampled_lander(rate: f64, integrator: Option<Value>) -> eom_core::model::system::System {
     let text = include_str!("../reference/scenarios/pub-three-tanks-mixed.json");
     let mut doc: Value = serde_json::from_str(text).unwrap();
     doc["control"] = json!({
@@ -403,8 +403,8 @@ fn sampled_lander(rate: f64, integrator: Option<Value>) -> eom_core::scenario::S
 /// The worst difference of the body rates and of the slosh displacements between two runs, each
 /// relative to its peak in `truth`.
 fn rate_and_slosh_error(
-    run: &eom_core::simulate::SimulationResult,
-    truth: &eom_core::simulate::SimulationResult,
+    run: &eom_core::solve::simulate::SimulationResult,
+    truth: &eom_core::solve::simulate::SimulationResult,
 ) -> (f64, f64) {
     let peak = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0, |m: f64, x| m.max(x.abs()));
     let rate_peak = peak(&mut truth.rates.iter().flatten().copied());
@@ -416,7 +416,7 @@ fn rate_and_slosh_error(
             .zip(truth.rates.iter().flatten())
             .map(|(a, b)| a - b),
     );
-    let slosh = |r: &eom_core::simulate::SimulationResult| -> Vec<f64> {
+    let slosh = |r: &eom_core::solve::simulate::SimulationResult| -> Vec<f64> {
         r.slosh
             .iter()
             .flat_map(|s| s.displacement.iter().flatten().copied())
@@ -436,7 +436,7 @@ fn rate_and_slosh_error(
 /// steps.
 #[test]
 fn a_fast_sampled_controller_runs_on_verners_pair_unless_a_method_is_named() {
-    let method = |s: &eom_core::scenario::System| s.settings.method.name();
+    let method = |s: &eom_core::model::system::System| s.settings.method.name();
     assert_eq!(method(&sampled_lander(50.0, None)), "vern6");
     assert_eq!(method(&sampled_lander(40.0, None)), "vern6");
     assert_eq!(method(&sampled_lander(20.0, None)), "dop853");

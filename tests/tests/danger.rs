@@ -3,7 +3,7 @@
 //! required damping, the limit cycle, the MSD–pendulum equivalence, a nonlinear closed-loop
 //! simulation, and bad input.
 
-use eom_core::danger::{
+use eom_core::analysis::danger::{
     DangerZoneDocument, Gains, Planar, closed_loop_response, danger_zone_json, eigenvalues,
     max_real_part, required_damping_ratio,
 };
@@ -331,10 +331,11 @@ fn a_later_time_with_another_acceleration_says_that_msd_frequencies_are_fixed() 
         danger_zone_json(&doc, None).unwrap()
     };
     assert!(at(0.0).notes.iter().all(|n| !n.contains("fixed stiffness")));
-    let system = eom_core::scenario::Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER)
-        .unwrap()
-        .validate()
-        .unwrap();
+    let system =
+        eom_core::document::scenario::Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER)
+            .unwrap()
+            .validate()
+            .unwrap();
     let later = (1..300)
         .map(|k| k as f64 * 0.1)
         .find(|&t| (system.thrust.at(t) - system.thrust.at(0.0)).abs() > 1.0)
@@ -357,10 +358,11 @@ fn the_bundled_scenario_gives_its_zone() {
         eom_core::bundled::LANDER_PITCHOVER
     );
     let answer = danger_zone_json(&doc, None).unwrap();
-    let system = eom_core::scenario::Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER)
-        .unwrap()
-        .validate()
-        .unwrap();
+    let system =
+        eom_core::document::scenario::Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER)
+            .unwrap()
+            .validate()
+            .unwrap();
     assert!((answer.mass - system.total_mass()).abs() < 1e-9);
     assert_eq!(answer.modes.len(), system.modes.len());
     assert!(
@@ -414,8 +416,8 @@ fn sweep_stations_without_rigid_inertia_are_skipped_with_a_note() {
 /// run's peaks, within 5 %.
 #[test]
 fn a_scenario_under_gimbal_control_grows_and_decays_at_the_predicted_rate() {
-    use eom_core::control::{Control, Gimbal};
-    use eom_core::profile::Profile;
+    use eom_core::document::profile::Profile;
+    use eom_core::model::control::{Control, Gimbal};
     let (planar, gains) = worked();
     let fitted_rate = |station: f64| {
         let p = planar.with_station(0, station);
@@ -435,7 +437,7 @@ fn a_scenario_under_gimbal_control_grows_and_decays_at_the_predicted_rate() {
         system.modes[0].displacement = [0.0, 0.01];
         system.duration = 120.0;
         system.output_interval = 0.01;
-        let r = eom_core::simulate::simulate(&system, None).unwrap();
+        let r = eom_core::solve::simulate::simulate(&system, None).unwrap();
         let z: Vec<f64> = r.slosh[0].displacement.iter().map(|d| d[1].abs()).collect();
         // Local peaks of |z| after the first 20 s (the other roots' transients gone).
         let peaks: Vec<(f64, f64)> = (1..z.len() - 1)
@@ -478,7 +480,7 @@ fn with_gimbal(control: &str) -> String {
 /// where its gains came from; the burn sweep uses them too.
 #[test]
 fn a_scenario_with_a_gimbal_law_is_analysed_with_its_gains() {
-    use eom_core::danger::GainsSource;
+    use eom_core::analysis::danger::GainsSource;
     let flown = danger_zone_json(
         &format!(
             r#"{{"scenario": {}, "time": 0, "burn": {{"points": 3}}}}"#,
@@ -507,7 +509,7 @@ fn a_scenario_with_a_gimbal_law_is_analysed_with_its_gains() {
     assert_eq!(flown.control.source, GainsSource::Scenario);
     assert_eq!(given.control.source, GainsSource::Document);
     assert_eq!(default.control.source, GainsSource::Bandwidth);
-    let zeta = |a: &eom_core::danger::DangerZoneAnswer| -> Vec<Option<f64>> {
+    let zeta = |a: &eom_core::analysis::danger::DangerZoneAnswer| -> Vec<Option<f64>> {
         a.modes.iter().map(|m| m.required_damping_ratio).collect()
     };
     assert_eq!(zeta(&flown), zeta(&given));

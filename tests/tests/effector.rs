@@ -1,4 +1,4 @@
-//! The slosh effector in a host's loop (eom_core::effector): a rigid-body host written here —
+//! The slosh effector in a host's loop (eom_core::model::effector): a rigid-body host written here —
 //! its own Newton–Euler equations about O, integrated with its own RK4 at a fixed 1 ms — with the
 //! slosh from the effector, reproduces the independent multibody reference. In the implicit form
 //! (the host adds each mode's share `S_j, F_j` to its own equations) it is the full model, to the
@@ -6,10 +6,11 @@
 //! accelerations (the explicit one-step lag a host without a matrix interface is left with) it
 //! is measurably off, and the test states by how much.
 
-use eom_core::dynamics::{SloshLoad, lateral, rotation};
-use eom_core::effector::{Kinematics, SloshEffector};
-use eom_core::scenario::{Scenario, System};
-use eom_core::simulate::{SimulationResult, SloshTrack};
+use eom_core::document::scenario::Scenario;
+use eom_core::model::dynamics::{SloshLoad, lateral, rotation};
+use eom_core::model::effector::{Kinematics, SloshEffector};
+use eom_core::model::system::System;
+use eom_core::solve::simulate::{SimulationResult, SloshTrack};
 use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
 use tests::{compare, load_reference, worst};
 
@@ -252,9 +253,9 @@ fn lagged_loads_are_measurably_off_the_reference() {
 /// shares are those of an effector of the frozen system.
 #[test]
 fn an_effector_with_tanks_takes_the_modes_of_the_burn_at_a_time() {
-    use eom_core::effector::{Kinematics, SloshEffector};
+    use eom_core::model::effector::{Kinematics, SloshEffector};
     use nalgebra::{SMatrix, SVector, Vector3};
-    let system = eom_core::scenario::Scenario::from_json(eom_core::bundled::LANDER_TANKS)
+    let system = eom_core::document::scenario::Scenario::from_json(eom_core::bundled::LANDER_TANKS)
         .unwrap()
         .validate()
         .unwrap();

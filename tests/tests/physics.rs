@@ -2,10 +2,11 @@
 //! conservation when undamped and unforced, the energy balance with damping, small-amplitude
 //! frequencies against a hand-derived linear result, steady states, and the ablation of terms.
 
+use eom_core::document::integrator::{Method, Settings};
+use eom_core::document::scenario::Scenario;
 use eom_core::eom::slosh::{Term, TermSet};
-use eom_core::integrate::{Method, Settings};
-use eom_core::scenario::{Scenario, System};
-use eom_core::simulate::{SimulationResult, simulate};
+use eom_core::model::system::System;
+use eom_core::solve::simulate::{SimulationResult, simulate};
 use serde_json::{Value, json};
 use std::f64::consts::FRAC_1_SQRT_2;
 use tests::load_reference;
@@ -101,9 +102,9 @@ fn undamped_unforced_motion_conserves_energy_and_angular_momentum_for_100_s() {
 /// each rod visits both hemispheres.
 #[test]
 fn pendulums_tumbling_through_every_orientation_conserve_energy_and_angular_momentum() {
-    use eom_core::dynamics::{Dynamics, initial_state, mode_inputs};
     use eom_core::eom::slosh::{self, Analogy};
-    use eom_core::integrate::{Control, Sampling, solve};
+    use eom_core::model::dynamics::{Dynamics, initial_state, mode_inputs};
+    use eom_core::solve::integrate::{Control, Sampling, solve};
     let doc = json!({
         "gravity": [0.3, -0.2, -1.625],
         "vehicle": {"mass": 6000, "cg": [0.1, -0.05, 0.08], "inertia": [[9000, 300, -200], [300, 11000, 150], [-200, 150, 10500]]},
@@ -470,7 +471,7 @@ const MEASURED: [(&str, f64); 12] = [
 /// equal the sum of the modes' `force` and `moment` (about O, B).
 #[test]
 fn slosh_loads_balance_the_rigid_vehicles_own_equations() {
-    use eom_core::dynamics::{Dynamics, mode_offset, rotation};
+    use eom_core::model::dynamics::{Dynamics, mode_offset, rotation};
     use nalgebra::Vector3;
     let system = Scenario::from_json(eom_core::bundled::LANDER_PITCHOVER)
         .unwrap()

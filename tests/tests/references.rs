@@ -2,9 +2,9 @@
 //! metric and tolerances of `tests/reference/README.md`: 1e-6 of each signal's scale for the
 //! adaptive methods at their defaults, 1e-5 for RK4 at 1 ms. One test per scenario and method.
 
-use eom_core::integrate::{Method, Settings};
-use eom_core::scenario::Scenario;
-use eom_core::simulate::{SimulationResult, simulate};
+use eom_core::document::integrator::{Method, Settings};
+use eom_core::document::scenario::Scenario;
+use eom_core::solve::simulate::{SimulationResult, simulate};
 use tests::{compare, load_reference, worst};
 
 /// Tolerance for DOP853 and DP5(4) at their default settings.

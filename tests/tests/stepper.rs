@@ -1,12 +1,13 @@
-//! The lander stepped by a host (`eom_core::stepper`): stepping at the output interval gives
+//! The lander stepped by a host (`eom_core::solve::stepper`): stepping at the output interval gives
 //! `simulate`'s samples within 1e-6 of each signal's scale (each step restarts the integrator,
 //! so not to the bit), a sampled controller keeps its state across the host's steps, and the
 //! host's inputs add to the scenario's profiles.
 
-use eom_core::dynamics::mode_offset;
-use eom_core::scenario::{Scenario, System};
-use eom_core::simulate::simulate;
-use eom_core::stepper::{HostInputs, Stepper};
+use eom_core::document::scenario::Scenario;
+use eom_core::model::dynamics::mode_offset;
+use eom_core::model::system::System;
+use eom_core::solve::simulate::simulate;
+use eom_core::solve::stepper::{HostInputs, Stepper};
 
 /// The worst ratio, over rates, position, velocity and each MSD mode's displacement, of the
 /// stepped state's difference from `simulate`'s samples to the signal's scale.

@@ -1,10 +1,11 @@
-//! The tank solver (eom_core::tank) against what is known exactly: the closed forms of the
+//! The tank solver (eom_core::model::tank) against what is known exactly: the closed forms of the
 //! flat-bottom cylinder (docs/literature.md §1.1 and its worked example §1.2), the sphere's hinges at
 //! its centre, its half-full and shallow-fill frequencies, the static tilt of the free surface (the
 //! sum rule), and the equalities between shapes that describe the same wall.
 
-use eom_core::tank::solver::{Discretisation, FillModes, Solver};
-use eom_core::tank::{Shape, TankDocument};
+use eom_core::document::tank::{Shape, TankDocument};
+use eom_core::model::tank::geometry::Wall;
+use eom_core::model::tank::solver::{Discretisation, FillModes, Solver};
 use std::f64::consts::PI;
 
 /// ξ_n, the roots of J₁′ (docs/literature.md §1.1).
@@ -15,7 +16,7 @@ const XI: [f64; 3] = [
 ];
 
 fn solver(shape: Shape) -> Solver {
-    Solver::new(shape.wall(), Discretisation::default())
+    Solver::new(Wall::of(&shape), Discretisation::default())
 }
 
 /// λ = ω²/a, m_n/ρ and z_n of the cylinder's mode n, from the closed forms.
@@ -137,7 +138,7 @@ fn the_sum_rule_is_the_static_tilt_of_the_free_surface() {
         },
     ] {
         let s = solver(shape.clone());
-        let top = shape.wall().top();
+        let top = Wall::of(&shape).top();
         for f in [0.1, 0.35, 0.5, 0.8, 0.95] {
             let h = f * top;
             let tilt = |m: &FillModes| PI * m.surface_radius.powi(4) / 4.0;
@@ -167,7 +168,7 @@ fn a_spheres_liquid_exerts_no_moment_about_its_centre() {
     let s = solver(Shape::Sphere { radius: r });
     for h in [0.1, 0.6, 1.1, 1.7, 2.0] {
         let modes = s.solve(h, usize::MAX).unwrap();
-        let a = eom_core::tank::Analog::new(&modes, 1.0, 1.0, 4.0 / 3.0 * PI * r.powi(3));
+        let a = eom_core::model::tank::Analog::new(&modes, 1.0, 1.0, 4.0 / 3.0 * PI * r.powi(3));
         let about_centre = a.fixed.inertia + a.fixed.mass * (a.fixed.height - r).powi(2);
         let scale = a.liquid_mass * r * r;
         assert!(
@@ -181,7 +182,7 @@ fn a_spheres_liquid_exerts_no_moment_about_its_centre() {
         );
         assert!(modes.lid_inertia < modes.frozen_inertia);
         // With one mode the truncated rest is lumped into the fixed part: still less than frozen.
-        let one = eom_core::tank::Analog::new(&s.solve(h, 1).unwrap(), 1.0, 1.0, 1.0);
+        let one = eom_core::model::tank::Analog::new(&s.solve(h, 1).unwrap(), 1.0, 1.0, 1.0);
         assert!(
             one.fixed.inertia > 0.0 && one.fixed.inertia < one.frozen_inertia,
             "h {h}"
@@ -312,12 +313,11 @@ fn higher_modes_of_the_cylinder_with_the_mesh_for_six() {
         18.015_527_862_681_804,
     ];
     let s = Solver::new(
-        Shape::Cylinder {
+        Wall::of(&Shape::Cylinder {
             radius: 1.0,
             height: 5.0,
-        }
-        .wall(),
-        eom_core::tank::document::discretisation_for(6),
+        }),
+        eom_core::model::tank::solver::discretisation_for(6),
     );
     for h in [0.2, 1.0, 4.0] {
         let got = s.solve(h, 6).unwrap();
@@ -346,7 +346,7 @@ fn higher_modes_of_the_cylinder_with_the_mesh_for_six() {
 /// document's mesh: the cylinder's closed forms too, and a fill out of order solved on its own.
 #[test]
 fn rising_fills_agree_with_fills_solved_on_their_own() {
-    use eom_core::tank::flight::table_discretisation;
+    use eom_core::model::tank::flight::table_discretisation;
     for (shape, lowest, highest) in [
         (
             r#"{"kind": "cylinder", "radius": 1.0, "height": 5.0}"#,
@@ -361,8 +361,8 @@ fn rising_fills_agree_with_fills_solved_on_their_own() {
         ),
     ] {
         let shape: Shape = serde_json::from_str(shape).unwrap();
-        let fine = Solver::new(shape.wall(), Discretisation::default());
-        let table = Solver::for_fills(shape.wall(), table_discretisation(1), lowest, highest);
+        let fine = Solver::new(Wall::of(&shape), Discretisation::default());
+        let table = Solver::for_fills(Wall::of(&shape), table_discretisation(1), lowest, highest);
         let heights: Vec<f64> = (0..6)
             .map(|k| lowest + (highest - lowest) * k as f64 / 5.0)
             .collect();
@@ -429,8 +429,9 @@ fn the_flattest_allowed_bottom_is_nearly_flat() {
 }
 
 mod flight {
-    use eom_core::scenario::Scenario;
-    use eom_core::simulate::simulate;
+    use eom_core::document::scenario::Scenario;
+    use eom_core::model::tank::geometry::Wall;
+    use eom_core::solve::simulate::simulate;
 
     /// A lander with two spheres and a capsule, braking with a pitch manoeuvre.
     fn scenario(flow: &str) -> String {
@@ -495,7 +496,7 @@ mod flight {
         let total_liquid = 600.0 + 600.0 + 1300.0;
         assert!((system.total_mass() - (9000.0 + total_liquid)).abs() < 1e-9);
         // The half-full sphere's analog through the tank document.
-        let doc = eom_core::tank::TankDocument::from_json(
+        let doc = eom_core::document::tank::TankDocument::from_json(
             r#"{"shape": {"kind": "sphere", "radius": 0.7}, "density": 880, "acceleration": 1.0, "modes": 1, "fills": {"liquid_mass": [600]}}"#,
         )
         .unwrap();
@@ -521,7 +522,7 @@ mod flight {
         let burnt = &system.tanks[0].burnt;
         for t in [0.3, 5.0, 10.2, 10.4, 15.0, 19.7, 25.0] {
             let rate = burnt.rate(t);
-            let want = system.thrust.at(t) / (310.0 * eom_core::tank::flight::G0);
+            let want = system.thrust.at(t) / (310.0 * eom_core::model::tank::flight::G0);
             assert!((rate / want - 1.0).abs() < 1e-12, "t {t}: {rate} vs {want}");
             let h = 1e-4;
             let slope = (burnt.at(t + h) - burnt.at(t - h)) / (2.0 * h);
@@ -581,7 +582,7 @@ mod flight {
             };
             for (tank, radius) in [(0, 0.7), (1, 0.7)] {
                 let liquid = result.tanks[tank].liquid_mass[k];
-                let doc = eom_core::tank::TankDocument::from_json(&format!(
+                let doc = eom_core::document::tank::TankDocument::from_json(&format!(
                     r#"{{"shape": {{"kind": "sphere", "radius": {radius}}}, "density": 880, "acceleration": {}, "fills": {{"liquid_mass": [{liquid}]}}}}"#,
                     thrust / total
                 ))
@@ -611,7 +612,7 @@ mod flight {
         for (i, track) in result.tanks.iter().enumerate() {
             let tank = &doc["tanks"][i];
             let masses: Vec<f64> = every.iter().map(|&k| track.liquid_mass[k]).collect();
-            let solved = eom_core::tank::TankDocument::from_json(
+            let solved = eom_core::document::tank::TankDocument::from_json(
                 &serde_json::json!({
                     "shape": tank["shape"], "density": tank["density"], "acceleration": 1.0,
                     "fills": {"liquid_mass": masses}
@@ -663,9 +664,9 @@ mod flight {
     /// sphere (its first tank) by 5.9e-5 in frequency and 4.6e-5 in mass.
     #[test]
     fn a_flight_table_holds_a_deep_drain_and_its_walls_joints() {
-        use eom_core::tank::Shape;
-        use eom_core::tank::flight::table_discretisation;
-        use eom_core::tank::solver::Solver;
+        use eom_core::document::tank::Shape;
+        use eom_core::model::tank::flight::table_discretisation;
+        use eom_core::model::tank::solver::Solver;
         let json = deep_drain();
         let doc: serde_json::Value = serde_json::from_str(json).unwrap();
         let system = Scenario::from_json(json).unwrap().validate().unwrap();
@@ -684,7 +685,7 @@ mod flight {
         for (i, track) in result.tanks.iter().enumerate() {
             let shape: Shape = serde_json::from_value(doc["tanks"][i]["shape"].clone()).unwrap();
             let density = doc["tanks"][i]["density"].as_f64().unwrap();
-            let wall = shape.wall();
+            let wall = Wall::of(&shape);
             let full = wall.moments_below(wall.top()).volume;
             let fills: Vec<f64> = track
                 .liquid_mass
@@ -778,7 +779,7 @@ mod flight {
         let required = |analogy: &str, t: f64| -> Vec<f64> {
             let json = base.replace(r#""analogy": "msd""#, &format!(r#""analogy": "{analogy}""#));
             let doc = format!(r#"{{"scenario": {json}, "time": {t}, "plane": "pitch"}}"#);
-            let answer = eom_core::danger::danger_zone_json(&doc, None).unwrap();
+            let answer = eom_core::analysis::danger::danger_zone_json(&doc, None).unwrap();
             assert!(
                 answer.notes.iter().all(|n| !n.contains("fixed stiffness")),
                 "{:?}",
@@ -815,8 +816,8 @@ mod flight {
                 {{"label": "msd", "model": {{"analogy": "msd"}}}}],
               "output": {{"results": false}}}}"#
         );
-        let doc = eom_core::compare::CompareDocument::from_json(&doc).unwrap();
-        let answer = eom_core::compare::compare(&doc, None).unwrap();
+        let doc = eom_core::analysis::compare::CompareDocument::from_json(&doc).unwrap();
+        let answer = eom_core::analysis::compare::compare(&doc, None).unwrap();
         let score = |label: &str| {
             answer
                 .variants
@@ -887,7 +888,7 @@ mod flight {
     fn the_burn_sweep_is_the_danger_zone_at_each_time() {
         let base = scenario(r#", "isp": 310"#);
         let doc = format!(r#"{{"scenario": {base}, "plane": "pitch", "burn": {{"points": 5}}}}"#);
-        let answer = eom_core::danger::danger_zone_json(&doc, None).unwrap();
+        let answer = eom_core::analysis::danger::danger_zone_json(&doc, None).unwrap();
         let burn = answer.burn.expect("the burn");
         let times: Vec<f64> = burn.iter().map(|p| p.time).collect();
         assert_eq!(times, [0.0, 5.0, 10.0, 15.0, 20.0]);
@@ -896,7 +897,7 @@ mod flight {
                 r#"{{"scenario": {base}, "plane": "pitch", "time": {}}}"#,
                 point.time
             );
-            let single = eom_core::danger::danger_zone_json(&at, None).unwrap();
+            let single = eom_core::analysis::danger::danger_zone_json(&at, None).unwrap();
             assert_eq!(point.axial_acceleration, single.axial_acceleration);
             assert_eq!(point.max_real_part, single.max_real_part);
             for (b, m) in point.modes.iter().zip(&single.modes) {
@@ -910,7 +911,7 @@ mod flight {
         assert!(burn[3].axial_acceleration < burn[2].axial_acceleration);
         let bad = r#"{"vehicle": {"mass": 15000, "inertia": 40000, "gimbal_distance": 2.0, "axial_acceleration": 1.625},
             "modes": [{"mass": 1503, "frequency": 1.722827, "station": 0.5}], "burn": {"points": 5}}"#;
-        let e = eom_core::danger::DangerZoneDocument::from_json(bad)
+        let e = eom_core::analysis::danger::DangerZoneDocument::from_json(bad)
             .unwrap()
             .validate()
             .unwrap_err();
@@ -948,10 +949,10 @@ mod flight {
             let t = 0.0137 + 0.0997 * k as f64;
             let (mut exact, mut read) = (system.clone(), system.clone());
             system.tanks_at(t, &mut exact);
-            table.apply(t, &mut read, &mut hint);
+            system.tanks_from_table(table, t, &mut read, &mut hint);
             for stale in [0, 7 * k, usize::MAX] {
                 let mut again = system.clone();
-                table.apply(t, &mut again, &mut { stale });
+                system.tanks_from_table(table, t, &mut again, &mut { stale });
                 assert_eq!(again.modes, read.modes, "t {t}, hint {stale}");
                 assert_eq!(
                     (again.mass, again.cg, again.inertia),

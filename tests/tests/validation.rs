@@ -1,7 +1,8 @@
 //! Bad documents: every class of problem is reported with the JSON pointer of its field and the
 //! reason; all problems at once; never a panic, never a run on a wrong document.
 
-use eom_core::scenario::{FieldError, Scenario};
+use eom_core::document::problems::FieldError;
+use eom_core::document::scenario::Scenario;
 use proptest::prelude::*;
 use serde_json::{Value, json};
 use tests::load_reference;
@@ -408,7 +409,7 @@ proptest! {
         // A mutation can make the problem stiff (k = 1e12): the step budget ends such runs.
         doc.as_object_mut().unwrap().insert("integrator".into(), json!({"max_steps": 20000}));
         mutate(&mut doc, &path, action, number);
-        match eom_core::simulate::simulate_json(&doc.to_string(), None) {
+        match eom_core::solve::simulate::simulate_json(&doc.to_string(), None) {
             Ok(result) => {
                 for s in &result.slosh {
                     prop_assert!(s.displacement.iter().flatten().all(|v| v.is_finite()));
@@ -533,7 +534,7 @@ fn what_was_quietly_accepted_is_refused_or_noted() {
     rejects(&doc, "/integrator/step", "output interval");
 
     let zone = json!({"scenario": base(), "time": 31.0});
-    let err = eom_core::danger::danger_zone_json(&zone.to_string(), None).unwrap_err();
+    let err = eom_core::analysis::danger::danger_zone_json(&zone.to_string(), None).unwrap_err();
     assert!(
         err.to_string()
             .contains("/time: is after the scenario's end"),
@@ -552,7 +553,7 @@ fn what_was_quietly_accepted_is_refused_or_noted() {
         .unwrap()
         .validate()
         .unwrap();
-    let result = eom_core::simulate::simulate(&system, None).unwrap();
+    let result = eom_core::solve::simulate::simulate(&system, None).unwrap();
     assert!(
         result
             .notes

@@ -1,0 +1,205 @@
+//! Campaigns as jobs: `POST /v1/monte-carlo` answers 202 with the job's URL, `GET` on it gives
+//! the status and progress and then the answer, `DELETE` cancels it (its runs stop) and forgets
+//! it.
+//!
+//! Bounded: at most `max_jobs` jobs are kept (queued, running, or finished and not yet
+//! expired; beyond, 503 with `Retry-After`), each of at most `max_campaign_runs` runs whose
+//! scenario passes the per-request limits; one campaign computes at a time, on every core
+//! (rayon), the others wait their turn in order. A running campaign past
+//! `campaign_deadline_seconds` is cancelled and reported failed; a finished job is forgotten
+//! `job_ttl_seconds` after it finished. Every limit is in `/healthz`.
+
+use super::admission::{check_budget, check_scenario_limits, document};
+use super::problem::{Failure, Problem};
+use super::state::AppState;
+use super::store::*;
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use eom_core::analysis::campaign::CampaignDocument;
+use eom_core::document::scenario::Scenario;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// The per-run limits a campaign's scenario must meet, and the campaign's own.
+fn check_campaign(doc: &CampaignDocument, state: &AppState) -> Result<(), Problem> {
+    let limits = state.config().limits;
+    if doc.runs > limits.max_campaign_runs {
+        return Err(Problem::limit(
+            "/runs",
+            format!(
+                "at most {} runs per campaign (--max-campaign-runs)",
+                limits.max_campaign_runs
+            ),
+        ));
+    }
+    let scenario: Scenario = serde_json::from_value(doc.scenario.clone())
+        .map_err(|e| Problem::limit("/scenario", format!("not a scenario: {e}")))?;
+    check_scenario_limits(&scenario, &limits, "/scenario")?;
+    // Each thread of the pool holds one run's result at a time.
+    let threads = rayon::current_num_threads() as f64;
+    check_budget(
+        &scenario,
+        threads,
+        0.0,
+        &limits,
+        "/scenario/output_interval",
+    )?;
+    let envelope_bytes = doc.envelope_values().saturating_mul(8);
+    if envelope_bytes > u128::from(limits.max_result_bytes) {
+        return Err(Problem::limit(
+            "/output/envelopes",
+            format!(
+                "the envelopes would keep {envelope_bytes} bytes, over the work budget of {} (--max-result-bytes)",
+                limits.max_result_bytes
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Start a Monte Carlo campaign.
+#[utoipa::path(
+    post, path = "/v1/monte-carlo", tag = "slosh", operation_id = "start_campaign",
+    request_body(content = CampaignDocument, content_type = "application/json", description = "A campaign document (docs/campaigns.md)"),
+    responses(
+        (status = 202, description = "Accepted: the job's status, its URL in `Location`", body = JobStatus),
+        super::problem::DocumentProblems,
+    )
+)]
+pub async fn start(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, Failure> {
+    // Validation builds a scenario's tank tables: off the async threads.
+    let doc = tokio::task::spawn_blocking(move || {
+        let doc = document::<CampaignDocument>(&headers, body)?;
+        doc.validate().map_err(Problem::invalid)?;
+        Ok::<_, Problem>(doc)
+    })
+    .await
+    .map_err(|_| Problem::internal())??;
+    check_campaign(&doc, &state)?;
+    let limits = state.config().limits;
+    let store = state.jobs();
+    store.purge(limits.job_ttl_seconds);
+    let job = {
+        let mut jobs = store.jobs.lock().unwrap_or_else(|e| e.into_inner());
+        if jobs.len() >= limits.max_jobs {
+            return Err(Failure::Response(Problem::busy_jobs(limits.max_jobs)));
+        }
+        let id = store.next.fetch_add(1, Ordering::Relaxed);
+        let job = Arc::new(Job {
+            id,
+            runs: doc.runs,
+            completed: AtomicUsize::new(0),
+            cancel: AtomicBool::new(false),
+            created: Instant::now(),
+            phase: Mutex::new((Phase::Queued, None)),
+        });
+        jobs.insert(id, job.clone());
+        job
+    };
+    let runner = store.runner.clone();
+    let running = job.clone();
+    tokio::spawn(async move {
+        let Ok(permit) = runner.acquire_owned().await else {
+            return;
+        };
+        if running.cancel.load(Ordering::SeqCst) {
+            return;
+        }
+        running.set(Phase::Running);
+        let worker = running.clone();
+        let handle = tokio::task::spawn_blocking(move || {
+            // The permit goes with the work: the next campaign starts when these runs stop.
+            let _permit = permit;
+            let job = &worker;
+            let runs = doc.run_range_until(
+                0..doc.runs,
+                &|| {
+                    job.completed.fetch_add(1, Ordering::Relaxed);
+                },
+                Some(&job.cancel),
+            );
+            if job.cancel.load(Ordering::SeqCst) {
+                job.set(Phase::Cancelled);
+            } else {
+                job.set(Phase::Done(Arc::new(doc.answer(runs))));
+            }
+        });
+        let deadline = Duration::from_secs_f64(limits.campaign_deadline_seconds);
+        match tokio::time::timeout(deadline, handle).await {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                tracing::error!(error = %e, "a campaign panicked");
+                running.set(Phase::Failed(
+                    "the campaign failed inside the service; it has been logged".into(),
+                ));
+            }
+            Err(_) => {
+                running.set(Phase::Failed(format!(
+                    "the campaign did not finish within {} s (--campaign-deadline) and was stopped",
+                    limits.campaign_deadline_seconds
+                )));
+                running.cancel.store(true, Ordering::SeqCst);
+            }
+        }
+    });
+    let status = job.status(limits.job_ttl_seconds);
+    let mut response = (StatusCode::ACCEPTED, Json(&status)).into_response();
+    if let Ok(v) = HeaderValue::from_str(&status.url) {
+        response.headers_mut().insert(header::LOCATION, v);
+    }
+    Ok(response)
+}
+
+/// A campaign job's status and progress, then its answer.
+#[utoipa::path(
+    get, path = "/v1/monte-carlo/{id}", tag = "slosh", operation_id = "campaign_status",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "The job's status (with the answer once done)", body = JobStatus),
+        (status = 404, description = "No such job (never, deleted or expired)", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn status(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobStatus>, Problem> {
+    let ttl = state.config().limits.job_ttl_seconds;
+    state.jobs().purge(ttl);
+    let job = state.jobs().find(&id, false)?;
+    Ok(Json(job.status(ttl)))
+}
+
+/// Cancel a campaign job (its runs stop) and forget it.
+#[utoipa::path(
+    delete, path = "/v1/monte-carlo/{id}", tag = "slosh", operation_id = "cancel_campaign",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "Cancelled (or, if it had finished, forgotten): its last status", body = JobStatus),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn cancel(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobStatus>, Problem> {
+    let ttl = state.config().limits.job_ttl_seconds;
+    let job = state.jobs().find(&id, true)?;
+    job.cancel.store(true, Ordering::SeqCst);
+    let unfinished = {
+        let p = job.phase.lock().unwrap_or_else(|e| e.into_inner());
+        matches!(p.0, Phase::Queued | Phase::Running)
+    };
+    if unfinished {
+        job.set(Phase::Cancelled);
+    }
+    Ok(Json(job.status(ttl)))
+}

@@ -1,0 +1,121 @@
+//! The service's shared state: its configuration and work limits, the admission counters, and
+//! the campaign jobs' store.
+
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use tokio::sync::Semaphore;
+use utoipa::ToSchema;
+
+/// Work limits of one request. Every one is configurable (`slosh serve --help`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Limits {
+    /// Largest request body (bytes).
+    pub body_bytes: usize,
+    /// Most samples in one result (`duration / output_interval + 1`).
+    pub max_samples: usize,
+    /// Longest simulated duration (s).
+    pub max_duration: f64,
+    /// Step budget of one integration (a document may ask for less, not more).
+    pub max_steps: u64,
+    /// Most variants in one compare document.
+    pub max_variants: usize,
+    /// Most sweep points in one danger-zone document.
+    pub max_sweep_points: usize,
+    /// Deadline of one request, queueing included (s).
+    pub deadline_seconds: f64,
+    /// Work budget: the bytes of results one request may hold at once, estimated before any
+    /// work starts ([`result_bytes`]).
+    pub max_result_bytes: u64,
+    /// Campaign jobs kept at once (queued, running, finished and not yet expired).
+    pub max_jobs: usize,
+    /// Most runs in one campaign.
+    pub max_campaign_runs: usize,
+    /// A running campaign's deadline (s): past it, it is stopped and reported failed.
+    pub campaign_deadline_seconds: f64,
+    /// A finished job is forgotten this long after it finished (s).
+    pub job_ttl_seconds: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            body_bytes: 2 << 20,
+            max_samples: 200_000,
+            max_duration: 3_600.0,
+            max_steps: 2_000_000,
+            max_variants: 16,
+            max_sweep_points: 2_001,
+            deadline_seconds: 30.0,
+            max_result_bytes: 256 << 20,
+            max_jobs: 8,
+            max_campaign_runs: 100_000,
+            campaign_deadline_seconds: 3_600.0,
+            job_ttl_seconds: 900.0,
+        }
+    }
+}
+
+/// Service configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    /// Jobs computing at once (default: the core count).
+    pub workers: usize,
+    /// Jobs waiting for a worker beyond those (default: 4 × workers).
+    pub queue: usize,
+    /// Per-request limits.
+    pub limits: Limits,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        let workers = std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(2);
+        Config {
+            workers,
+            queue: 4 * workers,
+            limits: Limits::default(),
+        }
+    }
+}
+
+pub(crate) struct Inner {
+    pub(crate) config: Config,
+    pub(crate) workers: Arc<Semaphore>,
+    pub(crate) admitted: AtomicUsize,
+    pub(crate) busy: AtomicUsize,
+    pub(crate) jobs: super::store::Store,
+}
+
+/// Shared service state: the configuration and the work pool's counters.
+#[derive(Clone)]
+pub struct AppState(pub(crate) Arc<Inner>);
+
+impl AppState {
+    /// A state with this configuration.
+    pub fn new(config: Config) -> Self {
+        AppState(Arc::new(Inner {
+            config,
+            workers: Arc::new(Semaphore::new(config.workers.max(1))),
+            admitted: AtomicUsize::new(0),
+            busy: AtomicUsize::new(0),
+            jobs: super::store::Store::default(),
+        }))
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.0.config
+    }
+
+    /// Jobs computing now.
+    pub fn busy(&self) -> usize {
+        self.0.busy.load(Ordering::SeqCst)
+    }
+
+    /// The campaign jobs.
+    pub fn jobs(&self) -> &super::store::Store {
+        &self.0.jobs
+    }
+}

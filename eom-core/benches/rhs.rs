@@ -30,7 +30,7 @@ use eom_core::model::dynamics::{
     state_len,
 };
 use eom_core::model::system::System;
-use eom_core::solve::integrate::{Control, OdeSystem, Sampling, SolveError, Stats, solve};
+use eom_core::solve::integrate::{Budget, OdeSystem, Sampling, SolveError, Stats, solve};
 use eom_core::solve::simulate::simulate;
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use std::hint::black_box;
@@ -378,7 +378,7 @@ fn scenario(c: &mut Criterion) {
         samples: base.sample_count(),
         breakpoints: &breakpoints,
     };
-    let control = Control {
+    let control = Budget {
         max_steps: base.settings.max_steps,
         cancel: None,
     };
@@ -398,7 +398,7 @@ fn scenario(c: &mut Criterion) {
 /// The whole integration with a given right-hand side, its samples only looked at.
 fn integrate<O: OdeSystem>(
     ode: &mut O,
-    (x0, sampling, settings, control): (&[f64], &Sampling<'_>, &Settings, Control<'_>),
+    (x0, sampling, settings, control): (&[f64], &Sampling<'_>, &Settings, Budget<'_>),
 ) -> Stats {
     solve(ode, x0, sampling, settings, control, |_, _, x| {
         black_box(x);

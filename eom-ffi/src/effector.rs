@@ -1,6 +1,6 @@
 //! `SloshEffector`: the slosh of a scenario's modes, for a host that integrates the vehicle.
 
-use crate::{Failure, guard, input, length, output, status, system, text, write_loads};
+use crate::{CallError, guard, input, length, output, status, system, text, write_loads};
 use eom_core::model::dynamics::SloshLoad;
 use eom_core::model::effector::{Kinematics, SloshEffector as Effector};
 use nalgebra::{SMatrix, SVector, Vector3};
@@ -46,9 +46,9 @@ pub unsafe extern "C" fn slosh_effector_free(effector: *mut SloshEffector) {
 
 /// # Safety
 /// `e` is null or a live pointer from `slosh_effector_new`.
-unsafe fn effector<'a>(e: *mut SloshEffector) -> Result<&'a mut SloshEffector, Failure> {
+unsafe fn effector<'a>(e: *mut SloshEffector) -> Result<&'a mut SloshEffector, CallError> {
     if e.is_null() {
-        return Err(Failure(
+        return Err(CallError(
             crate::SLOSH_NULL,
             "the effector is a null pointer".into(),
         ));
@@ -59,10 +59,10 @@ unsafe fn effector<'a>(e: *mut SloshEffector) -> Result<&'a mut SloshEffector, F
 
 /// # Safety
 /// `e` is null or a live pointer from `slosh_effector_new`, not written during the call.
-unsafe fn effector_ref<'a>(e: *const SloshEffector) -> Result<&'a SloshEffector, Failure> {
+unsafe fn effector_ref<'a>(e: *const SloshEffector) -> Result<&'a SloshEffector, CallError> {
     // SAFETY: live and not written during the call (the caller's promise); null is refused.
     unsafe { e.as_ref() }
-        .ok_or_else(|| Failure(crate::SLOSH_NULL, "the effector is a null pointer".into()))
+        .ok_or_else(|| CallError(crate::SLOSH_NULL, "the effector is a null pointer".into()))
 }
 
 /// Number of slosh modes (0 for a null effector).
@@ -96,7 +96,7 @@ pub unsafe extern "C" fn slosh_effector_set_time(e: *mut SloshEffector, t: f64) 
         // SAFETY: forwarded.
         let e = unsafe { effector(e) }?;
         if !t.is_finite() {
-            return Err(Failure::error(format!("the time is not finite: {t}")));
+            return Err(CallError::error(format!("the time is not finite: {t}")));
         }
         e.effector.set_time(t);
         Ok(())
@@ -147,7 +147,7 @@ pub unsafe extern "C" fn slosh_effector_condense(
     status(|| {
         // SAFETY: forwarded from the caller's promises (and in every block below).
         let e = unsafe { effector(e) }?;
-        let vector = |p, what| -> Result<Vector3<f64>, Failure> {
+        let vector = |p, what| -> Result<Vector3<f64>, CallError> {
             // SAFETY: see above.
             Ok(Vector3::from_column_slice(unsafe { input(p, 3, what) }?))
         };
@@ -167,7 +167,7 @@ pub unsafe extern "C" fn slosh_effector_condense(
         let mut fv = SVector::<f64, 6>::from_column_slice(f);
         e.effector
             .condense(&kinematics, state, &mut sm, &mut fv)
-            .map_err(|err| Failure::error(err.to_string()))?;
+            .map_err(|err| CallError::error(err.to_string()))?;
         for r in 0..6 {
             for c in 0..6 {
                 s[6 * r + c] = sm[(r, c)];

@@ -459,7 +459,7 @@ impl Instance {
 
     fn stepper(&mut self) -> Result<&mut Stepper, String> {
         if self.stepper.is_none() {
-            let mut s = Stepper::new(self.system.clone())?;
+            let mut s = Stepper::new(self.system.clone()).map_err(|e| e.to_string())?;
             s.set_inputs(self.inputs);
             self.stepper = Some(s);
         }

@@ -52,19 +52,19 @@ fn set_error(message: String) {
 }
 
 /// A failure of a call: its status and message.
-pub(crate) struct Failure(c_int, String);
+pub(crate) struct CallError(c_int, String);
 
-impl Failure {
+impl CallError {
     pub(crate) fn error(message: impl Into<String>) -> Self {
-        Failure(SLOSH_ERROR, message.into())
+        CallError(SLOSH_ERROR, message.into())
     }
 }
 
 /// Runs `f`, catching a panic; records the message of a failure for `slosh_last_error`.
-pub(crate) fn guard<T>(failed: T, f: impl FnOnce() -> Result<T, Failure>) -> (T, c_int) {
+pub(crate) fn guard<T>(failed: T, f: impl FnOnce() -> Result<T, CallError>) -> (T, c_int) {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(Ok(v)) => (v, SLOSH_OK),
-        Ok(Err(Failure(code, message))) => {
+        Ok(Err(CallError(code, message))) => {
             set_error(message);
             (failed, code)
         }
@@ -75,7 +75,7 @@ pub(crate) fn guard<T>(failed: T, f: impl FnOnce() -> Result<T, Failure>) -> (T,
     }
 }
 
-pub(crate) fn status(f: impl FnOnce() -> Result<(), Failure>) -> c_int {
+pub(crate) fn status(f: impl FnOnce() -> Result<(), CallError>) -> c_int {
     guard((), f).1
 }
 
@@ -83,23 +83,26 @@ pub(crate) fn status(f: impl FnOnce() -> Result<(), Failure>) -> c_int {
 ///
 /// # Safety
 /// `text` is null or points to a NUL-terminated string.
-pub(crate) unsafe fn text<'a>(text: *const c_char) -> Result<&'a str, Failure> {
+pub(crate) unsafe fn text<'a>(text: *const c_char) -> Result<&'a str, CallError> {
     if text.is_null() {
-        return Err(Failure(SLOSH_NULL, "the document is a null pointer".into()));
+        return Err(CallError(
+            SLOSH_NULL,
+            "the document is a null pointer".into(),
+        ));
     }
     // SAFETY: non-null, and the caller promises a NUL-terminated string.
     unsafe { CStr::from_ptr(text) }
         .to_str()
-        .map_err(|e| Failure::error(format!("the document is not UTF-8: {e}")))
+        .map_err(|e| CallError::error(format!("the document is not UTF-8: {e}")))
 }
 
 /// A validated system from a scenario document.
-pub(crate) fn system(json: &str) -> Result<System, Failure> {
-    let scenario =
-        Scenario::from_json(json).map_err(|e| Failure::error(format!("invalid document: {e}")))?;
+pub(crate) fn system(json: &str) -> Result<System, CallError> {
+    let scenario = Scenario::from_json(json)
+        .map_err(|e| CallError::error(format!("invalid document: {e}")))?;
     scenario
         .validate()
-        .map_err(|e| Failure::error(format!("invalid document: {e}")))
+        .map_err(|e| CallError::error(format!("invalid document: {e}")))
 }
 
 /// `len` doubles at `ptr`, readable.
@@ -110,14 +113,14 @@ pub(crate) unsafe fn input<'a>(
     ptr: *const f64,
     len: usize,
     what: &str,
-) -> Result<&'a [f64], Failure> {
+) -> Result<&'a [f64], CallError> {
     if ptr.is_null() {
-        return Err(Failure(SLOSH_NULL, format!("{what} is a null pointer")));
+        return Err(CallError(SLOSH_NULL, format!("{what} is a null pointer")));
     }
     // SAFETY: non-null, and the caller promises `len` doubles.
     let v = unsafe { std::slice::from_raw_parts(ptr, len) };
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(Failure::error(format!(
+        return Err(CallError::error(format!(
             "{what}[{i}] is not finite: {}",
             v[i]
         )));
@@ -133,19 +136,19 @@ pub(crate) unsafe fn output<'a>(
     ptr: *mut f64,
     len: usize,
     what: &str,
-) -> Result<&'a mut [f64], Failure> {
+) -> Result<&'a mut [f64], CallError> {
     if ptr.is_null() {
-        return Err(Failure(SLOSH_NULL, format!("{what} is a null pointer")));
+        return Err(CallError(SLOSH_NULL, format!("{what} is a null pointer")));
     }
     // SAFETY: non-null, and the caller promises `len` writable doubles.
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, len) })
 }
 
-pub(crate) fn length(len: usize, needed: usize, what: &str) -> Result<(), Failure> {
+pub(crate) fn length(len: usize, needed: usize, what: &str) -> Result<(), CallError> {
     if len == needed {
         Ok(())
     } else {
-        Err(Failure(
+        Err(CallError(
             SLOSH_LENGTH,
             format!("{what} has {len} entries; this object needs {needed}"),
         ))

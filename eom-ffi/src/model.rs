@@ -1,6 +1,6 @@
 //! `SloshModel`: the whole lander of a scenario, stepped by the host.
 
-use crate::{Failure, guard, input, length, output, status, system, text, write_loads};
+use crate::{CallError, guard, input, length, output, status, system, text, write_loads};
 use eom_core::solve::stepper::{HostInputs, Stepper};
 use std::ffi::{c_char, c_int};
 
@@ -18,7 +18,7 @@ pub unsafe extern "C" fn slosh_model_new(scenario_json: *const c_char) -> *mut S
     guard(std::ptr::null_mut(), || {
         // SAFETY: forwarded from the caller's promise.
         let json = unsafe { text(scenario_json) }?;
-        let stepper = Stepper::new(system(json)?).map_err(Failure::error)?;
+        let stepper = Stepper::new(system(json)?).map_err(|e| CallError::error(e.to_string()))?;
         Ok(Box::into_raw(Box::new(SloshModel(stepper))))
     })
     .0
@@ -38,9 +38,9 @@ pub unsafe extern "C" fn slosh_model_free(model: *mut SloshModel) {
 
 /// # Safety
 /// `model` is null or a live pointer from `slosh_model_new`.
-unsafe fn model<'a>(model: *mut SloshModel) -> Result<&'a mut Stepper, Failure> {
+unsafe fn model<'a>(model: *mut SloshModel) -> Result<&'a mut Stepper, CallError> {
     if model.is_null() {
-        return Err(Failure(
+        return Err(CallError(
             crate::SLOSH_NULL,
             "the model is a null pointer".into(),
         ));
@@ -51,11 +51,11 @@ unsafe fn model<'a>(model: *mut SloshModel) -> Result<&'a mut Stepper, Failure> 
 
 /// # Safety
 /// `model` is null or a live pointer from `slosh_model_new`, not written during the call.
-unsafe fn model_ref<'a>(model: *const SloshModel) -> Result<&'a Stepper, Failure> {
+unsafe fn model_ref<'a>(model: *const SloshModel) -> Result<&'a Stepper, CallError> {
     // SAFETY: live and not written during the call (the caller's promise); null is refused.
     match unsafe { model.as_ref() } {
         Some(m) => Ok(&m.0),
-        None => Err(Failure(
+        None => Err(CallError(
             crate::SLOSH_NULL,
             "the model is a null pointer".into(),
         )),
@@ -135,7 +135,7 @@ pub unsafe extern "C" fn slosh_model_set_inputs(
         // SAFETY: forwarded.
         let t = unsafe { input(torque, 3, "the torque") }?;
         if !thrust.is_finite() {
-            return Err(Failure::error(format!(
+            return Err(CallError::error(format!(
                 "the thrust is not finite: {thrust}"
             )));
         }
@@ -158,7 +158,7 @@ pub unsafe extern "C" fn slosh_model_step(model: *mut SloshModel, dt: f64) -> c_
         // SAFETY: forwarded.
         let m = unsafe { self::model(model) }?;
         m.step(dt, None)
-            .map_err(|e| Failure::error(e.to_string()))?;
+            .map_err(|e| CallError::error(e.to_string()))?;
         Ok(())
     })
 }
@@ -180,7 +180,7 @@ pub unsafe extern "C" fn slosh_model_loads(
         length(len, 6 * m.system().modes.len(), "the loads array")?;
         // SAFETY: forwarded.
         let out = unsafe { output(out, len, "the loads array") }?;
-        let loads = m.loads().map_err(|e| Failure::error(e.to_string()))?;
+        let loads = m.loads().map_err(|e| CallError::error(e.to_string()))?;
         write_loads(loads, out);
         Ok(())
     })

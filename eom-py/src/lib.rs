@@ -322,7 +322,8 @@ impl Model {
     fn new(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<Self> {
         let (_, system) = system_of(py, doc)?;
         Ok(Model {
-            inner: eom_core::solve::stepper::Stepper::new(system).map_err(PyValueError::new_err)?,
+            inner: eom_core::solve::stepper::Stepper::new(system)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?,
         })
     }
 

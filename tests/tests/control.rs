@@ -459,7 +459,7 @@ fn a_fast_sampled_controller_runs_on_verners_pair_unless_a_method_is_named() {
         default.summary.as_ref().unwrap(),
         dop853.summary.as_ref().unwrap(),
     );
-    assert_eq!(ours.method, "vern6");
+    assert_eq!(ours.method, eom_core::Method::Vern6);
     assert!(
         (ours.evaluations as f64) < 0.7 * theirs.evaluations as f64,
         "vern6 {} evaluations in {} steps, dop853 {} in {}",

@@ -104,7 +104,7 @@ fn undamped_unforced_motion_conserves_energy_and_angular_momentum_for_100_s() {
 fn pendulums_tumbling_through_every_orientation_conserve_energy_and_angular_momentum() {
     use eom_core::eom::slosh::{self, Analogy};
     use eom_core::model::dynamics::{Dynamics, initial_state, mode_inputs};
-    use eom_core::solve::integrate::{Control, Sampling, solve};
+    use eom_core::solve::integrate::{Budget, Sampling, solve};
     let doc = json!({
         "gravity": [0.3, -0.2, -1.625],
         "vehicle": {"mass": 6000, "cg": [0.1, -0.05, 0.08], "inertia": [[9000, 300, -200], [300, 11000, 150], [-200, 150, 10500]]},
@@ -161,7 +161,7 @@ fn pendulums_tumbling_through_every_orientation_conserve_energy_and_angular_mome
             breakpoints: &[],
         },
         &sys.settings,
-        Control {
+        Budget {
             max_steps: 5_000_000,
             cancel: None,
         },

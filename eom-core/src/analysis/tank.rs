@@ -26,7 +26,7 @@ pub enum TankError {
         /// The fill height.
         height: f64,
         /// What failed.
-        error: crate::model::tank::solver::SolveError,
+        error: crate::model::tank::solver::EigenError,
     },
 }
 

@@ -76,6 +76,12 @@ impl Method {
     }
 }
 
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// The longest sample period (s) for which [`Method::default_for`] picks Verner's pair: 40 Hz.
 /// On the three-tank lander the two methods cost the same near 33 Hz; below that rate the
 /// stops no longer bind DOP853's steps.

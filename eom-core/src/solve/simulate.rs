@@ -1,5 +1,6 @@
 //! Running a scenario: integrate the coupled system and sample the result document.
 
+use crate::document::integrator::Method;
 use crate::document::problems::InvalidDocument;
 use crate::document::scenario::{Formulation, Scenario};
 use crate::eom::slosh::Analogy;
@@ -8,7 +9,7 @@ use crate::model::control::sampled::RcsTotals;
 use crate::model::dynamics::{Dynamics, Plant, initial_state, invariants, lateral};
 use crate::model::integrated::Integrated;
 use crate::model::system::System;
-use crate::solve::integrate::{Control, Sampling, SolveError, Stats, solve};
+use crate::solve::integrate::{Budget, Sampling, SolveError, Stats, solve};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 
@@ -118,9 +119,9 @@ pub struct Summary {
     /// The enabled terms.
     pub terms: Vec<String>,
     /// `multibody` or `integrated`.
-    pub formulation: String,
+    pub formulation: Formulation,
     /// Integration method.
-    pub method: String,
+    pub method: Method,
     /// Accepted steps.
     pub steps: u64,
     /// Rejected steps.
@@ -269,7 +270,7 @@ pub fn run_plant<P: Plant>(
     let mut states: Vec<f64> = Vec::with_capacity(samples * dim);
     let breakpoints = system.stops();
     let stats: Stats = {
-        let control = Control {
+        let control = Budget {
             max_steps: system.settings.max_steps,
             cancel,
         };
@@ -368,12 +369,8 @@ pub fn run_plant<P: Plant>(
     out.summary = Some(Summary {
         variant: system.variant.to_string(),
         terms: system.terms.iter().map(|t| t.name().to_string()).collect(),
-        formulation: match system.formulation {
-            Formulation::Multibody => "multibody",
-            Formulation::Integrated => "integrated",
-        }
-        .to_string(),
-        method: system.settings.method.name().to_string(),
+        formulation: system.formulation,
+        method: system.settings.method,
         steps: stats.steps,
         rejected: stats.rejected,
         evaluations: stats.evaluations,

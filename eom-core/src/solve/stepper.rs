@@ -12,7 +12,7 @@
 use crate::model::control::sampled::Sampler;
 use crate::model::dynamics::{Dynamics, Plant, SloshLoad, initial_state};
 use crate::model::system::System;
-use crate::solve::integrate::{Control, SolveError, Stats, advance};
+use crate::solve::integrate::{Budget, SolveError, Stats, advance};
 use std::sync::atomic::AtomicBool;
 
 /// What a host adds to the scenario's own profiles, held over a step.
@@ -38,12 +38,20 @@ pub struct Stepper {
     inputs: HostInputs,
 }
 
+/// Why a system cannot be stepped by a host.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum StepperError {
+    /// The integrated formulation is there to be compared against, not flown.
+    #[error("a host steps the multibody model: leave `formulation` out")]
+    Integrated,
+}
+
 impl Stepper {
     /// A stepper at the scenario's initial state, `t = 0`; the multibody formulation only (the
     /// integrated one is there to be compared against, not flown).
-    pub fn new(system: System) -> Result<Self, String> {
+    pub fn new(system: System) -> Result<Self, StepperError> {
         if system.formulation != crate::document::scenario::Formulation::Multibody {
-            return Err("a host steps the multibody model: leave `formulation` out".into());
+            return Err(StepperError::Integrated);
         }
         let x = initial_state(&system);
         let mut stops = system.stops();
@@ -99,7 +107,7 @@ impl Stepper {
         if let Some(s) = self.sampler.take() {
             dynamics.set_sampler(s);
         }
-        let control = Control {
+        let control = Budget {
             max_steps: self.system.settings.max_steps,
             cancel,
         };

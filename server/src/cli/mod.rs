@@ -63,13 +63,16 @@ pub enum Command {
         #[arg(long)]
         components: bool,
     },
-    /// Run a Monte Carlo campaign (a campaign document, docs/campaigns.md) on every core; `merge`
-    /// as the file joins the parts of a sharded campaign.
+    /// Run a Monte Carlo campaign (a campaign document, docs/campaigns.md) on every core;
+    /// `slosh monte-carlo merge PARTS…` joins the parts of a sharded campaign.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     MonteCarlo {
-        /// Campaign document (JSON); `-` reads stdin; `merge` followed by the parts' files.
-        file: String,
-        /// With `merge`: the parts (`slosh monte-carlo merge part-*.json`).
-        parts: Vec<String>,
+        /// Joining the parts of a sharded campaign instead of running one.
+        #[command(subcommand)]
+        merge: Option<CampaignCommand>,
+        /// Campaign document (JSON); `-` reads stdin.
+        #[arg(required = true)]
+        file: Option<String>,
         /// Threads (default: every core); the answer is the same whatever the number.
         #[arg(long)]
         threads: Option<usize>,
@@ -157,6 +160,24 @@ pub enum Command {
     /// Serve the HTTP API (simulate, compare, danger-zone, tank, monte-carlo jobs, terms, models,
     /// openapi.json, healthz).
     Serve(ServeArgs),
+}
+
+/// What `slosh monte-carlo` does besides running a campaign.
+#[derive(Debug, Subcommand)]
+pub enum CampaignCommand {
+    /// Join the parts of a sharded campaign (`--shard K/N -o part-K.json`) into the answer the
+    /// campaign gives on one machine, to the bit.
+    Merge {
+        /// The parts' files, in any order.
+        #[arg(required = true)]
+        parts: Vec<String>,
+        /// Write the answer to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Also draw the campaign (envelopes and histograms) as SVG to this file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
 }
 
 /// `slosh serve` options: where to listen, how much work at once, and the per-request limits.
@@ -600,31 +621,49 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::MonteCarlo {
+            merge:
+                Some(CampaignCommand::Merge {
+                    parts,
+                    output,
+                    plot,
+                }),
+            ..
+        } => {
+            let mut read = Vec::new();
+            for part in &parts {
+                let part: eom_core::analysis::campaign::CampaignPart =
+                    serde_json::from_str(&read_input(part)?).map_err(|e| {
+                        Failure::invalid(format!("{part}: not a campaign part: {e}"))
+                    })?;
+                read.push(part);
+            }
+            let answer = eom_core::analysis::campaign::merge(read)
+                .map_err(|e| Failure::invalid(e.to_string()))?;
+            write_json(output.as_ref(), &answer)?;
+            match &plot {
+                Some(path) => write_campaign_plot(path, &answer, "campaign"),
+                None => Ok(()),
+            }
+        }
+        Command::MonteCarlo {
+            merge: None,
             file,
-            parts,
             threads,
             shard,
             output,
             plot,
         } => {
+            let Some(file) = file else {
+                return Err(Failure::invalid(
+                    "monte-carlo: give a campaign document, or `merge` and its parts".into(),
+                ));
+            };
             let draw =
                 |answer: &eom_core::analysis::campaign::CampaignAnswer, name: &str| match &plot {
                     Some(path) => write_campaign_plot(path, answer, name),
                     None => Ok(()),
                 };
-            if file == "merge" {
-                let mut read = Vec::new();
-                for part in &parts {
-                    let part: eom_core::analysis::campaign::CampaignPart =
-                        serde_json::from_str(&read_input(part)?).map_err(|e| {
-                            Failure::invalid(format!("{part}: not a campaign part: {e}"))
-                        })?;
-                    read.push(part);
-                }
-                let answer = eom_core::analysis::campaign::merge(read).map_err(Failure::invalid)?;
-                write_json(output.as_ref(), &answer)?;
-                return draw(&answer, "campaign");
-            }
+
             let doc =
                 eom_core::analysis::campaign::CampaignDocument::from_json(&read_input(&file)?)?;
             doc.validate()?;

@@ -97,7 +97,7 @@ impl Drop for Busy {
 }
 
 /// Runs a CPU job on the blocking pool under the admission bound and the deadline.
-pub(crate) async fn run_job<T, F>(state: &AppState, job: F) -> Result<T, Failure>
+pub(crate) async fn run_job<T, F>(state: &AppState, job: F) -> Result<T, HandlerError>
 where
     T: Send + 'static,
     F: FnOnce(&AtomicBool) -> T + Send + 'static,
@@ -108,7 +108,7 @@ where
     let capacity = config.workers.max(1) + config.queue;
     if state.0.admitted.fetch_add(1, Ordering::SeqCst) >= capacity {
         state.0.admitted.fetch_sub(1, Ordering::SeqCst);
-        return Err(Failure::Response(Problem::busy(1)));
+        return Err(HandlerError::Response(Problem::busy(1)));
     }
     let admission = Admission(state.clone());
     let permit =
@@ -242,7 +242,7 @@ mod tests {
                 panic!("a job that fails inside the worker")
             })
             .await;
-            assert!(matches!(out, Err(Failure::Problem(p)) if p.status == 500));
+            assert!(matches!(out, Err(HandlerError::Problem(p)) if p.status == 500));
             assert_eq!(state.busy(), 0, "busy count leaked");
             assert_eq!(
                 state.0.admitted.load(Ordering::SeqCst),

@@ -10,7 +10,7 @@
 //! `job_ttl_seconds` after it finished. Every limit is in `/healthz`.
 
 use super::admission::{check_budget, check_scenario_limits, document};
-use super::problem::{Failure, Problem};
+use super::problem::{HandlerError, Problem};
 use super::state::AppState;
 use super::store::*;
 use axum::Json;
@@ -75,7 +75,7 @@ pub async fn start(
     State(state): State<AppState>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, Failure> {
+) -> Result<Response, HandlerError> {
     // Validation builds a scenario's tank tables: off the async threads.
     let doc = tokio::task::spawn_blocking(move || {
         let doc = document::<CampaignDocument>(&headers, body)?;
@@ -91,7 +91,7 @@ pub async fn start(
     let job = {
         let mut jobs = store.jobs.lock().unwrap_or_else(|e| e.into_inner());
         if jobs.len() >= limits.max_jobs {
-            return Err(Failure::Response(Problem::busy_jobs(limits.max_jobs)));
+            return Err(HandlerError::Response(Problem::busy_jobs(limits.max_jobs)));
         }
         let id = store.next.fetch_add(1, Ordering::Relaxed);
         let job = Arc::new(Job {

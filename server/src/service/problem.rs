@@ -172,24 +172,24 @@ impl IntoResponse for Problem {
 }
 
 /// A handler's failure: a problem, or a ready response (503 with its header).
-pub enum Failure {
+pub enum HandlerError {
     /// A problem document.
     Problem(Problem),
     /// A complete response.
     Response(Response),
 }
 
-impl From<Problem> for Failure {
+impl From<Problem> for HandlerError {
     fn from(p: Problem) -> Self {
-        Failure::Problem(p)
+        HandlerError::Problem(p)
     }
 }
 
-impl IntoResponse for Failure {
+impl IntoResponse for HandlerError {
     fn into_response(self) -> Response {
         match self {
-            Failure::Problem(p) => p.into_response(),
-            Failure::Response(r) => r,
+            HandlerError::Problem(p) => p.into_response(),
+            HandlerError::Response(r) => r,
         }
     }
 }

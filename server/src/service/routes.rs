@@ -41,7 +41,7 @@ pub(crate) async fn simulate_handler(
     format: Result<Query<FormatQuery>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, Failure> {
+) -> Result<Response, HandlerError> {
     let format = format_query(format, "json, csv or svg")?;
     let limits = state.0.config.limits;
     let scenario: Scenario = document(&headers, body)?;
@@ -98,7 +98,7 @@ pub(crate) async fn compare_handler(
     format: Result<Query<AnswerFormatQuery>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, Failure> {
+) -> Result<Response, HandlerError> {
     let format = format_query(format, "json or svg")?.format;
     let limits = state.0.config.limits;
     let mut doc: CompareDocument = document(&headers, body)?;
@@ -180,7 +180,7 @@ pub(crate) async fn danger_zone_handler(
     format: Result<Query<AnswerFormatQuery>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, Failure> {
+) -> Result<Response, HandlerError> {
     let format = format_query(format, "json or svg")?.format;
     let limits = state.0.config.limits;
     let doc: DangerZoneDocument = document(&headers, body)?;
@@ -229,7 +229,7 @@ pub(crate) async fn tank_handler(
     format: Result<Query<AnswerFormatQuery>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, Failure> {
+) -> Result<Response, HandlerError> {
     let format = format_query(format, "json or svg")?.format;
     let doc: TankDocument = document(&headers, body)?;
     let seconds = state.0.config.limits.deadline_seconds;

@@ -14,7 +14,7 @@
 //! requirements quote), each by linear interpolation between order statistics (Hyndman & Fan's
 //! type 7, as numpy's default). A run that fails — invalid after its draws, or an integration
 //! that stops — keeps its reason, the answer groups the failed runs by the kind of failure
-//! ([`Failure::kind`]: the fields named, how the integration stopped) with their indices, and
+//! ([`RunFailure::kind`]: the fields named, how the integration stopped) with their indices, and
 //! the campaign goes on. Each mode's *settled amplitude* over the run's final window is a metric
 //! too: its distribution is that of the limit cycles the slosh settles into.
 //!
@@ -34,7 +34,7 @@ pub mod shard;
 pub mod signals;
 pub mod statistics;
 
-pub use shard::{CampaignPart, merge};
+pub use shard::{CampaignPart, MergeError, merge};
 pub use statistics::{Envelope, Histogram, Statistics};
 
 use crate::document::problems::{FieldError, InvalidDocument, Problems};
@@ -267,10 +267,10 @@ pub struct FailureGroup {
 /// Most run indices a failure group lists.
 pub const MAX_LISTED_FAILURES: usize = 1000;
 
-/// Why a run failed, by kind: the answer groups its failed runs by [`Failure::kind`], and each
+/// Why a run failed, by kind: the answer groups its failed runs by [`RunFailure::kind`], and each
 /// run keeps the whole message.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum Failure {
+pub enum RunFailure {
     /// A draw could not be made (a truncated normal with no mass inside its bounds).
     #[error("{0}")]
     Draw(String),
@@ -285,28 +285,30 @@ pub enum Failure {
     Cancelled,
 }
 
-impl Failure {
+impl RunFailure {
     /// The kind of failure, without the numbers of the run: the fields an invalid scenario
     /// names, or how the integration stopped.
     pub fn kind(&self) -> String {
         use crate::solve::integrate::SolveError;
         use crate::solve::simulate::SimulationError;
         match self {
-            Failure::Draw(_) => "no draw".into(),
-            Failure::Invalid(e) => {
+            RunFailure::Draw(_) => "no draw".into(),
+            RunFailure::Invalid(e) => {
                 let mut fields: Vec<&str> = e.errors.iter().map(|f| f.pointer.as_str()).collect();
                 fields.dedup();
                 format!("invalid after its draws at {}", fields.join(", "))
             }
-            Failure::Simulation(SimulationError::Invalid(e)) => Failure::Invalid(e.clone()).kind(),
-            Failure::Simulation(SimulationError::Solve(e)) => match e {
+            RunFailure::Simulation(SimulationError::Invalid(e)) => {
+                RunFailure::Invalid(e.clone()).kind()
+            }
+            RunFailure::Simulation(SimulationError::Solve(e)) => match e {
                 SolveError::StepBudget(..) => "step budget exhausted".into(),
                 SolveError::Cancelled(_) => "cancelled".into(),
                 SolveError::StepSizeUnderflow(_) => "step size underflow".into(),
                 SolveError::NonFinite(_) => "the state became non-finite".into(),
                 other => format!("simulation failed: {other}"),
             },
-            Failure::Cancelled => "cancelled".into(),
+            RunFailure::Cancelled => "cancelled".into(),
         }
     }
 }
@@ -322,7 +324,7 @@ pub struct RunAnswer {
     /// Why it failed (the whole message).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
-    /// The kind of its failure ([`Failure::kind`], per analogy): what `failure_reasons` groups.
+    /// The kind of its failure ([`RunFailure::kind`], per analogy): what `failure_reasons` groups.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
     /// The drawn value of each dispersed pointer.
@@ -628,7 +630,7 @@ impl CampaignDocument {
 
     /// Run `index`'s draws, one per dispersion, from `(seed, index)` alone; `Err` if a truncated
     /// normal found no value in its interval (after 100 000 tries).
-    pub fn draws(&self, index: usize) -> Result<Vec<Draw>, Failure> {
+    pub fn draws(&self, index: usize) -> Result<Vec<Draw>, RunFailure> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(index as u64);
         // Uniform on [0, 1) from the top 53 bits.
@@ -654,13 +656,13 @@ impl CampaignDocument {
                         .find(|v| (t.low..=t.high).contains(v))
                         .map(Draw::Value)
                         .ok_or_else(|| {
-                            Failure::Draw(format!(
+                            RunFailure::Draw(format!(
                                 "no draw of the truncated normal of {} in [{}, {}]",
                                 d.pointer, t.low, t.high
                             ))
                         })
                 } else {
-                    Err(Failure::Draw(format!("{}: no distribution", d.pointer)))
+                    Err(RunFailure::Draw(format!("{}: no distribution", d.pointer)))
                 }
             })
             .collect()
@@ -812,8 +814,8 @@ impl CampaignDocument {
             metrics: BTreeMap::new(),
             series: BTreeMap::new(),
         };
-        let failed = |mut answer: RunAnswer, failures: &[(String, Failure)]| {
-            let joined = |f: &dyn Fn(&Failure) -> String| {
+        let failed = |mut answer: RunAnswer, failures: &[(String, RunFailure)]| {
+            let joined = |f: &dyn Fn(&RunFailure) -> String| {
                 let parts: Vec<String> = failures
                     .iter()
                     .map(|(p, e)| format!("{p}{}", f(e)))
@@ -822,11 +824,11 @@ impl CampaignDocument {
             };
             answer.status = "failed".into();
             answer.reason = Some(joined(&|e| e.to_string()));
-            answer.failure = Some(joined(&Failure::kind));
+            answer.failure = Some(joined(&RunFailure::kind));
             answer
         };
         if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
-            return failed(answer, &[(String::new(), Failure::Cancelled)]);
+            return failed(answer, &[(String::new(), RunFailure::Cancelled)]);
         }
         let doc = self.draws(index).and_then(|draws| {
             let mut doc = self.scenario.clone();
@@ -840,7 +842,7 @@ impl CampaignDocument {
                         *slot = serde_json::Number::from_f64(v)
                             .map(Value::Number)
                             .ok_or_else(|| {
-                                Failure::Draw(format!(
+                                RunFailure::Draw(format!(
                                     "the draw of {} is not a finite number",
                                     d.pointer
                                 ))
@@ -851,7 +853,7 @@ impl CampaignDocument {
                             answer.inputs.insert(format!("{}/{axis}", d.pointer), v);
                         }
                         rotate(slot, theta)
-                            .map_err(|e| Failure::Draw(format!("{}: {e}", d.pointer)))?;
+                            .map_err(|e| RunFailure::Draw(format!("{}: {e}", d.pointer)))?;
                     }
                 }
             }
@@ -870,7 +872,7 @@ impl CampaignDocument {
         let mut failures = Vec::new();
         for arm in self.arms() {
             let prefix = Self::prefix(arm);
-            let outcome = (|| -> Result<_, Failure> {
+            let outcome = (|| -> Result<_, RunFailure> {
                 let scenario: Scenario =
                     serde_json::from_value(self.arm_scenario(doc.clone(), arm)).map_err(|e| {
                         InvalidDocument::single("/scenario", format!("not a scenario: {e}"))

@@ -18,38 +18,74 @@ pub struct CampaignPart {
     pub runs: Vec<RunAnswer>,
 }
 
+/// Why parts do not make a campaign's answer.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum MergeError {
+    /// No part was given.
+    #[error("no parts to merge")]
+    NoParts,
+    /// A part of another campaign than the first part's.
+    #[error("part {part} (shard {}/{}) is of another campaign than part 0", shard[0], shard[1])]
+    OtherCampaign {
+        /// Its place among the parts given.
+        part: usize,
+        /// Its `[K, N]`.
+        shard: [usize; 2],
+    },
+    /// A part of a split into another number of parts.
+    #[error("part {part} is shard {}/{}, the others are of {parts} parts", shard[0], shard[1])]
+    OtherCount {
+        /// Its place among the parts given.
+        part: usize,
+        /// Its `[K, N]`.
+        shard: [usize; 2],
+        /// The first part's `N`.
+        parts: usize,
+    },
+    /// The shards given are not each of `0..N` once.
+    #[error("the parts are shards {shards:?} of {parts}: each of 0..{parts} once is needed")]
+    Shards {
+        /// The shards given, sorted.
+        shards: Vec<usize>,
+        /// `N`.
+        parts: usize,
+    },
+    /// The parts' runs do not cover the campaign's runs once each.
+    #[error("the parts' runs do not cover the campaign's runs once each")]
+    Runs,
+}
+
 /// The answer of a whole campaign from all of its parts, in any order: the same, to the bit,
 /// as the campaign run on one machine. Parts of different campaigns, a part given twice or one
 /// missing are refused.
-pub fn merge(mut parts: Vec<CampaignPart>) -> Result<CampaignAnswer, String> {
+pub fn merge(mut parts: Vec<CampaignPart>) -> Result<CampaignAnswer, MergeError> {
     let Some(first) = parts.first() else {
-        return Err("no parts to merge".into());
+        return Err(MergeError::NoParts);
     };
     let (campaign, n) = (first.campaign.clone(), first.shard[1]);
     for (i, p) in parts.iter().enumerate() {
         if p.campaign != campaign {
-            return Err(format!(
-                "part {i} (shard {}/{}) is of another campaign than part 0",
-                p.shard[0], p.shard[1]
-            ));
+            return Err(MergeError::OtherCampaign {
+                part: i,
+                shard: p.shard,
+            });
         }
         if p.shard[1] != n {
-            return Err(format!(
-                "part {i} is shard {}/{}, the others are of {n} parts",
-                p.shard[0], p.shard[1]
-            ));
+            return Err(MergeError::OtherCount {
+                part: i,
+                shard: p.shard,
+                parts: n,
+            });
         }
     }
     parts.sort_by_key(|p| p.shard[0]);
     let shards: Vec<usize> = parts.iter().map(|p| p.shard[0]).collect();
     if shards != (0..n).collect::<Vec<_>>() {
-        return Err(format!(
-            "the parts are shards {shards:?} of {n}: each of 0..{n} once is needed"
-        ));
+        return Err(MergeError::Shards { shards, parts: n });
     }
     let runs: Vec<RunAnswer> = parts.into_iter().flat_map(|p| p.runs).collect();
     if runs.iter().enumerate().any(|(i, r)| r.index != i) || runs.len() != campaign.runs {
-        return Err("the parts' runs do not cover the campaign's runs once each".into());
+        return Err(MergeError::Runs);
     }
     Ok(campaign.answer(runs))
 }

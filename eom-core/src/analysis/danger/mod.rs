@@ -52,7 +52,7 @@ use crate::model::dynamics::{
 };
 use crate::model::mode::{MassProperties, Mode};
 use crate::model::system::System;
-use crate::solve::integrate::{Control as LoopControl, OdeSystem, Sampling, SolveError, solve};
+use crate::solve::integrate::{Budget, OdeSystem, Sampling, SolveError, solve};
 use nalgebra::{DMatrix, Matrix3, RealField, UnitQuaternion, Vector3, convert};
 use num_dual::{Dual64, DualNum};
 use serde::{Deserialize, Serialize};
@@ -1319,7 +1319,7 @@ pub fn closed_loop_response(
             breakpoints: &[],
         },
         &Settings::default(),
-        LoopControl {
+        Budget {
             max_steps: 5_000_000,
             cancel: None,
         },

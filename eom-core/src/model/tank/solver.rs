@@ -104,7 +104,7 @@ impl Default for Discretisation {
 /// mesh): the named part.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("the tank solver failed: {0} is not positive definite at this mesh")]
-pub struct SolveError(pub &'static str);
+pub struct EigenError(pub &'static str);
 
 /// The lowest axial degree of a slab.
 pub const MIN_AXIAL_DEGREE: usize = 3;
@@ -239,7 +239,7 @@ pub struct Solver {
     axial: Vec<(Lagrange, Rule)>,
     scale: f64,
     fixed: Vec<(Slab, f64)>,
-    prefix: std::sync::OnceLock<Result<Vec<Interface>, SolveError>>,
+    prefix: std::sync::OnceLock<Result<Vec<Interface>, EigenError>>,
 }
 
 /// Column `j` of an `n × n` matrix, as a slice.
@@ -383,7 +383,7 @@ impl Solver {
     }
 
     /// The condensed interface on top of each fixed slab, computed on first use and kept.
-    fn prefix(&self) -> Result<&[Interface], SolveError> {
+    fn prefix(&self) -> Result<&[Interface], EigenError> {
         let prefix = self.prefix.get_or_init(|| {
             let mut state = self.bottom();
             let mut scratch = Vec::new();
@@ -468,7 +468,7 @@ impl Solver {
         below: &Interface,
         slab: &Slab,
         scratch: &mut Vec<f64>,
-    ) -> Result<Interface, SolveError> {
+    ) -> Result<Interface, EigenError> {
         let n = self.radial.n;
         let rad = &self.radial;
         let ax = self.axial(slab);
@@ -524,7 +524,7 @@ impl Solver {
         }
         // Eliminate every layer but the top one.
         let top = (layers - 1) * n;
-        super::schur::eliminate(a, dim, top).map_err(|_| SolveError("a slab's stiffness"))?;
+        super::schur::eliminate(a, dim, top).map_err(|_| EigenError("a slab's stiffness"))?;
         let at = |i: usize, j: usize| a[j * dim + i];
         let dtn = DMatrix::from_fn(n, n, |i, j| {
             let (i, j) = if i >= j { (i, j) } else { (j, i) };
@@ -540,7 +540,7 @@ impl Solver {
     }
 
     /// The modes and analog of the fill `h` (0 < h < top), at most `modes` of them.
-    pub fn solve(&self, h: f64, modes: usize) -> Result<FillModes, SolveError> {
+    pub fn solve(&self, h: f64, modes: usize) -> Result<FillModes, EigenError> {
         let mut scratch = Vec::new();
         let (below, slabs) = self.slabs(h);
         let mut state = if below == 0 {
@@ -563,7 +563,7 @@ impl Solver {
         &self,
         heights: &[f64],
         modes: usize,
-    ) -> Result<Vec<FillModes>, SolveError> {
+    ) -> Result<Vec<FillModes>, EigenError> {
         let depth = self.mesh.surface_depth * self.scale;
         let (mut state, mut z) = match (self.prefix()?.last(), self.fixed.last()) {
             (Some(top), Some((_, at))) => (top.clone(), *at),
@@ -599,7 +599,7 @@ impl Solver {
         top_slab: Option<&Slab>,
         h: f64,
         modes: usize,
-    ) -> Result<FillModes, SolveError> {
+    ) -> Result<FillModes, EigenError> {
         let rad = &self.radial;
         let n = rad.n;
         let Interface {
@@ -609,21 +609,21 @@ impl Solver {
             ..
         } = state;
         // The free surface's radius.
-        let top_slab = top_slab.ok_or(SolveError("the fill (no liquid)"))?;
+        let top_slab = top_slab.ok_or(EigenError("the fill (no liquid)"))?;
         let r_f = top_slab.piece.at(top_slab.u1).r;
         // The lid load on the free surface, g = −r: −∫ r² v dr.
         load -= &rad.a_s * r_f.powi(3);
         let omega = dtn
             .clone()
             .cholesky()
-            .ok_or(SolveError("the free surface's Dirichlet-to-Neumann matrix"))?
+            .ok_or(EigenError("the free surface's Dirichlet-to-Neumann matrix"))?
             .solve(&load);
         let lid = energy + omega.dot(&load);
         // S x = λ M x through M = L Lᵀ, with L = r_f L₂ (A₂ = L₂ L₂ᵀ, factorised once).
         let l_inv = rad
             .a2_l_inv
             .as_ref()
-            .ok_or(SolveError("the free surface's mass matrix"))?
+            .ok_or(EigenError("the free surface's mass matrix"))?
             / r_f;
         let c = &l_inv * &dtn * l_inv.transpose();
         let c = (&c + c.transpose()) * 0.5;
@@ -662,7 +662,7 @@ impl Solver {
             .any(|v| !v.is_finite())
             || out.lambda.iter().any(|&l| l <= 0.0)
         {
-            return Err(SolveError("the modes (not finite)"));
+            return Err(EigenError("the modes (not finite)"));
         }
         Ok(out)
     }

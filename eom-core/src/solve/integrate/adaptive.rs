@@ -1,7 +1,7 @@
 //! The adaptive loop shared by the embedded pairs: step-size control, breakpoints, samples
 //! from the continuous extension, the starting step.
 
-use super::{Job, OdeSystem, Settings, SolveError, Stats, all_finite, check_control};
+use super::{Job, OdeSystem, Settings, SolveError, Stats, all_finite, check_budget};
 
 /// An embedded Runge–Kutta pair with a continuous extension.
 pub(crate) trait Scheme {
@@ -54,7 +54,7 @@ pub(crate) fn adaptive<S: OdeSystem, M: Scheme>(
         samples,
         breakpoints,
         settings,
-        control,
+        budget,
     } = *job;
     const SAFETY: f64 = 0.9;
     const MIN_FACTOR: f64 = 0.2;
@@ -103,7 +103,7 @@ pub(crate) fn adaptive<S: OdeSystem, M: Scheme>(
             while stop - t > 1e-13 * stop.abs().max(1.0) {
                 let mut rejected = false;
                 loop {
-                    check_control(&control, &stats, t)?;
+                    check_budget(&budget, &stats, t)?;
                     let landing = t + h >= stop - 1e-13 * stop.abs().max(1.0);
                     let step = if landing { stop - t } else { h };
                     let error = scheme.step(

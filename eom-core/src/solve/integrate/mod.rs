@@ -94,9 +94,9 @@ pub trait OdeSystem {
     }
 }
 
-/// Loop controls: the step budget and an optional cancellation flag.
+/// What a run may spend: the step budget and an optional cancellation flag.
 #[derive(Clone, Copy, Debug)]
-pub struct Control<'a> {
+pub struct Budget<'a> {
     /// Step budget.
     pub max_steps: u64,
     /// Raised by another thread to stop the run.
@@ -133,7 +133,7 @@ pub fn solve<S: OdeSystem>(
     x0: &[f64],
     grid: &Sampling<'_>,
     settings: &Settings,
-    control: Control<'_>,
+    budget: Budget<'_>,
     mut observe: impl FnMut(usize, f64, &[f64]),
 ) -> Result<Stats, SolveError> {
     let Sampling {
@@ -148,7 +148,7 @@ pub fn solve<S: OdeSystem>(
         samples,
         breakpoints,
         settings,
-        control,
+        budget,
     };
     run(system, x0, &job, &mut observe)
 }
@@ -165,7 +165,7 @@ pub fn advance<S: OdeSystem>(
     t1: f64,
     breakpoints: &[f64],
     settings: &Settings,
-    control: Control<'_>,
+    budget: Budget<'_>,
 ) -> Result<Stats, SolveError> {
     let sample_time = |k: usize| if k == 0 { t0 } else { t1 };
     let start = x.to_vec();
@@ -175,7 +175,7 @@ pub fn advance<S: OdeSystem>(
         samples: 2,
         breakpoints,
         settings,
-        control,
+        budget,
     };
     let stats = run(system, &start, &job, &mut |k, _, state| {
         if k == 1 {
@@ -200,7 +200,7 @@ pub(crate) struct Job<'a> {
     /// Method and tolerances.
     pub settings: &'a Settings,
     /// Step budget and cancellation.
-    pub control: Control<'a>,
+    pub budget: Budget<'a>,
 }
 
 /// The shape every integrator has: from `x0` over `job`, calling `observe` at every sample.
@@ -222,15 +222,11 @@ fn run<S: OdeSystem>(
     integrate(system, x0, job, observe)
 }
 
-pub(crate) fn check_control(
-    control: &Control<'_>,
-    stats: &Stats,
-    t: f64,
-) -> Result<(), SolveError> {
-    if stats.steps + stats.rejected >= control.max_steps {
-        return Err(SolveError::StepBudget(control.max_steps, t));
+pub(crate) fn check_budget(budget: &Budget<'_>, stats: &Stats, t: f64) -> Result<(), SolveError> {
+    if stats.steps + stats.rejected >= budget.max_steps {
+        return Err(SolveError::StepBudget(budget.max_steps, t));
     }
-    if let Some(flag) = control.cancel
+    if let Some(flag) = budget.cancel
         && flag.load(Ordering::Relaxed)
     {
         return Err(SolveError::Cancelled(t));

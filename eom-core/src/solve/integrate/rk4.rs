@@ -1,7 +1,7 @@
 //! Classical fourth-order Runge–Kutta at a fixed step, split so that every sample and every
 //! breakpoint is a step boundary.
 
-use super::{Job, OdeSystem, SolveError, Stats, all_finite, check_control};
+use super::{Job, OdeSystem, SolveError, Stats, all_finite, check_budget};
 
 pub(crate) fn rk4<S: OdeSystem>(
     system: &mut S,
@@ -15,7 +15,7 @@ pub(crate) fn rk4<S: OdeSystem>(
         samples,
         breakpoints,
         settings,
-        control,
+        budget,
     } = *job;
     let n = system.dim();
     let mut x = x0.to_vec();
@@ -54,7 +54,7 @@ pub(crate) fn rk4<S: OdeSystem>(
             let h = (stop - t) / steps as f64;
             let start = t;
             for i in 0..steps {
-                check_control(&control, &stats, t)?;
+                check_budget(&budget, &stats, t)?;
                 let ti = start + i as f64 * h;
                 system.rhs(ti, &x, &mut k1)?;
                 for j in 0..n {

@@ -30,7 +30,7 @@ fn run(method: Method, tol: f64) -> f64 {
             breakpoints: &[3.3],
         },
         &settings,
-        Control {
+        Budget {
             max_steps: 1_000_000,
             cancel: None,
         },
@@ -194,7 +194,7 @@ fn the_step_budget_and_the_cancellation_flag_stop_the_loop() {
             breakpoints: &[],
         },
         &settings,
-        Control {
+        Budget {
             max_steps: 10,
             cancel: None,
         },
@@ -214,7 +214,7 @@ fn the_step_budget_and_the_cancellation_flag_stop_the_loop() {
             breakpoints: &[],
         },
         &settings,
-        Control {
+        Budget {
             max_steps: 1000,
             cancel: Some(&flag),
         },

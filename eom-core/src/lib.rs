@@ -7,7 +7,7 @@
 //! tank coupled to the vehicle and through it to every other tank.
 //!
 //! The crate is built in floors along the data flow, each importing only the floors below it
-//! (no module imports one that imports it back; `tests/tests/layout.rs` checks it):
+//! (no module imports one that imports it back; `tests/tests/workspace/layout.rs` checks it):
 //!
 //! ```text
 //! eom        the equations, written once in the eom! DSL and generated at compile time

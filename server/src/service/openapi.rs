@@ -7,7 +7,7 @@
 //! enum, and the documents whose fields come in alternative sets (a danger-zone document has a
 //! scenario, or a vehicle and its modes; a tank document exactly one list of fills), written as
 //! `if`/`then`/`else` so that a client generator still sees one object (openapi-python-client
-//! gives up on a `oneOf` of untyped branches: `server/tests/client.rs` fails on its warnings).
+//! gives up on a `oneOf` of untyped branches: `server/tests/server/client.rs` fails on its warnings).
 //!
 //! The rule for every constraint here: the schema calls valid only what the parser could accept,
 //! and calls invalid only what the parser refuses (the schemathesis run in `.ci/run` checks both

@@ -5,7 +5,7 @@
 //! under held kinematics as the damped oscillator's closed form (`tests/fmu/check_effector.py`);
 //! bad input is exit 2 in one line.
 
-mod common;
+use crate::common;
 
 use common::{required, root, stdout_of, venv_python};
 use std::process::Command;

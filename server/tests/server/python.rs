@@ -3,7 +3,7 @@
 //! whose printed numbers must be the Rust run's. Without that environment the tests say so and
 //! pass locally; in CI (`CI` set) its absence is a failure.
 
-mod common;
+use crate::common;
 
 use common::{required, root, stdout_of, venv_python};
 use std::path::PathBuf;

@@ -6,7 +6,7 @@
 //!
 //! `SLOSHGEN_BLESS=1` also writes the README's screenshot, `docs/web-page.png`.
 
-mod common;
+use crate::common;
 
 use common::{required, root, serve_on_loopback as start};
 use std::path::PathBuf;

@@ -384,7 +384,7 @@ fn bad_control_is_refused_at_its_field() {
 /// The three-tank reference lander under the contract's example controller sampled at `rate`,
 /// its `integrator` section as given.
 fn sampled_lander(rate: f64, integrator: Option<Value>) -> eom_core::model::system::System {
-    let text = include_str!("../reference/scenarios/pub-three-tanks-mixed.json");
+    let text = include_str!("../../reference/scenarios/pub-three-tanks-mixed.json");
     let mut doc: Value = serde_json::from_str(text).unwrap();
     doc["control"] = json!({
         "gimbal": {"kp": 0.8205, "kd": 1.1487, "limit": 0.12, "rate_limit": 0.3, "time_constant": 0.05},

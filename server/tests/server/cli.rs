@@ -1,6 +1,6 @@
 //! The `slosh` binary end to end: documents in, JSON/CSV out, one-line errors and exit codes.
 
-mod common;
+use crate::common;
 
 use std::io::Write;
 use std::process::{Command, Output, Stdio};

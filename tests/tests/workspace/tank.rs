@@ -604,7 +604,7 @@ mod flight {
     /// 5.5e-6 and its mass by 1e-5.
     #[test]
     fn a_flight_table_holds_the_solver_between_its_nodes() {
-        let json = include_str!("../../eom-core/benches/three-tanks-geometry.json");
+        let json = include_str!("../../../eom-core/benches/three-tanks-geometry.json");
         let doc: serde_json::Value = serde_json::from_str(json).unwrap();
         let system = Scenario::from_json(json).unwrap().validate().unwrap();
         let result = simulate(&system, None).unwrap();

@@ -4,7 +4,7 @@
 //! process. The README's client block runs too. Without the generator the tests say so and pass
 //! locally; in CI (`CI` set) its absence is a failure.
 
-mod common;
+use crate::common;
 
 use common::{required, root, serve_on_loopback as start, stdout_of, venv_python};
 use eom_core::analysis::campaign::CampaignDocument;

@@ -315,6 +315,21 @@ impl CompareDocument {
         }
         let mut seen = std::collections::BTreeSet::new();
         for (i, v) in self.variants.iter().enumerate() {
+            // A variant's analogy and formulation have one place each: its own field, or its
+            // `model` section; both would leave one silently unused.
+            let model = v.model.as_ref();
+            if v.analogy.is_some() && model.is_some_and(|m| m.analogy.is_some()) {
+                p.push(
+                    format!("/variants/{i}/analogy"),
+                    "given twice: here and in model.analogy; give it once",
+                );
+            }
+            if v.formulation.is_some() && model.is_some_and(|m| m.formulation.is_some()) {
+                p.push(
+                    format!("/variants/{i}/formulation"),
+                    "given twice: here and in model.formulation; give it once",
+                );
+            }
             if v.label.trim().is_empty() {
                 p.push(format!("/variants/{i}/label"), "must not be empty");
             } else if !seen.insert(v.label.as_str()) {

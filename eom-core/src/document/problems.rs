@@ -2,12 +2,12 @@
 //! field (`/slosh/1/length`) with its reason. Checks push into a [`Problems`] accumulator and go
 //! on; only a document with none becomes a model.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// One problem with a document: where (a JSON pointer) and why.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FieldError {
     /// JSON pointer to the offending field, e.g. `/slosh/1/length` (`""` for the whole document).
     pub pointer: String,

@@ -426,10 +426,12 @@ fn vehicle_system<T: RealField + Copy, S: TermSource>(
 /// With the mode's accelerations back-substituted, `q̈ = M_qq⁻¹ (f_q − M_qv u̇_v)`, the mode's
 /// share of the vehicle residual is `M_vv,j u̇_v + M_vq,j q̈ − f_v,j = S_j u̇_v − F_j`: what the
 /// vehicle does to the slosh mass. The load of the mass on the vehicle is its opposite.
-#[derive(Clone, Copy, Debug)]
-struct ModeShare<T: nalgebra::Scalar> {
-    s: SMatrix<T, 6, 6>,
-    f: SVector<T, 6>,
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeShare<T: nalgebra::Scalar> {
+    /// `S_j` (6×6; rows force then moment about O, columns `a_O` then `ω̇`).
+    pub s: SMatrix<T, 6, 6>,
+    /// `F_j` (6).
+    pub f: SVector<T, 6>,
 }
 
 /// Condenses every mode into the vehicle's 6×6 system, solves it and back-substitutes each

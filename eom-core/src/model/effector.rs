@@ -26,8 +26,8 @@
 
 use crate::eom::slosh::{self, ModeElimination, TermSet, VehicleInputs};
 use crate::model::dynamics::{
-    DynamicsError, ModeScratch, SloshLoad, VEHICLE_STATE, check_regular, checked_mode_inputs,
-    dynamic_len, mode_offset, recentre_charts, state_len,
+    DynamicsError, ModeScratch, ModeShare, SloshLoad, VEHICLE_STATE, check_regular,
+    checked_mode_inputs, dynamic_len, mode_offset, recentre_charts, state_len,
 };
 use crate::model::system::System;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -44,16 +44,6 @@ pub struct Kinematics {
     pub cg: Vector3<f64>,
 }
 
-/// One mode's share of the condensed vehicle equations: `S_j u̇ − F_j` is the mode's part of
-/// the vehicle residual, so the load of the mode on the vehicle is `F_j − S_j u̇`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Share {
-    /// `S_j` (6×6; rows force then moment about O, columns `a_O` then `ω̇`).
-    pub s: SMatrix<f64, 6, 6>,
-    /// `F_j` (6).
-    pub f: SVector<f64, 6>,
-}
-
 /// The slosh of a vehicle, as an effector for a host's loop (see the module documentation).
 pub struct SloshEffector {
     /// The modes, in a system with no vehicle of its own (mass properties unused).
@@ -66,7 +56,7 @@ pub struct SloshEffector {
     /// its slosh part, set by [`SloshEffector::condense`].
     x: Vec<f64>,
     scratch: Vec<ModeScratch<f64>>,
-    shares: Vec<Share>,
+    shares: Vec<ModeShare<f64>>,
 }
 
 impl SloshEffector {
@@ -82,7 +72,7 @@ impl SloshEffector {
             x: vec![0.0; state_len(n)],
             scratch: vec![ModeScratch::default(); n],
             shares: vec![
-                Share {
+                ModeShare {
                     s: SMatrix::zeros(),
                     f: SVector::zeros(),
                 };
@@ -165,7 +155,7 @@ impl SloshEffector {
     }
 
     /// The shares kept by the last [`SloshEffector::condense`].
-    pub fn shares(&self) -> &[Share] {
+    pub fn shares(&self) -> &[ModeShare<f64>] {
         &self.shares
     }
 

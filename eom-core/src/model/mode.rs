@@ -36,6 +36,19 @@ pub struct Mode {
 }
 
 impl Mode {
+    /// The natural frequency `ω` (rad/s) at the proper (axial) acceleration `a` (m/s²): an
+    /// MSD's `√(k/m)`, a pendulum's `√(a/L)` (0 with the engine off, `a ≤ 0`); 0 for a mode with
+    /// no mass (a dry tank's).
+    pub fn natural_frequency(&self, a: f64) -> f64 {
+        if self.mass == 0.0 {
+            return 0.0;
+        }
+        match self.analogy {
+            Analogy::Msd => (self.stiffness / self.mass).sqrt(),
+            Analogy::Pendulum => (a.max(0.0) / self.length).sqrt(),
+        }
+    }
+
     /// The mode `map` makes of an analogy-neutral mode of `mass` (kg), `frequency` ω (rad/s), `damping_ratio`
     /// ζ and MSD point `position` (B), at nominal axial acceleration `a` (m/s²), at rest: the
     /// table above.

@@ -414,12 +414,7 @@ fn record_tanks(system: &System, live: &System, t: f64, a: f64, tracks: &mut [Ta
         });
         for (m, mt) in modes.iter().zip(&mut track.modes) {
             mt.mass.push(m.mass);
-            let omega = match m.analogy {
-                _ if m.mass == 0.0 => 0.0,
-                slosh::Analogy::Msd => (m.stiffness / m.mass).sqrt(),
-                slosh::Analogy::Pendulum => (a.max(0.0) / m.length).sqrt(),
-            };
-            mt.frequency.push(omega);
+            mt.frequency.push(m.natural_frequency(a));
         }
     }
 }

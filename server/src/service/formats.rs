@@ -1,9 +1,10 @@
 //! The `?format=` of the document routes: JSON (the answer), CSV (a simulation's samples) or
 //! SVG (the answer drawn, what the CLI's `--plot` draws), and the 400 that names the query.
 
-use crate::service::{Problem, ProblemField};
+use crate::service::Problem;
 use axum::extract::Query;
 use axum::http::StatusCode;
+use eom_core::FieldError;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -64,7 +65,7 @@ pub(crate) fn format_query<T>(
             "The query string is not valid",
             e.body_text(),
         );
-        p.errors.push(ProblemField {
+        p.errors.push(FieldError {
             pointer: "?format".into(),
             message: format!("must be {values}"),
         });

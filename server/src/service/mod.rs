@@ -27,7 +27,7 @@ pub mod store;
 pub mod web;
 
 pub use openapi::ApiDoc;
-pub use problem::{HandlerError, Problem, ProblemField};
+pub use problem::{HandlerError, Problem};
 pub use state::{AppState, Config, Limits};
 
 use axum::Router;

@@ -46,7 +46,7 @@ use utoipa::OpenApi;
     ),
     components(schemas(
         Problem,
-        ProblemField,
+        eom_core::FieldError,
         Limits,
         OutputFormat,
         AnswerFormat,

@@ -22,16 +22,7 @@ pub struct Problem {
     pub detail: String,
     /// Field errors, each naming its field as a JSON pointer.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub errors: Vec<ProblemField>,
-}
-
-/// One field error of a problem.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ProblemField {
-    /// JSON pointer of the field (`""`: the whole document).
-    pub pointer: String,
-    /// What is wrong with it.
-    pub message: String,
+    pub errors: Vec<FieldError>,
 }
 
 impl Problem {
@@ -53,7 +44,7 @@ impl Problem {
             "The document is not valid",
             e.to_string(),
         );
-        p.errors = e.errors.into_iter().map(field).collect();
+        p.errors = e.errors;
         p
     }
 
@@ -64,7 +55,7 @@ impl Problem {
             "The request asks for more work than this service allows",
             format!("{pointer}: {message}"),
         );
-        p.errors.push(ProblemField {
+        p.errors.push(FieldError {
             pointer: pointer.into(),
             message,
         });
@@ -148,13 +139,6 @@ impl Problem {
                 other.to_string(),
             ),
         }
-    }
-}
-
-fn field(e: FieldError) -> ProblemField {
-    ProblemField {
-        pointer: e.pointer,
-        message: e.message,
     }
 }
 

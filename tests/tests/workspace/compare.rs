@@ -252,6 +252,16 @@ fn bad_compare_documents_name_the_field() {
             r#"[{"label": "a", "formulation": "lumped"}]"#,
             "/variants/0/formulation",
         ),
+        // The analogy and the formulation in both of a variant's places: refused, not one of
+        // them silently dropped.
+        (
+            r#"[{"label": "a", "analogy": "msd", "model": {"analogy": "pendulum-mass-aligned"}}]"#,
+            "/variants/0/analogy: given twice",
+        ),
+        (
+            r#"[{"label": "a", "formulation": "integrated", "model": {"formulation": "multibody"}}]"#,
+            "/variants/0/formulation: given twice",
+        ),
     ];
     for (variants, pointer) in cases {
         let doc = format!(

@@ -659,9 +659,10 @@ fn planar_from_scenario(
         .modes
         .iter()
         .map(|m| {
-            let (omega, c_equiv) = match m.analogy {
-                Analogy::Msd => ((m.stiffness / m.mass).sqrt(), m.damping),
-                Analogy::Pendulum => ((k3 / m.length).sqrt(), m.damping / (m.length * m.length)),
+            let omega = m.natural_frequency(k3);
+            let c_equiv = match m.analogy {
+                Analogy::Msd => m.damping,
+                Analogy::Pendulum => m.damping / (m.length * m.length),
             };
             PlanarMode {
                 mass: m.mass,
@@ -954,7 +955,7 @@ fn controlled_inputs<T: RealField + Copy>(
     theta: T,
 ) -> VehicleInputs<T> {
     let mut v = vehicle_inputs(system, 0.0, x, &rotation(&x[6..10]), None);
-    let delta = -(theta * convert(gains.kp) + v.omega[1] * convert(gains.kd));
+    let delta = crate::model::control::pd(gains.kp, gains.kd, theta, v.omega[1]);
     let thrust: T = convert(system.thrust.at(0.0));
     v.thrust = Vector3::new(delta.cos(), T::zero(), delta.sin()) * thrust;
     v

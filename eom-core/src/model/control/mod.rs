@@ -264,10 +264,9 @@ impl Control {
     ) -> Option<[T; 2]> {
         let g = self.gimbal.as_ref()?;
         let theta = self.attitude_error(t, q);
-        let (kp, kd): (T, T) = (convert(g.kp), convert(g.kd));
         let angles = [
-            -(kp * theta[1] + kd * omega[1]),
-            -(kp * theta[2] + kd * omega[2]),
+            pd(g.kp, g.kd, theta[1], omega[1]),
+            pd(g.kp, g.kd, theta[2], omega[2]),
         ];
         Some(match g.limit {
             None => angles,
@@ -290,6 +289,14 @@ impl Control {
     ) -> Option<Vector3<T>> {
         self.gimbal_angles(t, q, omega).map(direction)
     }
+}
+
+/// The gimbal's PD law on one axis: the angle `δ = −(k_p θ + k_d ω)` (rad) for the attitude error
+/// `θ` (rad) and the rate `ω` (rad/s) about it. The one law of the project: the attitude control
+/// of a run and the danger zone's linearised loop both call it.
+#[inline]
+pub fn pd<T: RealField + Copy>(kp: f64, kd: f64, theta: T, omega: T) -> T {
+    -(theta * convert(kp) + omega * convert(kd))
 }
 
 /// The thrust direction in B of gimbal angles `[δ_p, δ_y]`,

@@ -99,11 +99,7 @@ impl System {
             .iter()
             .enumerate()
             .filter_map(|(j, m)| {
-                let omega = match m.analogy {
-                    Analogy::Msd => (m.stiffness / m.mass).sqrt(),
-                    Analogy::Pendulum => (a.max(0.0) / m.length).sqrt(),
-                };
-                let hz = omega / std::f64::consts::TAU;
+                let hz = m.natural_frequency(a) / std::f64::consts::TAU;
                 (hz > SLOSH_FREQUENCY_NOTE).then(|| {
                     format!("mode {j}: its natural frequency is {hz:.1} Hz, far above any propellant slosh (≤ {SLOSH_FREQUENCY_NOTE} Hz); it sets the step size of the whole run")
                 })

@@ -1234,3 +1234,42 @@ pub fn model_description(scenario_text: &str, system: &System, name: &str, fmu: 
     x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     x
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A component of the bundled lander, as fmi2Instantiate makes one.
+    fn component() -> *mut c_void {
+        let system = system_of(eom_core::bundled::LANDER_PITCHOVER).expect("the bundled lander");
+        Box::into_raw(Box::new(Instance {
+            name: std::ffi::CString::new("test").unwrap(),
+            logger: None,
+            environment: std::ptr::null_mut(),
+            variables: variables(&system, FmuKind::Lander),
+            kinematics: [0.0; 15],
+            system,
+            stepper: None,
+            inputs: HostInputs::default(),
+            fmu: FmuKind::Lander,
+            effector: None,
+        }))
+        .cast()
+    }
+
+    /// Every entry point runs through `with`: a panic inside is `fmi2Fatal` (never an unwind
+    /// into the host), an error `fmi2Error`, a null component `fmi2Error`; the component
+    /// outlives a fatal call so that the host can still free it.
+    #[test]
+    fn a_panic_inside_a_call_is_fmi2_fatal_and_an_error_fmi2_error() {
+        let c = component();
+        // SAFETY: `c` is a live component made above, used by this thread alone.
+        unsafe {
+            assert_eq!(with(c, |_| panic!("a bug inside the FMU")), FATAL);
+            assert_eq!(with(c, |_| Err("a bad value".into())), ERROR);
+            assert_eq!(with(c, |_| Ok(OK)), OK);
+            assert_eq!(with(std::ptr::null_mut(), |_| Ok(OK)), ERROR);
+            fmi2FreeInstance(c);
+        }
+    }
+}

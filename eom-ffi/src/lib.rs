@@ -182,3 +182,122 @@ mod model;
 
 pub use effector::*;
 pub use model::*;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn last_error() -> String {
+        let p = slosh_last_error();
+        assert!(!p.is_null(), "a failure leaves its message");
+        // SAFETY: a non-null pointer from slosh_last_error is the library's NUL-terminated
+        // string, valid until this thread's next failing call.
+        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+    }
+
+    /// A panic inside a call never crosses the boundary: the call returns `SLOSH_PANIC` and its
+    /// failure value, and the thread's message says what happened; an error keeps its own code
+    /// and message; a success leaves the status `SLOSH_OK`.
+    #[test]
+    fn a_panic_inside_a_call_is_slosh_panic_with_its_message() {
+        let (value, code) = guard(-1.0, || -> Result<f64, CallError> {
+            panic!("a bug inside the library")
+        });
+        assert_eq!((value, code), (-1.0, SLOSH_PANIC));
+        assert!(
+            last_error().contains("a panic inside sloshgen"),
+            "{}",
+            last_error()
+        );
+        let (value, code) = guard(0, || -> Result<i32, CallError> {
+            Err(CallError(SLOSH_LENGTH, "12 numbers, 13 given".into()))
+        });
+        assert_eq!((value, code), (0, SLOSH_LENGTH));
+        assert_eq!(last_error(), "12 numbers, 13 given");
+        assert_eq!(guard(0, || Ok(5)), (5, SLOSH_OK));
+    }
+
+    /// A small lander: one MSD and one pendulum, short enough for Miri.
+    const LANDER: &CStr = c"{\"gravity\": [0, 0, -1.625],
+        \"vehicle\": {\"mass\": 9000, \"cg\": [0, 0, 0], \"inertia\": [[12000, 0, 0], [0, 15000, 0], [0, 0, 15000]]},
+        \"thrust\": {\"magnitude\": 16000},
+        \"slosh\": [{\"type\": \"msd\", \"mass\": 300, \"stiffness\": 900, \"damping\": 5, \"position\": [0.5, 0, 0], \"initial\": {\"displacement\": [0.02, 0]}},
+                  {\"type\": \"pendulum\", \"mass\": 200, \"hinge\": [1, 0, 0], \"length\": 0.4, \"damping\": 0}],
+        \"initial\": {\"position\": [0, 0, 1500], \"velocity\": [0, 0, 0], \"attitude\": [1, 0, 0, 0], \"rates\": [0, 0.01, 0]},
+        \"duration\": 1, \"output_interval\": 0.5}";
+
+    /// Both objects through their C entry points, every buffer the caller's (what Miri checks:
+    /// each pointer read and written within its length, the handles freed once), with a null
+    /// handle and a short buffer answered by their statuses.
+    #[test]
+    fn both_objects_through_their_pointers() {
+        // SAFETY: every pointer below is a live Rust allocation of the length passed, or null
+        // where the test checks the null answer; each handle is freed once, at the end.
+        unsafe {
+            let m = slosh_model_new(LANDER.as_ptr());
+            assert!(!m.is_null(), "{}", last_error());
+            let n = slosh_model_state_len(m);
+            assert_eq!(slosh_model_modes(m), 2);
+            let mut x = vec![0.0; n];
+            assert_eq!(slosh_model_state(m, x.as_mut_ptr(), n), SLOSH_OK);
+            assert_eq!(slosh_model_state(m, x.as_mut_ptr(), n - 1), SLOSH_LENGTH);
+            assert_eq!(
+                slosh_model_state(std::ptr::null(), x.as_mut_ptr(), n),
+                SLOSH_NULL
+            );
+            let torque = [0.0, 10.0, 0.0];
+            assert_eq!(slosh_model_set_inputs(m, 100.0, torque.as_ptr()), SLOSH_OK);
+            assert_eq!(slosh_model_step(m, 0.01), SLOSH_OK, "{}", last_error());
+            assert!((slosh_model_time(m) - 0.01).abs() < 1e-12);
+            let mut loads = vec![0.0; 12];
+            assert_eq!(slosh_model_loads(m, loads.as_mut_ptr(), 12), SLOSH_OK);
+            assert!(loads.iter().all(|v| v.is_finite()) && loads.iter().any(|&v| v != 0.0));
+            slosh_model_free(m);
+
+            let e = slosh_effector_new(LANDER.as_ptr());
+            assert!(!e.is_null(), "{}", last_error());
+            let n = slosh_effector_state_len(e);
+            let mut state = vec![0.0; n];
+            assert_eq!(
+                slosh_effector_initial_state(e, state.as_mut_ptr(), n),
+                SLOSH_OK
+            );
+            let (omega, gravity, cg) = ([0.0, 0.01, 0.0], [-1.625, 0.0, 0.0], [0.0; 3]);
+            let (mut s6, mut f6) = ([0.0; 36], [0.0; 6]);
+            let status = slosh_effector_condense(
+                e,
+                omega.as_ptr(),
+                gravity.as_ptr(),
+                cg.as_ptr(),
+                state.as_ptr(),
+                n,
+                s6.as_mut_ptr(),
+                f6.as_mut_ptr(),
+            );
+            assert_eq!(status, SLOSH_OK, "{}", last_error());
+            // Along the thrust axis both masses move with the vehicle (the MSD's spring and the
+            // pendulum's rod are lateral): their whole 500 kg is in the share's axial entry.
+            assert!((s6[0] - 500.0).abs() < 1e-9 * 500.0, "{s6:?}");
+            let u = [1.7, 0.0, 0.0, 0.0, 0.0, 0.0];
+            let mut loads = vec![0.0; 12];
+            assert_eq!(
+                slosh_effector_loads(e, u.as_ptr(), loads.as_mut_ptr(), 12),
+                SLOSH_OK
+            );
+            let mut dx = vec![0.0; n];
+            assert_eq!(
+                slosh_effector_derivative(e, u.as_ptr(), dx.as_mut_ptr(), n),
+                SLOSH_OK
+            );
+            assert_eq!(
+                dx[0], state[2],
+                "the MSD's displacement rate is its velocity state"
+            );
+            assert_eq!(
+                slosh_effector_loads(e, u.as_ptr(), loads.as_mut_ptr(), 11),
+                SLOSH_LENGTH
+            );
+            slosh_effector_free(e);
+        }
+    }
+}

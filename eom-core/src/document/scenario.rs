@@ -1,9 +1,10 @@
-//! The scenario document of docs/model.md, its validation, and the [`System`] it describes.
+//! The scenario document of docs/model.md, as written: one run of the lander with its slosh
+//! modes, tanks, control and integrator.
 //!
 //! Parsing is strict: an unknown field is an error naming it (a misspelt `"torqeu"` must not
-//! silently mean "no torque"). Validation then collects *every* problem, each named by a JSON
-//! pointer (`/slosh/1/length`) with its reason, and only a fully valid document becomes a
-//! [`System`] in SI units and body-frame components.
+//! silently mean "no torque"). Validation ([`crate::model::validate`]) then collects *every*
+//! problem, each named by a JSON pointer (`/slosh/1/length`) with its reason, and only a fully
+//! valid document becomes a [`crate::model::System`] in SI units and body-frame components.
 
 use crate::document::integrator::IntegratorOptions;
 use crate::document::problems::InvalidDocument;

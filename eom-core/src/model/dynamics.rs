@@ -25,7 +25,7 @@
 //! singular where the rod is horizontal). So a pendulum's `(y, z)` are taken on a *chart*: the
 //! bob sits at `h + C (−√(L² − y² − z²), y, z)`, `C` a rotation from the chart's frame to B
 //! stored as a unit quaternion in the state. Over a step `C` is constant (its derivative is zero,
-//! and it is left out of the error norm: [`OdeSystem::dynamic_dim`]). After every accepted step
+//! and it is left out of the error norm: [`crate::solve::integrate::OdeSystem::dynamic_dim`]). After every accepted step
 //! whose `|(y, z)|` passed [`RECENTRE_AT`]`·L` (44° from the chart's centre), the chart is
 //! re-centred on the rod, like a multiplicative attitude error: `C ← C R`, `R` the smallest
 //! rotation taking `−x` to the rod's direction in the chart, so `(y, z) = 0` and `(ẏ, ż)` are
@@ -562,7 +562,8 @@ impl SloshLoad {
     }
 }
 
-/// A [`System`] with a term source, as an [`OdeSystem`] on `f64`.
+/// A [`System`] with a term source: the multibody right-hand side, a [`Plant`] (an
+/// [`crate::solve::integrate::OdeSystem`] on `f64` through [`crate::solve::plant`]).
 pub struct Dynamics<'a, S: TermSource> {
     system: &'a System,
     terms: S,

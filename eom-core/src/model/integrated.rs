@@ -35,7 +35,7 @@ use crate::model::dynamics::{
 use crate::model::system::System;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
-/// The integrated formulation of a [`System`] with a term source, as an [`OdeSystem`].
+/// The integrated formulation of a [`System`] with a term source, a [`Plant`].
 pub struct Integrated<'a, S: TermSource> {
     system: &'a System,
     /// The rigid body with every slosh mass lumped at its neutral point.

@@ -13,7 +13,7 @@ pub struct Mode {
     /// `m` (kg).
     pub mass: f64,
     /// `k` (N/m); 0 for a pendulum. With a frequency parameter, the value at the time the
-    /// system was last brought to ([`System::tanks_at`]).
+    /// system was last brought to ([`crate::model::System::tanks_at`]).
     pub stiffness: f64,
     /// An MSD's `λ` (1/m) when its stiffness follows the nominal axial acceleration,
     /// `k = m λ k3(t)`; `None`: the stiffness is fixed (or the mode is a tank's, whose tables

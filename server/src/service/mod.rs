@@ -1,6 +1,6 @@
 //! The HTTP service: `POST /v1/simulate`, `/v1/compare`, `/v1/danger-zone`, `/v1/tank`, `GET /v1/terms`,
 //! `/v1/models`, `/openapi.json`, `/healthz`, and campaigns as jobs (`POST /v1/monte-carlo`,
-//! `GET`/`DELETE /v1/monte-carlo/{id}`: [`crate::jobs`]).
+//! `GET`/`DELETE /v1/monte-carlo/{id}`: [`jobs`]).
 //!
 //! Requests and answers are the CLI's documents (docs/model.md), parsed by the same `eom-core`
 //! functions. CPU work never runs on the async runtime: each job goes to tokio's blocking pool,

@@ -25,7 +25,7 @@ pub struct Limits {
     /// Deadline of one request, queueing included (s).
     pub deadline_seconds: f64,
     /// Work budget: the bytes of results one request may hold at once, estimated before any
-    /// work starts ([`result_bytes`]).
+    /// work starts ([`eom_core::solve::simulate::result_bytes`]).
     pub max_result_bytes: u64,
     /// Campaign jobs kept at once (queued, running, finished and not yet expired).
     pub max_jobs: usize,

@@ -102,7 +102,7 @@ impl System {
     }
 
     /// The times in `(0, duration)` at which a tank's fill crosses a joint of its wall (its
-    /// table's splines meet there, and its parameters kink: [`super::table`]).
+    /// table's splines meet there, and its parameters kink: [`crate::model::tank::table`]).
     pub fn joint_times(&self) -> Vec<f64> {
         self.tanks
             .iter()

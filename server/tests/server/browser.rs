@@ -161,10 +161,8 @@ async fn the_readme_screenshot_is_the_page() {
     let Some(browser) = chromium() else { return };
     let path = root().join("docs/web-page.png");
     if std::env::var_os("SLOSHGEN_BLESS").is_none() {
-        assert!(
-            path.exists(),
-            "docs/web-page.png: SLOSHGEN_BLESS=1 writes it"
-        );
+        let png = std::fs::read(&path).expect("docs/web-page.png: SLOSHGEN_BLESS=1 writes it");
+        assert_screenshot(&png);
         let page = std::fs::read_to_string(root().join("docs/service.md")).unwrap();
         assert!(page.contains("(web-page.png)"), "docs/service.md shows it");
         return;
@@ -176,5 +174,21 @@ async fn the_readme_screenshot_is_the_page() {
         vec![format!("--screenshot={}", path.display())],
     )
     .await;
-    assert!(path.exists());
+    assert_screenshot(&std::fs::read(&path).expect("the screenshot was written"));
+}
+
+/// A screenshot of the page: a PNG (its signature and IHDR chunk), of Chromium's default window
+/// or larger, with enough in it to be the page drawn (a blank or error page compresses to a few
+/// kilobytes).
+fn assert_screenshot(png: &[u8]) {
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
+    assert_eq!(&png[12..16], b"IHDR", "a PNG starts with its header chunk");
+    let dimension = |at: usize| u32::from_be_bytes(png[at..at + 4].try_into().unwrap());
+    let (width, height) = (dimension(16), dimension(20));
+    assert!(width >= 800 && height >= 600, "{width}×{height}");
+    assert!(
+        png.len() > 30_000,
+        "{} bytes: the page is not drawn",
+        png.len()
+    );
 }

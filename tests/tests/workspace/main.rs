@@ -14,4 +14,5 @@ mod physics;
 mod references;
 mod stepper;
 mod tank;
+mod toggles;
 mod validation;

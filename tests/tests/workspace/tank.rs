@@ -8,53 +8,8 @@ use eom_core::model::tank::geometry::Wall;
 use eom_core::model::tank::solver::{Discretisation, FillModes, Solver};
 use std::f64::consts::PI;
 
-/// ξ_n, the roots of J₁′ (docs/literature.md §1.1).
-const XI: [f64; 3] = [
-    1.841_183_781_340_659,
-    5.331_442_773_525_033,
-    8.536_316_366_346_285,
-];
-
 fn solver(shape: Shape) -> Solver {
     Solver::new(Wall::of(&shape), Discretisation::default())
-}
-
-/// λ = ω²/a, m_n/ρ and z_n of the cylinder's mode n, from the closed forms.
-fn cylinder_exact(r: f64, h: f64, n: usize) -> (f64, f64, f64) {
-    let k = XI[n] / r;
-    let t = (k * h).tanh();
-    let mass = PI * r * r * 2.0 * r * t / (XI[n] * (XI[n] * XI[n] - 1.0));
-    (k * t, mass, h - 2.0 / k * (k * h / 2.0).tanh())
-}
-
-#[test]
-fn cylinder_matches_the_closed_forms_for_modes_one_to_three() {
-    let r = 1.3;
-    let s = solver(Shape::Cylinder {
-        radius: r,
-        height: 6.0,
-    });
-    let mut worst: f64 = 0.0;
-    for h_over_r in [0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0] {
-        let h = h_over_r * r;
-        let got = s.solve(h, 3).unwrap();
-        for n in 0..3 {
-            let (lambda, mass, z) = cylinder_exact(r, h, n);
-            // ω ∝ √λ; heights relative to themselves (z_n is small for shallow fills).
-            let errors = [
-                (got.lambda[n] / lambda).sqrt() - 1.0,
-                got.mass[n] / mass - 1.0,
-                got.spring_height[n] / z - 1.0,
-                (got.spring_height[n] + 1.0 / got.lambda[n]) / (z + 1.0 / lambda) - 1.0,
-            ];
-            for e in errors {
-                assert!(e.abs() <= 1e-6, "h/R {h_over_r} mode {}: {errors:?}", n + 1);
-                worst = worst.max(e.abs());
-            }
-        }
-    }
-    // The default mesh's margin: what the README states.
-    assert!(worst < 1e-9, "worst relative error {worst:e}");
 }
 
 /// The worked example of docs/literature.md §1.2 through the document, in physical units.
@@ -389,7 +344,7 @@ fn rising_fills_agree_with_fills_solved_on_their_own() {
                 want.lid_inertia
             );
             if matches!(shape, Shape::Cylinder { .. }) {
-                let (lambda, mass, _) = cylinder_exact(1.0, *h, 0);
+                let (lambda, mass, _) = eom_core::model::tank::cylinder::cylinder_mode(1.0, *h, 0);
                 assert!(
                     rel(got.lambda[0], lambda) < 1e-9,
                     "h {h}: λ₁ {} vs {lambda}",

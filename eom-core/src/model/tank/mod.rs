@@ -11,6 +11,7 @@
 //! [`crate::document::tank`]; the tank document's answer is [`crate::analysis::tank`].
 //!
 //! - [`analog`]: the analog in physical units at a density and an acceleration.
+//! - [`cylinder`]: the flat-bottomed cylinder in closed form, what the solver is held to.
 //! - [`damping`]: smooth-wall damping correlations.
 //! - [`flight`]: tanks in a scenario: draining, parameters that follow fill and acceleration.
 //! - [`geometry`]: the wall as segments and arcs; volume, centre of mass, frozen inertia.
@@ -21,6 +22,7 @@
 //! - [`spectral`]: Gauss–Legendre and Gauss–Lobatto–Legendre rules, the Lagrange basis.
 
 pub mod analog;
+pub mod cylinder;
 pub mod damping;
 pub mod flight;
 pub mod geometry;

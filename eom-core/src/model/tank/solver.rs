@@ -676,3 +676,45 @@ pub fn discretisation_for(modes: usize) -> Discretisation {
         ..base
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::document::tank::Shape;
+    use crate::model::tank::cylinder::cylinder_mode;
+    use crate::model::tank::geometry::Wall;
+
+    fn solver(shape: Shape) -> Solver {
+        Solver::new(Wall::of(&shape), Discretisation::default())
+    }
+
+    #[test]
+    fn cylinder_matches_the_closed_forms_for_modes_one_to_three() {
+        let r = 1.3;
+        let s = solver(Shape::Cylinder {
+            radius: r,
+            height: 6.0,
+        });
+        let mut worst: f64 = 0.0;
+        for h_over_r in [0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0] {
+            let h = h_over_r * r;
+            let got = s.solve(h, 3).unwrap();
+            for n in 0..3 {
+                let (lambda, mass, z) = cylinder_mode(r, h, n);
+                // ω ∝ √λ; heights relative to themselves (z_n is small for shallow fills).
+                let errors = [
+                    (got.lambda[n] / lambda).sqrt() - 1.0,
+                    got.mass[n] / mass - 1.0,
+                    got.spring_height[n] / z - 1.0,
+                    (got.spring_height[n] + 1.0 / got.lambda[n]) / (z + 1.0 / lambda) - 1.0,
+                ];
+                for e in errors {
+                    assert!(e.abs() <= 1e-6, "h/R {h_over_r} mode {}: {errors:?}", n + 1);
+                    worst = worst.max(e.abs());
+                }
+            }
+        }
+        // The default mesh's margin: what the README states.
+        assert!(worst < 1e-9, "worst relative error {worst:e}");
+    }
+}

@@ -226,6 +226,91 @@ fn the_step_budget_and_the_cancellation_flag_stop_the_loop() {
     );
 }
 
+/// `ẋ = t` before a kink at `T_KINK`, `2T − t` after — continuous, its slope jumping, as at a
+/// profile knot: the right-hand side the integrators must never step across, recording the time
+/// of every evaluation (trial stages of rejected steps too).
+struct Kink {
+    times: Vec<f64>,
+}
+const T_KINK: f64 = 1.2345;
+impl OdeSystem for Kink {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, t: f64, _x: &[f64], dx: &mut [f64]) -> Result<(), SolveError> {
+        self.times.push(t);
+        dx[0] = if t < T_KINK { t } else { 2.0 * T_KINK - t };
+        Ok(())
+    }
+}
+
+/// The exact solution from `x(0) = 0`: `t²/2`, then `T²/2 + 2T(t − T) − (t² − T²)/2`.
+fn kink_exact(t: f64) -> f64 {
+    if t <= T_KINK {
+        0.5 * t * t
+    } else {
+        0.5 * T_KINK * T_KINK + 2.0 * T_KINK * (t - T_KINK) - 0.5 * (t * t - T_KINK * T_KINK)
+    }
+}
+
+/// Runs the kink with or without it as a breakpoint; the evaluation times and the worst error
+/// against the exact solution over the samples.
+fn run_kink(method: Method, breakpoints: &[f64]) -> (Vec<f64>, f64) {
+    let mut system = Kink { times: Vec::new() };
+    let mut worst: f64 = 0.0;
+    solve(
+        &mut system,
+        &[0.0],
+        &Sampling {
+            interval: 0.1,
+            samples: 31,
+            breakpoints,
+        },
+        &Settings::for_method(method),
+        Budget {
+            max_steps: 100_000,
+            cancel: None,
+        },
+        |_, t, x| worst = worst.max((x[0] - kink_exact(t)).abs()),
+    )
+    .unwrap();
+    (system.times, worst)
+}
+
+/// A breakpoint is never stepped over, by any method: no stage of any step, accepted or
+/// rejected, is evaluated past it before every evaluation short of it is done. Then the
+/// solution, quadratic on each side, is integrated to rounding (every scheme is exact for it).
+/// Without the breakpoint the same run does evaluate across the kink (so the check can fail).
+#[test]
+fn no_method_steps_over_a_breakpoint() {
+    for method in [Method::Dop853, Method::Dopri5, Method::Vern6, Method::Rk4] {
+        let (times, worst) = run_kink(method, &[T_KINK]);
+        let first_after = times
+            .iter()
+            .position(|&t| t > T_KINK)
+            .expect("the run goes on");
+        assert!(
+            times[first_after..].iter().all(|&t| t >= T_KINK),
+            "{method:?}: an evaluation short of the breakpoint after one past it"
+        );
+        // Rounding only: the sums of some hundred steps on values up to 4.6.
+        assert!(
+            worst < 1e-11,
+            "{method:?}: {worst:e} from the exact solution"
+        );
+        if method != Method::Rk4 {
+            // The adaptive methods' free steps, without the breakpoint, straddle the kink (RK4's
+            // fixed grid may put a stage on it: left out of this control).
+            let (times, worst) = run_kink(method, &[]);
+            let first_after = times.iter().position(|&t| t > T_KINK).unwrap();
+            assert!(
+                times[first_after..].iter().any(|&t| t < T_KINK) || worst > 1e-9,
+                "{method:?}: without the breakpoint the kink went unnoticed"
+            );
+        }
+    }
+}
+
 /// A rooted tree, its subtrees in canonical (sorted) order: the elementary differentials that
 /// the order conditions of a Runge–Kutta method are indexed by (Butcher).
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]

@@ -1,8 +1,9 @@
-//! `slosh fmu`: a scenario's whole lander as an FMI 2.0 Co-Simulation FMU (see
-//! `sloshgen::fmi2`): a zip of `modelDescription.xml`, `resources/scenario.json` (the document as
-//! given, whose hash with the FMU's kind is the GUID; `resources/fmu.json` marks an effector FMU)
-//! and `binaries/<platform>/sloshgen.<ext>`, the sloshgen shared library that carries the FMI
-//! entry points.
+//! `slosh fmu`: a scenario's whole lander as an FMI 2.0 Co-Simulation FMU (its description from
+//! `eom_core::solve::fmu`, its entry points the C library's `fmi2`): a zip of
+//! `modelDescription.xml`, `resources/scenario.json` (the document as given, whose hash with the
+//! FMU's kind is the GUID; `resources/fmu.json` marks an effector FMU) and
+//! `binaries/<platform>/sloshgen.<ext>`, the sloshgen shared library that carries the FMI entry
+//! points. The server does not link that library: it packs the file built beside it.
 
 use super::failure::Failure;
 use anyhow::Context;
@@ -51,9 +52,9 @@ pub fn write(
     scenario: &str,
     output: &Path,
     library: Option<&Path>,
-    kind: sloshgen::fmi2::FmuKind,
+    kind: eom_core::solve::fmu::FmuKind,
 ) -> Result<(), Failure> {
-    let system = sloshgen::fmi2::system_of(scenario).map_err(Failure::invalid)?;
+    let system = eom_core::solve::fmu::system_of(scenario).map_err(Failure::invalid)?;
     if system.formulation != eom_core::document::scenario::Formulation::Multibody {
         return Err(Failure::invalid(
             "an FMU flies the multibody model: leave `formulation` out".into(),
@@ -67,7 +68,7 @@ pub fn write(
         .ok()
         .and_then(|v| v.get("name").and_then(|n| n.as_str()).map(String::from))
         .unwrap_or_else(|| "sloshgen lander".into());
-    let description = sloshgen::fmi2::model_description(scenario, &system, &name, kind);
+    let description = eom_core::solve::fmu::model_description(scenario, &system, &name, kind);
     let file =
         std::fs::File::create(output).with_context(|| format!("creating {}", output.display()))?;
     let mut zip = zip::ZipWriter::new(file);
@@ -80,7 +81,7 @@ pub fn write(
     };
     add("modelDescription.xml", description.as_bytes())?;
     add("resources/scenario.json", scenario.as_bytes())?;
-    if kind == sloshgen::fmi2::FmuKind::Effector {
+    if kind == eom_core::solve::fmu::FmuKind::Effector {
         add("resources/fmu.json", b"{\"kind\": \"effector\"}\n")?;
     }
     add(&format!("binaries/{folder}/sloshgen.{ext}"), &binary)?;

@@ -724,9 +724,9 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             &output,
             library.as_deref(),
             if effector {
-                sloshgen::fmi2::FmuKind::Effector
+                eom_core::solve::fmu::FmuKind::Effector
             } else {
-                sloshgen::fmi2::FmuKind::Lander
+                eom_core::solve::fmu::FmuKind::Lander
             },
         ),
         Command::Plot {

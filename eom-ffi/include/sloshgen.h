@@ -9,21 +9,21 @@
 #include <stdint.h>
 #include <stdlib.h>
 
-// Success.
-#define SLOSH_OK 0
-
-// A failure: bad document, bad input, or a model that cannot be evaluated (see
-// `slosh_last_error`).
-#define SLOSH_ERROR -1
-
-// A required pointer argument was null.
-#define SLOSH_NULL -2
-
-// An array's length is not the one the object needs.
-#define SLOSH_LENGTH -3
-
-// A panic inside the library (a bug), caught at the boundary.
-#define SLOSH_PANIC -4
+// What every call of the C ABI returns: `SLOSH_OK`, or what went wrong (the message in
+// `slosh_last_error`). A C `enum` of the size of an `int`; the negative values are failures.
+typedef enum SloshStatus {
+  // Success.
+  SLOSH_OK = 0,
+  // A failure: bad document, bad input, or a model that cannot be evaluated (see
+  // `slosh_last_error`).
+  SLOSH_ERROR = -1,
+  // A required pointer argument was null.
+  SLOSH_NULL = -2,
+  // An array's length is not the one the object needs.
+  SLOSH_LENGTH = -3,
+  // A panic inside the library (a bug), caught at the boundary.
+  SLOSH_PANIC = -4,
+} SloshStatus;
 
 // The slosh of a vehicle (opaque), with its scratch: no allocation per call.
 typedef struct SloshEffector SloshEffector;
@@ -72,13 +72,15 @@ size_t slosh_effector_state_len(const struct SloshEffector *e);
 //
 // # Safety
 // `e` is null or a live pointer from `slosh_effector_new`.
-int slosh_effector_set_time(struct SloshEffector *e, double t);
+enum SloshStatus slosh_effector_set_time(struct SloshEffector *e, double t);
 
 // Writes the modes' initial slosh state (the document's) into `out`.
 //
 // # Safety
 // `e` is null or live; `out` is null or has `len` writable doubles.
-int slosh_effector_initial_state(const struct SloshEffector *e, double *out, size_t len);
+enum SloshStatus slosh_effector_initial_state(const struct SloshEffector *e,
+                                              double *out,
+                                              size_t len);
 
 // The implicit form: at the vehicle's `omega` (rad/s), `gravity` (m/s²) and rigid centre of
 // mass `cg` (m from O), all B, and slosh state `state`, adds every mode's share to the host's
@@ -89,14 +91,14 @@ int slosh_effector_initial_state(const struct SloshEffector *e, double *out, siz
 // `e` is null or live; `omega`, `gravity`, `cg` are null or 3 doubles; `state` is null or `len`
 // doubles; `s` is null or 36 writable doubles, `f` null or 6. No output buffer overlaps
 // another buffer of the call (`s` and `f` are written while the inputs are read).
-int slosh_effector_condense(struct SloshEffector *e,
-                            const double *omega,
-                            const double *gravity,
-                            const double *cg,
-                            const double *state,
-                            size_t len,
-                            double *s,
-                            double *f);
+enum SloshStatus slosh_effector_condense(struct SloshEffector *e,
+                                         const double *omega,
+                                         const double *gravity,
+                                         const double *cg,
+                                         const double *state,
+                                         size_t len,
+                                         double *s,
+                                         double *f);
 
 // After `slosh_effector_condense`: each mode's load at the host's accelerations `u` (6) into
 // `out` (`len` = 6 × modes), force (N) then moment about O (N·m), B.
@@ -104,7 +106,10 @@ int slosh_effector_condense(struct SloshEffector *e,
 // # Safety
 // `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles, not
 // overlapping `u`.
-int slosh_effector_loads(struct SloshEffector *e, const double *u, double *out, size_t len);
+enum SloshStatus slosh_effector_loads(struct SloshEffector *e,
+                                      const double *u,
+                                      double *out,
+                                      size_t len);
 
 // After `slosh_effector_condense`: the slosh state derivative at the host's accelerations `u`
 // into `out` (`len` = the state length; zero for the charts).
@@ -112,7 +117,10 @@ int slosh_effector_loads(struct SloshEffector *e, const double *u, double *out, 
 // # Safety
 // `e` is null or live; `u` null or 6 doubles; `out` null or `len` writable doubles, not
 // overlapping `u`.
-int slosh_effector_derivative(struct SloshEffector *e, const double *u, double *out, size_t len);
+enum SloshStatus slosh_effector_derivative(struct SloshEffector *e,
+                                           const double *u,
+                                           double *out,
+                                           size_t len);
 
 // After a host step: re-centres the pendulum charts of `state` in place. Returns 1 if a chart
 // moved (the host should then re-evaluate), 0 if not, a negative status on failure.
@@ -160,28 +168,30 @@ size_t slosh_model_state_len(const struct SloshModel *model);
 // # Safety
 // `model` is null or live; `out` is null or has `len` writable doubles, and is not the
 // model's own memory.
-int slosh_model_state(const struct SloshModel *model, double *out, size_t len);
+enum SloshStatus slosh_model_state(const struct SloshModel *model, double *out, size_t len);
 
 // Sets what the host adds to the scenario's thrust magnitude (N) and torque (B, N·m, three
 // numbers), held until set again.
 //
 // # Safety
 // `model` is null or live; `torque` is null or has 3 readable doubles.
-int slosh_model_set_inputs(struct SloshModel *model, double thrust, const double *torque);
+enum SloshStatus slosh_model_set_inputs(struct SloshModel *model,
+                                        double thrust,
+                                        const double *torque);
 
 // Integrates the model by `dt` seconds (> 0) with the scenario's method, stopping at every
 // profile knot and controller sample inside the step.
 //
 // # Safety
 // `model` is null or a live pointer from `slosh_model_new`.
-int slosh_model_step(struct SloshModel *model, double dt);
+enum SloshStatus slosh_model_step(struct SloshModel *model, double dt);
 
 // Writes each mode's load on the vehicle now into `out` (`len` = 6 × modes): force (N, B) then
 // moment about O (N·m, B).
 //
 // # Safety
 // `model` is null or live; `out` is null or has `len` writable doubles.
-int slosh_model_loads(struct SloshModel *model, double *out, size_t len);
+enum SloshStatus slosh_model_loads(struct SloshModel *model, double *out, size_t len);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -1,6 +1,8 @@
 //! `SloshEffector`: the slosh of a scenario's modes, for a host that integrates the vehicle.
 
-use crate::{CallError, guard, input, length, output, status, system, text, write_loads};
+use crate::{
+    CallError, SloshStatus, guard, input, length, output, status, system, text, write_loads,
+};
 use eom_core::model::dynamics::SloshLoad;
 use eom_core::model::effector::{Kinematics, SloshEffector as Effector};
 use nalgebra::{SMatrix, SVector, Vector3};
@@ -91,7 +93,7 @@ pub unsafe extern "C" fn slosh_effector_state_len(e: *const SloshEffector) -> us
 /// # Safety
 /// `e` is null or a live pointer from `slosh_effector_new`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn slosh_effector_set_time(e: *mut SloshEffector, t: f64) -> c_int {
+pub unsafe extern "C" fn slosh_effector_set_time(e: *mut SloshEffector, t: f64) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let e = unsafe { effector(e) }?;
@@ -112,7 +114,7 @@ pub unsafe extern "C" fn slosh_effector_initial_state(
     e: *const SloshEffector,
     out: *mut f64,
     len: usize,
-) -> c_int {
+) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let e = unsafe { effector_ref(e) }?;
@@ -143,7 +145,7 @@ pub unsafe extern "C" fn slosh_effector_condense(
     len: usize,
     s: *mut f64,
     f: *mut f64,
-) -> c_int {
+) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded from the caller's promises (and in every block below).
         let e = unsafe { effector(e) }?;
@@ -190,7 +192,7 @@ pub unsafe extern "C" fn slosh_effector_loads(
     u: *const f64,
     out: *mut f64,
     len: usize,
-) -> c_int {
+) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let e = unsafe { effector(e) }?;
@@ -217,7 +219,7 @@ pub unsafe extern "C" fn slosh_effector_derivative(
     u: *const f64,
     out: *mut f64,
     len: usize,
-) -> c_int {
+) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let e = unsafe { effector(e) }?;
@@ -253,6 +255,6 @@ pub unsafe extern "C" fn slosh_effector_recentre(
     if code == crate::SLOSH_OK {
         c_int::from(moved)
     } else {
-        code
+        code as c_int
     }
 }

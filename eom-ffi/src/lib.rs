@@ -27,20 +27,29 @@ use eom_core::document::scenario::Scenario;
 use eom_core::model::dynamics::SloshLoad;
 use eom_core::model::system::System;
 use std::cell::RefCell;
-use std::ffi::{CStr, CString, c_char, c_int};
+use std::ffi::{CStr, CString, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-/// Success.
-pub const SLOSH_OK: c_int = 0;
-/// A failure: bad document, bad input, or a model that cannot be evaluated (see
-/// `slosh_last_error`).
-pub const SLOSH_ERROR: c_int = -1;
-/// A required pointer argument was null.
-pub const SLOSH_NULL: c_int = -2;
-/// An array's length is not the one the object needs.
-pub const SLOSH_LENGTH: c_int = -3;
-/// A panic inside the library (a bug), caught at the boundary.
-pub const SLOSH_PANIC: c_int = -4;
+/// What every call of the C ABI returns: `SLOSH_OK`, or what went wrong (the message in
+/// `slosh_last_error`). A C `enum` of the size of an `int`; the negative values are failures.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(non_camel_case_types)] // the C names, which cbindgen writes as they are
+pub enum SloshStatus {
+    /// Success.
+    SLOSH_OK = 0,
+    /// A failure: bad document, bad input, or a model that cannot be evaluated (see
+    /// `slosh_last_error`).
+    SLOSH_ERROR = -1,
+    /// A required pointer argument was null.
+    SLOSH_NULL = -2,
+    /// An array's length is not the one the object needs.
+    SLOSH_LENGTH = -3,
+    /// A panic inside the library (a bug), caught at the boundary.
+    SLOSH_PANIC = -4,
+}
+
+pub use SloshStatus::{SLOSH_ERROR, SLOSH_LENGTH, SLOSH_NULL, SLOSH_OK, SLOSH_PANIC};
 
 thread_local! {
     static LAST_ERROR: RefCell<Option<CString>> = const { RefCell::new(None) };
@@ -52,7 +61,7 @@ fn set_error(message: String) {
 }
 
 /// A failure of a call: its status and message.
-pub(crate) struct CallError(c_int, String);
+pub(crate) struct CallError(SloshStatus, String);
 
 impl CallError {
     pub(crate) fn error(message: impl Into<String>) -> Self {
@@ -61,7 +70,7 @@ impl CallError {
 }
 
 /// Runs `f`, catching a panic; records the message of a failure for `slosh_last_error`.
-pub(crate) fn guard<T>(failed: T, f: impl FnOnce() -> Result<T, CallError>) -> (T, c_int) {
+pub(crate) fn guard<T>(failed: T, f: impl FnOnce() -> Result<T, CallError>) -> (T, SloshStatus) {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(Ok(v)) => (v, SLOSH_OK),
         Ok(Err(CallError(code, message))) => {
@@ -75,7 +84,7 @@ pub(crate) fn guard<T>(failed: T, f: impl FnOnce() -> Result<T, CallError>) -> (
     }
 }
 
-pub(crate) fn status(f: impl FnOnce() -> Result<(), CallError>) -> c_int {
+pub(crate) fn status(f: impl FnOnce() -> Result<(), CallError>) -> SloshStatus {
     guard((), f).1
 }
 

@@ -1,8 +1,10 @@
 //! `SloshModel`: the whole lander of a scenario, stepped by the host.
 
-use crate::{CallError, guard, input, length, output, status, system, text, write_loads};
+use crate::{
+    CallError, SloshStatus, guard, input, length, output, status, system, text, write_loads,
+};
 use eom_core::solve::stepper::{HostInputs, Stepper};
-use std::ffi::{c_char, c_int};
+use std::ffi::c_char;
 
 /// The whole lander of a scenario (opaque).
 pub struct SloshModel(Stepper);
@@ -107,7 +109,7 @@ pub unsafe extern "C" fn slosh_model_state(
     model: *const SloshModel,
     out: *mut f64,
     len: usize,
-) -> c_int {
+) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let m = unsafe { model_ref(model) }?;
@@ -128,7 +130,7 @@ pub unsafe extern "C" fn slosh_model_set_inputs(
     model: *mut SloshModel,
     thrust: f64,
     torque: *const f64,
-) -> c_int {
+) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let m = unsafe { self::model(model) }?;
@@ -153,7 +155,7 @@ pub unsafe extern "C" fn slosh_model_set_inputs(
 /// # Safety
 /// `model` is null or a live pointer from `slosh_model_new`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn slosh_model_step(model: *mut SloshModel, dt: f64) -> c_int {
+pub unsafe extern "C" fn slosh_model_step(model: *mut SloshModel, dt: f64) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let m = unsafe { self::model(model) }?;
@@ -173,7 +175,7 @@ pub unsafe extern "C" fn slosh_model_loads(
     model: *mut SloshModel,
     out: *mut f64,
     len: usize,
-) -> c_int {
+) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let m = unsafe { self::model(model) }?;

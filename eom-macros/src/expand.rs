@@ -553,8 +553,8 @@ fn emit(
     // The named variants' own code, and the dispatch that picks it whenever the set matches.
     // The right-hand side's functions are `#[inline(always)]`: the dynamics calls them from two
     // places (the right-hand side and the loads), and with two callers LLVM keeps them out of
-    // line, so the 6×6 blocks travel through memory and every `+=` is a load and a store.
-    // Inlined, the full two-mode right-hand side takes 144 ns instead of 194 (same run).
+    // line, so the 6×6 blocks travel through memory and every `+=` is a load and a store (what
+    // inlining them gained is in the CHANGELOG's performance history).
     let mut special_fns = Vec::new();
     let mut vehicle_dispatch = Vec::new();
     let mut forcing_dispatch = Vec::new();

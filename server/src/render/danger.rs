@@ -201,7 +201,7 @@ fn draw<DB: DrawingBackend>(
 /// zone (dashed, right axis) against time.
 fn draw_burn<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
-    points: &[eom_core::analysis::danger::burn::BurnPoint],
+    points: &[eom_core::analysis::danger::BurnPoint],
     labels: &[&str],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     const COLORS: [RGBColor; 4] = [
@@ -212,7 +212,7 @@ fn draw_burn<DB: DrawingBackend>(
     ];
     let t_end = points.last().map_or(1.0, |p| p.time).max(1e-9);
     let modes = points.iter().map(|p| p.modes.len()).max().unwrap_or(0);
-    let zeta = |p: &eom_core::analysis::danger::burn::BurnPoint, j: usize| {
+    let zeta = |p: &eom_core::analysis::danger::BurnPoint, j: usize| {
         p.modes.get(j).and_then(|m| m.required_damping_ratio)
     };
     let z_max = points

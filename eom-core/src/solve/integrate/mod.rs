@@ -1,16 +1,18 @@
-//! Integrators: DOP853 and Dormand–Prince 5(4) with step-size control and dense output, and
-//! fixed-step classical RK4.
+//! Integrators: DOP853, Dormand–Prince 5(4) and Verner's efficient 6(5) pair with step-size
+//! control and dense output, and fixed-step classical RK4.
 //!
 //! Samples land exactly on the requested times: the adaptive methods interpolate inside each
 //! accepted step with their continuous extensions (order 7 for DOP853, Shampine's order-4 one
-//! for DP5), RK4 splits its steps so that every sample is a step boundary. Profile knots are
+//! for DP5, Verner's order-5 one), RK4 splits its steps so that every sample is a step boundary. Profile knots are
 //! breakpoints: no step ever crosses one, because the right-hand side has a kink there. The
 //! system may project its state after each accepted step (the quaternion is renormalised). A step
 //! budget and a cancellation flag are checked in the loop: exceeding the one or raising the other
 //! ends the run with an error instead of a hang.
 //!
 //! Coefficients: Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.5 and the `dop853.f` code; the
-//! DP5 dense output is Shampine (1986), as in SciPy's `RK45`.
+//! DP5 dense output is Shampine (1986), as in SciPy's `RK45`; Verner's pair and its interpolant
+//! are his published "most efficient" 6(5) tableau (`vern6.rs`). Every tableau is held to Butcher's
+//! order conditions by the tests.
 
 mod adaptive;
 mod dop853;

@@ -783,11 +783,17 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
 /// integrated formulation are plants; [`crate::solve::plant`] makes any plant the integrators'
 /// [`crate::solve::integrate::OdeSystem`].
 pub trait Plant {
+    /// The system the plant runs (its modes size the state).
+    fn plant_system(&self) -> &System;
     /// State dimension ([`state_len`]).
-    fn dim(&self) -> usize;
+    fn dim(&self) -> usize {
+        state_len(self.plant_system().modes.len())
+    }
     /// The leading components that evolve ([`dynamic_len`]); the charts after them are constant
     /// over a step.
-    fn dynamic_dim(&self) -> usize;
+    fn dynamic_dim(&self) -> usize {
+        dynamic_len(self.plant_system().modes.len())
+    }
     /// Writes `f(t, x)` into `dx`.
     fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), DynamicsError>;
     /// After an accepted step: renormalises the attitude quaternion.
@@ -827,12 +833,8 @@ pub trait Plant {
 }
 
 impl<S: TermSource> Plant for Dynamics<'_, S> {
-    fn dim(&self) -> usize {
-        state_len(self.system.modes.len())
-    }
-
-    fn dynamic_dim(&self) -> usize {
-        dynamic_len(self.system.modes.len())
+    fn plant_system(&self) -> &System {
+        self.system
     }
 
     fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), DynamicsError> {

@@ -29,8 +29,8 @@ use crate::document::scenario::Lump;
 use crate::eom::slosh::{self, Analogy, ModeElimination, Term, TermSet, TermSource};
 use crate::model::control::sampled::{Held, Sampler};
 use crate::model::dynamics::{
-    DynamicsError, Plant, SloshLoad, check_regular, checked_mode_inputs, dynamic_len,
-    recentre_charts, rotation, solve6, state_len, vehicle_inputs, write_derivative,
+    DynamicsError, Plant, SloshLoad, check_regular, checked_mode_inputs, recentre_charts, rotation,
+    solve6, vehicle_inputs, write_derivative,
 };
 use crate::model::system::System;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
@@ -210,12 +210,8 @@ impl<'a, S: TermSource> Integrated<'a, S> {
 }
 
 impl<S: TermSource> Plant for Integrated<'_, S> {
-    fn dim(&self) -> usize {
-        state_len(self.system.modes.len())
-    }
-
-    fn dynamic_dim(&self) -> usize {
-        dynamic_len(self.system.modes.len())
+    fn plant_system(&self) -> &System {
+        self.system
     }
 
     fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), DynamicsError> {

@@ -661,12 +661,11 @@ impl Scenario {
             &flow,
             &thrust.map_or(Profile::Constant(0.0), |t| t.magnitude.clone()),
         );
-        let base_mass = dry.mass + modes[..first_tank_mode].iter().map(|m| m.mass).sum::<f64>();
-        for tank in &mut tank_models {
-            tank.dry_sum = crate::model::tank::flight::RigidSum::of(&dry);
-            tank.base_mass = base_mass;
-            tank.burnt = burnt.clone();
-        }
+        let drain = crate::model::tank::flight::Drain {
+            burnt,
+            dry_sum: crate::model::tank::flight::RigidSum::of(&dry),
+            base_mass: dry.mass + modes[..first_tank_mode].iter().map(|m| m.mass).sum::<f64>(),
+        };
         let mut system = System {
             gravity: Vector3::from(self.gravity),
             mass: self.vehicle.mass,
@@ -696,6 +695,7 @@ impl Scenario {
             settings,
             control,
             tanks: tank_models,
+            drain,
             flow,
             dry,
             tank_times: None,

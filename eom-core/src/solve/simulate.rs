@@ -202,155 +202,199 @@ pub fn run<S: TermSource>(
     }
 }
 
-/// Simulates a system with a given right-hand side.
+/// Simulates a system with a given right-hand side: the run's samples, then each sample's
+/// records (the loads first: they bring the plant's live system to the sample's time), then the
+/// summary.
 pub fn run_plant<P: Plant>(
     system: &System,
     dynamics: &mut P,
     cancel: Option<&AtomicBool>,
 ) -> Result<SimulationResult, SimulationError> {
-    let samples = system.sample_count();
-    let n = system.modes.len();
-    let mut out = SimulationResult {
-        name: None,
-        t: Vec::with_capacity(samples),
-        position: Vec::with_capacity(samples),
-        velocity: Vec::with_capacity(samples),
-        attitude: Vec::with_capacity(samples),
-        rates: Vec::with_capacity(samples),
-        slosh: system
-            .mode_labels()
-            .into_iter()
-            .map(|label| SloshTrack {
-                label,
-                displacement: Vec::with_capacity(samples),
-                velocity: Vec::with_capacity(samples),
-                force: Vec::with_capacity(samples),
-                moment: Vec::with_capacity(samples),
-                point: Vec::with_capacity(samples),
-            })
-            .collect(),
-        energy: Vec::with_capacity(samples),
-        angular_momentum: Vec::with_capacity(samples),
-        linear_momentum: Vec::with_capacity(samples),
-        damping_power: Vec::with_capacity(samples),
-        gimbal: Vec::new(),
-        attitude_error: Vec::new(),
-        tanks: system
-            .tanks
-            .iter()
-            .map(|k| crate::solve::simulate::TankTrack {
-                name: k.name.clone(),
-                liquid_mass: Vec::with_capacity(samples),
-                height: Vec::with_capacity(samples),
-                modes: (0..k.modes)
-                    .map(|_| TankModeTrack {
-                        mass: Vec::with_capacity(samples),
-                        frequency: Vec::with_capacity(samples),
-                    })
-                    .collect(),
-            })
-            .collect(),
-        summary: None,
-        notes: system.notes(),
-    };
-    for (i, t) in system.dry_times() {
-        out.notes.push(format!(
-            "tank {} ({}) ran dry (below {} % of its volume) at t = {t:.3} s: its modes stop there, and its last liquid rides with the vehicle",
-            i,
-            system.tanks[i].name,
-            crate::model::tank::flight::DRY_FRACTION * 100.0
-        ));
-    }
+    let mut out = SimulationResult::empty(system);
+    out.notes.extend(dry_notes(system));
+    let (stats, times, states) = sampled_run(system, dynamics, cancel)?;
+    let dim = initial_state(system).len();
     // With tanks and a plant that keeps no live system: the system at each sample, composed here.
     let mut own: Option<System> = None;
-    // The sampled states, one row of `dim` each (the loads need the plant after the solve).
-    let x0 = initial_state(system);
-    let dim = x0.len();
-    let mut times: Vec<f64> = Vec::with_capacity(samples);
-    let mut states: Vec<f64> = Vec::with_capacity(samples * dim);
-    let breakpoints = system.stops();
-    let stats: Stats = {
-        let control = Budget {
-            max_steps: system.settings.max_steps,
-            cancel,
-        };
-        let grid = Sampling {
-            interval: system.output_interval,
-            samples,
-            breakpoints: &breakpoints,
-        };
-        solve(
-            dynamics,
-            &x0,
-            &grid,
-            &system.settings,
-            control,
-            |_, t, x| {
-                times.push(t);
-                states.extend_from_slice(x);
-            },
-        )?
-    };
-    let mut loads = vec![crate::model::dynamics::SloshLoad::ZERO; n];
+    let mut loads = vec![crate::model::dynamics::SloshLoad::ZERO; system.modes.len()];
     for (t, x) in times.iter().zip(states.chunks_exact(dim)) {
-        // First the loads: they bring the plant's live system to `t`, which the records read.
         dynamics
             .slosh_loads(*t, x, &mut loads)
             .map_err(|error| SolveError::Dynamics { t: *t, error })?;
-        out.t.push((t * 1e12).round() / 1e12);
-        out.position.push([x[0], x[1], x[2]]);
-        out.velocity.push([x[3], x[4], x[5]]);
-        out.attitude.push([x[6], x[7], x[8], x[9]]);
-        out.rates.push([x[10], x[11], x[12]]);
-        if let Some(control) = &system.control {
-            let omega = nalgebra::Vector3::new(x[10], x[11], x[12]);
-            out.attitude_error
-                .push(control.attitude_error(*t, &x[6..10]).into());
-            let angles = match dynamics.sampler().and_then(|s| s.at(*t)) {
-                Some(held) => control.gimbal.is_some().then(|| held.angles(control, *t)),
-                None => control.gimbal_angles(*t, &x[6..10], &omega),
-            };
-            if let Some(angles) = angles {
-                out.gimbal.push(angles);
-            }
-        }
-        // The tanks as the right-hand side reads them.
-        let current: &System = match dynamics.live() {
-            Some(live) => live,
-            None if system.tanks.is_empty() && !system.follows_acceleration() => system,
-            None => {
-                let live = own.get_or_insert_with(|| system.clone());
-                system.tanks_at(*t, live);
-                live
-            }
-        };
-        if !system.tanks.is_empty() {
-            let a = system.nominal_acceleration(*t);
-            record_tanks(system, current, *t, a, &mut out.tanks);
-        }
-        for (j, (mode, track)) in current.modes.iter().zip(&mut out.slosh).enumerate() {
-            let (d, v) = if mode.mass == 0.0 {
-                ([0.0; 2], [0.0; 2])
-            } else {
-                lateral(mode, x, j)
-            };
-            track.displacement.push(d);
-            track.velocity.push(v);
-            track.point.push(match mode.analogy {
-                Analogy::Msd => (mode.anchor + nalgebra::Vector3::new(0.0, d[0], d[1])).into(),
-                Analogy::Pendulum => mode.anchor.into(),
-            });
-        }
-        for (track, load) in out.slosh.iter_mut().zip(&loads) {
-            track.force.push(load.force.into());
-            track.moment.push(load.moment.into());
-        }
-        let inv = invariants(current, x);
-        out.energy.push(inv.energy);
-        out.angular_momentum.push(inv.angular_momentum.into());
-        out.linear_momentum.push(inv.linear_momentum.into());
-        out.damping_power.push(inv.damping_power);
+        record(system, &*dynamics, &mut own, *t, x, &loads, &mut out);
     }
+    out.summary = Some(summary(system, &out, stats, &*dynamics));
+    Ok(out)
+}
+
+impl SimulationResult {
+    /// A result of `system` with no sample yet, every series sized for the run.
+    fn empty(system: &System) -> SimulationResult {
+        let samples = system.sample_count();
+        SimulationResult {
+            name: None,
+            t: Vec::with_capacity(samples),
+            position: Vec::with_capacity(samples),
+            velocity: Vec::with_capacity(samples),
+            attitude: Vec::with_capacity(samples),
+            rates: Vec::with_capacity(samples),
+            slosh: system
+                .mode_labels()
+                .into_iter()
+                .map(|label| SloshTrack {
+                    label,
+                    displacement: Vec::with_capacity(samples),
+                    velocity: Vec::with_capacity(samples),
+                    force: Vec::with_capacity(samples),
+                    moment: Vec::with_capacity(samples),
+                    point: Vec::with_capacity(samples),
+                })
+                .collect(),
+            energy: Vec::with_capacity(samples),
+            angular_momentum: Vec::with_capacity(samples),
+            linear_momentum: Vec::with_capacity(samples),
+            damping_power: Vec::with_capacity(samples),
+            gimbal: Vec::new(),
+            attitude_error: Vec::new(),
+            tanks: system
+                .tanks
+                .iter()
+                .map(|k| TankTrack {
+                    name: k.name.clone(),
+                    liquid_mass: Vec::with_capacity(samples),
+                    height: Vec::with_capacity(samples),
+                    modes: (0..k.modes)
+                        .map(|_| TankModeTrack {
+                            mass: Vec::with_capacity(samples),
+                            frequency: Vec::with_capacity(samples),
+                        })
+                        .collect(),
+                })
+                .collect(),
+            summary: None,
+            notes: system.notes(),
+        }
+    }
+}
+
+/// The notes of the tanks that run dry during the run.
+fn dry_notes(system: &System) -> Vec<String> {
+    system
+        .dry_times()
+        .into_iter()
+        .map(|(i, t)| {
+            format!(
+                "tank {} ({}) ran dry (below {} % of its volume) at t = {t:.3} s: its modes stop there, and its last liquid rides with the vehicle",
+                i,
+                system.tanks[i].name,
+                crate::model::tank::flight::DRY_FRACTION * 100.0
+            )
+        })
+        .collect()
+}
+
+/// Integrates the run: its cost, the sample times and the sampled states (one row of the state's
+/// length each; the loads need the plant after the solve).
+fn sampled_run<P: Plant>(
+    system: &System,
+    dynamics: &mut P,
+    cancel: Option<&AtomicBool>,
+) -> Result<(Stats, Vec<f64>, Vec<f64>), SolveError> {
+    let samples = system.sample_count();
+    let x0 = initial_state(system);
+    let mut times: Vec<f64> = Vec::with_capacity(samples);
+    let mut states: Vec<f64> = Vec::with_capacity(samples * x0.len());
+    let breakpoints = system.stops();
+    let budget = Budget {
+        max_steps: system.settings.max_steps,
+        cancel,
+    };
+    let grid = Sampling {
+        interval: system.output_interval,
+        samples,
+        breakpoints: &breakpoints,
+    };
+    let stats = solve(dynamics, &x0, &grid, &system.settings, budget, |_, t, x| {
+        times.push(t);
+        states.extend_from_slice(x);
+    })?;
+    Ok((stats, times, states))
+}
+
+/// One sample's records at `(t, x)`, the plant's loads then in `loads`: the vehicle, the
+/// controller's attitude error and gimbal, the tanks, each mode's displacement, point and load,
+/// and the invariants — all of the system as the right-hand side read it at `t`.
+fn record<P: Plant>(
+    system: &System,
+    dynamics: &P,
+    own: &mut Option<System>,
+    t: f64,
+    x: &[f64],
+    loads: &[crate::model::dynamics::SloshLoad],
+    out: &mut SimulationResult,
+) {
+    out.t.push((t * 1e12).round() / 1e12);
+    out.position.push([x[0], x[1], x[2]]);
+    out.velocity.push([x[3], x[4], x[5]]);
+    out.attitude.push([x[6], x[7], x[8], x[9]]);
+    out.rates.push([x[10], x[11], x[12]]);
+    if let Some(control) = &system.control {
+        let omega = nalgebra::Vector3::new(x[10], x[11], x[12]);
+        out.attitude_error
+            .push(control.attitude_error(t, &x[6..10]).into());
+        let angles = match dynamics.sampler().and_then(|s| s.at(t)) {
+            Some(held) => control.gimbal.is_some().then(|| held.angles(control, t)),
+            None => control.gimbal_angles(t, &x[6..10], &omega),
+        };
+        if let Some(angles) = angles {
+            out.gimbal.push(angles);
+        }
+    }
+    // The tanks as the right-hand side reads them.
+    let current: &System = match dynamics.live() {
+        Some(live) => live,
+        None if system.tanks.is_empty() && !system.follows_acceleration() => system,
+        None => {
+            let live = own.get_or_insert_with(|| system.clone());
+            system.tanks_at(t, live);
+            live
+        }
+    };
+    if !system.tanks.is_empty() {
+        let a = system.nominal_acceleration(t);
+        record_tanks(system, current, t, a, &mut out.tanks);
+    }
+    for (j, (mode, track)) in current.modes.iter().zip(&mut out.slosh).enumerate() {
+        let (d, v) = if mode.mass == 0.0 {
+            ([0.0; 2], [0.0; 2])
+        } else {
+            lateral(mode, x, j)
+        };
+        track.displacement.push(d);
+        track.velocity.push(v);
+        track.point.push(match mode.analogy {
+            Analogy::Msd => (mode.anchor + nalgebra::Vector3::new(0.0, d[0], d[1])).into(),
+            Analogy::Pendulum => mode.anchor.into(),
+        });
+    }
+    for (track, load) in out.slosh.iter_mut().zip(loads) {
+        track.force.push(load.force.into());
+        track.moment.push(load.moment.into());
+    }
+    let inv = invariants(current, x);
+    out.energy.push(inv.energy);
+    out.angular_momentum.push(inv.angular_momentum.into());
+    out.linear_momentum.push(inv.linear_momentum.into());
+    out.damping_power.push(inv.damping_power);
+}
+
+/// The run's summary from its records and cost.
+fn summary<P: Plant>(
+    system: &System,
+    out: &SimulationResult,
+    stats: Stats,
+    dynamics: &P,
+) -> Summary {
     let peak_rate = out
         .rates
         .iter()
@@ -366,7 +410,7 @@ pub fn run_plant<P: Plant>(
                 .fold(0.0, f64::max)
         })
         .collect();
-    out.summary = Some(Summary {
+    Summary {
         variant: system.variant.to_string(),
         terms: system.terms.iter().map(|t| t.name().to_string()).collect(),
         formulation: system.formulation,
@@ -392,8 +436,7 @@ pub fn run_plant<P: Plant>(
             .and_then(|c| c.rcs.as_ref())
             .zip(dynamics.sampler())
             .map(|(_, s)| RcsTotals::of(s.history(), out.t.last().copied().unwrap_or(0.0))),
-    });
-    Ok(out)
+    }
 }
 
 /// One sample of every tank: its liquid, depth, and its modes' masses and frequencies (`live`

@@ -474,7 +474,7 @@ mod flight {
             .unwrap()
             .validate()
             .unwrap();
-        let burnt = &system.tanks[0].burnt;
+        let burnt = &system.drain.burnt;
         for t in [0.3, 5.0, 10.2, 10.4, 15.0, 19.7, 25.0] {
             let rate = burnt.rate(t);
             let want = system.thrust.at(t) / (310.0 * eom_core::model::tank::flight::G0);

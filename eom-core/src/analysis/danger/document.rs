@@ -119,8 +119,11 @@ impl DangerZoneDocument {
         let Some(t) = self.time else {
             return notes;
         };
-        let total = system.total_mass();
-        let (now, start) = (system.thrust.at(t) / total, system.thrust.at(0.0) / total);
+        // The one nominal acceleration: the thrust over the mass then, the tanks' drained.
+        let (now, start) = (
+            system.nominal_acceleration(t),
+            system.nominal_acceleration(0.0),
+        );
         // A tank's MSD follows the acceleration; only a fixed `slosh` entry keeps its stiffness.
         let fixed = system
             .tanks

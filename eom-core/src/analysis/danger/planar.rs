@@ -197,6 +197,7 @@ impl Planar {
             settings: Settings::default(),
             control: None,
             tanks: Vec::new(),
+            drain: Default::default(),
             flow: crate::model::tank::flight::Flow::None,
             dry: rigid,
             tank_times: None,

@@ -58,6 +58,9 @@ pub struct System {
     pub control: Option<crate::model::control::Control>,
     /// The tanks (their modes are `modes[first_mode..]`; empty: every mode is fixed).
     pub tanks: Vec<crate::model::tank::flight::TankModel>,
+    /// What the tanks share: the propellant burnt against time and the rigid body their liquid
+    /// is added to (unused without tanks).
+    pub drain: crate::model::tank::flight::Drain,
     /// The engine's propellant consumption.
     pub flow: crate::model::tank::flight::Flow,
     /// The vehicle without its tanks' liquid (with tanks, `mass`, `cg` and `inertia` are the
@@ -91,7 +94,7 @@ impl System {
     /// above [`SLOSH_FREQUENCY_NOTE`] is no propellant slosh and sets the integrator's step for
     /// the whole run.
     pub fn notes(&self) -> Vec<String> {
-        let a = self.thrust.at(0.0) / self.total_mass();
+        let a = self.nominal_acceleration(0.0);
         let mut notes = self.untouched_by_terms_off();
         notes.extend(self.fixed_stiffness_note());
         let fast = self

@@ -15,14 +15,13 @@ impl System {
     /// The `slosh` entries that give a frequency parameter follow the same acceleration:
     /// their stiffness becomes `m λ a` ([`System::follow_acceleration`]).
     pub fn tanks_at(&self, t: f64, live: &mut System) -> f64 {
-        let Some(first) = self.tanks.first() else {
-            let a = self.thrust.at(t) / self.total_mass();
+        let a = self.nominal_acceleration(t);
+        if self.tanks.is_empty() {
             self.follow_acceleration(a, live);
             return a;
-        };
-        let burnt = first.burnt.at(t);
-        let a = self.nominal_acceleration(t);
-        let mut rigid = first.dry_sum;
+        }
+        let burnt = self.drain.burnt.at(t);
+        let mut rigid = self.drain.dry_sum;
         for tank in &self.tanks {
             tank.apply(burnt, a, &mut live.modes, &mut rigid);
         }
@@ -52,12 +51,12 @@ impl System {
     /// The nominal axial acceleration at `t` (m/s²): the thrust over the whole mass then (the
     /// dry vehicle, the fixed `slosh` entries and every tank's liquid).
     pub fn nominal_acceleration(&self, t: f64) -> f64 {
-        let Some(first) = self.tanks.first() else {
+        if self.tanks.is_empty() {
             return self.thrust.at(t) / self.total_mass();
-        };
-        let burnt = first.burnt.at(t);
+        }
+        let burnt = self.drain.burnt.at(t);
         let liquid: f64 = self.tanks.iter().map(|k| k.density * k.volume(burnt)).sum();
-        self.thrust.at(t) / (first.base_mass + liquid)
+        self.thrust.at(t) / (self.drain.base_mass + liquid)
     }
 
     /// The times in `(0, duration)` where the tanks' state can kink or jump: the thrust's
@@ -85,7 +84,11 @@ impl System {
 
     /// Propellant burnt by time `t` (kg): what drains the tanks.
     pub fn burnt_at(&self, t: f64) -> f64 {
-        self.tanks.first().map_or(0.0, |k| k.burnt.at(t))
+        if self.tanks.is_empty() {
+            0.0
+        } else {
+            self.drain.burnt.at(t)
+        }
     }
 
     /// The times in `(0, duration)` at which a tank falls below its dry level (its modes stop
@@ -261,10 +264,10 @@ impl System {
     /// The longest time step from `t` in which no fill crosses more than
     /// `1/TIME_NODES_PER_TABLE_INTERVAL` of its table's interval, at most [`TIME_SPACING`].
     fn time_step(&self, t: f64) -> f64 {
-        let Some(first) = self.tanks.first() else {
+        if self.tanks.is_empty() {
             return TIME_SPACING;
-        };
-        let (burnt, rate) = (first.burnt.at(t), first.burnt.rate(t));
+        }
+        let (burnt, rate) = (self.drain.burnt.at(t), self.drain.burnt.rate(t));
         let mut step = TIME_SPACING;
         for tank in &self.tanks {
             let outflow = tank.share * rate / tank.density;

@@ -77,6 +77,18 @@ pub fn table_discretisation(modes: usize) -> super::solver::Discretisation {
     }
 }
 
+/// What every tank of a run shares, held once by the system: the propellant burnt against
+/// time, and the rigid body the tanks' liquid is added to.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Drain {
+    /// The burnt mass against time.
+    pub burnt: Burnt,
+    /// The dry vehicle as a [`RigidSum`].
+    pub dry_sum: RigidSum,
+    /// The dry vehicle's mass plus the fixed `slosh` entries'.
+    pub base_mass: f64,
+}
+
 /// The engine's propellant consumption.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Flow {
@@ -199,12 +211,6 @@ pub struct TankModel {
     /// Height of the liquid's centre of mass at the dry level (where a puddle rides).
     dry_cg: f64,
     damping: DampingLaw,
-    /// The dry vehicle as a [`RigidSum`] (the same in every tank: the first one's is used).
-    pub dry_sum: RigidSum,
-    /// The dry vehicle's mass plus the fixed `slosh` entries' (the first tank's is used).
-    pub base_mass: f64,
-    /// The burnt mass against time (the first tank's is used).
-    pub burnt: Burnt,
     /// Series against the fill height: `λ_n` (N), `m_n/ρ` (N), `z_n` (N), `m_0/ρ`, `m_0 z_0/ρ`,
     /// `I_0/ρ`, `ζ` (at the reference acceleration).
     table: FillTable,
@@ -629,9 +635,6 @@ fn build_one(
         hinge_at_spring: false,
         dry_cg: dry_moments.z / dry_moments.volume,
         damping,
-        dry_sum: RigidSum::default(),
-        base_mass: 0.0,
-        burnt: Burnt::default(),
         table,
         heights,
         joints,

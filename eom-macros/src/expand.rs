@@ -32,39 +32,7 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     let model: Model = syn::parse2(input)?;
     let cx = Ctxt::default();
 
-    // Terms: unique names, at most 64 (one bit each).
-    let mut term_names: Vec<String> = Vec::new();
-    for term in &model.terms {
-        let name = term.name.to_string();
-        if term_names.contains(&name) {
-            cx.error_spanned(&term.name, format!("duplicate term name `{name}`"));
-        }
-        term_names.push(name);
-    }
-    if term_names.len() > 64 {
-        cx.error_spanned(&model.name, "a model can have at most 64 terms");
-    }
-    // Variants: unique names, known terms.
-    let mut variant_names = Vec::new();
-    for variant in &model.variants {
-        let name = variant.name.to_string();
-        if variant_names.contains(&name) {
-            cx.error_spanned(&variant.name, format!("duplicate variant name `{name}`"));
-        }
-        variant_names.push(name);
-        for t in &variant.without {
-            if !term_names.contains(&t.to_string()) {
-                cx.error_spanned(
-                    t,
-                    format!(
-                        "unknown term `{t}` in variant `{}`; the terms are: {}",
-                        variant.name,
-                        term_names.join(", ")
-                    ),
-                );
-            }
-        }
-    }
+    let term_names = crate::valid::names(&model, &cx);
 
     let mut graph = Graph::default();
     let (mut tables, vehicle_scope, mode_scope) = build_tables(
@@ -76,12 +44,7 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     );
 
     tables.scopes = term_scopes(&model, &term_names, &cx);
-    if let Some(extra) = tables.coordinates.get(2) {
-        cx.error_spanned(
-            extra,
-            "a mode has one or two coordinates: its block is inverted in closed form when it is eliminated",
-        );
-    }
+    crate::valid::coordinates(&tables.coordinates, &cx);
     let lowered = lower_model(
         &model,
         &mut graph,

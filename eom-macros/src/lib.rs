@@ -134,3 +134,4 @@ pub fn eom(input: TokenStream) -> TokenStream {
 
 #[cfg(test)]
 mod snapshot;
+mod valid;

@@ -91,17 +91,31 @@ impl Variable {
 
 /// The FMU's variables for a system, in value-reference order.
 pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
-    let mut out = Vec::new();
-    let mut push = |name: String, kind: Kind, description: String, start: f64| {
-        let reference = out.len() as u32;
-        out.push(Variable {
+    let mut list = List(Vec::new());
+    outputs(system, &mut list);
+    inputs(system, fmu, &mut list);
+    parameters(system, &mut list);
+    list.0
+}
+
+/// The variables in the making: each pushed takes the next value reference.
+struct List(Vec<Variable>);
+
+impl List {
+    fn push(&mut self, name: String, kind: Kind, description: String, start: f64) {
+        let reference = self.0.len() as u32;
+        self.0.push(Variable {
             name,
             reference,
             kind,
             description,
             start,
         });
-    };
+    }
+}
+
+/// The outputs: the vehicle's state, and per mode its lateral motion and its load.
+fn outputs(system: &System, list: &mut List) {
     let vehicle = [
         ("position", 0, 3, "position of O, inertial (m)"),
         ("velocity", 3, 3, "velocity of O, inertial (m/s)"),
@@ -115,7 +129,7 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
     ];
     for (name, first, count, what) in vehicle {
         for i in 0..count {
-            push(
+            list.push(
                 format!("{name}[{i}]"),
                 Kind::Vehicle(first + i),
                 what.into(),
@@ -125,7 +139,7 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
     }
     for j in 0..system.modes.len() {
         for (i, what) in ["y", "z"].iter().enumerate() {
-            push(
+            list.push(
                 format!("slosh[{j}].displacement[{i}]"),
                 Kind::Motion(j, i),
                 format!("mode {j}: lateral displacement {what} (m, B)"),
@@ -133,7 +147,7 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
             );
         }
         for (i, what) in ["y", "z"].iter().enumerate() {
-            push(
+            list.push(
                 format!("slosh[{j}].velocity[{i}]"),
                 Kind::Motion(j, 2 + i),
                 format!("mode {j}: lateral velocity {what} (m/s, B)"),
@@ -141,7 +155,7 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
             );
         }
         for i in 0..3 {
-            push(
+            list.push(
                 format!("slosh[{j}].force[{i}]"),
                 Kind::Load(j, i),
                 format!("mode {j}: force on the vehicle (N, B)"),
@@ -149,7 +163,7 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
             );
         }
         for i in 0..3 {
-            push(
+            list.push(
                 format!("slosh[{j}].moment[{i}]"),
                 Kind::Load(j, 3 + i),
                 format!("mode {j}: moment on the vehicle about O (N·m, B)"),
@@ -157,15 +171,19 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
             );
         }
     }
+}
+
+/// The inputs: the lander's added thrust and torque, or the effector's kinematics.
+fn inputs(system: &System, fmu: FmuKind, list: &mut List) {
     if fmu == FmuKind::Lander {
-        push(
+        list.push(
             "thrust".into(),
             Kind::Thrust,
             "added to the scenario's thrust magnitude (N)".into(),
             0.0,
         );
         for i in 0..3 {
-            push(
+            list.push(
                 format!("torque[{i}]"),
                 Kind::Torque(i),
                 "added to the scenario's torque (N·m, B)".into(),
@@ -186,7 +204,7 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
         ];
         for (k, (name, what, start)) in inputs.iter().enumerate() {
             for (i, v) in start.iter().enumerate() {
-                push(
+                list.push(
                     format!("{name}[{i}]"),
                     Kind::Kinematic(3 * k + i),
                     (*what).into(),
@@ -195,8 +213,12 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
             }
         }
     }
+}
+
+/// The parameters: per mode its mass, stiffness or length and damping, and a switch per term.
+fn parameters(system: &System, list: &mut List) {
     for (j, m) in system.modes.iter().enumerate() {
-        push(
+        list.push(
             format!("slosh[{j}].mass"),
             Kind::Parameter(j, 0),
             format!("mode {j}: slosh mass (kg)"),
@@ -206,13 +228,13 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
             Analogy::Msd => ("stiffness", m.stiffness, "spring stiffness (N/m)"),
             Analogy::Pendulum => ("length", m.length, "rod length (m)"),
         };
-        push(
+        list.push(
             format!("slosh[{j}].{name}"),
             Kind::Parameter(j, 1),
             format!("mode {j}: {what}"),
             value,
         );
-        push(
+        list.push(
             format!("slosh[{j}].damping"),
             Kind::Parameter(j, 2),
             format!("mode {j}: damping (N·s/m, or N·m·s/rad for a pendulum)"),
@@ -221,14 +243,13 @@ pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
     }
     for (k, term) in TERMS.iter().enumerate() {
         let on = Term::from_name(term.name).is_some_and(|t| system.terms.contains(t));
-        push(
+        list.push(
             format!("terms.{}", term.name),
             Kind::Term(k),
             format!("term `{}` on", term.name),
             f64::from(u8::from(on)),
         );
     }
-    out
 }
 
 /// The GUID of an FMU of a scenario text: FNV-1a of the text and the FMU's kind, as a GUID.

@@ -38,6 +38,28 @@
 //! assert!(result.slosh[0].displacement.iter().all(|d| d[0].abs() < 1e-12 && d[1].abs() < 1e-12));
 //! assert!((result.position[4][2] - 1500.0).abs() < 1e-9);
 //! ```
+//!
+//! The other documents go the same way, each to its answer (docs/model.md, docs/tanks.md): a
+//! tank's analog at its fills, and the danger zone of the literature's worked lander
+//! (docs/literature.md §2.3), whose centre of percussion is `I/(m_T l_g)` and whose first mode,
+//! at 0.5 m, sits inside its k3-extended zone:
+//!
+//! ```
+//! let tank = eom_core::tank_json(eom_core::bundled::TANK_SPHERE, None)?;
+//! // A sphere's hinges are at its centre, whatever the fill (docs/tanks.md).
+//! let radius = 1.2;
+//! assert!(tank.fills.iter().all(|f| (f.modes[0].hinge_height.unwrap() - radius).abs() < 1e-9));
+//!
+//! let zone = eom_core::danger_zone_json(
+//!     r#"{"vehicle": {"mass": 15000, "inertia": 40000, "gimbal_distance": 2.0, "axial_acceleration": 1.625},
+//!         "modes": [{"mass": 1503, "frequency": 1.722827, "station": 0.5, "damping_ratio": 0.0}],
+//!         "control": {"kp": 0.8205, "kd": 1.1487}}"#,
+//!     None,
+//! )?;
+//! assert!((zone.centre_of_percussion - 40000.0 / (15000.0 * 2.0)).abs() < 1e-12);
+//! assert!(zone.modes[0].inside);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 #![forbid(unsafe_code)]
 

@@ -71,6 +71,7 @@ pub mod document;
 pub mod eom;
 pub mod meta;
 pub mod model;
+pub mod runtime;
 pub mod solve;
 
 pub use analysis::campaign::{CampaignAnswer, CampaignDocument};
@@ -90,6 +91,7 @@ pub use solve::simulate::{SimulationResult, simulate, simulate_json};
 #[doc(hidden)]
 pub mod __private {
     pub use crate::meta::{TermInfo, VariantInfo};
+    pub use crate::runtime;
     pub use nalgebra;
 }
 

@@ -119,9 +119,11 @@ mod ast;
 mod codegen;
 mod ctxt;
 mod eliminate;
+mod emit;
 mod expand;
 mod graph;
 mod lower;
+mod lowered;
 
 use proc_macro::TokenStream;
 

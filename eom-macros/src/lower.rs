@@ -368,181 +368,22 @@ impl<'a> Lowerer<'a> {
 
     fn lower(&mut self, expr: &Expr) -> Option<Value> {
         match expr {
-            Expr::Lit(lit) => {
-                let value = match &lit.lit {
-                    Lit::Int(i) => i.base10_parse::<f64>().ok(),
-                    Lit::Float(f) => f.base10_parse::<f64>().ok(),
-                    _ => None,
-                };
-                match value {
-                    Some(v) => {
-                        let id = self.graph.constant(v);
-                        Some(untagged(1, 1, vec![id]))
-                    }
-                    None => {
-                        self.cx
-                            .error_spanned(lit, "only numeric literals are allowed");
-                        None
-                    }
-                }
-            }
-            Expr::Path(path) => {
-                let Some(ident) = path.path.get_ident() else {
-                    self.cx.error_spanned(path, "expected a symbol name");
-                    return None;
-                };
-                let key = ident.to_string();
-                match self.scope.get(&key) {
-                    Some(Binding::Value(v)) => Some(v.clone()),
-                    Some(Binding::Poisoned) => None,
-                    None => {
-                        let hint = if self.tables.terms.contains(&key) {
-                            format!("; `{key}` is a term: apply it to an expression, `{key}(...)`")
-                        } else {
-                            String::new()
-                        };
-                        self.cx
-                            .error_spanned(ident, format!("unknown symbol `{key}`{hint}"));
-                        None
-                    }
-                }
-            }
+            Expr::Lit(lit) => self.lower_literal(lit),
+            Expr::Path(path) => self.lower_path(path),
             Expr::Paren(p) => self.lower(&p.expr),
             Expr::Group(g) => self.lower(&g.expr),
             Expr::Unary(u) => match u.op {
                 UnOp::Neg(_) => {
                     let v = self.lower(&u.expr)?;
-                    Some(self.map(&v, v.rows, v.cols, |g, x| {
-                        x.iter().map(|&a| g.neg(a)).collect()
-                    }))
+                    Some(self.negated(&v))
                 }
                 _ => {
                     self.cx.error_spanned(u, "only unary minus is supported");
                     None
                 }
             },
-            Expr::Binary(b) => {
-                let lhs = self.lower(&b.left);
-                let rhs = self.lower(&b.right);
-                let (lhs, rhs) = (lhs?, rhs?);
-                match b.op {
-                    BinOp::Add(_) | BinOp::Sub(_) => {
-                        if (lhs.rows, lhs.cols) != (rhs.rows, rhs.cols) {
-                            self.cx.error_spanned(
-                                b,
-                                format!(
-                                    "shape mismatch: cannot add {} and {}",
-                                    lhs.shape_name(),
-                                    rhs.shape_name()
-                                ),
-                            );
-                            return None;
-                        }
-                        let rhs = if matches!(b.op, BinOp::Sub(_)) {
-                            self.map(&rhs, rhs.rows, rhs.cols, |g, x| {
-                                x.iter().map(|&a| g.neg(a)).collect()
-                            })
-                        } else {
-                            rhs
-                        };
-                        Some(self.sum(&lhs, &rhs))
-                    }
-                    BinOp::Mul(_) => self.multiply(&lhs, &rhs, b),
-                    BinOp::Div(_) => {
-                        if (rhs.rows, rhs.cols) != (1, 1) {
-                            self.cx.error_spanned(
-                                &b.right,
-                                format!("can only divide by a scalar, found {}", rhs.shape_name()),
-                            );
-                            return None;
-                        }
-                        let denominator = self.single_piece(&rhs, &b.right, "a divisor")?;
-                        let d = denominator[0];
-                        Some(self.map(&lhs, lhs.rows, lhs.cols, |g, x| {
-                            x.iter().map(|&a| g.div(a, d)).collect()
-                        }))
-                    }
-                    _ => {
-                        self.cx
-                            .error_spanned(b, "only `+`, `-`, `*` and `/` are supported");
-                        None
-                    }
-                }
-            }
-            Expr::MethodCall(call) => {
-                let method = call.method.to_string();
-                let receiver = self.lower(&call.receiver);
-                let args: Vec<Option<Value>> = call.args.iter().map(|a| self.lower(a)).collect();
-                let receiver = receiver?;
-                let args: Option<Vec<Value>> = args.into_iter().collect();
-                let args = args?;
-                match (method.as_str(), args.as_slice()) {
-                    ("cross", [other]) => {
-                        if !(receiver.rows == 3
-                            && receiver.cols == 1
-                            && other.rows == 3
-                            && other.cols == 1)
-                        {
-                            self.cx.error_spanned(
-                                call,
-                                format!(
-                                    "shape mismatch: `cross` needs two 3-vectors, found {} and {}",
-                                    receiver.shape_name(),
-                                    other.shape_name()
-                                ),
-                            );
-                            return None;
-                        }
-                        Some(self.bilinear(&receiver, other, 3, 1, cross))
-                    }
-                    ("dot", [other]) => {
-                        if !(receiver.cols == 1 && other.cols == 1 && receiver.rows == other.rows) {
-                            self.cx.error_spanned(
-                                call,
-                                format!(
-                                    "shape mismatch: `dot` needs two vectors of one length, found {} and {}",
-                                    receiver.shape_name(),
-                                    other.shape_name()
-                                ),
-                            );
-                            return None;
-                        }
-                        Some(self.bilinear(&receiver, other, 1, 1, |g, a, b| {
-                            let products: Vec<Id> =
-                                a.iter().zip(b).map(|(&x, &y)| g.mul(x, y)).collect();
-                            vec![g.add_all(&products)]
-                        }))
-                    }
-                    ("transpose", []) => {
-                        let (r, c) = (receiver.rows, receiver.cols);
-                        Some(self.map(&receiver, c, r, |_, x| {
-                            let mut out = Vec::with_capacity(r * c);
-                            for j in 0..c {
-                                for i in 0..r {
-                                    out.push(x[i * c + j]);
-                                }
-                            }
-                            out
-                        }))
-                    }
-                    ("cross" | "dot" | "transpose", _) => {
-                        self.cx.error_spanned(
-                            call,
-                            format!("wrong number of arguments to `{method}`"),
-                        );
-                        None
-                    }
-                    _ => {
-                        self.cx.error_spanned(
-                            &call.method,
-                            format!(
-                                "unknown method `{method}`: expected `cross`, `dot` or `transpose`"
-                            ),
-                        );
-                        None
-                    }
-                }
-            }
+            Expr::Binary(b) => self.lower_binary(b),
+            Expr::MethodCall(call) => self.lower_method(call),
             Expr::Call(call) => self.lower_call(call),
             other => {
                 self.cx
@@ -552,6 +393,173 @@ impl<'a> Lowerer<'a> {
         }
     }
 
+    /// A numeric literal: a constant.
+    fn lower_literal(&mut self, lit: &syn::ExprLit) -> Option<Value> {
+        let value = match &lit.lit {
+            Lit::Int(i) => i.base10_parse::<f64>().ok(),
+            Lit::Float(f) => f.base10_parse::<f64>().ok(),
+            _ => None,
+        };
+        match value {
+            Some(v) => {
+                let id = self.graph.constant(v);
+                Some(untagged(1, 1, vec![id]))
+            }
+            None => {
+                self.cx
+                    .error_spanned(lit, "only numeric literals are allowed");
+                None
+            }
+        }
+    }
+
+    /// A symbol: its binding in scope.
+    fn lower_path(&mut self, path: &syn::ExprPath) -> Option<Value> {
+        let Some(ident) = path.path.get_ident() else {
+            self.cx.error_spanned(path, "expected a symbol name");
+            return None;
+        };
+        let key = ident.to_string();
+        match self.scope.get(&key) {
+            Some(Binding::Value(v)) => Some(v.clone()),
+            Some(Binding::Poisoned) => None,
+            None => {
+                let hint = if self.tables.terms.contains(&key) {
+                    format!("; `{key}` is a term: apply it to an expression, `{key}(...)`")
+                } else {
+                    String::new()
+                };
+                self.cx
+                    .error_spanned(ident, format!("unknown symbol `{key}`{hint}"));
+                None
+            }
+        }
+    }
+
+    /// `−v`, piece by piece.
+    fn negated(&mut self, v: &Value) -> Value {
+        self.map(v, v.rows, v.cols, |g, x| {
+            x.iter().map(|&a| g.neg(a)).collect()
+        })
+    }
+
+    /// `a + b`, `a − b`, `a * b`, `a / s`.
+    fn lower_binary(&mut self, b: &syn::ExprBinary) -> Option<Value> {
+        let lhs = self.lower(&b.left);
+        let rhs = self.lower(&b.right);
+        let (lhs, rhs) = (lhs?, rhs?);
+        match b.op {
+            BinOp::Add(_) | BinOp::Sub(_) => {
+                if (lhs.rows, lhs.cols) != (rhs.rows, rhs.cols) {
+                    self.cx.error_spanned(
+                        b,
+                        format!(
+                            "shape mismatch: cannot add {} and {}",
+                            lhs.shape_name(),
+                            rhs.shape_name()
+                        ),
+                    );
+                    return None;
+                }
+                let rhs = if matches!(b.op, BinOp::Sub(_)) {
+                    self.negated(&rhs)
+                } else {
+                    rhs
+                };
+                Some(self.sum(&lhs, &rhs))
+            }
+            BinOp::Mul(_) => self.multiply(&lhs, &rhs, b),
+            BinOp::Div(_) => {
+                if (rhs.rows, rhs.cols) != (1, 1) {
+                    self.cx.error_spanned(
+                        &b.right,
+                        format!("can only divide by a scalar, found {}", rhs.shape_name()),
+                    );
+                    return None;
+                }
+                let denominator = self.single_piece(&rhs, &b.right, "a divisor")?;
+                let d = denominator[0];
+                Some(self.map(&lhs, lhs.rows, lhs.cols, |g, x| {
+                    x.iter().map(|&a| g.div(a, d)).collect()
+                }))
+            }
+            _ => {
+                self.cx
+                    .error_spanned(b, "only `+`, `-`, `*` and `/` are supported");
+                None
+            }
+        }
+    }
+
+    /// `a.cross(b)`, `a.dot(b)`, `a.transpose()`.
+    fn lower_method(&mut self, call: &syn::ExprMethodCall) -> Option<Value> {
+        let method = call.method.to_string();
+        let receiver = self.lower(&call.receiver);
+        let args: Vec<Option<Value>> = call.args.iter().map(|a| self.lower(a)).collect();
+        let receiver = receiver?;
+        let args: Option<Vec<Value>> = args.into_iter().collect();
+        let args = args?;
+        match (method.as_str(), args.as_slice()) {
+            ("cross", [other]) => {
+                if !(receiver.rows == 3 && receiver.cols == 1 && other.rows == 3 && other.cols == 1)
+                {
+                    self.cx.error_spanned(
+                        call,
+                        format!(
+                            "shape mismatch: `cross` needs two 3-vectors, found {} and {}",
+                            receiver.shape_name(),
+                            other.shape_name()
+                        ),
+                    );
+                    return None;
+                }
+                Some(self.bilinear(&receiver, other, 3, 1, cross))
+            }
+            ("dot", [other]) => {
+                if !(receiver.cols == 1 && other.cols == 1 && receiver.rows == other.rows) {
+                    self.cx.error_spanned(
+                        call,
+                        format!(
+                            "shape mismatch: `dot` needs two vectors of one length, found {} and {}",
+                            receiver.shape_name(),
+                            other.shape_name()
+                        ),
+                    );
+                    return None;
+                }
+                Some(self.bilinear(&receiver, other, 1, 1, |g, a, b| {
+                    let products: Vec<Id> = a.iter().zip(b).map(|(&x, &y)| g.mul(x, y)).collect();
+                    vec![g.add_all(&products)]
+                }))
+            }
+            ("transpose", []) => {
+                let (r, c) = (receiver.rows, receiver.cols);
+                Some(self.map(&receiver, c, r, |_, x| {
+                    let mut out = Vec::with_capacity(r * c);
+                    for j in 0..c {
+                        for i in 0..r {
+                            out.push(x[i * c + j]);
+                        }
+                    }
+                    out
+                }))
+            }
+            ("cross" | "dot" | "transpose", _) => {
+                self.cx
+                    .error_spanned(call, format!("wrong number of arguments to `{method}`"));
+                None
+            }
+            _ => {
+                self.cx.error_spanned(
+                    &call.method,
+                    format!("unknown method `{method}`: expected `cross`, `dot` or `transpose`"),
+                );
+                None
+            }
+        }
+    }
+
+    /// `f(args…)`: a term applied to an expression, or one of the built-in functions.
     fn lower_call(&mut self, call: &syn::ExprCall) -> Option<Value> {
         let Expr::Path(path) = &*call.func else {
             self.cx
@@ -565,177 +573,14 @@ impl<'a> Lowerer<'a> {
         let name = ident.to_string();
         let args: Vec<Option<Value>> = call.args.iter().map(|a| self.lower(a)).collect();
         let args: Vec<Value> = args.into_iter().collect::<Option<Vec<_>>>()?;
-        let arity = |n: usize, cx: &Ctxt| {
-            if args.len() != n {
-                cx.error_spanned(
-                    call,
-                    format!("`{name}` takes {n} argument(s), found {}", args.len()),
-                );
-                false
-            } else {
-                true
-            }
-        };
         if let Some(bit) = self.tables.terms.iter().position(|t| *t == name) {
-            if !arity(1, self.cx) {
-                return None;
-            }
-            if let Some(base) = self.tables.scopes.get(bit).and_then(|s| s.base) {
-                self.cx.error_spanned(
-                    call,
-                    format!(
-                        "`{name}` switches the pieces of `{}` in some equations; it has no wrapper of its own: write `{}(…)`",
-                        self.tables.terms[base], self.tables.terms[base]
-                    ),
-                );
-                return None;
-            }
-            let arg = &args[0];
-            if let Some(mask) = self.fixed.filter(|_| !self.tables.gated_per_equation(bit)) {
-                return Some(if mask & (1u64 << bit) != 0 {
-                    arg.clone()
-                } else {
-                    Value {
-                        rows: arg.rows,
-                        cols: arg.cols,
-                        pieces: BTreeMap::new(),
-                    }
-                });
-            }
-            let mut pieces = BTreeMap::new();
-            for (mask, ids) in &arg.pieces {
-                add_piece(self.graph, &mut pieces, mask | (1u64 << bit), ids);
-            }
-            return Some(Value {
-                rows: arg.rows,
-                cols: arg.cols,
-                pieces,
-            });
+            return self.apply_term(bit, &args, call);
         }
         match name.as_str() {
-            "vec3" => {
-                if !arity(3, self.cx) {
-                    return None;
-                }
-                for (arg, expr) in args.iter().zip(&call.args) {
-                    if (arg.rows, arg.cols) != (1, 1) {
-                        self.cx.error_spanned(
-                            expr,
-                            format!(
-                                "shape mismatch: `vec3` takes scalars, found {}",
-                                arg.shape_name()
-                            ),
-                        );
-                        return None;
-                    }
-                }
-                // vec3(a, b, c) = a·e₁ + b·e₂ + c·e₃, so tags distribute per component.
-                let zero = self.graph.zero();
-                let mut pieces = BTreeMap::new();
-                for (k, arg) in args.iter().enumerate() {
-                    for (mask, ids) in &arg.pieces {
-                        let mut v = vec![zero; 3];
-                        v[k] = ids[0];
-                        add_piece(self.graph, &mut pieces, *mask, &v);
-                    }
-                }
-                Some(Value {
-                    rows: 3,
-                    cols: 1,
-                    pieces,
-                })
-            }
-            "skew" => {
-                if !arity(1, self.cx) {
-                    return None;
-                }
-                let a = &args[0];
-                if (a.rows, a.cols) != (3, 1) {
-                    self.cx.error_spanned(
-                        call,
-                        format!(
-                            "shape mismatch: `skew` takes a 3-vector, found {}",
-                            a.shape_name()
-                        ),
-                    );
-                    return None;
-                }
-                Some(self.map(a, 3, 3, |g, x| {
-                    let z = g.zero();
-                    let (nx, ny, nz) = (g.neg(x[0]), g.neg(x[1]), g.neg(x[2]));
-                    vec![z, nz, x[1], x[2], z, nx, ny, x[0], z]
-                }))
-            }
-            "sqrt" | "sin" | "cos" => {
-                if !arity(1, self.cx) {
-                    return None;
-                }
-                let a = &args[0];
-                if (a.rows, a.cols) != (1, 1) {
-                    self.cx.error_spanned(
-                        call,
-                        format!(
-                            "shape mismatch: `{name}` takes a scalar, found {}",
-                            a.shape_name()
-                        ),
-                    );
-                    return None;
-                }
-                let func = match name.as_str() {
-                    "sqrt" => Func::Sqrt,
-                    "sin" => Func::Sin,
-                    _ => Func::Cos,
-                };
-                let ids =
-                    self.single_piece(a, &call.args[0], &format!("the argument of `{name}`"))?;
-                let mask = *a.pieces.keys().next().unwrap_or(&0);
-                let id = self.graph.call(func, ids[0]);
-                let mut pieces = BTreeMap::new();
-                add_piece(self.graph, &mut pieces, mask, &[id]);
-                Some(Value {
-                    rows: 1,
-                    cols: 1,
-                    pieces,
-                })
-            }
-            "dt" | "jacobian" => {
-                if !self.in_mode {
-                    self.cx.error_spanned(ident, format!("`{name}` differentiates along a mode's coordinates and is only available in the `mode` block"));
-                    return None;
-                }
-                if !arity(1, self.cx) {
-                    return None;
-                }
-                let a = &args[0];
-                if name == "dt" {
-                    Some(self.map(a, a.rows, a.cols, |g, x| {
-                        x.iter()
-                            .map(|&e| time_derivative(g, self.tables, e))
-                            .collect()
-                    }))
-                } else {
-                    if a.cols != 1 {
-                        self.cx.error_spanned(
-                            call,
-                            format!(
-                                "shape mismatch: `jacobian` takes a vector, found {}",
-                                a.shape_name()
-                            ),
-                        );
-                        return None;
-                    }
-                    let n = self.tables.coordinate_ids.len();
-                    Some(self.map(a, a.rows, n, |g, x| {
-                        let mut out = Vec::new();
-                        for &e in x {
-                            for &q in &self.tables.coordinate_ids {
-                                out.push(g.derivative(e, q));
-                            }
-                        }
-                        out
-                    }))
-                }
-            }
+            "vec3" => self.call_vec3(&args, call),
+            "skew" => self.call_skew(&args, call),
+            "sqrt" | "sin" | "cos" => self.call_scalar(&name, &args, call),
+            "dt" | "jacobian" => self.call_derivative(ident, &name, &args, call),
             _ => {
                 self.cx.error_spanned(
                     ident,
@@ -746,6 +591,196 @@ impl<'a> Lowerer<'a> {
                 );
                 None
             }
+        }
+    }
+
+    /// Whether a call has its function's `n` arguments (an error at the call if not).
+    fn arity(&self, call: &syn::ExprCall, n: usize, found: usize) -> bool {
+        if found != n {
+            let name = call.func.to_token_stream().to_string();
+            self.cx.error_spanned(
+                call,
+                format!("`{name}` takes {n} argument(s), found {found}"),
+            );
+            false
+        } else {
+            true
+        }
+    }
+
+    /// `term(expr)`: the expression's pieces tagged with the term's bit (or, in a named
+    /// variant's pass, the expression itself or nothing).
+    fn apply_term(&mut self, bit: usize, args: &[Value], call: &syn::ExprCall) -> Option<Value> {
+        if !self.arity(call, 1, args.len()) {
+            return None;
+        }
+        let name = &self.tables.terms[bit];
+        if let Some(base) = self.tables.scopes.get(bit).and_then(|s| s.base) {
+            self.cx.error_spanned(
+                call,
+                format!(
+                    "`{name}` switches the pieces of `{}` in some equations; it has no wrapper of its own: write `{}(…)`",
+                    self.tables.terms[base], self.tables.terms[base]
+                ),
+            );
+            return None;
+        }
+        let arg = &args[0];
+        if let Some(mask) = self.fixed.filter(|_| !self.tables.gated_per_equation(bit)) {
+            return Some(if mask & (1u64 << bit) != 0 {
+                arg.clone()
+            } else {
+                Value {
+                    rows: arg.rows,
+                    cols: arg.cols,
+                    pieces: BTreeMap::new(),
+                }
+            });
+        }
+        let mut pieces = BTreeMap::new();
+        for (mask, ids) in &arg.pieces {
+            add_piece(self.graph, &mut pieces, mask | (1u64 << bit), ids);
+        }
+        Some(Value {
+            rows: arg.rows,
+            cols: arg.cols,
+            pieces,
+        })
+    }
+
+    /// `vec3(a, b, c)` of three scalars.
+    fn call_vec3(&mut self, args: &[Value], call: &syn::ExprCall) -> Option<Value> {
+        if !self.arity(call, 3, args.len()) {
+            return None;
+        }
+        for (arg, expr) in args.iter().zip(&call.args) {
+            if (arg.rows, arg.cols) != (1, 1) {
+                self.cx.error_spanned(
+                    expr,
+                    format!(
+                        "shape mismatch: `vec3` takes scalars, found {}",
+                        arg.shape_name()
+                    ),
+                );
+                return None;
+            }
+        }
+        // vec3(a, b, c) = a·e₁ + b·e₂ + c·e₃, so tags distribute per component.
+        let zero = self.graph.zero();
+        let mut pieces = BTreeMap::new();
+        for (k, arg) in args.iter().enumerate() {
+            for (mask, ids) in &arg.pieces {
+                let mut v = vec![zero; 3];
+                v[k] = ids[0];
+                add_piece(self.graph, &mut pieces, *mask, &v);
+            }
+        }
+        Some(Value {
+            rows: 3,
+            cols: 1,
+            pieces,
+        })
+    }
+
+    /// `skew(v)`: the cross-product matrix of a 3-vector.
+    fn call_skew(&mut self, args: &[Value], call: &syn::ExprCall) -> Option<Value> {
+        if !self.arity(call, 1, args.len()) {
+            return None;
+        }
+        let a = &args[0];
+        if (a.rows, a.cols) != (3, 1) {
+            self.cx.error_spanned(
+                call,
+                format!(
+                    "shape mismatch: `skew` takes a 3-vector, found {}",
+                    a.shape_name()
+                ),
+            );
+            return None;
+        }
+        Some(self.map(a, 3, 3, |g, x| {
+            let z = g.zero();
+            let (nx, ny, nz) = (g.neg(x[0]), g.neg(x[1]), g.neg(x[2]));
+            vec![z, nz, x[1], x[2], z, nx, ny, x[0], z]
+        }))
+    }
+
+    /// `sqrt`, `sin`, `cos` of a scalar with one piece.
+    fn call_scalar(&mut self, name: &str, args: &[Value], call: &syn::ExprCall) -> Option<Value> {
+        if !self.arity(call, 1, args.len()) {
+            return None;
+        }
+        let a = &args[0];
+        if (a.rows, a.cols) != (1, 1) {
+            self.cx.error_spanned(
+                call,
+                format!(
+                    "shape mismatch: `{name}` takes a scalar, found {}",
+                    a.shape_name()
+                ),
+            );
+            return None;
+        }
+        let func = match name {
+            "sqrt" => Func::Sqrt,
+            "sin" => Func::Sin,
+            _ => Func::Cos,
+        };
+        let ids = self.single_piece(a, &call.args[0], &format!("the argument of `{name}`"))?;
+        let mask = *a.pieces.keys().next().unwrap_or(&0);
+        let id = self.graph.call(func, ids[0]);
+        let mut pieces = BTreeMap::new();
+        add_piece(self.graph, &mut pieces, mask, &[id]);
+        Some(Value {
+            rows: 1,
+            cols: 1,
+            pieces,
+        })
+    }
+
+    /// `dt(expr)` and `jacobian(v)`: along a mode's coordinates, in the `mode` block only.
+    fn call_derivative(
+        &mut self,
+        ident: &Ident,
+        name: &str,
+        args: &[Value],
+        call: &syn::ExprCall,
+    ) -> Option<Value> {
+        if !self.in_mode {
+            self.cx.error_spanned(ident, format!("`{name}` differentiates along a mode's coordinates and is only available in the `mode` block"));
+            return None;
+        }
+        if !self.arity(call, 1, args.len()) {
+            return None;
+        }
+        let a = &args[0];
+        if name == "dt" {
+            Some(self.map(a, a.rows, a.cols, |g, x| {
+                x.iter()
+                    .map(|&e| time_derivative(g, self.tables, e))
+                    .collect()
+            }))
+        } else {
+            if a.cols != 1 {
+                self.cx.error_spanned(
+                    call,
+                    format!(
+                        "shape mismatch: `jacobian` takes a vector, found {}",
+                        a.shape_name()
+                    ),
+                );
+                return None;
+            }
+            let n = self.tables.coordinate_ids.len();
+            Some(self.map(a, a.rows, n, |g, x| {
+                let mut out = Vec::new();
+                for &e in x {
+                    for &q in &self.tables.coordinate_ids {
+                        out.push(g.derivative(e, q));
+                    }
+                }
+                out
+            }))
         }
     }
 
@@ -906,13 +941,26 @@ pub struct Output {
     pub node: Id,
 }
 
-/// Where an equation's rows go: their first row in the output blocks, the mass block and column
-/// of each unknown index, and the forcing block.
+/// Where an equation's rows go: their first row in the output blocks, the mass block of the
+/// vehicle's unknowns and that of a mode's (`None`: the equation may not involve a mode's, as in
+/// the vehicle block), and the forcing block.
 #[derive(Clone, Copy)]
-pub struct Target<'a> {
+pub struct Target {
     pub row_offset: usize,
-    pub mass_blocks: &'a dyn Fn(usize) -> Option<(&'static str, usize)>,
+    pub vehicle_block: &'static str,
+    pub mode_block: Option<&'static str>,
     pub force_block: &'static str,
+}
+
+impl Target {
+    /// The mass block and column of unknown `u`: the vehicle's `nv` unknowns come first.
+    fn column(&self, u: usize, nv: usize) -> Option<(&'static str, usize)> {
+        if u < nv {
+            Some((self.vehicle_block, u))
+        } else {
+            self.mode_block.map(|block| (block, u - nv))
+        }
+    }
 }
 
 /// Splits equation rows into mass-matrix entries and forcing.
@@ -924,13 +972,13 @@ pub fn extract(
     cx: &Ctxt,
     tables: &Tables,
     equation: &Equation,
-    target: &Target<'_>,
+    target: &Target,
     outputs: &mut Vec<Output>,
 ) {
     let Target {
         row_offset,
-        mass_blocks,
         force_block,
+        ..
     } = *target;
     let term_names = &tables.terms;
     let mut reported = false;
@@ -963,7 +1011,7 @@ pub fn extract(
                     }
                     continue;
                 }
-                match mass_blocks(u) {
+                match target.column(u, tables.vehicle_unknowns) {
                     Some((block, col)) => outputs.push(Output {
                         block,
                         row: row_offset + r,

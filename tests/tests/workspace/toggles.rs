@@ -112,10 +112,8 @@ fn every_named_variant_at_compile_time_is_its_run_time_set_to_the_bit() {
 /// run time.
 #[test]
 fn a_compile_time_mask_that_names_no_variant_is_its_run_time_set_to_the_bit() {
-    const NO_CORIOLIS_NO_GYRO: u64 = TermSet::ALL
-        .without(Term::Coriolis)
-        .without(Term::Gyroscopic)
-        .bits();
+    const NO_CORIOLIS_NO_GYRO: u64 =
+        TermSet::ALL.bits() & !Term::Coriolis.bit() & !Term::Gyroscopic.bit();
     let system = lander();
     assert!(
         slosh::VARIANTS

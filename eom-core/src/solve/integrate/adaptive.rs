@@ -42,49 +42,19 @@ pub(crate) trait Scheme {
     fn interpolate(&self, theta: f64, x: &[f64], out: &mut [f64]);
 }
 
+/// Integrates `system` from `x0` over the job's span with the pair `M`: steps under the
+/// step-size control, each segment between breakpoints (and the system's kinks) ended by a step
+/// that lands on it, and every sample observed from the continuous extension.
 pub(crate) fn adaptive<S: OdeSystem, M: Scheme>(
     system: &mut S,
     x0: &[f64],
     job: &Job<'_>,
     observe: &mut dyn FnMut(usize, f64, &[f64]),
 ) -> Result<Stats, SolveError> {
-    let Job {
-        span: (t0, t_end),
-        sample_time,
-        samples,
-        breakpoints,
-        settings,
-        budget,
-    } = *job;
-    const SAFETY: f64 = 0.9;
-    const MIN_FACTOR: f64 = 0.2;
-    const MAX_FACTOR: f64 = 10.0;
-    let n = system.dim();
-    let mut scheme = M::new(n, system.dynamic_dim());
-    let mut stats = Stats::default();
-    let mut x = x0.to_vec();
-    let mut f0 = vec![0.0; n];
-    let mut x_new = vec![0.0; n];
-    let mut f_new = vec![0.0; n];
-    let mut dense = vec![0.0; n];
-    system.sample(t0, &x);
-    system.rhs(t0, &x, &mut f0)?;
-    stats.evaluations += 1;
-    observe(0, t0, &x);
-    let mut next = 1;
-    let exponent = -1.0 / (M::ESTIMATOR_ORDER + 1.0);
-    let mut t = t0;
-    let mut h = initial_step(
-        system,
-        t0,
-        &x,
-        &f0,
-        M::ESTIMATOR_ORDER + 1.0,
-        settings,
-        t_end - t0,
-        &mut stats,
-    )?;
-    let mut segment_ends: Vec<f64> = breakpoints
+    let (t0, t_end) = job.span;
+    let mut run = Run::<S, M>::start(system, x0, job, observe)?;
+    let mut segment_ends: Vec<f64> = job
+        .breakpoints
         .iter()
         .copied()
         .filter(|&b| b > t0 && b < t_end)
@@ -93,125 +63,237 @@ pub(crate) fn adaptive<S: OdeSystem, M: Scheme>(
     // A kink of the right-hand side inside a segment (an actuator's rate limit letting go) ends
     // a step as a breakpoint does; the right-hand side is continuous there, so its last
     // evaluation carries over.
-    let mut kink = system.next_kink(t0);
+    let mut kink = run.system.next_kink(t0);
     for &end in &segment_ends {
         loop {
             let stop = match kink {
-                Some(k) if k > t && k < end - 1e-13 * end.abs().max(1.0) => k,
+                Some(k) if k > run.t && k < end - 1e-13 * end.abs().max(1.0) => k,
                 _ => end,
             };
-            while stop - t > 1e-13 * stop.abs().max(1.0) {
-                let mut rejected = false;
-                loop {
-                    check_budget(&budget, &stats, t)?;
-                    let landing = t + h >= stop - 1e-13 * stop.abs().max(1.0);
-                    let step = if landing { stop - t } else { h };
-                    let error = scheme.step(
-                        system,
-                        t,
-                        step,
-                        &x,
-                        &f0,
-                        &mut x_new,
-                        &mut f_new,
-                        settings.rtol,
-                        settings.atol,
-                        &mut stats.evaluations,
-                    );
-                    let error = match error {
-                        Ok(e) if e.is_finite() => e,
-                        // A trial step that left the valid region (non-finite, rod past horizontal):
-                        // shrink and retry, as a rejected step.
-                        _ if step > 1e-10 * stop.abs().max(1.0) => {
-                            stats.rejected += 1;
-                            h = step * 0.25;
-                            rejected = true;
-                            continue;
-                        }
-                        Ok(_) => return Err(SolveError::NonFinite(t)),
-                        Err(e) => return Err(e),
-                    };
-                    if error <= 1.0 {
-                        let t_new = if landing { stop } else { t + step };
-                        let mut factor = if error == 0.0 {
-                            MAX_FACTOR
-                        } else {
-                            (SAFETY * error.powf(exponent)).min(MAX_FACTOR)
-                        };
-                        if rejected {
-                            factor = factor.min(1.0);
-                        }
-                        // Samples in (t, t_new]: interpolate inside, take x_new at the end.
-                        let mut prepared = false;
-                        while next < samples && sample_time(next) <= t_new + 1e-12 {
-                            let ts = sample_time(next);
-                            if (ts - t_new).abs() <= 1e-12 {
-                                observe(next, ts, &x_new);
-                            } else {
-                                if !prepared {
-                                    scheme.prepare_dense(
-                                        system,
-                                        t,
-                                        step,
-                                        &x,
-                                        &x_new,
-                                        &f0,
-                                        &f_new,
-                                        &mut stats.evaluations,
-                                    )?;
-                                    prepared = true;
-                                }
-                                scheme.interpolate((ts - t) / step, &x, &mut dense);
-                                system.project(&mut dense);
-                                observe(next, ts, &dense);
-                            }
-                            next += 1;
-                        }
-                        std::mem::swap(&mut x, &mut x_new);
-                        system.project(&mut x);
-                        std::mem::swap(&mut f0, &mut f_new);
-                        if system.recentre(&mut x) {
-                            system.rhs(t_new, &x, &mut f0)?;
-                            stats.evaluations += 1;
-                        }
-                        if !all_finite(&x) {
-                            return Err(SolveError::NonFinite(t_new));
-                        }
-                        stats.steps += 1;
-                        t = t_new;
-                        if !landing || factor < 1.0 {
-                            h = step * factor;
-                        }
-                        break;
-                    }
-                    stats.rejected += 1;
-                    rejected = true;
-                    h = step * (SAFETY * error.powf(exponent)).max(MIN_FACTOR);
-                    if h < 1e-13 * t.abs().max(1.0) {
-                        return Err(SolveError::StepSizeUnderflow(t));
-                    }
-                }
+            while stop - run.t > 1e-13 * stop.abs().max(1.0) {
+                run.step_towards(stop)?;
             }
-            t = stop;
+            run.t = stop;
             if stop == end {
                 break;
             }
-            kink = system.next_kink(t);
+            kink = run.system.next_kink(run.t);
         }
-        t = end;
-        if system.sample(t, &x) {
-            system.rhs(t, &x, &mut f0)?;
-            stats.evaluations += 1;
+        run.t = end;
+        if run.system.sample(run.t, &run.x) {
+            run.system.rhs(run.t, &run.x, &mut run.f0)?;
+            run.stats.evaluations += 1;
         }
-        kink = system.next_kink(t);
+        kink = run.system.next_kink(run.t);
     }
-    while next < samples {
-        // Only reachable through rounding of the final time.
-        let ts = sample_time(next);
-        observe(next, ts, &x);
-        next += 1;
+    Ok(run.finish())
+}
+
+/// Step-size control: a step grows by at most this factor…
+const MAX_FACTOR: f64 = 10.0;
+/// …shrinks by at most this one on a rejection…
+const MIN_FACTOR: f64 = 0.2;
+/// …and aims at this fraction of the step the error estimate allows.
+const SAFETY: f64 = 0.9;
+
+/// One adaptive run between steps: the state, its derivative, the step to try next, and the
+/// samples still to observe.
+struct Run<'a, 'j, S, M> {
+    system: &'a mut S,
+    job: &'a Job<'j>,
+    observe: &'a mut dyn FnMut(usize, f64, &[f64]),
+    scheme: M,
+    stats: Stats,
+    /// `(t, x)` and `f0 = f(t, x)`.
+    t: f64,
+    x: Vec<f64>,
+    f0: Vec<f64>,
+    /// A trial step's end and its derivative.
+    x_new: Vec<f64>,
+    f_new: Vec<f64>,
+    /// An interpolated sample.
+    dense: Vec<f64>,
+    /// The step to try next.
+    h: f64,
+    /// The next sample's index.
+    next: usize,
+    /// The step-size exponent, `−1/(q+1)`.
+    exponent: f64,
+}
+
+impl<'a, 'j, S: OdeSystem, M: Scheme> Run<'a, 'j, S, M> {
+    /// The run at the span's start: the first sample observed, the starting step chosen.
+    fn start(
+        system: &'a mut S,
+        x0: &[f64],
+        job: &'a Job<'j>,
+        observe: &'a mut dyn FnMut(usize, f64, &[f64]),
+    ) -> Result<Self, SolveError> {
+        let (t0, t_end) = job.span;
+        let n = system.dim();
+        let scheme = M::new(n, system.dynamic_dim());
+        let mut stats = Stats::default();
+        let x = x0.to_vec();
+        let mut f0 = vec![0.0; n];
+        system.sample(t0, &x);
+        system.rhs(t0, &x, &mut f0)?;
+        stats.evaluations += 1;
+        observe(0, t0, &x);
+        let h = initial_step(
+            system,
+            t0,
+            &x,
+            &f0,
+            M::ESTIMATOR_ORDER + 1.0,
+            job.settings,
+            t_end - t0,
+            &mut stats,
+        )?;
+        Ok(Run {
+            system,
+            job,
+            observe,
+            scheme,
+            stats,
+            t: t0,
+            x,
+            f0,
+            x_new: vec![0.0; n],
+            f_new: vec![0.0; n],
+            dense: vec![0.0; n],
+            h,
+            next: 1,
+            exponent: -1.0 / (M::ESTIMATOR_ORDER + 1.0),
+        })
     }
-    Ok(stats)
+
+    /// One accepted step towards `stop`, landing on it if the step reaches it, after as many
+    /// rejected trials as the error estimate asks.
+    fn step_towards(&mut self, stop: f64) -> Result<(), SolveError> {
+        let settings = self.job.settings;
+        let mut rejected = false;
+        loop {
+            check_budget(&self.job.budget, &self.stats, self.t)?;
+            let landing = self.t + self.h >= stop - 1e-13 * stop.abs().max(1.0);
+            let step = if landing { stop - self.t } else { self.h };
+            let error = self.scheme.step(
+                self.system,
+                self.t,
+                step,
+                &self.x,
+                &self.f0,
+                &mut self.x_new,
+                &mut self.f_new,
+                settings.rtol,
+                settings.atol,
+                &mut self.stats.evaluations,
+            );
+            let error = match error {
+                Ok(e) if e.is_finite() => e,
+                // A trial step that left the valid region (non-finite, rod past horizontal):
+                // shrink and retry, as a rejected step.
+                _ if step > 1e-10 * stop.abs().max(1.0) => {
+                    self.stats.rejected += 1;
+                    self.h = step * 0.25;
+                    rejected = true;
+                    continue;
+                }
+                Ok(_) => return Err(SolveError::NonFinite(self.t)),
+                Err(e) => return Err(e),
+            };
+            if error <= 1.0 {
+                return self.accept(stop, step, landing, error, rejected);
+            }
+            self.stats.rejected += 1;
+            rejected = true;
+            self.h = step * (SAFETY * error.powf(self.exponent)).max(MIN_FACTOR);
+            if self.h < 1e-13 * self.t.abs().max(1.0) {
+                return Err(SolveError::StepSizeUnderflow(self.t));
+            }
+        }
+    }
+
+    /// Takes the trial step of size `step` (its error norm `error` ≤ 1): the samples it covers
+    /// observed, the state advanced, the next step chosen (never larger after a rejection).
+    fn accept(
+        &mut self,
+        stop: f64,
+        step: f64,
+        landing: bool,
+        error: f64,
+        rejected: bool,
+    ) -> Result<(), SolveError> {
+        let t_new = if landing { stop } else { self.t + step };
+        let mut factor = if error == 0.0 {
+            MAX_FACTOR
+        } else {
+            (SAFETY * error.powf(self.exponent)).min(MAX_FACTOR)
+        };
+        if rejected {
+            factor = factor.min(1.0);
+        }
+        self.observe_samples(t_new, step)?;
+        std::mem::swap(&mut self.x, &mut self.x_new);
+        self.system.project(&mut self.x);
+        std::mem::swap(&mut self.f0, &mut self.f_new);
+        if self.system.recentre(&mut self.x) {
+            self.system.rhs(t_new, &self.x, &mut self.f0)?;
+            self.stats.evaluations += 1;
+        }
+        if !all_finite(&self.x) {
+            return Err(SolveError::NonFinite(t_new));
+        }
+        self.stats.steps += 1;
+        self.t = t_new;
+        if !landing || factor < 1.0 {
+            self.h = step * factor;
+        }
+        Ok(())
+    }
+
+    /// The samples in `(t, t_new]` of the step just accepted: interpolated inside it (the
+    /// continuous extension prepared once, on the first), `x_new` at its end.
+    fn observe_samples(&mut self, t_new: f64, step: f64) -> Result<(), SolveError> {
+        let (samples, sample_time) = (self.job.samples, self.job.sample_time);
+        let mut prepared = false;
+        while self.next < samples && sample_time(self.next) <= t_new + 1e-12 {
+            let ts = sample_time(self.next);
+            if (ts - t_new).abs() <= 1e-12 {
+                (self.observe)(self.next, ts, &self.x_new);
+            } else {
+                if !prepared {
+                    self.scheme.prepare_dense(
+                        self.system,
+                        self.t,
+                        step,
+                        &self.x,
+                        &self.x_new,
+                        &self.f0,
+                        &self.f_new,
+                        &mut self.stats.evaluations,
+                    )?;
+                    prepared = true;
+                }
+                self.scheme
+                    .interpolate((ts - self.t) / step, &self.x, &mut self.dense);
+                self.system.project(&mut self.dense);
+                (self.observe)(self.next, ts, &self.dense);
+            }
+            self.next += 1;
+        }
+        Ok(())
+    }
+
+    /// The run's statistics, once every sample left (only through rounding of the final time)
+    /// is observed at the final state.
+    fn finish(mut self) -> Stats {
+        while self.next < self.job.samples {
+            let ts = (self.job.sample_time)(self.next);
+            (self.observe)(self.next, ts, &self.x);
+            self.next += 1;
+        }
+        self.stats
+    }
 }
 
 /// The root mean square of `factor · e_j / (atol + rtol · max(|x_j|, |x_new_j|))` over the

@@ -88,16 +88,16 @@ impl std::fmt::Display for Method {
 pub const SHORT_SAMPLE_PERIOD: f64 = 0.025;
 
 /// Default tolerance of DOP853: meets the references to 1e-6 with margin.
-pub const DEFAULT_TOLERANCE_DOP853: f64 = 1e-10;
+pub(crate) const DEFAULT_TOLERANCE_DOP853: f64 = 1e-10;
 /// Default tolerance of DP5(4): tighter, since it is only fifth order.
-pub const DEFAULT_TOLERANCE_DOPRI5: f64 = 1e-11;
+pub(crate) const DEFAULT_TOLERANCE_DOPRI5: f64 = 1e-11;
 /// Default tolerance of Verner 6(5): its error estimate is the fifth-order solution's, so at
 /// the same tolerance it lands closer to the truth than DOP853 does.
-pub const DEFAULT_TOLERANCE_VERN6: f64 = 1e-10;
+pub(crate) const DEFAULT_TOLERANCE_VERN6: f64 = 1e-10;
 /// Default RK4 step (s).
-pub const DEFAULT_RK4_STEP: f64 = 1e-3;
+pub(crate) const DEFAULT_RK4_STEP: f64 = 1e-3;
 /// Default step budget.
-pub const DEFAULT_MAX_STEPS: u64 = 5_000_000;
+pub(crate) const DEFAULT_MAX_STEPS: u64 = 5_000_000;
 
 /// Resolved integration settings.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -11,5 +11,6 @@ pub mod integrator;
 pub mod parse;
 pub mod problems;
 pub mod profile;
+pub mod read;
 pub mod scenario;
 pub mod tank;

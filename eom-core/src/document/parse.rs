@@ -2,19 +2,24 @@
 //!
 //! serde stops at the first problem. An analyst who sent a document with a misspelt field, a
 //! mass written as a string and a negative length wants to hear of all three at once, so
-//! [`parse_document`] goes on past each problem: an unknown field is dropped, a value of the wrong
-//! type is replaced by a placeholder of the right one (read from serde's "expected …"), and the
-//! document is read again (at most [`MAX_PROBLEMS`] times). Once it reads, the document's own
+//! [`parse_document`] goes on past each problem, which it reads as a typed
+//! [`ReadError`]: an unknown field is dropped, a missing one
+//! stood in for, an array too long shortened, a value of the wrong type replaced by a placeholder
+//! of the type the reading expected, and the document is read again (until [`MAX_PROBLEMS`] are
+//! found). Once it reads, the document's own
 //! checks ([`Checked`]) run on it and their problems are added — except those at a placeholder,
 //! which are the placeholder's, not the user's. A syntax error (not JSON at all) is reported alone,
 //! with its line and column.
 //!
 //! serde's internally tagged enums (a slosh entry's `"type"`) lose the path inside the entry;
-//! such an entry reads its variant itself and reports the inner path through [`nested`].
+//! such an entry reads its variant itself and reports the inner path through [`nested`](crate::document::read::nested). A text
+//! that is not JSON is reported alone, before any field is read.
 
 use crate::document::problems::{FieldError, InvalidDocument};
+use crate::document::profile::PROFILE_EXPECTED;
+use crate::document::read::{ReadError, ValueDeserializer, pointer_of};
 use serde::de::DeserializeOwned;
-use serde_json::Value;
+use serde_json::{Map, Value};
 
 /// Reads a whole number ≥ 0 written as an integer or as a number without a fraction: JSON Schema
 /// calls `484` and `484.0` both integers, and a client's encoder may write either (Python's
@@ -28,7 +33,7 @@ where
 }
 
 /// [`whole`] for an optional field (`null` is absent).
-pub fn whole_opt<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+pub(crate) fn whole_opt<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
 where
     D: serde::Deserializer<'de>,
     T: TryFrom<u64>,
@@ -90,88 +95,42 @@ pub trait Checked {
     fn problems(&self) -> Vec<FieldError>;
 }
 
-/// Marks an error raised inside a nested value whose path serde loses: the inner pointer is
-/// carried in the message, between two of these, and [`parse_document`] puts it back.
-const NESTED: char = '\u{1}';
+/// At most this many readings of one document while going on past its problems (each drops a
+/// field, stands a value in, or shortens an array).
+const MAX_READINGS: usize = 4 * MAX_PROBLEMS;
 
-/// An error for a value read inside an entry (e.g. a slosh entry's variant) at the inner
-/// `pointer`, which [`parse_document`] appends to the entry's own.
-pub fn nested<E: serde::de::Error>(pointer: &str, message: impl std::fmt::Display) -> E {
-    E::custom(format!("{NESTED}{pointer}{NESTED}{message}"))
-}
-
-/// Reads `value` as a `T` with the path of any error kept (for an entry that reads its own
-/// variant: see [`nested`]).
-pub fn read_nested<T: DeserializeOwned, E: serde::de::Error>(value: Value) -> Result<T, E> {
-    serde_path_to_error::deserialize(value).map_err(|e| {
-        let pointer = pointer_of(e.path());
-        nested(&pointer, e.into_inner())
-    })
-}
-
-/// Converts serde_path_to_error's path (`slosh[1].length`) to a JSON pointer (`/slosh/1/length`).
-fn pointer_of(path: &serde_path_to_error::Path) -> String {
-    use serde_path_to_error::Segment;
-    let mut out = String::new();
-    for segment in path.iter() {
-        out.push('/');
-        match segment {
-            Segment::Seq { index } => out.push_str(&index.to_string()),
-            Segment::Map { key } => out.push_str(&key.replace('~', "~0").replace('/', "~1")),
-            Segment::Enum { variant } => out.push_str(variant),
-            Segment::Unknown => out.push('?'),
-        }
-    }
-    out
-}
-
-/// One deserialisation error as a pointer and a message a person can read.
-fn describe(e: serde_path_to_error::Error<serde_json::Error>) -> FieldError {
+/// One reading error as the pointer of the field at fault and a message a person can read.
+fn describe(e: serde_path_to_error::Error<ReadError>) -> (FieldError, ReadError) {
     let mut pointer = pointer_of(e.path());
-    let mut message = e.into_inner().to_string();
-    // Strip serde_json's " at line L column C": the pointer says where.
-    if let Some(i) = message.find(" at line ") {
-        message.truncate(i);
-    }
-    if let Some(rest) = message.strip_prefix(NESTED)
-        && let Some((inner, text)) = rest.split_once(NESTED)
+    let mut error = e.into_inner();
+    while let ReadError::Nested {
+        pointer: inner,
+        error: nested,
+    } = error
     {
-        pointer.push_str(inner);
-        message = text.to_string();
+        pointer.push_str(&inner);
+        error = *nested;
     }
-    // serde's "unknown field `x`" points at the parent; name the field itself.
-    if let Some(rest) = message.strip_prefix("unknown field `")
-        && let Some(end) = rest.find('`')
-    {
-        let field = &rest[..end];
-        if !pointer.ends_with(&format!("/{field}")) {
-            pointer = format!("{pointer}/{field}");
+    // A member's problem names the member, not the object it is missing from or unknown in
+    // (the path of an unknown one already ends at it: serde_path_to_error saw its key).
+    if let ReadError::UnknownField { field, .. } | ReadError::MissingField(field) = &error {
+        let member = format!("/{}", field.replace('~', "~0").replace('/', "~1"));
+        if !pointer.ends_with(&member) {
+            pointer.push_str(&member);
         }
     }
-    if let Some(rest) = message.strip_prefix("missing field `")
-        && let Some(end) = rest.find('`')
-    {
-        pointer = format!("{pointer}/{}", &rest[..end]);
-        message = "is required".into();
-    }
-    if let Some(n) = message
-        .strip_prefix("invalid length ")
-        .and_then(|r| r.strip_suffix(", expected fewer elements in array"))
-    {
-        message = format!("has {n} elements, more than its fixed length");
-    }
-    if message.contains("did not match any variant of untagged enum Profile") {
-        message =
-            "expected a number (or 3-vector) held constant, or {\"t\": [...], \"value\": [...]}"
-                .into();
-    }
-    FieldError { pointer, message }
+    let problem = FieldError {
+        pointer,
+        message: error.to_string(),
+    };
+    (problem, error)
 }
 
-/// A value of the type serde expected, to read on past a wrong one; `None` when the message
-/// names no type a placeholder can stand for (then collecting stops there).
-fn placeholder(message: &str, tried: usize) -> Option<Value> {
-    if message.starts_with("expected a number (or 3-vector)") {
+/// A value of the type a reading expected, to read on past a wrong one (`tried` times stood in
+/// before at the same field); `None` when `expected` names no type a placeholder can stand for
+/// (then collecting stops there).
+fn placeholder(expected: &str, tried: usize) -> Option<Value> {
+    if expected == PROFILE_EXPECTED {
         // A profile: a scalar one, then (tried again) a vector one.
         return Some(if tried == 0 {
             Value::from(1.0)
@@ -179,7 +138,6 @@ fn placeholder(message: &str, tried: usize) -> Option<Value> {
             Value::from(vec![1.0; 3])
         });
     }
-    let expected = message.rsplit_once("expected ")?.1;
     if let Some(n) = expected
         .strip_prefix("an array of length ")
         .or_else(|| expected.strip_prefix("a tuple of size "))
@@ -193,112 +151,151 @@ fn placeholder(message: &str, tried: usize) -> Option<Value> {
         e if e.starts_with("a boolean") => Some(Value::from(true)),
         e if e.starts_with("a string") => Some(Value::from("")),
         e if e.starts_with("a sequence") => Some(Value::Array(Vec::new())),
+        e if e.starts_with("struct ") || e.starts_with("a map") => Some(Value::Object(Map::new())),
         _ => None,
     }
 }
 
-/// Removes the member at `pointer` of an object (`false` if there is none).
-fn remove_at(value: &mut Value, pointer: &str) -> bool {
-    let Some((parent, key)) = pointer.rsplit_once('/') else {
-        return false;
-    };
-    let key = key.replace("~1", "/").replace("~0", "~");
-    value
-        .pointer_mut(parent)
-        .and_then(Value::as_object_mut)
-        .is_some_and(|o| o.remove(&key).is_some())
-}
-
-/// Parses a JSON document strictly into `T`, naming every problem by its field: unknown fields
-/// and wrong types all at once, and, when those are all, the document's own checks too (see the
-/// module documentation). A text that is not JSON is one problem, with its line and column.
-pub fn parse_document<T: DeserializeOwned + Checked>(json: &str) -> Result<T, InvalidDocument> {
-    // The common case in one streaming pass, the path kept.
-    let mut de = serde_json::Deserializer::from_str(json);
-    let first = match serde_path_to_error::deserialize::<_, T>(&mut de) {
-        Ok(document) => {
-            return match de.end() {
-                Ok(()) => Ok(document),
-                Err(e) => Err(InvalidDocument::single("", format!("not JSON: {e}"))),
-            };
-        }
-        Err(e) => e,
-    };
-    use serde_json::error::Category;
-    match first.inner().classify() {
-        // A number no f64 holds is a syntax error to serde_json, but it has a field.
-        Category::Syntax if first.inner().to_string().starts_with("number out of range") => {
-            return Err(InvalidDocument {
-                errors: vec![describe(first)],
-            });
-        }
-        Category::Syntax | Category::Eof | Category::Io => {
-            return Err(InvalidDocument::single(
-                "",
-                format!("not JSON: {}", first.into_inner()),
-            ));
-        }
-        Category::Data => {}
-    }
-    let Ok(mut value) = serde_json::from_str::<Value>(json) else {
-        return Err(InvalidDocument {
-            errors: vec![describe(first)],
-        });
-    };
-    let mut problems: Vec<FieldError> = Vec::new();
-    // Pointers given placeholders, and how often each was tried.
-    let mut patched: Vec<(String, usize)> = Vec::new();
-    while problems.len() < MAX_PROBLEMS {
-        let error = match serde_path_to_error::deserialize::<_, T>(&value) {
-            Ok(document) if problems.is_empty() => return Ok(document),
-            Ok(document) => {
-                let own = document.problems().into_iter().filter(|p| {
-                    !patched
-                        .iter()
-                        .any(|(at, _)| p.pointer == *at || p.pointer.starts_with(&format!("{at}/")))
-                });
-                problems.extend(own);
-                break;
-            }
-            Err(e) => describe(e),
-        };
-        let tried = patched
-            .iter()
-            .find(|(at, _)| *at == error.pointer)
-            .map_or(0, |(_, n)| *n);
-        let repaired = if error.message.starts_with("unknown field") {
-            remove_at(&mut value, &error.pointer)
-        } else if error.message.contains("expected fewer elements") {
-            // An array too long for its fixed size: shorten it until it reads.
-            value
-                .pointer_mut(&error.pointer)
-                .and_then(Value::as_array_mut)
-                .and_then(Vec::pop)
-                .is_some()
-        } else if tried < 2 {
-            match (
-                placeholder(&error.message, tried),
-                value.pointer_mut(&error.pointer),
-            ) {
-                (Some(p), Some(slot)) => {
-                    *slot = p;
+/// The repair that lets a document read on past `error` at `pointer`: drop an unknown member,
+/// stand `null` in for a missing one (whose type the next reading names), shorten an array too
+/// long, or stand a value of the expected type in for a wrong one. False when there is none.
+fn repair(value: &mut Value, pointer: &str, error: &ReadError, tried: usize) -> bool {
+    match error {
+        ReadError::UnknownField { .. } => remove_at(value, pointer),
+        ReadError::MissingField(_) => insert_at(value, pointer, Value::Null),
+        ReadError::TooLong { max, .. } => {
+            match value.pointer_mut(pointer).and_then(Value::as_array_mut) {
+                Some(items) => {
+                    items.truncate(*max);
                     true
                 }
-                _ => false,
+                None => false,
             }
-        } else {
-            false
-        };
-        // A second error at a placeholder is the placeholder's; report the user's only.
-        if tried == 0 {
-            problems.push(error.clone());
         }
-        if !repaired {
+        ReadError::UnknownVariant { expected, .. } if tried < 2 => match expected.first() {
+            Some(first) => replace_at(value, pointer, Value::from(first.as_str())),
+            None => false,
+        },
+        ReadError::InvalidType { expected, .. }
+        | ReadError::InvalidValue { expected, .. }
+        | ReadError::InvalidLength { expected, .. }
+            if tried < 2 =>
+        {
+            match placeholder(expected, tried) {
+                Some(p) => replace_at(value, pointer, p),
+                None => false,
+            }
+        }
+        _ => false,
+    }
+}
+
+/// Replaces the value at `pointer` (`false` if there is none).
+fn replace_at(value: &mut Value, pointer: &str, with: Value) -> bool {
+    match value.pointer_mut(pointer) {
+        Some(slot) => {
+            *slot = with;
+            true
+        }
+        None => false,
+    }
+}
+
+/// The parent object of the member at `pointer`, and the member's key.
+fn parent_of<'v>(
+    value: &'v mut Value,
+    pointer: &str,
+) -> Option<(&'v mut Map<String, Value>, String)> {
+    let (parent, key) = pointer.rsplit_once('/')?;
+    let key = key.replace("~1", "/").replace("~0", "~");
+    Some((value.pointer_mut(parent)?.as_object_mut()?, key))
+}
+
+/// Removes the member at `pointer` of an object (`false` if there is none).
+fn remove_at(value: &mut Value, pointer: &str) -> bool {
+    parent_of(value, pointer).is_some_and(|(object, key)| object.remove(&key).is_some())
+}
+
+/// Adds the member at `pointer` to its object (`false` if there is no such object).
+fn insert_at(value: &mut Value, pointer: &str, member: Value) -> bool {
+    parent_of(value, pointer).is_some_and(|(object, key)| object.insert(key, member).is_none())
+}
+
+/// Reads the text as JSON: a text that is not JSON is one problem, at the field where it
+/// stopped being JSON, with serde_json's line and column.
+fn read_json(json: &str) -> Result<Value, InvalidDocument> {
+    let mut de = serde_json::Deserializer::from_str(json);
+    let value = serde_path_to_error::deserialize::<_, Value>(&mut de).map_err(|e| {
+        InvalidDocument::single(pointer_of(e.path()), format!("not JSON: {}", e.inner()))
+    })?;
+    de.end()
+        .map_err(|e| InvalidDocument::single("", format!("not JSON: {e}")))?;
+    Ok(value)
+}
+
+/// Whether `pointer` is `at` or lies below it.
+fn within(pointer: &str, at: &str) -> bool {
+    pointer == at
+        || pointer
+            .strip_prefix(at)
+            .is_some_and(|rest| rest.starts_with('/'))
+}
+
+/// Parses a JSON document strictly into `T`, naming every problem by its field: unknown fields,
+/// missing ones and wrong types all at once, and, when those are all, the document's own checks
+/// too (see the module documentation). A text that is not JSON is one problem, with its line and
+/// column, whatever else is wrong with it.
+pub fn parse_document<T: DeserializeOwned + Checked>(json: &str) -> Result<T, InvalidDocument> {
+    // The common case in one streaming pass.
+    let mut de = serde_json::Deserializer::from_str(json);
+    if let Ok(document) = T::deserialize(&mut de)
+        && de.end().is_ok()
+    {
+        return Ok(document);
+    }
+    let mut value = read_json(json)?;
+    let mut problems: Vec<FieldError> = Vec::new();
+    // Pointers given a value to read on with, and how many placeholders each was given.
+    let mut patched: Vec<(String, usize)> = Vec::new();
+    for _ in 0..MAX_READINGS {
+        if problems.len() >= MAX_PROBLEMS {
             break;
         }
-        match patched.iter_mut().find(|(at, _)| *at == error.pointer) {
-            Some(entry) => entry.1 += 1,
-            None => patched.push((error.pointer, 1)),
+        let (problem, error) =
+            match serde_path_to_error::deserialize::<_, T>(ValueDeserializer(&value)) {
+                Ok(document) if problems.is_empty() => return Ok(document),
+                Ok(document) => {
+                    let own = document
+                        .problems()
+                        .into_iter()
+                        .filter(|p| !patched.iter().any(|(at, _)| within(&p.pointer, at)));
+                    problems.extend(own);
+                    break;
+                }
+                Err(e) => describe(e),
+            };
+        let at = patched.iter().position(|(at, _)| *at == problem.pointer);
+        let tried = at.map_or(0, |i| patched[i].1);
+        // A problem at or below a value stood in is the stand-in's; report the user's only.
+        if !patched.iter().any(|(at, _)| within(&problem.pointer, at)) {
+            problems.push(problem.clone());
+        }
+        if !repair(&mut value, &problem.pointer, &error, tried) {
+            break;
+        }
+        let placed = usize::from(!matches!(error, ReadError::MissingField(_)));
+        match (at, &error) {
+            (Some(i), _) => patched[i].1 += placed,
+            (None, ReadError::UnknownField { .. } | ReadError::TooLong { .. }) => {}
+            // The variant stood in asks for members of its own: its entry is the stand-in's.
+            (None, ReadError::UnknownVariant { .. }) => {
+                let entry = problem
+                    .pointer
+                    .rsplit_once('/')
+                    .map_or("", |(entry, _)| entry);
+                patched.push((entry.to_string(), placed));
+            }
+            (None, _) => patched.push((problem.pointer, placed)),
         }
     }
     Err(InvalidDocument { errors: problems })

@@ -7,13 +7,34 @@ use serde::{Deserialize, Serialize};
 /// JSON: a number (or `[x, y, z]`) held constant, or `{"t": [t0, t1, …], "value": [v0, v1, …]}`,
 /// linear between strictly increasing knots and held at the end values outside them.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Profile<V> {
     /// A constant value.
     Constant(V),
     /// Piecewise-linear knots.
     Table(Table<V>),
+}
+
+/// What a profile expects, in a reading error's words (and what a reader going on past a
+/// wrong profile recognises it by).
+pub(crate) const PROFILE_EXPECTED: &str =
+    "a number (or 3-vector) held constant, or {\"t\": [...], \"value\": [...]}";
+
+/// By hand rather than `untagged`: serde's untagged enum forgets why each form failed, so a
+/// table's misspelt member would be reported as "matched no variant" at the profile. Here an
+/// object is a table, read with its inner path kept; anything else is a constant.
+impl<'de, V: serde::de::DeserializeOwned> Deserialize<'de> for Profile<V> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use crate::document::read::{ValueDeserializer, read_nested, unexpected};
+        let value = serde_json::Value::deserialize(d)?;
+        if value.is_object() {
+            return read_nested(&value).map(Profile::Table);
+        }
+        V::deserialize(ValueDeserializer(&value))
+            .map(Profile::Constant)
+            .map_err(|_| serde::de::Error::invalid_type(unexpected(&value), &PROFILE_EXPECTED))
+    }
 }
 
 /// The knots of a piecewise-linear profile.

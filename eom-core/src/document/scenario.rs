@@ -16,7 +16,7 @@ use std::collections::BTreeMap;
 pub const MAX_SAMPLES: usize = 2_000_000;
 /// A run's notes name the fixed-stiffness MSDs when the axial acceleration changes by more than
 /// this fraction over the run.
-pub const FIXED_STIFFNESS_NOTE: f64 = 0.05;
+pub(crate) const FIXED_STIFFNESS_NOTE: f64 = 0.05;
 /// Longest simulated duration (s).
 pub const MAX_DURATION: f64 = 3_600.0;
 /// Most slosh modes in one scenario.
@@ -26,7 +26,7 @@ pub const MAX_MODES: usize = 64;
 pub const SLOSH_FREQUENCY_NOTE: f64 = 20.0;
 /// How far from 1 the norm of a document's attitude quaternion may be to be normalised silently;
 /// beyond it the quaternion is refused (a norm of 3.8 is a mistake, not a rounding).
-pub const ATTITUDE_NORM_TOLERANCE: f64 = 1e-3;
+pub(crate) const ATTITUDE_NORM_TOLERANCE: f64 = 1e-3;
 
 /// A scenario: one run of the lander with its slosh modes.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -244,7 +244,7 @@ mod entry {
 
 impl<'de> Deserialize<'de> for SloshMode {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use crate::document::parse::{nested, read_nested};
+        use crate::document::read::{ReadError, nested, read_nested};
         use serde::de::Error;
         let mut map = serde_json::Map::<String, serde_json::Value>::deserialize(d)?;
         let kind = match map.remove("type") {
@@ -252,7 +252,9 @@ impl<'de> Deserialize<'de> for SloshMode {
             Some(other) => {
                 return Err(nested(
                     "/type",
-                    format!("must be \"msd\", \"pendulum\" or \"mode\", found {other}"),
+                    ReadError::Custom(format!(
+                        "must be \"msd\", \"pendulum\" or \"mode\", found {other}"
+                    )),
                 ));
             }
             None => return Err(D::Error::missing_field("type")),
@@ -260,7 +262,7 @@ impl<'de> Deserialize<'de> for SloshMode {
         let fields = serde_json::Value::Object(map);
         Ok(match kind.as_str() {
             "msd" => {
-                let e: entry::Msd = read_nested(fields)?;
+                let e: entry::Msd = read_nested(&fields)?;
                 SloshMode::Msd {
                     mass: e.mass,
                     position: e.position,
@@ -271,7 +273,7 @@ impl<'de> Deserialize<'de> for SloshMode {
                 }
             }
             "pendulum" => {
-                let e: entry::Pendulum = read_nested(fields)?;
+                let e: entry::Pendulum = read_nested(&fields)?;
                 SloshMode::Pendulum {
                     mass: e.mass,
                     hinge: e.hinge,
@@ -281,7 +283,7 @@ impl<'de> Deserialize<'de> for SloshMode {
                 }
             }
             "mode" => {
-                let e: entry::Mode = read_nested(fields)?;
+                let e: entry::Mode = read_nested(&fields)?;
                 SloshMode::Mode {
                     mass: e.mass,
                     frequency: e.frequency,
@@ -293,7 +295,10 @@ impl<'de> Deserialize<'de> for SloshMode {
             other => {
                 return Err(nested(
                     "/type",
-                    format!("unknown variant `{other}`, expected one of `msd`, `pendulum`, `mode`"),
+                    ReadError::UnknownVariant {
+                        variant: other.to_string(),
+                        expected: vec!["msd".into(), "pendulum".into(), "mode".into()],
+                    },
                 ));
             }
         })

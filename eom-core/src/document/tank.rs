@@ -7,11 +7,11 @@ use crate::document::problems::Problems;
 use serde::{Deserialize, Serialize};
 
 /// Most points a `profile` may have (each becomes at least one slab of the solver).
-pub const MAX_PROFILE_POINTS: usize = 200;
+pub(crate) const MAX_PROFILE_POINTS: usize = 200;
 
 /// Least rise of a profile segment over its length (a 0.06° slope): flatter walls make the
 /// solver's slabs degenerate, and a flat bottom is the first point's radius anyway.
-pub const MIN_RISE: f64 = 1e-3;
+pub(crate) const MIN_RISE: f64 = 1e-3;
 
 /// Largest radius or height accepted (m): a bound on nonsense, not on tanks.
 pub const MAX_SIZE: f64 = 1000.0;
@@ -86,7 +86,7 @@ mod entry {
 
 impl<'de> Deserialize<'de> for Shape {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use crate::document::parse::{nested, read_nested};
+        use crate::document::read::{ReadError, nested, read_nested};
         use serde::de::Error;
         let mut map = serde_json::Map::<String, serde_json::Value>::deserialize(d)?;
         let kind = match map.remove("kind") {
@@ -94,9 +94,9 @@ impl<'de> Deserialize<'de> for Shape {
             Some(other) => {
                 return Err(nested(
                     "/kind",
-                    format!(
+                    ReadError::Custom(format!(
                         "must be \"cylinder\", \"sphere\", \"capsule\" or \"profile\", found {other}"
-                    ),
+                    )),
                 ));
             }
             None => return Err(D::Error::missing_field("kind")),
@@ -104,33 +104,39 @@ impl<'de> Deserialize<'de> for Shape {
         let fields = serde_json::Value::Object(map);
         Ok(match kind.as_str() {
             "cylinder" => {
-                let e: entry::Cylinder = read_nested(fields)?;
+                let e: entry::Cylinder = read_nested(&fields)?;
                 Shape::Cylinder {
                     radius: e.radius,
                     height: e.height,
                 }
             }
             "sphere" => {
-                let e: entry::Sphere = read_nested(fields)?;
+                let e: entry::Sphere = read_nested(&fields)?;
                 Shape::Sphere { radius: e.radius }
             }
             "capsule" => {
-                let e: entry::Capsule = read_nested(fields)?;
+                let e: entry::Capsule = read_nested(&fields)?;
                 Shape::Capsule {
                     radius: e.radius,
                     cylinder_height: e.cylinder_height,
                 }
             }
             "profile" => {
-                let e: entry::Profile = read_nested(fields)?;
+                let e: entry::Profile = read_nested(&fields)?;
                 Shape::Profile { points: e.points }
             }
             other => {
                 return Err(nested(
                     "/kind",
-                    format!(
-                        "unknown variant `{other}`, expected one of `cylinder`, `sphere`, `capsule`, `profile`"
-                    ),
+                    ReadError::UnknownVariant {
+                        variant: other.to_string(),
+                        expected: vec![
+                            "cylinder".into(),
+                            "sphere".into(),
+                            "capsule".into(),
+                            "profile".into(),
+                        ],
+                    },
                 ));
             }
         })
@@ -327,7 +333,7 @@ fn shape_name(shape: &Shape) -> &'static str {
 }
 
 /// Most tanks in a scenario.
-pub const MAX_TANKS: usize = 16;
+pub(crate) const MAX_TANKS: usize = 16;
 
 /// Which analogy a tank's modes take.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -221,9 +221,15 @@ fn every_class_of_bad_field_is_named() {
         ),
         (
             "bad profile",
-            Box::new(|d| set(d, "/thrust/magnitude", json!({"t": [0, 1]}))),
+            Box::new(|d| set(d, "/thrust/magnitude", json!("full"))),
             "/thrust/magnitude",
             "expected a number",
+        ),
+        (
+            "a profile's table without its values",
+            Box::new(|d| set(d, "/thrust/magnitude", json!({"t": [0, 1]}))),
+            "/thrust/magnitude/value",
+            "is required",
         ),
         (
             "zero thrust direction",
@@ -496,6 +502,49 @@ fn a_bad_damping_ratio_is_reported_once_at_the_field_written() {
     let errs = errors(&doc);
     assert_eq!(errs.len(), 1, "{errs:?}");
     assert_eq!(errs[0].pointer, "/slosh/0/damping_ratio");
+}
+
+/// An empty document names every required section in one answer (not one per try), and
+/// nothing inside the sections it never gave.
+#[test]
+fn every_missing_section_comes_in_one_answer() {
+    let err = Scenario::from_json("{}").unwrap_err();
+    let pointers: Vec<&str> = err.errors.iter().map(|e| e.pointer.as_str()).collect();
+    for p in ["/gravity", "/vehicle", "/initial", "/duration"] {
+        assert!(pointers.contains(&p), "{p} missing from {pointers:?}");
+    }
+    assert!(
+        err.errors.iter().all(|e| e.message == "is required"),
+        "{err}"
+    );
+    assert!(
+        pointers.iter().all(|p| p.matches('/').count() == 1),
+        "a problem inside a section never given: {pointers:?}"
+    );
+}
+
+/// A text that is not JSON is reported as such, before any field is read: its unknown field
+/// is not a problem of its own.
+#[test]
+fn a_syntax_error_comes_before_any_field() {
+    let err = Scenario::from_json(r#"{"vehicle": {"oops" , "mass": 9000}}"#).unwrap_err();
+    assert_eq!(err.errors.len(), 1, "{err}");
+    assert!(err.errors[0].message.starts_with("not JSON: "), "{err}");
+    assert!(err.errors[0].message.contains("column"), "{err}");
+}
+
+/// An array longer than its fixed length names the field and both lengths.
+#[test]
+fn an_array_too_long_names_its_field_and_length() {
+    let mut doc = base();
+    set(&mut doc, "/gravity", json!([0, 0, -1.625, 0]));
+    let errs = errors(&doc);
+    assert_eq!(errs.len(), 1, "{errs:?}");
+    assert_eq!(errs[0].pointer, "/gravity");
+    assert_eq!(
+        errs[0].message,
+        "has 4 elements, more than its fixed length 3"
+    );
 }
 
 /// A text that is not JSON says where it stopped being JSON.

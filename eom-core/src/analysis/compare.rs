@@ -421,14 +421,23 @@ fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
 
 /// Rotation angle between two attitude quaternions, sign-blind, robust near 0 and π.
 pub fn rotation_angle(a: &[f64; 4], b: &[f64; 4]) -> f64 {
-    // q = a* ⊗ b; angle = 2 atan2(|vec q|, |w q|).
-    let (aw, ax, ay, az) = (a[0], -a[1], -a[2], -a[3]);
-    let (bw, bx, by, bz) = (b[0], b[1], b[2], b[3]);
-    let w = aw * bw - ax * bx - ay * by - az * bz;
-    let x = aw * bx + ax * bw + ay * bz - az * by;
-    let y = aw * by - ax * bz + ay * bw + az * bx;
-    let z = aw * bz + ax * by - ay * bx + az * bw;
-    2.0 * (x * x + y * y + z * z).sqrt().atan2(w.abs())
+    // For unit quaternions half an angle φ apart (a·b = cos φ, b taken in a's hemisphere: q and
+    // −q are one attitude), |a − b| = 2 sin(φ/2) and |a + b| = 2 cos(φ/2), so the rotation angle
+    // 2φ is 4 atan2(|a − b|, |a + b|): accurate at every angle, and exactly 0 for a = b (the
+    // product a* ⊗ b leaves a rounding residue in its vector part).
+    let sign = if a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let norm = |s: f64| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x + s * sign * y).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    4.0 * norm(-1.0).atan2(norm(1.0))
 }
 
 fn difference(errors: impl Iterator<Item = f64>, scale: f64, floor: f64) -> Difference {
@@ -495,7 +504,7 @@ fn signed<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], t: &[f64]) -> [SignedD
 }
 
 /// The samples of a result inside `[from, to]` (s): the window of [`differences`].
-pub fn window_range(t: &[f64], window: Option<[f64; 2]>) -> std::ops::Range<usize> {
+pub(crate) fn window_range(t: &[f64], window: Option<[f64; 2]>) -> std::ops::Range<usize> {
     let Some([from, to]) = window else {
         return 0..t.len();
     };
@@ -725,6 +734,28 @@ pub fn compare(
 }
 
 /// Parses, validates and runs a compare document.
+///
+/// The bundled pitch-over with the Coriolis term switched off against the full model: the
+/// baseline scores zero against itself, the term matters on a fast manoeuvre, and the variant's
+/// term list says which one is off.
+///
+/// ```
+/// let doc = format!(
+///     r#"{{"scenario": {}, "variants": [{{"label": "full"}},
+///         {{"label": "no coriolis", "model": {{"terms": {{"coriolis": false}}}}}}],
+///         "output": {{"results": false}}}}"#,
+///     eom_core::bundled::LANDER_PITCHOVER
+/// );
+/// let answer = eom_core::compare_json(&doc, None)?;
+/// assert_eq!(answer.baseline, "full");
+/// assert_eq!(answer.ranking, ["no coriolis"]);
+/// let (full, ablated) = (&answer.variants[0], &answer.variants[1]);
+/// assert_eq!(full.score, 0.0);
+/// assert!(ablated.score > 1e-6, "{}", ablated.score);
+/// assert!(full.terms.iter().any(|t| t == "coriolis"));
+/// assert!(!ablated.terms.iter().any(|t| t == "coriolis"));
+/// # Ok::<(), eom_core::analysis::compare::CompareError>(())
+/// ```
 pub fn compare_json(
     json: &str,
     cancel: Option<&AtomicBool>,
@@ -772,5 +803,39 @@ pub fn ablation(scenario: &Scenario) -> CompareDocument {
             interval: None,
         }),
         window: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rotation_angle;
+
+    /// A rotation by `angle` about the unit axis `n`.
+    fn about(n: [f64; 3], angle: f64) -> [f64; 4] {
+        let (s, c) = (angle / 2.0).sin_cos();
+        [c, s * n[0], s * n[1], s * n[2]]
+    }
+
+    /// The angle between two attitudes is the rotation taking one to the other: exactly zero
+    /// for one attitude (the baseline of a comparison against itself), the rotation's own angle
+    /// at every size up to π, and blind to the sign of a quaternion.
+    #[test]
+    fn the_angle_between_attitudes_is_the_rotation_between_them() {
+        let a = about([0.36, 0.48, 0.8], 1.1);
+        assert_eq!(rotation_angle(&a, &a), 0.0);
+        assert_eq!(rotation_angle(&a, &a.map(|x| -x)), 0.0);
+        let identity = [1.0, 0.0, 0.0, 0.0];
+        for angle in [1e-9, 1e-3, 0.3, 2.0, 3.1] {
+            let b = about([0.0, 0.6, -0.8], angle);
+            let got = rotation_angle(&identity, &b);
+            assert!(
+                (got - angle).abs() <= 4e-16 * angle.max(1.0),
+                "{angle}: {got}"
+            );
+            assert_eq!(got, rotation_angle(&b, &identity));
+        }
+        // Past π the shorter way round.
+        let got = rotation_angle(&identity, &about([1.0, 0.0, 0.0], 4.0));
+        assert!((got - (std::f64::consts::TAU - 4.0)).abs() < 1e-15, "{got}");
     }
 }

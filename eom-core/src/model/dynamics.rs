@@ -47,11 +47,11 @@ use nalgebra::{Matrix3, RealField, SMatrix, SVector, UnitQuaternion, Vector3, co
 use std::cmp::Ordering;
 
 /// State entries of the vehicle.
-pub const VEHICLE_STATE: usize = 13;
+pub(crate) const VEHICLE_STATE: usize = 13;
 /// State entries of one mode's motion (`y, z, ẏ, ż`).
-pub const MODE_STATE: usize = 4;
+pub(crate) const MODE_STATE: usize = 4;
 /// State entries of one mode's chart (a unit quaternion, constant over a step).
-pub const CHART_STATE: usize = 4;
+pub(crate) const CHART_STATE: usize = 4;
 /// A pendulum's chart is re-centred after a step that left its `|(y, z)|` above this fraction
 /// of the rod length (sin 44.4°).
 pub const RECENTRE_AT: f64 = 0.7;
@@ -124,7 +124,7 @@ pub fn initial_state(system: &System) -> Vec<f64> {
 
 /// A chart centred on the unit rod direction `rod` (B), as a quaternion `[w, x, y, z]`, and the
 /// coordinate rates `(ẏ, ż)` there of the bob's velocity `rod_velocity` relative to B.
-pub fn chart_on(rod: &Vector3<f64>, rod_velocity: &Vector3<f64>) -> ([f64; 4], [f64; 2]) {
+pub(crate) fn chart_on(rod: &Vector3<f64>, rod_velocity: &Vector3<f64>) -> ([f64; 4], [f64; 2]) {
     let centre = -Vector3::x();
     let r = UnitQuaternion::rotation_between(&centre, rod).unwrap_or_else(|| {
         // Straight up: half a turn about z_b.
@@ -211,7 +211,7 @@ pub fn rotation<T: RealField + Copy>(q: &[T]) -> Matrix3<T> {
 
 /// Per-mode results of the elimination, kept for back-substitution.
 #[derive(Clone, Copy, Debug)]
-pub struct ModeScratch<T: nalgebra::Scalar> {
+pub(crate) struct ModeScratch<T: nalgebra::Scalar> {
     /// `M_qq⁻¹ M_qv`, `M_qq⁻¹ f_q` and `det M_qq`, as the generated elimination left them.
     pub(crate) elimination: ModeElimination<T>,
     /// The mode's accelerations `q̈` once solved.
@@ -358,7 +358,7 @@ pub(crate) fn solve6<T: RealField + Copy>(
 /// Solves the coupled equations for the given vehicle inputs (from [`vehicle_inputs`], or e.g. with
 /// a thrust direction that a control law computes from the state, in dual numbers for an exact
 /// linearisation): returns `u̇_v = (a_O, ω̇)` (B) and leaves each mode's `q̈` in its scratch entry.
-pub fn accelerations_from<T: RealField + Copy, S: TermSource>(
+pub(crate) fn accelerations_from<T: RealField + Copy, S: TermSource>(
     system: &System,
     terms: S,
     v: &VehicleInputs<T>,
@@ -491,7 +491,7 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
 /// `ω̇`, per mode `(ẏ, ż, ÿ, z̈)` and zero for the charts — the kinematics every formulation
 /// shares.
 #[inline(always)]
-pub fn write_derivative<T: RealField + Copy>(
+pub(crate) fn write_derivative<T: RealField + Copy>(
     x: &[T],
     r: &Matrix3<T>,
     u: &SVector<T, 6>,
@@ -611,11 +611,6 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
                 system.modes.len()
             ],
         }
-    }
-
-    /// The system.
-    pub fn system(&self) -> &System {
-        self.system
     }
 
     /// Hands over a sampled controller's state (a host stepping the system keeps it between

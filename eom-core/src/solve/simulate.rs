@@ -205,7 +205,7 @@ pub fn run<S: TermSource>(
 /// Simulates a system with a given right-hand side: the run's samples, then each sample's
 /// records (the loads first: they bring the plant's live system to the sample's time), then the
 /// summary.
-pub fn run_plant<P: Plant>(
+pub(crate) fn run_plant<P: Plant>(
     system: &System,
     dynamics: &mut P,
     cancel: Option<&AtomicBool>,

@@ -56,13 +56,13 @@ pub const MAX_ENVELOPE_VALUES: usize = 1 << 24;
 /// Most instants of an envelope's grid.
 pub const MAX_POINTS: usize = 2000;
 /// Instants of an envelope's grid by default.
-pub const DEFAULT_POINTS: usize = 200;
+pub(crate) const DEFAULT_POINTS: usize = 200;
 /// The envelope's percentiles by default (percent): the two-sided 3σ band and the median.
-pub const DEFAULT_PERCENTILES: [f64; 3] = [0.135, 50.0, 99.865];
+pub(crate) const DEFAULT_PERCENTILES: [f64; 3] = [0.135, 50.0, 99.865];
 /// Runs overlaid on each envelope by default.
-pub const DEFAULT_OVERLAY: usize = 5;
+pub(crate) const DEFAULT_OVERLAY: usize = 5;
 /// The final window of `settled_amplitude`, as a fraction of the duration, by default.
-pub const DEFAULT_SETTLE_FRACTION: f64 = 0.2;
+pub(crate) const DEFAULT_SETTLE_FRACTION: f64 = 0.2;
 
 /// A campaign document.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -136,7 +136,7 @@ pub enum Draw {
 }
 
 /// The body axes of a rotation draw, as its inputs are named (`/initial/attitude/pitch`).
-pub const ROTATION_AXES: [&str; 3] = ["roll", "pitch", "yaw"];
+pub(crate) const ROTATION_AXES: [&str; 3] = ["roll", "pitch", "yaw"];
 
 /// Whether a scenario value is an attitude a rotation draw can turn: a quaternion, or a
 /// profile of them.
@@ -669,6 +669,27 @@ impl CampaignDocument {
     }
 
     /// Runs the campaign on rayon's pool (validate first).
+    ///
+    /// The bundled closed-loop campaign cut to four runs: every run measures every metric, and a
+    /// run's draws depend only on the seed and its index, so running it again gives the same
+    /// answer.
+    ///
+    /// ```
+    /// let mut doc: serde_json::Value =
+    ///     serde_json::from_str(eom_core::bundled::CAMPAIGN_CLOSED_LOOP)?;
+    /// doc["runs"] = 4.into();
+    /// doc["output"]["overlay"] = 4.into(); // at most the runs
+    /// let campaign = eom_core::CampaignDocument::from_json(&doc.to_string())?;
+    /// campaign.validate()?;
+    /// let answer = campaign.run();
+    /// assert_eq!(answer.failures, 0);
+    /// // The dispersions spread the runs, …
+    /// assert!(answer.statistics.values().all(|s| s.count == 4));
+    /// assert!(answer.statistics.values().any(|s| s.max > s.min));
+    /// // … the same way every time.
+    /// assert_eq!(campaign.run().statistics, answer.statistics);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn run(&self) -> CampaignAnswer {
         self.answer(self.run_range(0..self.runs, &|| {}))
     }

@@ -138,7 +138,7 @@ pub struct OverlaidRun {
 }
 
 /// The name of percentile `q` (in percent) in an envelope: `p50`, `p0.135`, `p99.865`.
-pub fn percentile_name(q: f64) -> String {
+pub(crate) fn percentile_name(q: f64) -> String {
     format!("p{q}")
 }
 

@@ -14,7 +14,7 @@ use crate::solve::integrate::{Budget, OdeSystem, Sampling, SolveError, solve};
 
 /// The nonlinear closed loop: the full model with the PD gimbal law, for checking the linear
 /// prediction in the time domain.
-pub struct ClosedLoop<'a> {
+pub(crate) struct ClosedLoop<'a> {
     system: &'a System,
     gains: Gains,
     scratch: Vec<ModeScratch<f64>>,

@@ -581,7 +581,7 @@ pub(super) fn sweep_plan(
 }
 
 /// Most times in a burn sweep.
-pub const MAX_BURN_POINTS: usize = 201;
+pub(crate) const MAX_BURN_POINTS: usize = 201;
 
 /// The sweep over the burn (with a `scenario`).
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]

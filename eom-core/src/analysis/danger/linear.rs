@@ -8,11 +8,11 @@ use crate::model::dynamics::{
     ModeScratch, accelerations_from, mode_offset, rest_state, rotation, vehicle_inputs,
 };
 use crate::model::system::System;
-use nalgebra::{DMatrix, RealField, Vector3, convert};
+use nalgebra::{DMatrix, RealField, convert};
 use num_dual::{Dual64, DualNum};
 
 /// Growth rates below this (1/s) count as neutral, not unstable, in the sweep.
-pub const NEUTRAL: f64 = 1e-9;
+pub(crate) const NEUTRAL: f64 = 1e-9;
 
 /// The vehicle inputs of a planar system at state `x` under PD control through the gimbal: the
 /// thrust turns by `δ = −(K_p θ + K_d θ̇)` in the pitch plane (torque `+T l_g sin δ` about `y_b`).
@@ -25,14 +25,14 @@ pub(super) fn controlled_inputs<T: RealField + Copy>(
     let mut v = vehicle_inputs(system, 0.0, x, &rotation(&x[6..10]), None);
     let delta = crate::model::control::pd(gains.kp, gains.kd, theta, v.omega[1]);
     let thrust: T = convert(system.thrust.at(0.0));
-    v.thrust = Vector3::new(delta.cos(), T::zero(), delta.sin()) * thrust;
+    v.thrust = crate::model::control::direction([delta, T::zero()]) * thrust;
     v
 }
 
 /// The state matrix `A` of the closed loop linearised about steady thrusting flight, in the
 /// state `(θ, θ̇, z_1, ż_1, …)`, with exact derivatives (dual numbers through the generated
 /// full model).
-pub fn state_matrix(system: &System, gains: Gains) -> Option<DMatrix<f64>> {
+pub(crate) fn state_matrix(system: &System, gains: Gains) -> Option<DMatrix<f64>> {
     let n = system.modes.len();
     let dim = 2 + 2 * n;
     let mut a = DMatrix::<f64>::zeros(dim, dim);

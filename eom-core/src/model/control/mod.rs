@@ -295,7 +295,7 @@ impl Control {
 /// `θ` (rad) and the rate `ω` (rad/s) about it. The one law of the project: the attitude control
 /// of a run and the danger zone's linearised loop both call it.
 #[inline]
-pub fn pd<T: RealField + Copy>(kp: f64, kd: f64, theta: T, omega: T) -> T {
+pub(crate) fn pd<T: RealField + Copy>(kp: f64, kd: f64, theta: T, omega: T) -> T {
     -(theta * convert(kp) + omega * convert(kd))
 }
 

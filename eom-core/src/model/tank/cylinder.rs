@@ -8,7 +8,7 @@
 use std::f64::consts::PI;
 
 /// `ξ_n`, the first three roots of `J₁′`.
-pub const XI: [f64; 3] = [
+pub(crate) const XI: [f64; 3] = [
     1.841_183_781_340_659,
     5.331_442_773_525_033,
     8.536_316_366_346_285,

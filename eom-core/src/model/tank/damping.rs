@@ -38,7 +38,7 @@ pub fn ratio(damping: &Damping, shape: &Shape, h: f64, a: f64) -> f64 {
 
 /// How the correlation's ratio scales with the acceleration, `ζ ∝ a^(−exponent)`: 1/4 for the
 /// cylinder laws, 0.359/2 for the sphere's (0 for a fixed ratio).
-pub fn acceleration_exponent(damping: &Damping, shape: &Shape) -> f64 {
+pub(crate) fn acceleration_exponent(damping: &Damping, shape: &Shape) -> f64 {
     match (damping.correlation, shape) {
         (Some(_), Shape::Sphere { .. }) => 0.359 / 2.0,
         (Some(_), _) => 0.25,
@@ -49,21 +49,21 @@ pub fn acceleration_exponent(damping: &Damping, shape: &Shape) -> f64 {
 /// Mikishev & Dorozhkin's cylinder law.
 // 0.318 is the correlation's empirical constant as published, not 1/π.
 #[allow(clippy::approx_constant)]
-pub fn mikishev_cylinder(nu: f64, r: f64, h: f64, a: f64) -> f64 {
+pub(crate) fn mikishev_cylinder(nu: f64, r: f64, h: f64, a: f64) -> f64 {
     let x = 1.84 * h / r;
     let depth = 1.0 + 0.318 / x.sinh() * (1.0 + (1.0 - h / r) / x.cosh());
     4.98 * nu.sqrt() * r.powf(-0.75) * a.powf(-0.25) * depth / (2.0 * PI)
 }
 
 /// Stephens, Leonard & Perry's cylinder law.
-pub fn stephens_cylinder(nu: f64, r: f64, h: f64, a: f64) -> f64 {
+pub(crate) fn stephens_cylinder(nu: f64, r: f64, h: f64, a: f64) -> f64 {
     let depth =
         (1.84 * h / r).tanh().powf(-0.25) * (1.0 + 2.0 * (1.0 - h / r) / (3.68 * h / r).sinh());
     5.23 / (2.0 * PI) * nu.sqrt() * r.powf(-0.75) * a.powf(-0.25) * depth
 }
 
 /// Mikishev's sphere law.
-pub fn mikishev_sphere(nu: f64, r: f64, h: f64, a: f64) -> f64 {
+pub(crate) fn mikishev_sphere(nu: f64, r: f64, h: f64, a: f64) -> f64 {
     let b = 1e4 / (2.0 * 2f64.sqrt()) * nu * r.powf(-1.5) * a.powf(-0.5);
     let k = 0.131 * b.powf(0.359) / (2.0 * PI);
     let f = h / r;

@@ -46,7 +46,7 @@ pub const G0: f64 = 9.80665;
 
 /// Below this fraction of its volume a tank is dry: its modes are dropped, the rest of its liquid
 /// rides with the rigid body.
-pub const DRY_FRACTION: f64 = 0.01;
+pub(crate) const DRY_FRACTION: f64 = 0.01;
 
 /// The mesh of a flight table: two radial degrees coarser than the tank document's, one graded
 /// slab under the surface instead of two, and the deep slabs 0.75 R long instead of 0.5 R. A
@@ -399,7 +399,7 @@ impl RigidSum {
 
 /// What the tanks' tables need to know of the run.
 #[derive(Clone, Copy, Debug)]
-pub struct TankRun<'a> {
+pub(crate) struct TankRun<'a> {
     /// The scenario's `model.analogy`, which maps every tank when given.
     pub analogy: Option<crate::document::scenario::AnalogyMap>,
     /// The engine's flow.
@@ -415,7 +415,7 @@ pub struct TankRun<'a> {
 /// Checks the scenario's tanks and builds their models (their modes are appended to `modes`,
 /// the first one at `modes.len()`): the flow `flow`, `burnt_at_end` kg burnt by the end of the
 /// run. `at` makes pointers.
-pub fn build_tanks(
+pub(crate) fn build_tanks(
     entries: &[TankEntry],
     run: &TankRun<'_>,
     at: &dyn Fn(&str) -> String,

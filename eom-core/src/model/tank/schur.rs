@@ -21,7 +21,7 @@
 
 /// A pivot that should be positive was not: the eliminated block is not positive definite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct NotPositiveDefinite;
+pub(crate) struct NotPositiveDefinite;
 
 /// Columns factorised together before the trailing block is updated: each pass over the
 /// trailing block then subtracts a rank-`PANEL` term instead of a rank-one term (a quarter of the

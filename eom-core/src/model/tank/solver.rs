@@ -107,7 +107,7 @@ impl Default for Discretisation {
 pub struct EigenError(pub &'static str);
 
 /// The lowest axial degree of a slab.
-pub const MIN_AXIAL_DEGREE: usize = 3;
+pub(crate) const MIN_AXIAL_DEGREE: usize = 3;
 
 /// Slabs at least this long (a fraction of the largest radius) take the full axial degree.
 pub const FULL_DEGREE_LENGTH: f64 = 0.1;

@@ -31,7 +31,7 @@ const KEPT: usize = 64;
 
 /// The `n`-point Gauss–Legendre rule on [−1, 1]: nodes (ascending) and weights. Exact for
 /// polynomials of degree `2n − 1`.
-pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     static RULES: [std::sync::OnceLock<(Vec<f64>, Vec<f64>)>; KEPT] =
         [const { std::sync::OnceLock::new() }; KEPT];
     match RULES.get(n) {
@@ -68,7 +68,7 @@ fn compute_gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
 /// The `p + 1` Gauss–Lobatto–Legendre nodes on [−1, 1] (ascending): ±1 and the roots of
 /// `P_p'`. They are the nodes of a degree-`p` element: continuity between elements is sharing an
 /// end node, and the Lagrange basis on them is well conditioned.
-pub fn gauss_lobatto_nodes(p: usize) -> Vec<f64> {
+pub(crate) fn gauss_lobatto_nodes(p: usize) -> Vec<f64> {
     static NODES: [std::sync::OnceLock<Vec<f64>>; KEPT] =
         [const { std::sync::OnceLock::new() }; KEPT];
     match NODES.get(p) {

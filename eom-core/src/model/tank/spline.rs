@@ -25,7 +25,7 @@ pub struct Splines {
 }
 
 /// Series evaluated together (one AVX-512 vector, two AVX2 ones).
-pub const LANES: usize = 8;
+pub(crate) const LANES: usize = 8;
 
 /// Where a lookup falls: the interval and the local coordinate in it (none on a one-node grid).
 #[derive(Clone, Copy, Debug)]
@@ -34,7 +34,7 @@ struct Located(Option<(usize, f64)>);
 /// One lane group's cubics `[c0, c1, c2, c3]` at the local coordinate `t` (Horner, one vector
 /// per coefficient).
 #[inline(always)]
-pub fn horner(group: &[[f64; LANES]; 4], t: f64) -> [f64; LANES] {
+pub(crate) fn horner(group: &[[f64; LANES]; 4], t: f64) -> [f64; LANES] {
     let [c0, c1, c2, c3] = group;
     std::array::from_fn(|l| c0[l] + t * (c1[l] + t * (c2[l] + t * c3[l])))
 }

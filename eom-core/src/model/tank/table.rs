@@ -41,11 +41,11 @@ pub const TABLE_SPACING: f64 = 0.04;
 
 /// Near a dome's apex above the fill, the spacing is at most this fraction of the distance to
 /// the apex (plus [`APEX_OFFSET`]).
-pub const APEX_GRADING: f64 = 0.04;
+pub(crate) const APEX_GRADING: f64 = 0.04;
 
 /// Added to the distance to an apex, as a fraction of the largest radius: a fill at the very top
 /// takes a few hundred nodes at most.
-pub const APEX_OFFSET: f64 = 1e-3;
+pub(crate) const APEX_OFFSET: f64 = 1e-3;
 
 /// The first and last interval of each spline, as a fraction of the others'.
 pub const END_INTERVAL: f64 = 0.6;
@@ -132,7 +132,7 @@ impl Density {
 
 /// Series against the fill height: one spline per piece between the wall's joints.
 #[derive(Clone, Debug, PartialEq)]
-pub struct FillTable {
+pub(crate) struct FillTable {
     /// The top of every piece but the last.
     joints: Vec<f64>,
     pieces: Vec<Splines>,

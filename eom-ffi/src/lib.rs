@@ -2,7 +2,7 @@
 //!
 //! For host simulations written in C, C++ or anything that calls C (a 6-DOF code, a Simulink
 //! S-function, an FMU): two opaque objects made from a scenario document (docs/model.md, JSON text),
-//! and plain arrays of `double` in and out. The header is `include/sloshgen.h` (cbindgen; a
+//! and plain arrays of `double` in and out. The header is `include/slosh.h` (cbindgen; a
 //! test holds it equal to what this source generates).
 //!
 //! - **`SloshModel`**: the whole lander of the scenario, stepped by the host

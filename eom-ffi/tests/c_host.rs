@@ -29,11 +29,11 @@ fn a_c_host_gets_the_numbers_of_the_rust_api() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let lib = target_dir();
     assert!(
-        lib.join("libsloshgen.so").exists() || lib.join("libsloshgen.dylib").exists(),
+        lib.join("libslosh.so").exists() || lib.join("libslosh.dylib").exists(),
         "no shared library in {}",
         lib.display()
     );
-    let exe = std::env::temp_dir().join(format!("sloshgen-driver-{}", std::process::id()));
+    let exe = std::env::temp_dir().join(format!("slosh-driver-{}", std::process::id()));
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let built = Command::new(&cc)
         .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-O1"])
@@ -43,7 +43,7 @@ fn a_c_host_gets_the_numbers_of_the_rust_api() {
         .arg("-L")
         .arg(&lib)
         .arg(format!("-Wl,-rpath,{}", lib.display()))
-        .arg("-lsloshgen")
+        .arg("-lslosh")
         .arg("-o")
         .arg(&exe)
         .output()
@@ -121,7 +121,7 @@ fn the_readme_c_host_compiles_and_runs() {
     let block = &readme[start..];
     let code =
         &block[block.find("```c\n").unwrap() + 5..block.find("```\n<!-- /c-host -->").unwrap()];
-    let source = std::env::temp_dir().join(format!("sloshgen-host-{}.c", std::process::id()));
+    let source = std::env::temp_dir().join(format!("slosh-host-{}.c", std::process::id()));
     let exe = source.with_extension("");
     std::fs::write(&source, code).unwrap();
     let lib = target_dir();
@@ -133,7 +133,7 @@ fn the_readme_c_host_compiles_and_runs() {
         .arg("-L")
         .arg(&lib)
         .arg(format!("-Wl,-rpath,{}", lib.display()))
-        .arg("-lsloshgen")
+        .arg("-lslosh")
         .arg("-o")
         .arg(&exe)
         .output()

@@ -11,13 +11,13 @@ fn the_checked_in_header_is_what_cbindgen_generates() {
         .expect("cbindgen reads the crate")
         .write(&mut out);
     let generated = String::from_utf8(out).unwrap();
-    let path = format!("{dir}/include/sloshgen.h");
+    let path = format!("{dir}/include/slosh.h");
     if std::env::var_os("SLOSHGEN_BLESS").is_some() {
         std::fs::write(&path, &generated).unwrap();
     }
     let checked = std::fs::read_to_string(&path).unwrap_or_default();
     assert!(
         checked == generated,
-        "include/sloshgen.h is not what cbindgen generates: run SLOSHGEN_BLESS=1 cargo test -p eom-ffi --test header"
+        "include/slosh.h is not what cbindgen generates: run SLOSHGEN_BLESS=1 cargo test -p eom-ffi --test header"
     );
 }

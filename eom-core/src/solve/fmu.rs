@@ -301,7 +301,7 @@ pub fn model_description(scenario_text: &str, system: &System, name: &str, fmu: 
         guid(scenario_text, fmu),
         env!("CARGO_PKG_VERSION")
     ));
-    x.push_str("  <CoSimulation modelIdentifier=\"sloshgen\" canHandleVariableCommunicationStepSize=\"true\" canNotUseMemoryManagementFunctions=\"true\"/>\n");
+    x.push_str("  <CoSimulation modelIdentifier=\"slosh\" canHandleVariableCommunicationStepSize=\"true\" canNotUseMemoryManagementFunctions=\"true\"/>\n");
     x.push_str(&format!(
         "  <DefaultExperiment startTime=\"0\" stopTime=\"{}\" stepSize=\"{}\"/>\n",
         system.duration, system.output_interval

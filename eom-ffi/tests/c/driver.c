@@ -6,7 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include "sloshgen.h"
+#include "slosh.h"
 
 static char *slurp(const char *path) {
     FILE *f = fopen(path, "rb");

@@ -2,7 +2,7 @@
 //! `eom_core::solve::fmu`, its entry points the C library's `fmi2`): a zip of
 //! `modelDescription.xml`, `resources/scenario.json` (the document as given, whose hash with the
 //! FMU's kind is the GUID; `resources/fmu.json` marks an effector FMU) and
-//! `binaries/<platform>/sloshgen.<ext>`, the sloshgen shared library that carries the FMI entry
+//! `binaries/<platform>/slosh.<ext>`, the C library (`libslosh`) that carries the FMI entry
 //! points. The server does not link that library: it packs the file built beside it.
 
 use super::failure::Failure;
@@ -23,7 +23,7 @@ fn platform() -> Result<(&'static str, &'static str), Failure> {
     }
 }
 
-/// The sloshgen shared library: `library`, or `libsloshgen` beside this executable (or in its
+/// The C library: `library`, or `libslosh` beside this executable (or in its
 /// `deps/`, where cargo builds it).
 fn find_library(library: Option<&Path>, ext: &str) -> Result<PathBuf, Failure> {
     if let Some(path) = library {
@@ -32,9 +32,9 @@ fn find_library(library: Option<&Path>, ext: &str) -> Result<PathBuf, Failure> {
     let exe = std::env::current_exe().context("locating this executable")?;
     let dir = exe.parent().unwrap_or(Path::new("."));
     let name = if ext == "dll" {
-        "sloshgen.dll".to_string()
+        "slosh.dll".to_string()
     } else {
-        format!("libsloshgen.{ext}")
+        format!("libslosh.{ext}")
     };
     [dir.join(&name), dir.join("deps").join(&name)]
         .into_iter()
@@ -84,7 +84,7 @@ pub fn write(
     if kind == eom_core::solve::fmu::FmuKind::Effector {
         add("resources/fmu.json", b"{\"kind\": \"effector\"}\n")?;
     }
-    add(&format!("binaries/{folder}/sloshgen.{ext}"), &binary)?;
+    add(&format!("binaries/{folder}/slosh.{ext}"), &binary)?;
     zip.finish().context("finishing the FMU")?;
     Ok(())
 }

@@ -94,7 +94,7 @@ pub enum Command {
         /// The FMU to write.
         #[arg(short, long)]
         output: PathBuf,
-        /// The sloshgen shared library to put in the FMU (default: `libsloshgen` beside this
+        /// The sloshgen shared library to put in the FMU (default: `libslosh` beside this
         /// executable, as `cargo build --release -p eom-ffi` leaves it).
         #[arg(long)]
         library: Option<PathBuf>,

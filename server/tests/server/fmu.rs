@@ -14,7 +14,7 @@ use std::process::Command;
 /// that a stale copy beside the binary is never the one tested.
 fn library() -> String {
     let exe = std::env::current_exe().unwrap();
-    let lib = exe.parent().unwrap().join("libsloshgen.so");
+    let lib = exe.parent().unwrap().join("libslosh.so");
     assert!(lib.exists(), "no {}", lib.display());
     lib.to_str().unwrap().to_string()
 }
@@ -53,7 +53,7 @@ fn the_fmu_holds_its_description_scenario_and_library_and_fmpy_runs_it() {
     for entry in [
         "modelDescription.xml",
         "resources/scenario.json",
-        "binaries/linux64/sloshgen.so",
+        "binaries/linux64/slosh.so",
     ] {
         assert!(text.contains(entry), "no {entry} in the FMU");
     }
@@ -161,7 +161,7 @@ fn bad_fmu_requests_are_one_line_and_exit_2() {
                 "-o",
                 fmu.to_str().unwrap(),
                 "--library",
-                "/nonexistent/libsloshgen.so",
+                "/nonexistent/libslosh.so",
             ],
             "/nonexistent",
         ),

@@ -319,6 +319,22 @@ fn rhs(c: &mut Criterion) {
                 })
             },
         );
+        // Every mode's damping an amplitude law (its coefficient computed from the state at
+        // every evaluation): against `generated-full`, what a law costs.
+        let mut lawful = sys.clone();
+        for mode in &mut lawful.modes {
+            mode.law = Some(eom_core::model::mode::AmplitudeLaw {
+                ratio: 0.002,
+                slope: 0.1,
+                kind: eom_core::model::mode::LawKind::Amplitude,
+            });
+        }
+        let mut law = Dynamics::new(&lawful, slosh::Full::default());
+        group.bench_with_input(
+            BenchmarkId::new("generated-full-damping-law", n),
+            &n,
+            |b, _| b.iter(|| law.eval(black_box(0.3), black_box(&x), &mut dx).unwrap()),
+        );
         group.bench_with_input(BenchmarkId::new("hand-dense-lu", n), &n, |b, _| {
             b.iter(|| hand_dense_lu(&sys, black_box(0.3), black_box(&x), &mut dx))
         });

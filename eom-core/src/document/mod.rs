@@ -7,6 +7,7 @@
 //! them ([`crate::model::validate`] makes a scenario a [`crate::model::System`]).
 
 pub mod control;
+pub mod damping;
 pub mod integrator;
 pub mod parse;
 pub mod problems;

@@ -15,6 +15,7 @@
 //! such an entry reads its variant itself and reports the inner path through [`nested`](crate::document::read::nested). A text
 //! that is not JSON is reported alone, before any field is read.
 
+use crate::document::damping::DAMPING_EXPECTED;
 use crate::document::problems::{FieldError, InvalidDocument};
 use crate::document::profile::PROFILE_EXPECTED;
 use crate::document::read::{ReadError, ValueDeserializer, pointer_of};
@@ -130,6 +131,9 @@ fn describe(e: serde_path_to_error::Error<ReadError>) -> (FieldError, ReadError)
 /// before at the same field); `None` when `expected` names no type a placeholder can stand for
 /// (then collecting stops there).
 fn placeholder(expected: &str, tried: usize) -> Option<Value> {
+    if expected == DAMPING_EXPECTED {
+        return Some(Value::from(0.0));
+    }
     if expected == PROFILE_EXPECTED {
         // A profile: a scalar one, then (tried again) a vector one.
         return Some(if tried == 0 {

@@ -21,19 +21,16 @@ pub enum Profile<V> {
 pub(crate) const PROFILE_EXPECTED: &str =
     "a number (or 3-vector) held constant, or {\"t\": [...], \"value\": [...]}";
 
-/// By hand rather than `untagged`: serde's untagged enum forgets why each form failed, so a
-/// table's misspelt member would be reported as "matched no variant" at the profile. Here an
-/// object is a table, read with its inner path kept; anything else is a constant.
+/// An object is a table, read with its inner path kept (a table's misspelt member is named
+/// there), anything else a constant ([`crate::document::read::object_or`]).
 impl<'de, V: serde::de::DeserializeOwned> Deserialize<'de> for Profile<V> {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use crate::document::read::{ValueDeserializer, read_nested, unexpected};
-        let value = serde_json::Value::deserialize(d)?;
-        if value.is_object() {
-            return read_nested(&value).map(Profile::Table);
-        }
-        V::deserialize(ValueDeserializer(&value))
-            .map(Profile::Constant)
-            .map_err(|_| serde::de::Error::invalid_type(unexpected(&value), &PROFILE_EXPECTED))
+        Ok(
+            match crate::document::read::object_or(d, PROFILE_EXPECTED)? {
+                Ok(table) => Profile::Table(table),
+                Err(constant) => Profile::Constant(constant),
+            },
+        )
     }
 }
 

@@ -182,6 +182,25 @@ pub(crate) fn read_nested<T: DeserializeOwned, E: de::Error>(value: &Value) -> R
     })
 }
 
+/// Reads a value that is either an object, as an `O` with its inner path kept, or anything else,
+/// as a `C` (`Err`), refused in the words of `expected`: what a profile (a table or a constant)
+/// and a mode's damping (a law or a constant) are. By hand rather than serde's `untagged`, which
+/// forgets why each form failed and says only that none matched.
+pub fn object_or<'de, D, O, C>(d: D, expected: &'static str) -> Result<Result<O, C>, D::Error>
+where
+    D: de::Deserializer<'de>,
+    O: DeserializeOwned,
+    C: DeserializeOwned,
+{
+    let value = Value::deserialize(d)?;
+    if value.is_object() {
+        return read_nested(&value).map(Ok);
+    }
+    C::deserialize(ValueDeserializer(&value))
+        .map(Err)
+        .map_err(|_| de::Error::invalid_type(unexpected(&value), &expected))
+}
+
 /// Converts serde_path_to_error's path (`slosh[1].length`) to a JSON pointer (`/slosh/1/length`).
 pub(crate) fn pointer_of(path: &serde_path_to_error::Path) -> String {
     use serde_path_to_error::Segment;

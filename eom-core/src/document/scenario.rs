@@ -6,6 +6,7 @@
 //! problem, each named by a JSON pointer (`/slosh/1/length`) with its reason, and only a fully
 //! valid document becomes a [`crate::model::System`] in SI units and body-frame components.
 
+use crate::document::damping::ModeDamping;
 use crate::document::integrator::IntegratorOptions;
 use crate::document::problems::InvalidDocument;
 use crate::document::profile::Profile;
@@ -152,9 +153,8 @@ pub enum SloshMode {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         frequency_parameter: Option<f64>,
-        /// `c` (N·s/m).
-        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
-        damping: f64,
+        /// `c` (N·s/m), or a law of the amplitude (see [`ModeDamping`]).
+        damping: ModeDamping,
         /// Initial lateral offset and rate (absent: at rest, centred).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         initial: Option<ModeInitial>,
@@ -170,9 +170,8 @@ pub enum SloshMode {
         /// `L` (m).
         #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         length: f64,
-        /// Hinge coefficient `c` (N·m·s/rad).
-        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
-        damping: f64,
+        /// Hinge coefficient `c` (N·m·s/rad), or a law of the amplitude (see [`ModeDamping`]).
+        damping: ModeDamping,
         /// Initial lateral offset of the bob from the hinge and its rate.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         initial: Option<ModeInitial>,
@@ -186,10 +185,9 @@ pub enum SloshMode {
         /// Natural frequency at the nominal axial acceleration (rad/s).
         #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         frequency: f64,
-        /// Linear damping ratio ζ.
+        /// Damping ratio ζ, or a law of the amplitude (see [`ModeDamping`]).
         #[serde(default)]
-        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
-        damping_ratio: f64,
+        damping_ratio: ModeDamping,
         /// The MSD mass location in B (m).
         #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
         position: [f64; 3],
@@ -202,6 +200,7 @@ pub enum SloshMode {
 /// The fields of each kind of slosh entry, read with their paths (see [`SloshMode`]).
 mod entry {
     use super::ModeInitial;
+    use crate::document::damping::ModeDamping;
     use serde::Deserialize;
 
     #[derive(Deserialize)]
@@ -213,7 +212,7 @@ mod entry {
         pub stiffness: Option<f64>,
         #[serde(default)]
         pub frequency_parameter: Option<f64>,
-        pub damping: f64,
+        pub damping: ModeDamping,
         #[serde(default)]
         pub initial: Option<ModeInitial>,
     }
@@ -224,7 +223,7 @@ mod entry {
         pub mass: f64,
         pub hinge: [f64; 3],
         pub length: f64,
-        pub damping: f64,
+        pub damping: ModeDamping,
         #[serde(default)]
         pub initial: Option<ModeInitial>,
     }
@@ -235,7 +234,7 @@ mod entry {
         pub mass: f64,
         pub frequency: f64,
         #[serde(default)]
-        pub damping_ratio: f64,
+        pub damping_ratio: ModeDamping,
         pub position: [f64; 3],
         #[serde(default)]
         pub initial: Option<ModeInitial>,
@@ -442,6 +441,10 @@ pub struct ModelOptions {
     /// or `hinge`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lump: Option<Lump>,
+    /// `false`: every slosh mode's damping law at its linear part `ζ₀` (the ablation of the
+    /// nonlinearity: see [`ModeDamping`]). Default `true`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nonlinear_damping: Option<bool>,
 }
 
 impl Scenario {

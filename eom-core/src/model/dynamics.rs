@@ -386,6 +386,65 @@ pub(crate) fn checked_mode_inputs<T: RealField + Copy>(
     Ok(md)
 }
 
+/// As [`checked_mode_inputs`], with the damping coefficient of the mode's law at the state, if
+/// it has one ([`crate::model::mode::AmplitudeLaw::growth`] added to the linear part): `δ` and
+/// `δ̇` the lateral displacement and rate of [`lateral`], `ω` the mode's natural frequency now
+/// (an MSD's `√(k/m)`, a pendulum's `√(k3/L)` with the proper acceleration `k3 = |F|/m` of the
+/// thrust in `v` over the system's whole mass).
+#[inline(always)]
+pub(crate) fn damped_mode_inputs<T: RealField + Copy>(
+    system: &System,
+    v: &VehicleInputs<T>,
+    k3: &mut Option<T>,
+    mode: &Mode,
+    x: &[T],
+    j: usize,
+) -> Result<ModeInputs<T>, DynamicsError> {
+    let mut md = checked_mode_inputs(mode, x, j)?;
+    let Some(law) = mode.law else {
+        return Ok(md);
+    };
+    md.c += match mode.analogy {
+        Analogy::Msd => {
+            let d2 = md.y * md.y + md.z * md.z;
+            let v2 = md.y_dot * md.y_dot + md.z_dot * md.z_dot;
+            law.msd_growth(md.m, md.k, d2, v2)
+        }
+        Analogy::Pendulum => {
+            // The proper acceleration, once per evaluation.
+            let k3 =
+                *k3.get_or_insert_with(|| v.thrust.norm() / convert::<f64, T>(system.total_mass()));
+            let [d2, v2] = pendulum_lateral(&md);
+            law.pendulum_growth(md.m, k3.max(T::zero()), md.length, d2, v2)
+        }
+    };
+    Ok(md)
+}
+
+/// A pendulum's lateral displacement and velocity (squared norms, rows y and z of B) from its
+/// inputs: the bob at `chart · (−s, y, z)`, `s = √(L² − y² − z²)`, moving at
+/// `chart · ((y ẏ + z ż)/s, ẏ, ż)`. While the chart is not turned off `x_b` (its first column
+/// has no y or z: the rod near `−x_b`, the usual case) `s` is not needed.
+#[inline(always)]
+fn pendulum_lateral<T: RealField + Copy>(md: &ModeInputs<T>) -> [T; 2] {
+    let (y, z, yd, zd) = (md.y, md.z, md.y_dot, md.z_dot);
+    let c = &md.chart;
+    let (mut dy, mut dz) = (c[(1, 1)] * y + c[(1, 2)] * z, c[(2, 1)] * y + c[(2, 2)] * z);
+    let (mut vy, mut vz) = (
+        c[(1, 1)] * yd + c[(1, 2)] * zd,
+        c[(2, 1)] * yd + c[(2, 2)] * zd,
+    );
+    if c[(1, 0)] != T::zero() || c[(2, 0)] != T::zero() {
+        let s = (md.length * md.length - y * y - z * z).sqrt();
+        let s_dot = (y * yd + z * zd) / s;
+        dy -= c[(1, 0)] * s;
+        dz -= c[(2, 0)] * s;
+        vy += c[(1, 0)] * s_dot;
+        vz += c[(2, 0)] * s_dot;
+    }
+    [dy * dy + dz * dz, vy * vy + vz * vz]
+}
+
 /// An error when a mode's `M_qq` is singular.
 #[inline(always)]
 pub(crate) fn check_regular<T: RealField + Copy>(
@@ -451,6 +510,7 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
     // The vehicle's own blocks, then every mode eliminated into them by the generated code
     // (closed form for a named variant).
     let (mut s_vv, mut f_v) = vehicle_system(terms, &v, vehicle_mass);
+    let mut k3 = None;
     for (j, (mode, s)) in system.modes.iter().zip(scratch.iter_mut()).enumerate() {
         if mode.mass == 0.0 {
             // A dry tank's mode: no mass, no share.
@@ -460,7 +520,7 @@ fn condense_and_solve<T: RealField + Copy, S: TermSource>(
             }
             continue;
         }
-        let md = checked_mode_inputs(mode, x, j)?;
+        let md = damped_mode_inputs(system, &v, &mut k3, mode, x, j)?;
         let e = &mut s.elimination;
         match shares.as_deref_mut() {
             None => slosh::eliminate(mode.analogy, terms, &v, &md, &mut s_vv, &mut f_v, e),
@@ -746,12 +806,13 @@ impl<'a, S: TermSource> Dynamics<'a, S> {
         let system = self.live.as_deref().unwrap_or(self.system);
         let vehicle_mass = self.system.tanks.is_empty().then_some(&self.vehicle_mass);
         let (mut s_vv, mut f_v) = vehicle_system(self.terms, v, vehicle_mass);
+        let mut k3 = None;
         let modes = system.modes.iter().zip(&mut self.scratch);
         for (j, ((mode, s), fac)) in modes.zip(&mut self.factors).enumerate() {
             if mode.mass == 0.0 {
                 continue;
             }
-            let md = checked_mode_inputs(mode, x, j)?;
+            let md = damped_mode_inputs(system, v, &mut k3, mode, x, j)?;
             let e = &mut s.elimination;
             let kept = slosh::eliminate_factored(
                 mode.analogy,
@@ -888,9 +949,11 @@ pub struct Invariants {
     pub centre_of_mass: Vector3<f64>,
 }
 
-/// Energy, momenta and damping power of a state.
-pub fn invariants(system: &System, x: &[f64]) -> Invariants {
+/// Energy, momenta and damping power of a state at time `t` (the time sets the thrust that a
+/// pendulum's damping law reads its frequency from).
+pub fn invariants(system: &System, t: f64, x: &[f64]) -> Invariants {
     let r = rotation(&x[6..10]);
+    let v = vehicle_inputs(system, t, x, &r, None);
     let p_o = Vector3::new(x[0], x[1], x[2]);
     let v_o = Vector3::new(x[3], x[4], x[5]);
     let omega = Vector3::new(x[10], x[11], x[12]);
@@ -906,7 +969,9 @@ pub fn invariants(system: &System, x: &[f64]) -> Invariants {
         if mode.mass == 0.0 {
             continue;
         }
-        let md = mode_inputs::<f64>(mode, x, j);
+        // Off the chart the state means nothing; the run has stopped there already.
+        let md = damped_mode_inputs(system, &v, &mut None, mode, x, j)
+            .unwrap_or_else(|_| mode_inputs(mode, x, j));
         let kin = slosh::kinematics(mode.analogy, &md);
         points.push((
             mode.mass,
@@ -914,9 +979,11 @@ pub fn invariants(system: &System, x: &[f64]) -> Invariants {
             v_o + r * (omega.cross(&kin.position) + kin.velocity),
         ));
         let rel2 = kin.velocity.norm_squared();
+        // The damper's coefficient now (its law's at this state): `c` on the MSD's velocity, the
+        // hinge's `c/L²` on the bob's.
         let coefficient = match mode.analogy {
-            Analogy::Msd => mode.damping,
-            Analogy::Pendulum => mode.damping / (mode.length * mode.length),
+            Analogy::Msd => md.c,
+            Analogy::Pendulum => md.c / (mode.length * mode.length),
         };
         if mode.analogy == Analogy::Msd && system.terms.contains(Term::Spring) {
             spring += 0.5 * mode.stiffness * (md.y * md.y + md.z * md.z);

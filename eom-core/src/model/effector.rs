@@ -27,7 +27,7 @@
 use crate::eom::slosh::{self, ModeElimination, TermSet, VehicleInputs};
 use crate::model::dynamics::{
     DynamicsError, ModeScratch, ModeShare, SloshLoad, VEHICLE_STATE, check_regular,
-    checked_mode_inputs, dynamic_len, mode_offset, recentre_charts, state_len,
+    damped_mode_inputs, dynamic_len, mode_offset, recentre_charts, state_len,
 };
 use crate::model::system::System;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -136,7 +136,7 @@ impl SloshEffector {
                 scratch.elimination = ModeElimination::zeros();
                 continue;
             }
-            let md = checked_mode_inputs(mode, &self.x, j)?;
+            let md = damped_mode_inputs(&self.system, &v, &mut None, mode, &self.x, j)?;
             let e = &mut scratch.elimination;
             slosh::eliminate(
                 mode.analogy,

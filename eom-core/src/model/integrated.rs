@@ -29,7 +29,7 @@ use crate::document::scenario::Lump;
 use crate::eom::slosh::{self, Analogy, ModeElimination, Term, TermSet, TermSource};
 use crate::model::control::sampled::{Held, Sampler};
 use crate::model::dynamics::{
-    DynamicsError, Plant, SloshLoad, check_regular, checked_mode_inputs, recentre_charts, rotation,
+    DynamicsError, Plant, SloshLoad, check_regular, damped_mode_inputs, recentre_charts, rotation,
     solve6, vehicle_inputs, write_derivative,
 };
 use crate::model::system::System;
@@ -143,7 +143,7 @@ impl<'a, S: TermSource> Integrated<'a, S> {
         let reaction = TermSet::from_bits(self.terms.bits()).contains(Term::SloshReaction);
         let lateral = Matrix3::from_diagonal(&Vector3::new(0.0, 1.0, 1.0));
         for (j, (mode, fb)) in current.modes.iter().zip(self.rows.iter_mut()).enumerate() {
-            let md = checked_mode_inputs(mode, x, j)?;
+            let md = damped_mode_inputs(current, &v, &mut None, mode, x, j)?;
             let (mut share_m, mut share_f) = (SMatrix::<f64, 6, 6>::zeros(), SVector::zeros());
             let cpl = slosh::mode(
                 mode.analogy,

@@ -1,9 +1,10 @@
 //! One slosh mode as the model reads it (SI units, body frame), and the rigid body's mass
 //! properties.
 
+pub use crate::document::damping::LawKind;
 use crate::document::scenario::AnalogyMap;
 use crate::eom::slosh::Analogy;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, RealField, Vector3, convert};
 
 /// One slosh mode in SI units, body frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,6 +34,59 @@ pub struct Mode {
     /// starts beyond [`crate::model::dynamics::RECENTRE_AT`] or its direction was given. `None`: the
     /// identity chart, with `displacement` as its coordinates.
     pub rod: Option<Vector3<f64>>,
+    /// A damping ratio that grows with the mode's amplitude; `None`: `damping` is the whole
+    /// coefficient. With a law, `damping` is its linear part `2 m ω ζ₀` (ω at the start, as a
+    /// constant ratio's coefficient is), what a linear analysis of the mode uses, and the law
+    /// adds its growth with the amplitude ([`AmplitudeLaw::msd_growth`],
+    /// [`AmplitudeLaw::pendulum_growth`]).
+    pub law: Option<AmplitudeLaw>,
+}
+
+/// A damping ratio `ζ = ζ₀ + α A` that grows with the mode's amplitude `A`
+/// ([`crate::document::damping`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AmplitudeLaw {
+    /// `ζ₀`.
+    pub ratio: f64,
+    /// `α` (1/m).
+    pub slope: f64,
+    /// What `A` is.
+    pub kind: LawKind,
+}
+
+impl AmplitudeLaw {
+    /// What the law adds to an MSD's coefficient at its linear part `2 m ω ζ₀`, for a mode of
+    /// `mass` and stiffness `k` (`ω² = k/m` now) whose lateral displacement and velocity have
+    /// the squared norms `d2` and `v2`: `2 m α √(ω²|δ|² + |δ̇|²)` for the amplitude law (finite
+    /// where `ω` is 0), `2 m ω α |δ|` for the instantaneous one. Written without a division,
+    /// `2α √(m (k|δ|² + m|δ̇|²))` and `2α √(m k |δ|²)`: one square root is the whole cost.
+    #[inline(always)]
+    pub fn msd_growth<T: RealField + Copy>(&self, mass: T, k: T, d2: T, v2: T) -> T {
+        let inner = match self.kind {
+            LawKind::Amplitude => k * d2 + mass * v2,
+            LawKind::Instantaneous => k * d2,
+        };
+        convert::<f64, T>(2.0 * self.slope) * (mass * inner).sqrt()
+    }
+
+    /// The same for a pendulum's hinge coefficient (the MSD's times `L²`), for a rod of
+    /// `length` under the proper acceleration `k3` (`ω² = k3/L`): `2 m α L √(L (k3|δ|² + L|δ̇|²))`
+    /// and `2 m α L √(L k3 |δ|²)`.
+    #[inline(always)]
+    pub fn pendulum_growth<T: RealField + Copy>(
+        &self,
+        mass: T,
+        k3: T,
+        length: T,
+        d2: T,
+        v2: T,
+    ) -> T {
+        let inner = match self.kind {
+            LawKind::Amplitude => k3 * d2 + length * v2,
+            LawKind::Instantaneous => k3 * d2,
+        };
+        convert::<f64, T>(2.0 * self.slope) * mass * length * (length * inner).sqrt()
+    }
 }
 
 impl Mode {
@@ -93,6 +147,7 @@ impl Mode {
             displacement: [0.0; 2],
             velocity: [0.0; 2],
             rod: None,
+            law: None,
         }
     }
 

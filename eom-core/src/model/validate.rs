@@ -10,9 +10,10 @@ use crate::eom::slosh::{Analogy, Term, TermSet, VARIANTS};
 use crate::model::mode::MassProperties;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
+use crate::document::damping::ModeDamping;
 use crate::document::problems::{FieldError, Problems};
 use crate::document::scenario::*;
-use crate::model::mode::Mode;
+use crate::model::mode::{AmplitudeLaw, Mode};
 use crate::model::system::System;
 
 impl crate::document::parse::Checked for Scenario {
@@ -357,122 +358,129 @@ impl Scenario {
             );
         }
         let nominal = self.nominal_axial_acceleration(&at, thrust_ok, &mut p);
+        // `model.nonlinear_damping: false`: every law at its linear part.
+        let laws = self
+            .model
+            .as_ref()
+            .and_then(|m| m.nonlinear_damping)
+            .unwrap_or(true);
         let mut modes = Vec::new();
         for (i, mode) in self.slosh.iter().enumerate() {
             let base = at(&format!("/slosh/{i}"));
-            let (analogy, mass, anchor, stiffness, damping, length, initial, lambda) = match mode {
-                SloshMode::Msd {
-                    mass,
-                    position,
-                    stiffness,
-                    frequency_parameter,
-                    damping,
-                    initial,
-                } => {
-                    p.finite(&format!("{base}/position"), position);
-                    let k = match (stiffness, frequency_parameter) {
-                        (Some(k), None) => {
-                            p.non_negative(&format!("{base}/stiffness"), *k);
-                            *k
-                        }
-                        (None, Some(lambda)) => {
-                            p.positive(&format!("{base}/frequency_parameter"), *lambda);
-                            // At t = 0; the run follows the acceleration from there.
-                            *lambda * *mass * nominal.unwrap_or(0.0)
-                        }
-                        (Some(_), Some(_)) => {
-                            p.push(
+            let (analogy, mass, anchor, stiffness, (damping, law), length, initial, lambda) =
+                match mode {
+                    SloshMode::Msd {
+                        mass,
+                        position,
+                        stiffness,
+                        frequency_parameter,
+                        damping,
+                        initial,
+                    } => {
+                        p.finite(&format!("{base}/position"), position);
+                        let k = match (stiffness, frequency_parameter) {
+                            (Some(k), None) => {
+                                p.non_negative(&format!("{base}/stiffness"), *k);
+                                *k
+                            }
+                            (None, Some(lambda)) => {
+                                p.positive(&format!("{base}/frequency_parameter"), *lambda);
+                                // At t = 0; the run follows the acceleration from there.
+                                *lambda * *mass * nominal.unwrap_or(0.0)
+                            }
+                            (Some(_), Some(_)) => {
+                                p.push(
                                 format!("{base}/frequency_parameter"),
                                 "give `stiffness` (N/m, fixed) or `frequency_parameter` (1/m, following the acceleration), not both",
                             );
-                            0.0
-                        }
-                        (None, None) => {
-                            p.push(
-                                format!("{base}/stiffness"),
-                                "is required (N/m; or give `frequency_parameter` in 1/m)",
-                            );
-                            0.0
-                        }
-                    };
-                    let lambda = stiffness
-                        .is_none()
-                        .then_some(*frequency_parameter)
-                        .flatten();
-                    (
-                        Analogy::Msd,
-                        *mass,
-                        *position,
-                        k,
-                        *damping,
-                        0.0,
-                        initial,
-                        lambda,
-                    )
-                }
-                SloshMode::Pendulum {
-                    mass,
-                    hinge,
-                    length,
-                    damping,
-                    initial,
-                } => {
-                    p.finite(&format!("{base}/hinge"), hinge);
-                    p.positive(&format!("{base}/length"), *length);
-                    (
-                        Analogy::Pendulum,
-                        *mass,
-                        *hinge,
-                        0.0,
-                        *damping,
-                        *length,
-                        initial,
-                        None,
-                    )
-                }
-                SloshMode::Mode {
-                    mass,
-                    frequency,
-                    damping_ratio,
-                    position,
-                    initial,
-                } => {
-                    p.finite(&format!("{base}/position"), position);
-                    let w_ok = p.positive(&format!("{base}/frequency"), *frequency);
-                    p.non_negative(&format!("{base}/damping_ratio"), *damping_ratio);
-                    // A pendulum mapping without a nominal acceleration has its problem
-                    // recorded already; any positive stand-in keeps the rest checkable.
-                    let a = nominal.filter(|_| w_ok).unwrap_or(*frequency * *frequency);
-                    let mut m = Mode::mapped(
-                        mapping,
-                        *mass,
-                        *frequency,
-                        *damping_ratio,
-                        (*position).into(),
-                        a,
-                    );
-                    if nominal.is_none() {
-                        // No acceleration to refer the frequency to: a fixed stiffness.
-                        m.frequency_parameter = None;
+                                0.0
+                            }
+                            (None, None) => {
+                                p.push(
+                                    format!("{base}/stiffness"),
+                                    "is required (N/m; or give `frequency_parameter` in 1/m)",
+                                );
+                                0.0
+                            }
+                        };
+                        let lambda = stiffness
+                            .is_none()
+                            .then_some(*frequency_parameter)
+                            .flatten();
+                        let omega = if *mass > 0.0 { (k / mass).sqrt() } else { 0.0 };
+                        let at = format!("{base}/damping");
+                        (
+                            Analogy::Msd,
+                            *mass,
+                            *position,
+                            k,
+                            explicit_damping(&mut p, &at, damping, *mass, omega, 1.0, laws),
+                            0.0,
+                            initial,
+                            lambda,
+                        )
                     }
-                    (
-                        m.analogy,
-                        m.mass,
-                        m.anchor.into(),
-                        m.stiffness,
-                        m.damping,
-                        m.length,
+                    SloshMode::Pendulum {
+                        mass,
+                        hinge,
+                        length,
+                        damping,
                         initial,
-                        m.frequency_parameter,
-                    )
-                }
-            };
+                    } => {
+                        p.finite(&format!("{base}/hinge"), hinge);
+                        p.positive(&format!("{base}/length"), *length);
+                        let omega = (nominal.unwrap_or(0.0).max(0.0) / length).sqrt();
+                        let omega = if omega.is_finite() { omega } else { 0.0 };
+                        let at = format!("{base}/damping");
+                        let scale = length * length;
+                        (
+                            Analogy::Pendulum,
+                            *mass,
+                            *hinge,
+                            0.0,
+                            explicit_damping(&mut p, &at, damping, *mass, omega, scale, laws),
+                            *length,
+                            initial,
+                            None,
+                        )
+                    }
+                    SloshMode::Mode {
+                        mass,
+                        frequency,
+                        damping_ratio,
+                        position,
+                        initial,
+                    } => {
+                        p.finite(&format!("{base}/position"), position);
+                        let w_ok = p.positive(&format!("{base}/frequency"), *frequency);
+                        let (ratio, law) = ratio_and_law(
+                            &mut p,
+                            &format!("{base}/damping_ratio"),
+                            damping_ratio,
+                            laws,
+                        );
+                        // A pendulum mapping without a nominal acceleration has its problem
+                        // recorded already; any positive stand-in keeps the rest checkable.
+                        let a = nominal.filter(|_| w_ok).unwrap_or(*frequency * *frequency);
+                        let mut m =
+                            Mode::mapped(mapping, *mass, *frequency, ratio, (*position).into(), a);
+                        if nominal.is_none() {
+                            // No acceleration to refer the frequency to: a fixed stiffness.
+                            m.frequency_parameter = None;
+                        }
+                        (
+                            m.analogy,
+                            m.mass,
+                            m.anchor.into(),
+                            m.stiffness,
+                            (m.damping, law),
+                            m.length,
+                            initial,
+                            m.frequency_parameter,
+                        )
+                    }
+                };
             p.positive(&format!("{base}/mass"), mass);
-            // An analogy-neutral mode's damping is derived from its damping ratio, checked
-            // above: only a field the user wrote is reported.
-            if !matches!(mode, SloshMode::Mode { .. }) {
-                p.non_negative(&format!("{base}/damping"), damping);
-            }
             let (displacement, velocity, direction) = initial
                 .as_ref()
                 .map(|i| (i.displacement, i.velocity, i.direction))
@@ -501,6 +509,7 @@ impl Scenario {
                 displacement,
                 velocity,
                 rod,
+                law,
             });
         }
 
@@ -756,5 +765,56 @@ impl Scenario {
             );
         }
         flow
+    }
+}
+
+/// A damping field's ratio and law: a constant ratio (checked ≥ 0 at `at`), or a law's `ζ₀` and,
+/// when its slope is positive and `laws` keeps them, the law (its fields checked at `at/ratio`
+/// and `at/slope`). A law of slope 0 is its constant ratio exactly.
+fn ratio_and_law(
+    p: &mut Problems,
+    at: &str,
+    damping: &ModeDamping,
+    laws: bool,
+) -> (f64, Option<AmplitudeLaw>) {
+    match damping {
+        ModeDamping::Constant(ratio) => {
+            p.non_negative(at, *ratio);
+            (*ratio, None)
+        }
+        ModeDamping::Law(l) => {
+            let ratio_ok = p.non_negative(&format!("{at}/ratio"), l.ratio);
+            let slope_ok = p.non_negative(&format!("{at}/slope"), l.slope);
+            let law = (ratio_ok && slope_ok && l.slope > 0.0 && laws).then_some(AmplitudeLaw {
+                ratio: l.ratio,
+                slope: l.slope,
+                kind: l.law,
+            });
+            (l.ratio, law)
+        }
+    }
+}
+
+/// An explicit MSD's or pendulum's damping: its constant coefficient (checked ≥ 0 at `at`), or
+/// its law with the coefficient of the law's linear part, `2 ζ₀ m ω · scale` (`ω` the mode's
+/// natural frequency at the start; `scale` 1 for an MSD, `L²` for a pendulum's hinge).
+fn explicit_damping(
+    p: &mut Problems,
+    at: &str,
+    damping: &ModeDamping,
+    mass: f64,
+    omega: f64,
+    scale: f64,
+    laws: bool,
+) -> (f64, Option<AmplitudeLaw>) {
+    match damping {
+        ModeDamping::Constant(c) => {
+            p.non_negative(at, *c);
+            (*c, None)
+        }
+        ModeDamping::Law(_) => {
+            let (ratio, law) = ratio_and_law(p, at, damping, laws);
+            (2.0 * ratio * mass * omega * scale, law)
+        }
     }
 }

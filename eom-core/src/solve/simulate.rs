@@ -381,7 +381,7 @@ fn record<P: Plant>(
         track.force.push(load.force.into());
         track.moment.push(load.moment.into());
     }
-    let inv = invariants(current, x);
+    let inv = invariants(current, t, x);
     out.energy.push(inv.energy);
     out.angular_momentum.push(inv.angular_momentum.into());
     out.linear_momentum.push(inv.linear_momentum.into());

@@ -640,7 +640,17 @@ fn the_scenario_schema_states_lengths_and_signs() {
     ] {
         assert_eq!(field["exclusiveMinimum"], 0, "{field}");
     }
-    for field in [&msd["stiffness"], &msd["damping"], &mode["damping_ratio"]] {
+    assert_eq!(msd["stiffness"]["minimum"], 0, "{}", msd["stiffness"]);
+    // A damping is a constant or a law (docs/model.md); the law's ratio and slope are ≥ 0.
+    for field in [
+        &msd["damping"],
+        &pendulum["damping"],
+        &mode["damping_ratio"],
+    ] {
+        assert_eq!(field["$ref"], "#/$defs/ModeDamping", "{field}");
+    }
+    let law = &defs["DampingLaw"]["properties"];
+    for field in [&law["ratio"], &law["slope"]] {
         assert_eq!(field["minimum"], 0, "{field}");
     }
 }

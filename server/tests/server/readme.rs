@@ -410,7 +410,9 @@ fn the_docs_examples_are_documents_the_tools_accept() {
                 }
                 other => panic!("{at}: unknown example kind `{other}`"),
             };
-            if kind != "answer" {
+            // An answer block shows the answer of the last document that has one (a fragment
+            // and an answer have none of their own).
+            if !answer.is_null() {
                 previous = Some(answer);
             }
             checked += 1;

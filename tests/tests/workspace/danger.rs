@@ -17,7 +17,26 @@ const WORKED: &str = r#"{
   "control": {"kp": 0.8205, "kd": 1.1487}
 }"#;
 
-fn worked() -> (Planar, Gains) {
+/// The scenario's continuous PD gimbal law with the analysis's `gains`, holding the attitude
+/// `[1, 0, 0, 0]`: the same law as the danger zone's.
+pub(crate) fn gimbal_law(gains: Gains) -> eom_core::model::control::Control {
+    use eom_core::document::profile::Profile;
+    use eom_core::model::control::{Control, Gimbal};
+    Control {
+        command: Profile::Constant([1.0, 0.0, 0.0, 0.0]),
+        gimbal: Some(Gimbal {
+            kp: gains.kp,
+            kd: gains.kd,
+            limit: None,
+            rate_limit: None,
+            time_constant: None,
+        }),
+        rcs: None,
+        period: None,
+    }
+}
+
+pub(crate) fn worked() -> (Planar, Gains) {
     let (planar, gains, _) = DangerZoneDocument::from_json(WORKED)
         .unwrap()
         .validate()
@@ -416,24 +435,11 @@ fn sweep_stations_without_rigid_inertia_are_skipped_with_a_note() {
 /// run's peaks, within 5 %.
 #[test]
 fn a_scenario_under_gimbal_control_grows_and_decays_at_the_predicted_rate() {
-    use eom_core::document::profile::Profile;
-    use eom_core::model::control::{Control, Gimbal};
     let (planar, gains) = worked();
     let fitted_rate = |station: f64| {
         let p = planar.with_station(0, station);
         let mut system = p.system(Analogy::Msd);
-        system.control = Some(Control {
-            command: Profile::Constant([1.0, 0.0, 0.0, 0.0]),
-            gimbal: Some(Gimbal {
-                kp: gains.kp,
-                kd: gains.kd,
-                limit: None,
-                rate_limit: None,
-                time_constant: None,
-            }),
-            rcs: None,
-            period: None,
-        });
+        system.control = Some(gimbal_law(gains));
         system.modes[0].displacement = [0.0, 0.01];
         system.duration = 120.0;
         system.output_interval = 0.01;

@@ -7,6 +7,7 @@ mod ablation;
 mod campaign;
 mod compare;
 mod control;
+mod damping;
 mod danger;
 mod effector;
 mod layout;

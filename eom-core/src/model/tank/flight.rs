@@ -650,6 +650,7 @@ fn build_one(
         displacement: [0.0; 2],
         velocity: [0.0; 2],
         rod: None,
+        law: None,
     };
     Ok((model, vec![blank; e.modes]))
 }

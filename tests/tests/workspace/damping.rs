@@ -325,3 +325,40 @@ fn outside_the_zone_the_slosh_decays_with_either_law() {
         }
     }
 }
+
+/// A scenario's damping law is the danger zone's slope: a mode inside the zone and under-damped
+/// at its linear part gets the limit cycle `A* = (ζ_req − ζ₀)/α` (and `(3π/4)` of it for the
+/// instantaneous law) with `ζ₀` the law's ratio; the same scenario without the law has none.
+#[test]
+fn the_danger_zone_of_a_scenario_with_a_law_predicts_its_limit_cycle() {
+    use eom_core::analysis::danger::danger_zone_json;
+    let zone = |slosh: Option<Value>| {
+        let mut s: Value = serde_json::from_str(eom_core::bundled::LANDER_PITCHOVER).unwrap();
+        if let Some(damping) = slosh {
+            for entry in s["slosh"].as_array_mut().unwrap() {
+                entry["damping"] = damping.clone();
+            }
+        }
+        danger_zone_json(&json!({"scenario": s, "time": 0}).to_string(), None).unwrap()
+    };
+    let lawful = zone(Some(law("instantaneous", 0.0, 0.1)));
+    let mut cycles = 0;
+    for m in &lawful.modes {
+        match (&m.limit_cycle, m.required_damping_ratio) {
+            (Some(cycle), Some(req)) => {
+                assert!(m.inside, "{}", m.label);
+                assert!((cycle.amplitude - req / 0.1).abs() < 1e-12 * cycle.amplitude);
+                let instantaneous = 0.75 * std::f64::consts::PI * cycle.amplitude;
+                assert!((cycle.amplitude_instantaneous_law - instantaneous).abs() < 1e-12);
+                cycles += 1;
+            }
+            (None, req) => assert!(!m.inside || req.is_none_or(|r| r <= 0.0), "{}", m.label),
+            (Some(_), None) => panic!("{}: a cycle without a required ratio", m.label),
+        }
+    }
+    assert!(
+        cycles > 0,
+        "no mode of the bundled lander is inside its zone"
+    );
+    assert!(zone(None).modes.iter().all(|m| m.limit_cycle.is_none()));
+}

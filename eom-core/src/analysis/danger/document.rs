@@ -414,7 +414,9 @@ pub(super) fn planar_from_scenario(
                 } else {
                     0.0
                 },
-                damping_slope: None,
+                // A damping law's slope: the zone's limit cycle of the mode (its linear part is
+                // the ratio above).
+                damping_slope: m.law.map(|law| law.slope),
             }
         })
         .collect::<Vec<_>>();

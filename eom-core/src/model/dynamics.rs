@@ -1016,6 +1016,47 @@ pub fn invariants(system: &System, t: f64, x: &[f64]) -> Invariants {
 mod tests {
     use super::*;
 
+    /// A pendulum's damping law reads the bob's lateral motion from its chart by hand (the
+    /// generated kinematics would also build the Jacobian, and cost the law its budget): it is
+    /// the generated kinematics' `y` and `z` rows, on the identity chart and on turned ones.
+    #[test]
+    fn the_laws_pendulum_lateral_is_the_generated_kinematics() {
+        use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+        let charts = [
+            Matrix3::identity(),
+            *UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.7)
+                .to_rotation_matrix()
+                .matrix(),
+            *UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -1.1, 0.4))
+                .to_rotation_matrix()
+                .matrix(),
+        ];
+        for chart in charts {
+            let md: ModeInputs<f64> = ModeInputs {
+                chart,
+                m: 2.0,
+                k: 0.0,
+                c: 0.0,
+                anchor: Vector3::new(1.0, 0.2, -0.3),
+                length: 0.8,
+                y: 0.31,
+                z: -0.22,
+                y_dot: 0.5,
+                z_dot: 0.7,
+            };
+            let kin = slosh::kinematics(Analogy::Pendulum, &md);
+            let d = kin.position - md.anchor;
+            let want = [
+                d[1] * d[1] + d[2] * d[2],
+                kin.velocity[1].powi(2) + kin.velocity[2].powi(2),
+            ];
+            let got = pendulum_lateral(&md);
+            for (g, w) in got.iter().zip(want) {
+                assert!((g - w).abs() < 1e-15, "{chart}: {got:?} against {want:?}");
+            }
+        }
+    }
+
     /// `Dynamics` assembles the vehicle's own mass block once per run. That is right only
     /// because the block reads nothing that changes during a run: the vehicle's mass, centre of
     /// mass and inertia, which a `System` holds constant.

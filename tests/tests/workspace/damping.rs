@@ -188,7 +188,15 @@ fn switching_the_nonlinearity_off_leaves_the_linear_part() {
     let off = run(&off);
     let constant = run(&heavy(mode(json!(0.01)), 1.625, 5.0));
     assert_eq!(off.slosh[0].displacement, constant.slosh[0].displacement);
-    assert_ne!(on.slosh[0].displacement, constant.slosh[0].displacement);
+    // With the law on, the damping at 5 cm of amplitude is 3.5 times ζ₀: the slosh ends far
+    // lower than the linear part alone leaves it.
+    let end = |r: &SimulationResult| *envelope(r, 3.0).last().unwrap();
+    assert!(
+        end(&on) < 0.8 * end(&constant),
+        "{} against {}",
+        end(&on),
+        end(&constant)
+    );
 }
 
 /// A bad law is named at its field.

@@ -323,11 +323,11 @@ fn rhs(c: &mut Criterion) {
         // every evaluation): against `generated-full`, what a law costs.
         let mut lawful = sys.clone();
         for mode in &mut lawful.modes {
-            mode.law = Some(eom_core::model::mode::AmplitudeLaw {
-                ratio: 0.002,
-                slope: 0.1,
-                kind: eom_core::model::mode::LawKind::Amplitude,
-            });
+            mode.law = Some(eom_core::model::mode::AmplitudeLaw::linear(
+                0.002,
+                0.1,
+                eom_core::model::mode::LawKind::Amplitude,
+            ));
         }
         let mut law = Dynamics::new(&lawful, slosh::Full::default());
         group.bench_with_input(

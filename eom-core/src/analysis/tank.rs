@@ -131,8 +131,19 @@ impl TankDocument {
                 let mut a = Analog::new(&modes, self.density, self.acceleration, tank_volume);
                 if let Some(d) = &self.damping {
                     let zeta = damping::ratio(d, &self.shape, h, self.acceleration);
+                    // Each fill's rings: `depth` below its surface, or `height` above the datum.
+                    let baffles = d.baffles.as_ref().map(|rings| {
+                        let rings = rings.iter().map(|r| {
+                            (
+                                r.depth.unwrap_or_else(|| h - r.height.unwrap_or(h)),
+                                r.width,
+                            )
+                        });
+                        damping::miles(rings, modes.surface_radius, d.coogan_factor.unwrap_or(1.0))
+                    });
                     for m in &mut a.modes {
                         m.damping_ratio = Some(zeta);
+                        m.baffle_damping = baffles;
                     }
                 }
                 Ok(a)

@@ -258,7 +258,9 @@ pub enum Correlation {
     Stephens,
 }
 
-/// How a tank's slosh is damped: an explicit ratio, or a correlation with the viscosity.
+/// How a tank's slosh is damped: an explicit ratio, or a correlation with the viscosity (the
+/// smooth wall's `ζ₀`), and optionally its growth with the amplitude — a law `ζ₀ + α A`
+/// (`slope` and `law`, as a slosh entry's) or ring baffles (Miles' `ζ ∝ (η/R)^{1/2}`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -274,6 +276,46 @@ pub struct Damping {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub viscosity: Option<f64>,
+    /// `α` (1/m) of the law `ζ = ζ₀ + α A`, with `law`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub slope: Option<f64>,
+    /// What the law's amplitude `A` is, with `slope`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<crate::document::damping::LawKind>,
+    /// Ring baffles (at most [`MAX_BAFFLES`]): Miles' damping, summed over the rings, on top of
+    /// the smooth wall's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baffles: Option<Vec<Baffle>>,
+    /// Coogan's factor `x` on the exponent, `e^{−4.6 x d/R}` (1 to 3; Coogan & Green suggest
+    /// 1.55): Miles' law is not conservative for deep rings. Default 1, Miles'.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 1.0, maximum = 3.0))]
+    pub coogan_factor: Option<f64>,
+}
+
+/// Most ring baffles in a tank.
+pub const MAX_BAFFLES: usize = 16;
+
+/// A ring baffle: a flat annulus of radial `width` on the wall, placed by its `depth` below the
+/// free surface or its `height` above the datum (one of the two).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct Baffle {
+    /// Depth below the free surface (m, ≥ 0): in a scenario, below the surface at t = 0 (the
+    /// ring stays in the tank as it drains; above the surface it adds nothing); in a tank
+    /// document, below each fill's surface.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub depth: Option<f64>,
+    /// Height of the ring above the tank's datum (m, ≥ 0): fixed in the tank.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub height: Option<f64>,
+    /// Radial width `w` (m), at most the tank's radius.
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
+    pub width: f64,
 }
 
 impl Damping {
@@ -313,13 +355,84 @@ impl Damping {
                 format!("{pointer}/correlation"),
                 "is required with viscosity (\"mikishev\" or \"stephens\")",
             ),
+            (None, None, None) if self.baffles.is_some() => {}
             (None, None, None) => p.push(pointer, "give ratio, or correlation and viscosity"),
             (Some(_), _, _) => p.push(
                 format!("{pointer}/ratio"),
                 "give either ratio or correlation and viscosity, not both",
             ),
         }
+        self.check_growth(p, pointer, shape);
         p.0.len() == before
+    }
+
+    /// The growth's problems: a law needs both `slope` and `law`; baffles and a law are not
+    /// given together; every ring is placed once and no wider than the tank.
+    fn check_growth(&self, p: &mut Problems, pointer: &str, shape: &Shape) {
+        match (self.slope, self.law) {
+            (Some(a), Some(_)) => {
+                p.non_negative(&format!("{pointer}/slope"), a);
+            }
+            (Some(_), None) => p.push(
+                format!("{pointer}/law"),
+                "is required with slope (\"amplitude\" or \"instantaneous\")",
+            ),
+            (None, Some(_)) => p.push(format!("{pointer}/slope"), "is required with law (1/m)"),
+            (None, None) => {}
+        }
+        if let Some(x) = self.coogan_factor {
+            if self.baffles.is_none() {
+                p.push(
+                    format!("{pointer}/coogan_factor"),
+                    "applies to baffles only",
+                );
+            } else if !(x.is_finite() && (1.0..=3.0).contains(&x)) {
+                p.push(
+                    format!("{pointer}/coogan_factor"),
+                    format!("must be in [1, 3], found {x}"),
+                );
+            }
+        }
+        let Some(rings) = &self.baffles else {
+            return;
+        };
+        let at = format!("{pointer}/baffles");
+        if self.slope.is_some() || self.law.is_some() {
+            p.push(&at, "give a law (slope and law) or baffles, not both");
+        }
+        if rings.is_empty() || rings.len() > MAX_BAFFLES {
+            p.push(
+                &at,
+                format!("must hold 1 to {MAX_BAFFLES} rings, found {}", rings.len()),
+            );
+        }
+        let radius = shape.max_radius();
+        for (i, ring) in rings.iter().enumerate().take(MAX_BAFFLES) {
+            let at = format!("{at}/{i}");
+            match (ring.depth, ring.height) {
+                (Some(d), None) => {
+                    p.non_negative(&format!("{at}/depth"), d);
+                }
+                (None, Some(z)) => {
+                    p.non_negative(&format!("{at}/height"), z);
+                }
+                (Some(_), Some(_)) => p.push(
+                    format!("{at}/height"),
+                    "give depth (below the free surface) or height (above the datum), not both",
+                ),
+                (None, None) => p.push(
+                    format!("{at}/depth"),
+                    "is required (m below the free surface; or give height above the datum)",
+                ),
+            }
+            let w = ring.width;
+            if !(w.is_finite() && w > 0.0 && w <= radius) {
+                p.push(
+                    format!("{at}/width"),
+                    format!("must be in (0, {radius}] m (the tank's radius), found {w}"),
+                );
+            }
+        }
     }
 }
 

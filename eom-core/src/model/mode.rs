@@ -42,36 +42,105 @@ pub struct Mode {
     pub law: Option<AmplitudeLaw>,
 }
 
-/// A damping ratio `ζ = ζ₀ + α A` that grows with the mode's amplitude `A`
-/// ([`crate::document::damping`]).
+/// A damping ratio `ζ = ζ₀ + α A^p` that grows with the mode's amplitude `A`
+/// ([`crate::document::damping`]): `p = 1` for a slosh entry's law, `p = ½` for a tank's ring
+/// baffles (Miles: `ζ ∝ (η/R)^{1/2}`, [`crate::model::tank::damping::miles`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AmplitudeLaw {
     /// `ζ₀`.
     pub ratio: f64,
-    /// `α` (1/m).
+    /// `α` (1/m, or 1/√m for `p = ½`).
     pub slope: f64,
     /// What `A` is.
     pub kind: LawKind,
+    /// The power `p` of the amplitude.
+    pub power: LawPower,
+}
+
+/// The power of the amplitude in a damping law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LawPower {
+    /// `ζ₀ + α A`.
+    #[default]
+    Linear,
+    /// `ζ₀ + α √A` (ring baffles).
+    SquareRoot,
+}
+
+impl LawPower {
+    /// The exponent `p`.
+    pub fn exponent(self) -> f64 {
+        match self {
+            LawPower::Linear => 1.0,
+            LawPower::SquareRoot => 0.5,
+        }
+    }
+
+    /// The first harmonic of the instantaneous law `A = |δ|` on a planar cycle `δ = A sin ωt`:
+    /// its equivalent ratio is `ζ₀ + c_p α A^p` with `c_p = ∫|sin|^p cos² / ∫cos²` over a
+    /// period, `2B((p+1)/2, 3/2)/π`: `4/(3π)` for `p = 1`, `2B(3/4, 3/2)/π` for `p = ½`.
+    pub fn describing_factor(self) -> f64 {
+        match self {
+            LawPower::Linear => 4.0 / (3.0 * std::f64::consts::PI),
+            // 2 Γ(3/4) Γ(3/2) / (π Γ(9/4)).
+            LawPower::SquareRoot => 0.610_207_810_801_450_7,
+        }
+    }
 }
 
 impl AmplitudeLaw {
+    /// The law `ζ₀ + α A` of a slosh entry.
+    pub fn linear(ratio: f64, slope: f64, kind: LawKind) -> Self {
+        AmplitudeLaw {
+            ratio,
+            slope,
+            kind,
+            power: LawPower::Linear,
+        }
+    }
+
+    /// The amplitude `A*` at which the law's equivalent ratio on a cycle reaches `required`,
+    /// `None` when it never does (no growth) or needs none (`ζ₀ ≥ required`): `((ζ_req − ζ₀)/α)^{1/p}`
+    /// for the amplitude law, `((ζ_req − ζ₀)/(c_p α))^{1/p}` for the instantaneous one
+    /// ([`LawPower::describing_factor`]).
+    pub fn limit_cycle(&self, required: f64) -> Option<f64> {
+        let x = (required - self.ratio) / self.slope;
+        let x = match (self.kind, self.power) {
+            (LawKind::Amplitude, _) => x,
+            // 1/c₁ = 3π/4, written so.
+            (LawKind::Instantaneous, LawPower::Linear) => 0.75 * std::f64::consts::PI * x,
+            (LawKind::Instantaneous, power) => x / power.describing_factor(),
+        };
+        let a = match self.power {
+            LawPower::Linear => x,
+            LawPower::SquareRoot => x * x,
+        };
+        (self.slope > 0.0 && x > 0.0 && x.is_finite()).then_some(a)
+    }
+
     /// What the law adds to an MSD's coefficient at its linear part `2 m ω ζ₀`, for a mode of
     /// `mass` and stiffness `k` (`ω² = k/m` now) whose lateral displacement and velocity have
-    /// the squared norms `d2` and `v2`: `2 m α √(ω²|δ|² + |δ̇|²)` for the amplitude law (finite
-    /// where `ω` is 0), `2 m ω α |δ|` for the instantaneous one. Written without a division,
-    /// `2α √(m (k|δ|² + m|δ̇|²))` and `2α √(m k |δ|²)`: one square root is the whole cost.
+    /// the squared norms `d2` and `v2`: `2 m ω α A^p`, with `ω A = √(ω²|δ|² + |δ̇|²)` for the
+    /// amplitude law (finite where `ω` is 0) and `|δ|` for the instantaneous one. Written without
+    /// a division, with `I = k|δ|² + m|δ̇|²` (amplitude) or `k|δ|²` (instantaneous):
+    /// `2α √(m I)` for `p = 1`, `2α √(m √(k I))` for `p = ½` — one square root or two.
     #[inline(always)]
     pub fn msd_growth<T: RealField + Copy>(&self, mass: T, k: T, d2: T, v2: T) -> T {
         let inner = match self.kind {
             LawKind::Amplitude => k * d2 + mass * v2,
             LawKind::Instantaneous => k * d2,
         };
-        convert::<f64, T>(2.0 * self.slope) * (mass * inner).sqrt()
+        let root = match self.power {
+            LawPower::Linear => (mass * inner).sqrt(),
+            LawPower::SquareRoot => (mass * (k * inner).sqrt()).sqrt(),
+        };
+        convert::<f64, T>(2.0 * self.slope) * root
     }
 
     /// The same for a pendulum's hinge coefficient (the MSD's times `L²`), for a rod of
-    /// `length` under the proper acceleration `k3` (`ω² = k3/L`): `2 m α L √(L (k3|δ|² + L|δ̇|²))`
-    /// and `2 m α L √(L k3 |δ|²)`.
+    /// `length` under the proper acceleration `k3` (`ω² = k3/L`): with `I = k3|δ|² + L|δ̇|²`
+    /// (amplitude) or `k3|δ|²` (instantaneous), `2 m α L √(L I)` for `p = 1` and
+    /// `2 m α L √(L √(k3 I))` for `p = ½`.
     #[inline(always)]
     pub fn pendulum_growth<T: RealField + Copy>(
         &self,
@@ -85,7 +154,11 @@ impl AmplitudeLaw {
             LawKind::Amplitude => k3 * d2 + length * v2,
             LawKind::Instantaneous => k3 * d2,
         };
-        convert::<f64, T>(2.0 * self.slope) * mass * length * (length * inner).sqrt()
+        let root = match self.power {
+            LawPower::Linear => (length * inner).sqrt(),
+            LawPower::SquareRoot => (length * (k3 * inner).sqrt()).sqrt(),
+        };
+        convert::<f64, T>(2.0 * self.slope) * mass * length * root
     }
 }
 
@@ -192,4 +265,106 @@ pub struct MassProperties {
     pub cg: Vector3<f64>,
     /// Inertia about the centre of mass, B axes (kg·m²).
     pub inertia: Matrix3<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn laws() -> impl Iterator<Item = AmplitudeLaw> {
+        [LawKind::Amplitude, LawKind::Instantaneous]
+            .into_iter()
+            .flat_map(|kind| {
+                [LawPower::Linear, LawPower::SquareRoot].map(|power| AmplitudeLaw {
+                    ratio: 3e-4,
+                    slope: 0.07,
+                    kind,
+                    power,
+                })
+            })
+    }
+
+    /// `A` by its definition (docs/model.md): the envelope `√(|δ|² + |δ̇|²/ω²)` or `|δ|`.
+    fn amplitude(law: &AmplitudeLaw, omega: f64, d2: f64, v2: f64) -> f64 {
+        match law.kind {
+            LawKind::Amplitude => (d2 + v2 / (omega * omega)).sqrt(),
+            LawKind::Instantaneous => d2.sqrt(),
+        }
+    }
+
+    /// The division-free growth is `2 m ω α A^p` (an MSD's) and `L²` times it at a pendulum's
+    /// hinge (`ω² = k3/L`), for both kinds and powers.
+    #[test]
+    fn the_growth_is_two_m_omega_alpha_a_to_the_p() {
+        let (m, k, d2, v2): (f64, f64, f64, f64) = (1503.0, 4461.0, 0.031, 0.052);
+        let (k3, length): (f64, f64) = (1.625, 0.547);
+        for law in laws() {
+            let p = law.power.exponent();
+            let omega = (k / m).sqrt();
+            let want = 2.0 * m * omega * law.slope * amplitude(&law, omega, d2, v2).powf(p);
+            let got = law.msd_growth(m, k, d2, v2);
+            assert!((got / want - 1.0).abs() < 1e-14, "{law:?}: {got} {want}");
+            let omega = (k3 / length).sqrt();
+            let want = 2.0
+                * m
+                * omega
+                * law.slope
+                * amplitude(&law, omega, d2, v2).powf(p)
+                * length
+                * length;
+            let got = law.pendulum_growth(m, k3, length, d2, v2);
+            assert!((got / want - 1.0).abs() < 1e-14, "{law:?}: {got} {want}");
+        }
+    }
+
+    /// `c_p` is the first harmonic of `|sin|^p` against `cos²` (Simpson's rule over a period; at
+    /// `p = ½` its error falls only as `h^{3/2}`, below 1e-9 here).
+    #[test]
+    fn the_describing_factor_is_the_first_harmonic() {
+        for power in [LawPower::Linear, LawPower::SquareRoot] {
+            let n = 2_000_000;
+            let h = 2.0 * PI / n as f64;
+            let f = |t: f64| t.sin().abs().powf(power.exponent()) * t.cos().powi(2);
+            let sum: f64 = (0..=n)
+                .map(|i| {
+                    let w = if i == 0 || i == n {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    w * f(i as f64 * h)
+                })
+                .sum();
+            let c = sum * h / 3.0 / PI;
+            assert!(
+                (c - power.describing_factor()).abs() < 1e-8,
+                "{power:?}: {c}"
+            );
+        }
+    }
+
+    /// The limit cycle puts the equivalent ratio `ζ₀ + c α A^p` at the required one, and there
+    /// is none without growth or need.
+    #[test]
+    fn the_limit_cycle_meets_the_required_ratio() {
+        for law in laws() {
+            let a = law.limit_cycle(0.01157).unwrap();
+            let c = match law.kind {
+                LawKind::Amplitude => 1.0,
+                LawKind::Instantaneous => law.power.describing_factor(),
+            };
+            let zeta = law.ratio + c * law.slope * a.powf(law.power.exponent());
+            assert!((zeta - 0.01157).abs() < 1e-15, "{law:?}");
+            assert_eq!(law.limit_cycle(2e-4), None);
+            assert_eq!(
+                AmplitudeLaw { slope: 0.0, ..law }.limit_cycle(0.01157),
+                None
+            );
+        }
+        let linear = AmplitudeLaw::linear(0.0, 0.1, LawKind::Instantaneous);
+        assert!((linear.limit_cycle(0.01).unwrap() - 0.75 * PI * 0.1).abs() < 1e-15);
+    }
 }

@@ -548,6 +548,7 @@ impl Scenario {
             burnt_at_end,
             nominal_acceleration: reference,
             first_mode: first_tank_mode,
+            laws,
         };
         let tanks = crate::model::tank::flight::build_tanks(&self.tanks, &run, &at, &mut p);
         if modes.len() + tanks.iter().map(|(_, m)| m.len()).sum::<usize>() > MAX_MODES {
@@ -785,11 +786,8 @@ fn ratio_and_law(
         ModeDamping::Law(l) => {
             let ratio_ok = p.non_negative(&format!("{at}/ratio"), l.ratio);
             let slope_ok = p.non_negative(&format!("{at}/slope"), l.slope);
-            let law = (ratio_ok && slope_ok && l.slope > 0.0 && laws).then_some(AmplitudeLaw {
-                ratio: l.ratio,
-                slope: l.slope,
-                kind: l.law,
-            });
+            let law = (ratio_ok && slope_ok && l.slope > 0.0 && laws)
+                .then_some(AmplitudeLaw::linear(l.ratio, l.slope, l.law));
             (l.ratio, law)
         }
     }

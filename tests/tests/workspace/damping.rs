@@ -224,11 +224,7 @@ fn limit_cycle_run(station: f64, kind: LawKind, z0: f64, duration: f64) -> (Simu
     let (planar, gains) = crate::danger::worked();
     let mut system = planar.with_station(0, station).system(Analogy::Msd);
     system.control = Some(crate::danger::gimbal_law(gains));
-    system.modes[0].law = Some(AmplitudeLaw {
-        ratio: 3e-4,
-        slope: 0.1,
-        kind,
-    });
+    system.modes[0].law = Some(AmplitudeLaw::linear(3e-4, 0.1, kind));
     // The law's linear part, as validation would set it: `2 m ω ζ₀`.
     let (m, k) = (system.modes[0].mass, system.modes[0].stiffness);
     system.modes[0].damping = 2.0 * 3e-4 * m * (k / m).sqrt();

@@ -4,6 +4,7 @@
 //! eom-core again.
 
 mod ablation;
+mod baffles;
 mod campaign;
 mod compare;
 mod control;

@@ -32,15 +32,36 @@ pub struct ModeZone {
     pub required_damping_ratio: Option<f64>,
     /// Predicted limit cycle where the mode is inside and under-damped and a slope is given.
     pub limit_cycle: Option<LimitCycle>,
+    /// Why there is no limit cycle, when there is none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_limit_cycle: Option<NoLimitCycle>,
 }
 
-/// Predicted slosh limit-cycle amplitudes (m).
+/// Why a mode settles on no limit cycle.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoLimitCycle {
+    /// The station is outside the k3-extended zone: the slosh decays whatever its damping.
+    OutsideZone,
+    /// Inside, but the linear ratio `ζ₀` is already at least `ζ_req`: the slosh decays.
+    DampedEnough,
+    /// Inside and under-damped with a constant ratio: the slosh grows without bound (in the
+    /// linear analysis).
+    LinearDamping,
+    /// Inside, and no damping ratio up to 1 stabilises the loop: no cycle to settle on.
+    NotStabilisable,
+}
+
+/// Predicted slosh limit-cycle amplitudes (m), for the law `ζ₀ + α A^p` (`p = 1`; `½` for a
+/// tank's ring baffles).
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LimitCycle {
-    /// For `ζ(A) = ζ₀ + α A`: `A* = (ζ_req − ζ₀)/α`.
+    /// For the amplitude law: `A* = ((ζ_req − ζ₀)/α)^{1/p}`.
     pub amplitude: f64,
-    /// For the instantaneous law `c(x) = 2 m ω (ζ₀ + α |x|)`: `(3π/4) (ζ_req − ζ₀)/α`.
+    /// For the instantaneous law `c(x) = 2 m ω (ζ₀ + α |x|^p)`: `((ζ_req − ζ₀)/(c_p α))^{1/p}`,
+    /// `c_1 = 4/(3π)` ([`crate::model::mode::LawPower::describing_factor`]).
     pub amplitude_instantaneous_law: f64,
 }
 

@@ -417,6 +417,7 @@ pub(super) fn planar_from_scenario(
                 // A damping law's slope: the zone's limit cycle of the mode (its linear part is
                 // the ratio above).
                 damping_slope: m.law.map(|law| law.slope),
+                damping_power: m.law.map(|law| law.power).unwrap_or_default(),
             }
         })
         .collect::<Vec<_>>();

@@ -57,6 +57,10 @@ pub struct PlanarMode {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub damping_slope: Option<f64>,
+    /// The power of the amplitude in that law: `A` itself, or `√A` for a tank's ring baffles
+    /// (a scenario's; a planar document's law is linear).
+    #[serde(skip)]
+    pub damping_power: crate::model::mode::LawPower,
 }
 
 /// The control plane.

@@ -44,16 +44,7 @@ pub fn analyse(
         let inside = m.station > k3_extended[0] && m.station < k3_extended[1];
         let margin = (m.station - k3_extended[0]).min(k3_extended[1] - m.station);
         let zeta_req = required_damping_ratio(planar, gains, j);
-        let limit_cycle = match (zeta_req, m.damping_slope) {
-            (Some(req), Some(alpha)) if inside && alpha > 0.0 && m.damping_ratio < req => {
-                let a = (req - m.damping_ratio) / alpha;
-                Some(LimitCycle {
-                    amplitude: a,
-                    amplitude_instantaneous_law: 0.75 * std::f64::consts::PI * a,
-                })
-            }
-            _ => None,
-        };
+        let (limit_cycle, no_limit_cycle) = limit_cycle(m, inside, zeta_req);
         modes.push(ModeZone {
             label: planar
                 .labels
@@ -70,6 +61,7 @@ pub fn analyse(
             margin,
             required_damping_ratio: zeta_req,
             limit_cycle,
+            no_limit_cycle,
         });
     }
     let here = max_real_part(planar, gains).ok_or(DangerZoneError::Singular {
@@ -175,4 +167,41 @@ pub fn analyse(
         notes,
         burn: None,
     })
+}
+
+/// The limit cycle of mode `m` (inside the zone or not, needing `required`), or why it has none.
+fn limit_cycle(
+    m: &PlanarMode,
+    inside: bool,
+    required: Option<f64>,
+) -> (Option<LimitCycle>, Option<NoLimitCycle>) {
+    use crate::model::mode::{AmplitudeLaw, LawKind};
+    let law = |kind| AmplitudeLaw {
+        ratio: m.damping_ratio,
+        slope: m.damping_slope.unwrap_or(0.0),
+        kind,
+        power: m.damping_power,
+    };
+    let why = match required {
+        _ if !inside => NoLimitCycle::OutsideZone,
+        None => NoLimitCycle::NotStabilisable,
+        Some(req) if m.damping_ratio >= req => NoLimitCycle::DampedEnough,
+        Some(_) if m.damping_slope.is_none_or(|a| a <= 0.0) => NoLimitCycle::LinearDamping,
+        Some(req) => {
+            let cycle = law(LawKind::Amplitude)
+                .limit_cycle(req)
+                .zip(law(LawKind::Instantaneous).limit_cycle(req));
+            return match cycle {
+                Some((amplitude, instantaneous)) => (
+                    Some(LimitCycle {
+                        amplitude,
+                        amplitude_instantaneous_law: instantaneous,
+                    }),
+                    None,
+                ),
+                None => (None, Some(NoLimitCycle::LinearDamping)),
+            };
+        }
+    };
+    (None, Some(why))
 }

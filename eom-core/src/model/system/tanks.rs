@@ -4,7 +4,7 @@
 
 use super::System;
 use super::time_table::{MIN_TIME_NODES, TIME_NODES_PER_TABLE_INTERVAL, TIME_SPACING, TimeTable};
-use crate::model::mode::MassProperties;
+use crate::model::mode::{LawPower, MassProperties};
 use crate::model::tank::flight::{DRY_FRACTION, Flow, TankModel};
 
 impl System {
@@ -105,11 +105,14 @@ impl System {
     }
 
     /// The times in `(0, duration)` at which a tank's fill crosses a joint of its wall (its
-    /// table's splines meet there, and its parameters kink: [`crate::model::tank::table`]).
+    /// table's splines meet there, and its parameters kink: [`crate::model::tank::table`]) or a
+    /// ring baffle (its modes' damping jumps).
     pub fn joint_times(&self) -> Vec<f64> {
         self.tanks
             .iter()
-            .flat_map(|tank| tank.joints.iter().filter_map(|&v| self.time_below(tank, v)))
+            .flat_map(|tank| {
+                (tank.joints.iter().chain(&tank.rings)).filter_map(|&v| self.time_below(tank, v))
+            })
             .collect()
     }
 
@@ -184,7 +187,11 @@ impl System {
         edges.extend(self.tank_breakpoints());
         edges.push(self.duration);
         edges.dedup();
-        let most = TimeTable::most_nodes(modes);
+        // Ring baffles set their modes' law slopes by the fill: a sixth quantity a mode.
+        let slopes = self.modes[first_mode..]
+            .iter()
+            .any(|m| m.law.is_some_and(|l| l.power == LawPower::SquareRoot));
+        let most = TimeTable::most_nodes(modes, slopes);
         let mut stretches = Vec::with_capacity(edges.len() - 1);
         let mut nodes = 0;
         for w in edges.windows(2) {
@@ -197,15 +204,22 @@ impl System {
         }
         let mut live = self.clone();
         let end = *edges.last().expect("the run has an end");
-        Some(TimeTable::build(first_mode, modes, &stretches, end, |t| {
-            self.tanks_at(t, &mut live);
-            let rigid = MassProperties {
-                mass: live.mass,
-                cg: live.cg,
-                inertia: live.inertia,
-            };
-            (live.modes.clone(), rigid)
-        }))
+        Some(TimeTable::build(
+            first_mode,
+            modes,
+            slopes,
+            &stretches,
+            end,
+            |t| {
+                self.tanks_at(t, &mut live);
+                let rigid = MassProperties {
+                    mass: live.mass,
+                    cg: live.cg,
+                    inertia: live.inertia,
+                };
+                (live.modes.clone(), rigid)
+            },
+        ))
     }
 
     /// Brings `live` (a copy of this system) to time `t` through `table` (this system's time

@@ -11,7 +11,8 @@ use crate::model::tank::spline::{self, LANES, Splines};
 use nalgebra::{Matrix3, Vector3};
 
 /// What the right-hand side reads of the tanks, as functions of time: every tank mode's mass,
-/// stiffness, damping, anchor (along x_b) and length, and the rigid body's mass, centre of mass
+/// stiffness, damping, anchor (along x_b) and length (and, with ring baffles, its damping law's
+/// slope, which the fill sets), and the rigid body's mass, centre of mass
 /// and inertia, tabulated at build time from [`crate::model::System::tanks_at`] and read back
 /// by cubic splines — one Horner cubic per quantity at each evaluation, instead of each tank's
 /// table, damping law and the rigid body's sum.
@@ -42,6 +43,8 @@ pub struct TimeTable {
     first_mode: usize,
     /// Tank modes.
     modes: usize,
+    /// Quantities a mode: five, six with the law slopes of ring baffles.
+    quantities: usize,
 }
 
 /// Longest spacing of a [`TimeTable`]'s nodes (s): a fill that moves slowly and a thrust
@@ -60,39 +63,51 @@ pub const TIME_NODES_PER_TABLE_INTERVAL: f64 = 2.0;
 pub const MIN_TIME_NODES: usize = 9;
 
 impl TimeTable {
-    /// Lane groups holding the tank modes: five quantities a mode, one after the other (eight
-    /// modes fill five groups exactly).
-    fn mode_groups(modes: usize) -> usize {
-        (5 * modes).div_ceil(LANES)
+    /// Quantities a mode: five, and the law's slope with `slopes`.
+    fn quantities(slopes: bool) -> usize {
+        5 + usize::from(slopes)
+    }
+
+    /// Lane groups holding the tank modes: `q` quantities a mode, one after the other (eight
+    /// modes fill `q` groups exactly).
+    fn mode_groups(modes: usize, q: usize) -> usize {
+        (q * modes).div_ceil(LANES)
     }
 
     /// Quantities per node: the modes' groups, then ten of the rigid body in two groups.
-    fn series(modes: usize) -> usize {
-        LANES * (Self::mode_groups(modes) + 2)
+    fn series(modes: usize, q: usize) -> usize {
+        LANES * (Self::mode_groups(modes, q) + 2)
     }
 
-    /// Most nodes a table of `modes` tank modes may have within [`MAX_TIME_TABLE_BYTES`].
-    pub fn most_nodes(modes: usize) -> usize {
-        MAX_TIME_TABLE_BYTES / (Self::series(modes) * 40)
+    /// Most nodes a table of `modes` tank modes (with their law `slopes`) may have within
+    /// [`MAX_TIME_TABLE_BYTES`].
+    pub fn most_nodes(modes: usize, slopes: bool) -> usize {
+        MAX_TIME_TABLE_BYTES / (Self::series(modes, Self::quantities(slopes)) * 40)
     }
 
     /// The table through the nodes of `stretches` (each a stretch's times, the stretches end to
-    /// end, the run ending at `end`), of the `modes` tank modes from `first_mode`: `compose(t)`
-    /// gives every mode of the system and the rigid body at `t`.
+    /// end, the run ending at `end`), of the `modes` tank modes from `first_mode` (with their
+    /// law slopes when `slopes`): `compose(t)` gives every mode of the system and the rigid body
+    /// at `t`.
     pub fn build(
         first_mode: usize,
         modes: usize,
+        slopes: bool,
         stretches: &[Vec<f64>],
         end: f64,
         mut compose: impl FnMut(f64) -> (Vec<Mode>, MassProperties),
     ) -> Self {
+        let q = Self::quantities(slopes);
         let mut sample = |t: f64| -> Vec<f64> {
             let (all, rigid) = compose(t);
-            let mut row = Vec::with_capacity(Self::series(modes));
+            let mut row = Vec::with_capacity(Self::series(modes, q));
             for m in &all[first_mode..] {
                 row.extend([m.mass, m.stiffness, m.damping, m.anchor.x, m.length]);
+                if slopes {
+                    row.push(m.law.map_or(0.0, |l| l.slope));
+                }
             }
-            row.resize(LANES * Self::mode_groups(modes), 0.0);
+            row.resize(LANES * Self::mode_groups(modes, q), 0.0);
             let j = &rigid.inertia;
             row.extend([rigid.mass, rigid.cg.x, rigid.cg.y, rigid.cg.z]);
             row.extend([
@@ -103,7 +118,7 @@ impl TimeTable {
                 j[(0, 2)],
                 j[(1, 2)],
             ]);
-            row.resize(Self::series(modes), 0.0);
+            row.resize(Self::series(modes, q), 0.0);
             row
         };
         // Sized once: the intervals are known (no reallocation of the largest array).
@@ -111,10 +126,11 @@ impl TimeTable {
         let mut table = TimeTable {
             knots: Vec::with_capacity(intervals + 1),
             inverse_width: Vec::with_capacity(intervals),
-            cubic: Vec::with_capacity(intervals * (Self::mode_groups(modes) + 2)),
-            groups: Self::mode_groups(modes) + 2,
+            cubic: Vec::with_capacity(intervals * (Self::mode_groups(modes, q) + 2)),
+            groups: Self::mode_groups(modes, q) + 2,
             first_mode,
             modes,
+            quantities: q,
         };
         for times in stretches {
             let n = times.len();
@@ -157,24 +173,39 @@ impl TimeTable {
     }
 
     /// Writes the tank modes at time `t` into `modes` (every mode of the system: the tank modes
-    /// are `modes[first_mode..]`) and returns the rigid body then: five quantities a mode,
-    /// eight modes to five lane groups, and two groups for the rigid body. `hint` is the
-    /// caller's last interval (0 to start).
+    /// are `modes[first_mode..]`) and returns the rigid body then: five quantities a mode (six
+    /// with law slopes), eight modes to five (six) lane groups, and two groups for the rigid
+    /// body. `hint` is the caller's last interval (0 to start).
     #[inline]
     pub fn apply(&self, t: f64, modes: &mut [Mode], hint: &mut usize) -> MassProperties {
+        if self.quantities == 6 {
+            self.apply_quantities::<6>(t, modes, hint)
+        } else {
+            self.apply_quantities::<5>(t, modes, hint)
+        }
+    }
+
+    /// [`TimeTable::apply`] with `Q` quantities a mode, known to the compiler.
+    #[inline(always)]
+    fn apply_quantities<const Q: usize>(
+        &self,
+        t: f64,
+        modes: &mut [Mode],
+        hint: &mut usize,
+    ) -> MassProperties {
         let i = self.interval(t, hint);
         let x = ((t - self.knots[i]) * self.inverse_width[i]).clamp(0.0, 1.0);
         let groups = &self.cubic[i * self.groups..(i + 1) * self.groups];
         let at = |g: usize| spline::horner(&groups[g], x);
-        // Eight modes at a time: their forty quantities are five whole groups.
+        // Eight modes at a time: their 8Q quantities are Q whole groups.
         const CHUNK: usize = 8;
-        let mut v = [0.0; 5 * CHUNK];
+        let mut v = [0.0; 6 * CHUNK];
         let modes = &mut modes[self.first_mode..self.first_mode + self.modes];
         for (c, chunk) in modes.chunks_mut(CHUNK).enumerate() {
-            for g in 0..(5 * chunk.len()).div_ceil(LANES) {
-                v[g * LANES..(g + 1) * LANES].copy_from_slice(&at(5 * c + g));
+            for g in 0..(Q * chunk.len()).div_ceil(LANES) {
+                v[g * LANES..(g + 1) * LANES].copy_from_slice(&at(Q * c + g));
             }
-            for (m, q) in chunk.iter_mut().zip(v.chunks_exact(5)) {
+            for (m, q) in chunk.iter_mut().zip(v.chunks_exact(Q)) {
                 // A dry tank's modes were exactly zero at every node of the stretch: exactly
                 // zero.
                 m.mass = q[0];
@@ -182,9 +213,14 @@ impl TimeTable {
                 m.damping = q[2];
                 m.anchor.x = q[3];
                 m.length = q[4];
+                if Q == 6
+                    && let Some(law) = m.law.as_mut()
+                {
+                    law.slope = q[5];
+                }
             }
         }
-        let rigid = Self::mode_groups(self.modes);
+        let rigid = Self::mode_groups(self.modes, Q);
         let (a, b) = (at(rigid), at(rigid + 1));
         let (xy, xz, yz) = (a[7], b[0], b[1]);
         MassProperties {

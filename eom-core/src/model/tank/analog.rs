@@ -26,9 +26,17 @@ pub struct AnalogMode {
     pub hinge_height: Option<f64>,
     /// Spring stiffness `m_n ω_n²` (N/m).
     pub stiffness: f64,
-    /// Damping ratio ζ (when the document gives damping).
+    /// Damping ratio ζ (when the document gives damping): the smooth wall's, or the law's `ζ₀`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping_ratio: Option<f64>,
+    /// The wave's height at the wall per lateral displacement of the slosh mass, `η/δ`: what
+    /// turns a mode's amplitude into the wave a ring baffle damps.
+    pub wave_per_displacement: f64,
+    /// With ring baffles, their damping per square root of the wave, `ζ/(η/R)^{1/2}` (Miles,
+    /// as slosh_ml reports it; [`super::damping::miles`]): the mode's ratio at amplitude `A` is
+    /// `damping_ratio` plus this times `(A·η/δ / R)^{1/2}`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baffle_damping: Option<f64>,
 }
 
 /// The part of the liquid that moves with the tank.
@@ -91,11 +99,12 @@ impl Analog {
         let liquid_mass = density * modes.volume;
         let mut out_modes = Vec::with_capacity(modes.lambda.len());
         let (mut slosh, mut moment, mut second) = (0.0, 0.0, 0.0);
-        for ((&lambda, &volume), &z) in modes
+        for (((&lambda, &volume), &z), &wave) in modes
             .lambda
             .iter()
             .zip(&modes.mass)
             .zip(&modes.spring_height)
+            .zip(&modes.wave)
         {
             let mass = density * volume;
             let omega2 = lambda * acceleration;
@@ -111,6 +120,8 @@ impl Analog {
                 hinge_height: located.then_some(z + 1.0 / lambda),
                 stiffness: mass * omega2,
                 damping_ratio: None,
+                wave_per_displacement: wave,
+                baffle_damping: None,
             });
         }
         let m0 = liquid_mass - slosh;

@@ -3,7 +3,8 @@
 //!
 //! With the free surface of radius `R` at depth `h`, mode `n` has `λ_n = ω_n²/a = (ξ_n/R)
 //! tanh(ξ_n h/R)`, slosh volume `m_n/ρ = π R² · 2R tanh(ξ_n h/R) / (ξ_n (ξ_n² − 1))` and spring
-//! height `z_n = h − (2R/ξ_n) tanh(ξ_n h/(2R))`, `ξ_n` the roots of `J₁′`.
+//! height `z_n = h − (2R/ξ_n) tanh(ξ_n h/(2R))`, `ξ_n` the roots of `J₁′`; its wave at the wall
+//! per displacement of the slosh mass is `η_n/δ_n = 2ξ_n tanh(ξ_n h/R)/(ξ_n² − 1)`.
 
 use std::f64::consts::PI;
 
@@ -21,6 +22,15 @@ pub fn cylinder_mode(r: f64, h: f64, n: usize) -> (f64, f64, f64) {
     let t = (k * h).tanh();
     let mass = PI * r * r * 2.0 * r * t / (XI[n] * (XI[n] * XI[n] - 1.0));
     (k * t, mass, h - 2.0 / k * (k * h / 2.0).tanh())
+}
+
+/// The wave height at the wall per displacement of mode `n`'s slosh mass, `η_n/δ_n =
+/// 2ξ_n tanh(ξ_n h/R)/(ξ_n² − 1)`: with `ψ = J₁(ξ_n r/R)/J₁(ξ_n)` (1 at the wall), `P_n = πR³/ξ_n²`
+/// (`J₂(ξ_n) = J₁(ξ_n)/ξ_n` where `J₁′` vanishes) and `N_n = πR²(1 − 1/ξ_n²)/2`, so
+/// `λ_n P_n/N_n` is this. The same follows from the potential energy, `½ρa∫η² = ½ m_n ω_n² δ²`.
+pub fn cylinder_wave(r: f64, h: f64, n: usize) -> f64 {
+    let xi = XI[n];
+    2.0 * xi * (xi * h / r).tanh() / (xi * xi - 1.0)
 }
 
 #[cfg(test)]

@@ -12,8 +12,26 @@
 //!   for `h ≤ R` and `0.131 B^{0.359} (1 + 0.46(2 − h/R))/(1.46(2 − h/R))/2π` above.
 //!
 //! There is no smooth-wall correlation for a capsule or a general profile: those take an explicit
-//! ratio. Ring baffles (Miles) are amplitude dependent and not offered here. The `damping` section itself
-//! is a document ([`crate::document::tank::Damping`]).
+//! ratio. The `damping` section itself is a document ([`crate::document::tank::Damping`]).
+//!
+//! # Ring baffles
+//!
+//! A flat ring of width `w` on the wall, `d` below the free surface, damps the first mode by
+//! Miles' law (J. Appl. Mech. 25, 1958; Dodge 2000 and slosh_ml take its constant as a damping
+//! ratio):
+//!
+//! ```text
+//! ζ = 2.83 e^{−4.6 x d/R} β^{3/2} (η/R)^{1/2},      β = (w/R)(2 − w/R),
+//! ```
+//!
+//! `β` the fraction of the cross-section the ring blocks, `η` the wave's height at the wall,
+//! `x` Coogan's correction of the exponent (1 for Miles; Coogan & Green, AIAA 2019-4436, suggest
+//! 1.55, Miles being non-conservative for deep rings). Several rings add (Bauer); a ring above
+//! the surface adds nothing. `R` is the free surface's radius (the cylinder's, for which the law
+//! was measured; in other shapes the local one, a ring wider than it blocking the whole
+//! section). The law grows as the square root of the wave, so a baffled mode's damping is
+//! `ζ₀ + κ √A` with `κ = miles · ((η/δ)/R)^{1/2}` and `η/δ` the tank solver's wave per
+//! displacement ([`super::solver::FillModes::wave`]): [`crate::model::mode::LawPower::SquareRoot`].
 
 use crate::document::tank::{Correlation, Damping, Shape};
 use std::f64::consts::PI;
@@ -74,9 +92,45 @@ pub(crate) fn mikishev_sphere(nu: f64, r: f64, h: f64, a: f64) -> f64 {
     }
 }
 
+/// Miles' ring-baffle damping per square root of the wave, `ζ/(η/R)^{1/2} = Σ 2.83 e^{−4.6 x
+/// d/R} β^{3/2}` (what slosh_ml reports), over `rings` given as (depth below the surface, width),
+/// for the surface radius `radius` and Coogan's `factor` (1: Miles').
+pub fn miles(rings: impl IntoIterator<Item = (f64, f64)>, radius: f64, factor: f64) -> f64 {
+    rings
+        .into_iter()
+        .filter(|&(depth, _)| depth >= 0.0)
+        .map(|(depth, width)| {
+            let w = (width / radius).min(1.0);
+            let blocked = w * (2.0 - w);
+            2.83 * (-4.6 * factor * depth / radius).exp() * blocked * blocked.sqrt()
+        })
+        .sum()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// docs/literature.md §1.4's worked numbers: d/R = 0.2, w/R = 0.1, η/R = 0.1 give 0.0295;
+    /// d/R = 0.1, w/R = 0.15, η/R = 0.05 give 0.0584. Rings add; one above the surface does
+    /// not; Coogan's factor is the exponent's.
+    #[test]
+    fn miles_gives_the_literature_numbers() {
+        let one = miles([(0.2, 0.1)], 1.0, 1.0) * 0.1f64.sqrt();
+        let two = miles([(0.1, 0.15)], 1.0, 1.0) * 0.05f64.sqrt();
+        assert!((one - 0.0295).abs() < 5e-5, "{one}");
+        assert!((two - 0.0584).abs() < 5e-5, "{two}");
+        // Scale-free: a tank twice the size with rings twice as deep and wide.
+        assert!(
+            (miles([(0.4, 0.2)], 2.0, 1.0) / miles([(0.2, 0.1)], 1.0, 1.0) - 1.0).abs() < 1e-14
+        );
+        let both = miles([(0.2, 0.1), (0.1, 0.15), (-0.05, 0.3)], 1.0, 1.0);
+        assert!(
+            (both - miles([(0.2, 0.1)], 1.0, 1.0) - miles([(0.1, 0.15)], 1.0, 1.0)).abs() < 1e-15
+        );
+        let coogan = miles([(0.2, 0.1)], 1.0, 1.55) / miles([(0.2, 0.1)], 1.0, 1.0);
+        assert!((coogan - (-4.6 * 0.55 * 0.2f64).exp()).abs() < 1e-14);
+    }
 
     /// docs/literature.md §1.4's worked numbers (R = 1, h = 1.5, a = 1.625).
     #[test]

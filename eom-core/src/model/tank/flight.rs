@@ -38,7 +38,7 @@ use crate::document::problems::Problems;
 use crate::document::profile::Profile;
 use crate::document::tank::{MAX_TANKS, TankAnalogy, TankEntry};
 use crate::eom::slosh::Analogy;
-use crate::model::mode::{MassProperties, Mode};
+use crate::model::mode::{AmplitudeLaw, LawKind, LawPower, MassProperties, Mode};
 use nalgebra::{Matrix3, Vector3};
 
 /// Standard gravity for `isp` (m/s²).
@@ -211,14 +211,35 @@ pub struct TankModel {
     /// Height of the liquid's centre of mass at the dry level (where a puddle rides).
     dry_cg: f64,
     damping: DampingLaw,
-    /// Series against the fill height: `λ_n` (N), `m_n/ρ` (N), `z_n` (N), `m_0/ρ`, `m_0 z_0/ρ`,
-    /// `I_0/ρ`, `ζ` (at the reference acceleration).
+    /// How the modes' damping grows with their amplitude.
+    growth: Growth,
+    /// Series against the fill height: `λ_n` (N), `m_n/ρ` (N), `z_n` (N), `η_n/δ_n` (N),
+    /// `m_0/ρ`, `m_0 z_0/ρ`, `I_0/ρ`, `ζ` (at the reference acceleration), the free surface's
+    /// radius.
     table: FillTable,
     /// The fill height of a volume.
     heights: VolumeCurve,
     /// The volumes inside the table's range where it is split (the wall's joints): the run's
     /// time table breaks where a fill crosses one.
     pub joints: Vec<f64>,
+    /// The volumes inside the table's range at a ring baffle's height, where the modes'
+    /// damping jumps (a ring above the surface adds nothing): breakpoints too.
+    pub rings: Vec<f64>,
+}
+
+/// How a tank's modes' damping grows with their amplitude.
+#[derive(Clone, Debug, PartialEq)]
+enum Growth {
+    /// Not at all, or by a law of fixed slope the modes carry ([`Mode::law`]).
+    Fixed,
+    /// By ring baffles (height above the datum, width): Miles' `κ √A` of
+    /// [`super::damping`], `κ` following the fill.
+    Baffles {
+        /// `(height, width)` of every ring (m).
+        rings: Vec<(f64, f64)>,
+        /// Coogan's factor on the exponent.
+        factor: f64,
+    },
 }
 
 impl TankModel {
@@ -238,7 +259,7 @@ impl TankModel {
 
     /// Series per node.
     fn series(modes: usize) -> usize {
-        3 * modes + 4
+        4 * modes + 5
     }
 
     /// The liquid depth at `volume` (exact: the root of the wall's volume cubic), from a guess
@@ -289,8 +310,9 @@ impl TankModel {
             return;
         }
         let n = self.modes;
-        let mut v = [0.0; 3 * crate::document::tank::MAX_MODES + 4];
-        self.table.eval(self.heights.height(volume), &mut v);
+        let mut v = [0.0; 4 * crate::document::tank::MAX_MODES + 5];
+        let h = self.heights.height(volume);
+        self.table.eval(h, &mut v);
         let zeta = match self.damping {
             DampingLaw::Ratio(r) => r,
             DampingLaw::Correlation {
@@ -305,14 +327,27 @@ impl TankModel {
                     } else {
                         x.powf(exponent)
                     };
-                    v[3 * n + 3] * factor
+                    v[4 * n + 3] * factor
                 } else {
                     0.0
                 }
             }
         };
+        // Miles' rings, per square root of the wave: the same for every mode.
+        let radius = v[4 * n + 4];
+        let miles = match &self.growth {
+            Growth::Baffles { rings, factor } => {
+                let rings = rings.iter().map(|&(z, w)| (h - z, w));
+                super::damping::miles(rings, radius, *factor)
+            }
+            Growth::Fixed => 0.0,
+        };
         for (k, m) in targets.iter_mut().enumerate() {
             let (lambda, mass, z) = (v[k], rho * v[n + k], v[2 * n + k]);
+            if let (Growth::Baffles { .. }, Some(law)) = (&self.growth, m.law.as_mut()) {
+                // ζ = ζ₀ + miles · (η/R)^{1/2}, η = (η/δ) A (ζ₀ is the linear part, `damping`).
+                law.slope = miles * (v[3 * n + k] / radius).sqrt();
+            }
             let omega = (lambda * a.max(0.0)).sqrt();
             let c = 2.0 * zeta * mass * omega;
             m.mass = mass;
@@ -333,7 +368,7 @@ impl TankModel {
                 }
             }
         }
-        let (m0, moment, i0) = (rho * v[3 * n], rho * v[3 * n + 1], rho * v[3 * n + 2]);
+        let (m0, moment, i0) = (rho * v[4 * n], rho * v[4 * n + 1], rho * v[4 * n + 2]);
         rigid.add(m0, self.datum + self.axis * (moment / m0), i0, &self.axis);
     }
 }
@@ -410,6 +445,9 @@ pub(crate) struct TankRun<'a> {
     pub nominal_acceleration: f64,
     /// Index of the first tank's first mode in the system's modes.
     pub first_mode: usize,
+    /// Whether damping laws grow with the amplitude (`model.nonlinear_damping`, default true):
+    /// false keeps every tank's linear part.
+    pub laws: bool,
 }
 
 /// Checks the scenario's tanks and builds their models (their modes are appended to `modes`,
@@ -427,6 +465,7 @@ pub(crate) fn build_tanks(
         burnt_at_end,
         nominal_acceleration,
         first_mode,
+        laws,
     } = *run;
     if entries.len() > MAX_TANKS {
         p.push(
@@ -518,7 +557,7 @@ pub(crate) fn build_tanks(
         next += e.modes;
     }
     let build = |(i, e): &(usize, &TankEntry), first: usize| {
-        let mut model = build_one(*i, e, burnt_at_end, nominal_acceleration, first);
+        let mut model = build_one(*i, e, burnt_at_end, nominal_acceleration, first, laws);
         if let (Some(map), Ok((m, modes))) = (analogy, model.as_mut()) {
             m.map_analogy(map, modes);
         }
@@ -545,6 +584,7 @@ fn build_one(
     burnt_at_end: f64,
     reference: f64,
     first_mode: usize,
+    laws: bool,
 ) -> Result<(TankModel, Vec<Mode>), String> {
     let wall = Wall::of(&e.shape);
     let tank_volume = wall.moments_below(wall.top()).volume;
@@ -575,6 +615,7 @@ fn build_one(
             row.extend(&m.lambda);
             row.extend(&m.mass);
             row.extend(&m.spring_height);
+            row.extend(&m.wave);
             let slosh: f64 = m.mass.iter().sum();
             let moment: f64 = m
                 .mass
@@ -599,6 +640,7 @@ fn build_one(
                     .as_ref()
                     .map_or(0.0, |d| super::damping::ratio(d, &e.shape, h, reference)),
             );
+            row.push(m.surface_radius);
             Ok(row)
         })
         .collect();
@@ -615,6 +657,47 @@ fn build_one(
         },
         Some(d) => DampingLaw::Ratio(d.ratio.unwrap_or(0.0)),
         None => DampingLaw::Ratio(0.0),
+    };
+    // The growth with the amplitude: a law of fixed slope (the modes carry it), or rings fixed
+    // in the tank (`depth` below the surface at t = 0), whose slope the fill sets.
+    let h0 = heights.height(v0);
+    let (growth, law) = match e.damping.as_ref().filter(|_| laws) {
+        Some(d) if d.baffles.is_some() => {
+            let rings: Vec<(f64, f64)> = (d.baffles.iter().flatten())
+                .map(|r| {
+                    (
+                        r.height.unwrap_or_else(|| h0 - r.depth.unwrap_or(0.0)),
+                        r.width,
+                    )
+                })
+                .collect();
+            let law = AmplitudeLaw {
+                ratio: 0.0,
+                slope: 0.0,
+                kind: LawKind::Amplitude,
+                power: LawPower::SquareRoot,
+            };
+            let growth = Growth::Baffles {
+                rings,
+                factor: d.coogan_factor.unwrap_or(1.0),
+            };
+            (growth, Some(law))
+        }
+        Some(d) => {
+            let law = d.slope.zip(d.law).filter(|(a, _)| *a > 0.0);
+            let law = law.map(|(a, kind)| AmplitudeLaw::linear(d.ratio.unwrap_or(0.0), a, kind));
+            (Growth::Fixed, law)
+        }
+        None => (Growth::Fixed, None),
+    };
+    // A ring's height is where the fill's damping jumps: a breakpoint of the run.
+    let rings = match &growth {
+        Growth::Baffles { rings, .. } => rings
+            .iter()
+            .filter(|(z, _)| *z > lowest && *z < highest)
+            .map(|&(z, _)| wall.moments_below(z).volume)
+            .collect(),
+        Growth::Fixed => Vec::new(),
     };
     let dry_h = heights.height(dry);
     let dry_moments = wall.moments_below(dry_h);
@@ -635,9 +718,11 @@ fn build_one(
         hinge_at_spring: false,
         dry_cg: dry_moments.z / dry_moments.volume,
         damping,
+        growth,
         table,
         heights,
         joints,
+        rings,
     };
     let blank = Mode {
         analogy: model.analogy,
@@ -650,7 +735,7 @@ fn build_one(
         displacement: [0.0; 2],
         velocity: [0.0; 2],
         rod: None,
-        law: None,
+        law,
     };
     Ok((model, vec![blank; e.modes]))
 }

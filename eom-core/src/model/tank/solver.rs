@@ -54,6 +54,10 @@
 //! m_n = ρ λ_n P_n² / N_n .
 //! ```
 //!
+//! The surface rises by `η = (λ_n P_n/N_n) x_n ψ_n cos θ`: the wave at the wall per displacement
+//! of the slosh mass is `η_n/δ_n = λ_n P_n ψ_n(wall)/N_n`, what a ring baffle's damping needs
+//! ([`super::damping::miles`]). (For the cylinder, `2ξ_n tanh(ξ_n h/R)/(ξ_n² − 1)`.)
+//!
 //! Its height comes from the kinetic energy's coupling of pitch `θ` with the mode, through the
 //! Stokes–Joukowski potential `Ω` of the liquid domain (`∂Ω/∂n = (r × n)_y` on the whole boundary,
 //! the free surface as a lid): `z_n = ∫F Ω ψ_n dA / P_n`, the spring height above the datum.
@@ -133,6 +137,9 @@ pub struct FillModes {
     pub mass: Vec<f64>,
     /// Spring heights `z_n` (m).
     pub spring_height: Vec<f64>,
+    /// Wave height at the wall per lateral displacement of the slosh mass, `η_n/δ_n`
+    /// (dimensionless, ≥ 0): [the module's](self) `λ_n P_n ψ_n(wall)/N_n`.
+    pub wave: Vec<f64>,
 }
 
 /// One-dimensional matrices across (in `s`), shared by every slab.
@@ -642,6 +649,7 @@ impl Solver {
             lambda: Vec::new(),
             mass: Vec::new(),
             spring_height: Vec::new(),
+            wave: Vec::new(),
         };
         for &m in order.iter().take(modes) {
             let lambda = eig.eigenvalues[m];
@@ -653,6 +661,8 @@ impl Solver {
             out.mass.push(pi * lambda * p * p / norm);
             out.spring_height
                 .push(omega.dot(&a2x) / (r_f * rad.a_s.dot(&x)));
+            // ψ at the wall is the last radial unknown (s = 1).
+            out.wave.push((lambda * p / norm * x[n - 1]).abs());
         }
         if out
             .lambda
@@ -681,7 +691,7 @@ pub fn discretisation_for(modes: usize) -> Discretisation {
 mod tests {
     use super::*;
     use crate::document::tank::Shape;
-    use crate::model::tank::cylinder::cylinder_mode;
+    use crate::model::tank::cylinder::{cylinder_mode, cylinder_wave};
     use crate::model::tank::geometry::Wall;
 
     fn solver(shape: Shape) -> Solver {
@@ -703,6 +713,7 @@ mod tests {
                 let (lambda, mass, z) = cylinder_mode(r, h, n);
                 // ω ∝ √λ; heights relative to themselves (z_n is small for shallow fills).
                 let errors = [
+                    got.wave[n] / cylinder_wave(r, h, n) - 1.0,
                     (got.lambda[n] / lambda).sqrt() - 1.0,
                     got.mass[n] / mass - 1.0,
                     got.spring_height[n] / z - 1.0,

@@ -103,8 +103,60 @@ fn flight(c: &mut Criterion) {
         },
     );
     group.finish();
-    eprintln!(
-        "three-tanks-40s: tanks draining (tables built + run) / frozen, paired: {:.3}",
-        tanks_sum.as_secs_f64() / frozen_sum.as_secs_f64()
-    );
+    if frozen_sum > Duration::ZERO {
+        eprintln!(
+            "three-tanks-40s: tanks draining (tables built + run) / frozen, paired: {:.3}",
+            tanks_sum.as_secs_f64() / frozen_sum.as_secs_f64()
+        );
+    }
+    baffled(c, json);
+}
+
+/// What ring baffles cost a run: the three tanks with two rings each against the same tanks
+/// without, under RK4's fixed step (the same evaluations, so the difference is the laws' square
+/// roots and the time table's sixth quantity), run alternately and their ratio printed.
+fn baffled(c: &mut Criterion, json: &str) {
+    use eom_core::document::scenario::Scenario;
+    use eom_core::solve::simulate::simulate;
+    let rk4 = |doc: &serde_json::Value| {
+        let mut doc = doc.clone();
+        doc["integrator"] = serde_json::json!({"method": "rk4", "step": 0.002});
+        Scenario::from_json(&doc.to_string())
+            .unwrap()
+            .validate()
+            .unwrap()
+    };
+    let mut doc: serde_json::Value = serde_json::from_str(json).unwrap();
+    let plain = rk4(&doc);
+    for tank in doc["tanks"].as_array_mut().unwrap() {
+        tank["damping"]["baffles"] = serde_json::json!([
+            {"depth": 0.05, "width": 0.05}, {"depth": 0.3, "width": 0.05}
+        ]);
+    }
+    let baffled = rk4(&doc);
+    assert!(baffled.modes.iter().all(|m| m.law.is_some()));
+    let mut group = c.benchmark_group("three-tanks-40s-rk4");
+    let (mut plain_sum, mut baffled_sum) = (Duration::ZERO, Duration::ZERO);
+    group.bench_function("baffled, paired with plain (run only)", |b| {
+        b.iter_custom(|iters| {
+            let mut took = Duration::ZERO;
+            for _ in 0..iters {
+                let start = Instant::now();
+                black_box(simulate(&plain, None).unwrap());
+                plain_sum += start.elapsed();
+                let start = Instant::now();
+                black_box(simulate(&baffled, None).unwrap());
+                took += start.elapsed();
+            }
+            baffled_sum += took;
+            took
+        })
+    });
+    group.finish();
+    if plain_sum > Duration::ZERO {
+        eprintln!(
+            "three-tanks-40s-rk4: baffled / plain, paired: {:.3}",
+            baffled_sum.as_secs_f64() / plain_sum.as_secs_f64()
+        );
+    }
 }

@@ -86,17 +86,38 @@ fn the_bundled_summary_is_what_slosh_simulate_prints() {
 
 #[test]
 fn the_closed_loop_summary_is_what_slosh_simulate_prints() {
+    summary_is_quoted("lander-closed-loop.json");
+}
+
+/// The worked lander's limit cycle (README, "A limit cycle"): the run as printed, and the
+/// danger zone of the same scenario predicting the cycle the README quotes (the run's own
+/// amplitude is held to it in `tests/tests/workspace/damping.rs`).
+#[test]
+fn the_limit_cycle_summary_is_what_slosh_simulate_prints() {
+    summary_is_quoted("worked-limit-cycle.json");
+    let scenario: serde_json::Value = serde_json::from_str(include_str!(
+        "../../../eom-core/scenarios/worked-limit-cycle.json"
+    ))
+    .unwrap();
+    let doc = serde_json::json!({"scenario": scenario, "time": 0});
+    let zone = eom_core::analysis::danger::danger_zone_json(&doc.to_string(), None).unwrap();
+    let mode = &zone.modes[0];
+    assert!(mode.inside);
+    let cycle = mode.limit_cycle.unwrap().amplitude_instantaneous_law;
+    assert!((cycle - 0.2655).abs() < 1e-4, "{cycle}");
+    assert!(readme().contains("= 0.2655 m`"));
+}
+
+/// The documentation quotes `slosh simulate eom-core/scenarios/FILE --format summary` as it
+/// prints.
+fn summary_is_quoted(file: &str) {
     let text = readme();
+    let path = format!(
+        "{}/../eom-core/scenarios/{file}",
+        env!("CARGO_MANIFEST_DIR")
+    );
     let out = Command::new(env!("CARGO_BIN_EXE_slosh"))
-        .args([
-            "simulate",
-            concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../eom-core/scenarios/lander-closed-loop.json"
-            ),
-            "--format",
-            "summary",
-        ])
+        .args(["simulate", &path, "--format", "summary"])
         .output()
         .unwrap();
     assert!(
@@ -107,7 +128,7 @@ fn the_closed_loop_summary_is_what_slosh_simulate_prints() {
     let printed = String::from_utf8(out.stdout).unwrap();
     assert!(
         text.contains(&printed),
-        "README's closed-loop summary differs from:\n{printed}"
+        "the documentation's summary of {file} differs from:\n{printed}"
     );
 }
 

@@ -366,3 +366,39 @@ fn the_danger_zone_of_a_scenario_with_a_law_predicts_its_limit_cycle() {
     );
     assert!(zone(None).modes.iter().all(|m| m.limit_cycle.is_none()));
 }
+
+/// A campaign over the law's slope shows the distribution of limit cycles: on the bundled
+/// worked lander (`eom-core/scenarios/worked-limit-cycle.json`, the instantaneous law), each
+/// run's `settled_amplitude/0` over the last 100 s is its own `A* = (3π/4)(ζ_req − ζ₀)/α`
+/// within 2e-3 (2 % asked), for slopes from 0.07 to 0.2 1/m (cycles from 0.38 m to 0.13 m).
+#[test]
+fn a_campaign_over_the_slope_settles_each_run_on_its_own_cycle() {
+    use eom_core::analysis::campaign::CampaignDocument;
+    let scenario: Value = serde_json::from_str(include_str!(
+        "../../../eom-core/scenarios/worked-limit-cycle.json"
+    ))
+    .unwrap();
+    let doc = json!({
+        "scenario": scenario, "runs": 6, "seed": 7,
+        "dispersions": [{"pointer": "/slosh/0/damping/slope", "uniform": {"low": 0.07, "high": 0.2}}],
+        "output": {"runs": true, "settle_window": 100.0}
+    });
+    let answer = CampaignDocument::from_json(&doc.to_string()).unwrap().run();
+    let zeta = required();
+    let mut spread = (f64::INFINITY, 0.0f64);
+    for run in &answer.runs {
+        assert_eq!(run.status, "ok", "{:?}", run.reason);
+        let alpha = run.inputs["/slosh/0/damping/slope"];
+        let predicted = 0.75 * std::f64::consts::PI * (zeta - 3e-4) / alpha;
+        let settled = run.metrics["settled_amplitude/0"];
+        assert!(
+            (settled - predicted).abs() < 2e-3 * predicted,
+            "α = {alpha}: settled on {settled} m against {predicted} m"
+        );
+        spread = (spread.0.min(settled), spread.1.max(settled));
+    }
+    assert!(
+        spread.1 > 1.5 * spread.0,
+        "the draws span the cycles: {spread:?}"
+    );
+}

@@ -57,6 +57,10 @@ pub struct SloshEffector {
     x: Vec<f64>,
     scratch: Vec<ModeScratch<f64>>,
     shares: Vec<ModeShare<f64>>,
+    /// The scenario's nominal axial acceleration at the last [`SloshEffector::set_time`] (m/s²):
+    /// the proper acceleration a pendulum's damping law reads its frequency `√(k3/L)` at (the
+    /// host's own is not among its kinematics).
+    axial: f64,
 }
 
 impl SloshEffector {
@@ -78,16 +82,22 @@ impl SloshEffector {
                 };
                 n
             ],
+            axial: system.nominal_acceleration(0.0),
         }
     }
 
     /// With tanks: takes the modes as the tanks are at time `t` of the scenario's burn (fill
     /// and axial acceleration, `System::tanks_at`); a dry tank's modes carry no mass and no
     /// load from then on. An MSD given by its frequency parameter takes its stiffness at the
-    /// acceleration then. Otherwise the modes are fixed and this does nothing.
+    /// acceleration then. Otherwise the modes are fixed. In every case a pendulum's damping law
+    /// takes its frequency `√(k3/L)` at the scenario's nominal axial acceleration then (thrust
+    /// over mass; at t = 0 until this is called).
     pub fn set_time(&mut self, t: f64) {
-        if let Some(base) = self.base.as_deref() {
-            base.tanks_at(t, &mut self.system);
+        match self.base.as_deref() {
+            Some(base) => {
+                self.axial = base.tanks_at(t, &mut self.system);
+            }
+            None => self.axial = self.system.nominal_acceleration(t),
         }
     }
 
@@ -136,7 +146,10 @@ impl SloshEffector {
                 scratch.elimination = ModeElimination::zeros();
                 continue;
             }
-            let md = damped_mode_inputs(&self.system, &v, &mut None, mode, &self.x, j)?;
+            // The host's thrust is not among the kinematics: a pendulum's law reads the
+            // scenario's axial acceleration.
+            let mut k3 = Some(self.axial.max(0.0));
+            let md = damped_mode_inputs(&self.system, &v, &mut k3, mode, &self.x, j)?;
             let e = &mut scratch.elimination;
             slosh::eliminate(
                 mode.analogy,

@@ -206,12 +206,29 @@ fn limit_cycle_amplitude_from_the_damping_slope() {
         cycle.amplitude
     );
     assert!((cycle.amplitude_instantaneous_law - 0.2655).abs() < 1e-4);
-    // Outside the zone there is no limit cycle.
-    let outside = doc.replace(r#""station": 0.5"#, r#""station": 2.0"#);
-    assert_eq!(
-        danger_zone_json(&outside, None).unwrap().modes[0].limit_cycle,
-        None
-    );
+    assert_eq!(answer.modes[0].no_limit_cycle, None);
+    // No cycle, and why: outside the zone; inside but damped at ζ₀ ≥ ζ_req; inside, under-damped
+    // and linear (the linear analysis grows without bound).
+    use eom_core::analysis::danger::NoLimitCycle;
+    for (from, to, why) in [
+        (
+            r#""station": 0.5"#,
+            r#""station": 2.0"#,
+            NoLimitCycle::OutsideZone,
+        ),
+        (
+            r#""damping_ratio": 0.0003"#,
+            r#""damping_ratio": 0.02"#,
+            NoLimitCycle::DampedEnough,
+        ),
+        (r#", "damping_slope": 0.1"#, "", NoLimitCycle::LinearDamping),
+    ] {
+        assert!(doc.contains(from));
+        let m = &danger_zone_json(&doc.replace(from, to), None)
+            .unwrap()
+            .modes[0];
+        assert_eq!((m.limit_cycle, m.no_limit_cycle), (None, Some(why)), "{to}");
+    }
 }
 
 /// Largest |z| over a window of a response, and when it occurs.

@@ -68,6 +68,8 @@ impl Host<'_> {
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
+        // The time sets what follows the burn: a pendulum law's axial acceleration.
+        self.effector.set_time(t);
         let r = rotation(&x[6..10]);
         let w = Vector3::new(x[10], x[11], x[12]);
         let kinematics = Kinematics {
@@ -117,8 +119,12 @@ use std::ops::AddAssign;
 /// Runs the host loop on the reference scenario `name` with RK4 at `h`; the result on the
 /// reference's grid.
 fn host_run(name: &str, coupling: Coupling, h: f64) -> SimulationResult {
-    let (text, _) = load_reference(name);
-    let system = Scenario::from_json(&text).unwrap().validate().unwrap();
+    host_run_text(&load_reference(name).0, coupling, h)
+}
+
+/// Runs the host loop on the scenario `text` with RK4 at `h`, sampled as the scenario asks.
+fn host_run_text(text: &str, coupling: Coupling, h: f64) -> SimulationResult {
+    let system = Scenario::from_json(text).unwrap().validate().unwrap();
     for knot in system.breakpoints() {
         assert!(
             ((knot / h).round() * h - knot).abs() < 1e-9,
@@ -227,6 +233,37 @@ fn a_host_loop_with_the_implicit_form_reproduces_the_reference() {
     let (signal, ratio) = worst(&compare(&ours, &reference));
     eprintln!("implicit host loop, RK4 1 ms: worst {signal} {ratio:.2e}");
     assert!(ratio < 1e-6, "{signal} at {ratio:e} of peak");
+}
+
+/// The same host loop with every mode's damping a law (two MSDs and a pendulum, whose law
+/// reads its frequency at the scenario's axial acceleration through `set_time`, the thrust
+/// stepping from 22 to 40 kN) is the simulator's run of the same scenario to 1e-6 of each
+/// signal's peak; the law is not idle (the run without it differs by far more).
+#[test]
+fn a_host_loop_with_damping_laws_is_the_simulators_run() {
+    let (text, _) = load_reference("pub-three-tanks-mixed");
+    let lawful = |kind: &str| {
+        let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+        for entry in doc["slosh"].as_array_mut().unwrap() {
+            entry["damping"] = serde_json::json!({"ratio": 0.01, "slope": 2.0, "law": kind});
+        }
+        doc.to_string()
+    };
+    for kind in ["amplitude", "instantaneous"] {
+        let text = lawful(kind);
+        let ours = host_run_text(&text, Coupling::Implicit, 1e-3);
+        let simulator = eom_core::solve::simulate::simulate_json(&text, None).unwrap();
+        let (signal, ratio) = worst(&compare(&ours, &simulator));
+        assert!(ratio < 1e-6, "{kind}: {signal} at {ratio:e} of peak");
+        let mut linear: serde_json::Value = serde_json::from_str(&text).unwrap();
+        linear["model"] = serde_json::json!({"nonlinear_damping": false});
+        let linear = eom_core::solve::simulate::simulate_json(&linear.to_string(), None).unwrap();
+        let (_, off) = worst(&compare(&linear, &simulator));
+        assert!(
+            off > 1e-3,
+            "{kind}: the law changes the run by {off:e} only"
+        );
+    }
 }
 
 #[test]

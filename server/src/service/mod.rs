@@ -18,6 +18,7 @@
 
 mod admission;
 pub mod formats;
+pub mod guard;
 pub mod jobs;
 pub mod openapi;
 mod problem;
@@ -109,20 +110,28 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))
         .layer(CatchPanicLayer::custom(panic_response))
+        .layer(axum::middleware::from_fn(guard::headers))
         .layer(trace)
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(SetRequestIdLayer::x_request_id(Counter::default()))
+        .layer(axum::middleware::from_fn(guard::request_id))
         .with_state(state)
 }
 
 /// Serves `app` on `listener` until `shutdown` completes, then finishes the requests in flight.
+/// On a loopback listener only requests for a loopback `Host` are answered
+/// ([`guard::loopback_host`]).
 pub async fn serve(
     listener: tokio::net::TcpListener,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     let started = Instant::now();
-    axum::serve(listener, app(state))
+    let mut app = app(state);
+    if listener.local_addr()?.ip().is_loopback() {
+        app = app.layer(axum::middleware::from_fn(guard::loopback_host));
+    }
+    axum::serve(listener, app)
         .with_graceful_shutdown(shutdown)
         .await?;
     tracing::info!(uptime_s = started.elapsed().as_secs_f64(), "stopped");

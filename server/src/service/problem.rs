@@ -142,10 +142,54 @@ impl Problem {
     }
 }
 
+/// Longest pointer or message of a problem's field error echoed (bytes): a client's 1 MB
+/// unknown key is named by its first kilobyte.
+pub const MAX_ECHO: usize = 1024;
+
+/// Longest `detail` (bytes).
+pub const MAX_DETAIL: usize = 4096;
+
+/// Most field errors in one problem; the rest are counted in a last one.
+pub const MAX_ERRORS: usize = 100;
+
+/// `text` cut to at most `max` bytes at a character boundary, marked `…` when cut.
+fn bounded(text: &mut String, max: usize) {
+    if text.len() > max {
+        let mut end = max;
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        text.truncate(end);
+        text.push('…');
+    }
+}
+
+impl Problem {
+    /// The problem as sent: what it echoes of the request bounded ([`MAX_ECHO`],
+    /// [`MAX_DETAIL`], [`MAX_ERRORS`]), so an answer is never much larger than its kind.
+    fn bounded(mut self) -> Self {
+        bounded(&mut self.detail, MAX_DETAIL);
+        if self.errors.len() > MAX_ERRORS {
+            let more = self.errors.len() - MAX_ERRORS + 1;
+            self.errors.truncate(MAX_ERRORS - 1);
+            self.errors.push(FieldError {
+                pointer: String::new(),
+                message: format!("and {more} more problems"),
+            });
+        }
+        for e in &mut self.errors {
+            bounded(&mut e.pointer, MAX_ECHO);
+            bounded(&mut e.message, MAX_ECHO);
+        }
+        self
+    }
+}
+
 impl IntoResponse for Problem {
     fn into_response(self) -> Response {
-        let status = StatusCode::from_u16(self.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
-        let body = serde_json::to_vec(&self).unwrap_or_default();
+        let this = self.bounded();
+        let status = StatusCode::from_u16(this.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+        let body = serde_json::to_vec(&this).unwrap_or_default();
         (
             status,
             [(header::CONTENT_TYPE, "application/problem+json")],

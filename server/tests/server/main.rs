@@ -8,6 +8,7 @@ mod cli;
 mod client;
 mod common;
 mod fmu;
+mod guard;
 mod http;
 mod jobs;
 mod python;

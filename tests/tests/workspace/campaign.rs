@@ -178,7 +178,7 @@ fn bad_campaign_documents_name_the_field() {
         "runs": 10, "seed": 3,
         "dispersions": [{"pointer": "/slosh/0/damping", "normal": {"mean": 10, "sd": 1}}]
     });
-    let cases: [(&str, Value, &str); 7] = [
+    let cases: [(&str, Value, &str); 8] = [
         (
             "/dispersions/0/pointer",
             json!({"pointer": "/slosh/0/colour", "normal": {"mean": 1, "sd": 1}}),
@@ -213,6 +213,12 @@ fn bad_campaign_documents_name_the_field() {
             "/dispersions/0/truncated_normal/high",
             json!({"pointer": "/slosh/0/damping", "truncated_normal": {"mean": 1, "sd": 1, "low": 3, "high": 3}}),
             "above",
+        ),
+        // 10σ out: 7.6e-24 of the mass, which no run could draw (each run failed before).
+        (
+            "/dispersions/0/truncated_normal",
+            json!({"pointer": "/slosh/0/damping", "truncated_normal": {"mean": 1, "sd": 1, "low": 11, "high": 12}}),
+            "no run could draw",
         ),
     ];
     for (pointer, dispersion, reason) in cases {

@@ -313,6 +313,11 @@ fn bad_control_is_refused_at_its_field() {
             "/control/gimbal/limit",
             json!({"gimbal": {"kp": 1, "kd": 1, "limit": 0}}),
         ),
+        // Past a right angle (3.2 rad was accepted).
+        (
+            "/control/gimbal/limit",
+            json!({"gimbal": {"kp": 1, "kd": 1, "limit": 3.2}}),
+        ),
         (
             "/control/gimbal/time_constant",
             json!({"gimbal": {"kp": 1, "kd": 1, "time_constant": 0.05}}),

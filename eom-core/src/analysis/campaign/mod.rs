@@ -185,6 +185,34 @@ pub struct Normal {
     pub sd: f64,
 }
 
+/// Least probability a truncated normal must hold inside its bounds: a draw tries 100 000 times
+/// (at 1e-3 the chance that all miss is e^{−100}).
+pub const MIN_TRUNCATED_MASS: f64 = 1e-3;
+
+/// The standard normal's probability in `[a, b]`: Simpson's rule on its density over the part
+/// within ±12 (outside it, less than 1e-32), 4000 intervals (error below 1e-13).
+fn normal_mass(a: f64, b: f64) -> f64 {
+    let (a, b) = (a.max(-12.0), b.min(12.0));
+    if a >= b {
+        return 0.0;
+    }
+    let n = 4000;
+    let h = (b - a) / n as f64;
+    let density = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let sum: f64 = (0..=n)
+        .map(|i| {
+            let w = match i {
+                0 => 1.0,
+                i if i == n => 1.0,
+                i if i % 2 == 1 => 4.0,
+                _ => 2.0,
+            };
+            w * density(a + i as f64 * h)
+        })
+        .sum();
+    sum * h / 3.0
+}
+
 /// A uniform distribution on `[low, high)`.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -460,10 +488,21 @@ impl CampaignDocument {
                 p.push(at("/uniform/high"), "must be above `low`");
             }
             if let Some(t) = d.truncated_normal {
-                p.finite(&at("/truncated_normal/mean"), &[t.mean]);
-                p.positive(&at("/truncated_normal/sd"), t.sd);
+                let ok = p.finite(&at("/truncated_normal/mean"), &[t.mean])
+                    & p.positive(&at("/truncated_normal/sd"), t.sd);
                 if p.finite(&at("/truncated_normal"), &[t.low, t.high]) && t.low >= t.high {
                     p.push(at("/truncated_normal/high"), "must be above `low`");
+                } else if ok {
+                    let mass = normal_mass((t.low - t.mean) / t.sd, (t.high - t.mean) / t.sd);
+                    if mass < MIN_TRUNCATED_MASS {
+                        p.push(
+                            at("/truncated_normal"),
+                            format!(
+                                "[{}, {}] holds {mass:.1e} of the normal's probability, less than {MIN_TRUNCATED_MASS:e}: no run could draw from it (bring the bounds towards the mean or widen sd)",
+                                t.low, t.high
+                            ),
+                        );
+                    }
                 }
             }
         }
@@ -929,7 +968,19 @@ impl CampaignDocument {
 
 #[cfg(test)]
 mod tests {
-    use super::{is_attitude, rotate};
+    use super::{is_attitude, normal_mass, rotate};
+
+    /// The normal's mass against its tables: Φ(1) − Φ(−1), Φ(1.96), and the far tail
+    /// `Φ(11) − Φ(10) ≈ Q(10) = 7.62e-24`.
+    #[test]
+    fn the_normal_mass_is_the_tables() {
+        assert!((normal_mass(-1.0, 1.0) - 0.682_689_492_137_086).abs() < 1e-12);
+        assert!((normal_mass(-40.0, 1.96) - 0.975_002_104_851_780).abs() < 1e-12);
+        let tail = normal_mass(10.0, 11.0);
+        assert!((tail / 7.619_853e-24 - 1.0).abs() < 1e-4, "{tail:e}");
+        assert_eq!(normal_mass(13.0, 14.0), 0.0);
+    }
+
     use nalgebra::{Quaternion, UnitQuaternion, Vector3};
     use serde_json::json;
 

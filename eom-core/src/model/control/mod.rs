@@ -101,6 +101,16 @@ impl Control {
                     ok &= p.positive(&at(&format!("/control/gimbal/{field}")), v);
                 }
             }
+            // A gimbal turns the thrust by less than a right angle (3.2 rad was accepted).
+            if let Some(limit) = g.limit
+                && limit > std::f64::consts::FRAC_PI_2
+            {
+                p.push(
+                    at("/control/gimbal/limit"),
+                    format!("must be at most π/2 (1.5708) rad, found {limit}"),
+                );
+                ok = false;
+            }
             if g.rate_limit.is_some() {
                 needs_sampling(p, "/control/gimbal/rate_limit", "a rate limit");
             }

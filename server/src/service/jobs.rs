@@ -93,7 +93,10 @@ pub async fn start(
         if jobs.len() >= limits.max_jobs {
             return Err(HandlerError::Response(Problem::busy_jobs(limits.max_jobs)));
         }
-        let id = store.next.fetch_add(1, Ordering::Relaxed);
+        let id = JobId::new(store.instance).map_err(|e| {
+            tracing::error!(error = %e, "no random source for a job id");
+            Problem::internal()
+        })?;
         let job = Arc::new(Job {
             id,
             runs: doc.runs,
@@ -165,7 +168,8 @@ pub async fn start(
     params(("id" = String, Path, description = "The job's id")),
     responses(
         (status = 200, description = "The job's status (with the answer once done)", body = JobStatus),
-        (status = 404, description = "No such job (never, deleted or expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job (never, deleted or expired), or not a job id", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The job of a service process that has stopped", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn status(
@@ -185,6 +189,7 @@ pub async fn status(
     responses(
         (status = 200, description = "Cancelled (or, if it had finished, forgotten): its last status", body = JobStatus),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The job of a service process that has stopped", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn cancel(

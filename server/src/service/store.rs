@@ -1,12 +1,18 @@
 //! The campaign jobs the service keeps: queued, running, or finished and not yet expired, each
 //! with its progress, its cancellation flag and, once done, its answer.
+//!
+//! **Ids.** A job's id is the service process's instance (64 random bits drawn at start) and
+//! the job's own 128 random bits, `{instance:016x}-{secret:032x}`: it cannot be guessed, so a
+//! client reads or cancels only the jobs whose ids it was given, and it is parsed strictly (one
+//! spelling per job: `+4` and `04` no longer found job 4). An id of another instance — a job
+//! accepted by a process that has since stopped — answers 410 with that reason, not a plain 404.
 
 use super::problem::Problem;
 use axum::http::StatusCode;
 use eom_core::analysis::campaign::CampaignAnswer;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use tokio::sync::Semaphore;
@@ -22,9 +28,54 @@ pub(crate) enum Phase {
     Cancelled,
 }
 
+/// A job's id: its process's instance and its own random bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct JobId {
+    /// The service process that accepted it.
+    pub instance: u64,
+    /// The job's own 128 random bits.
+    pub secret: u128,
+}
+
+impl JobId {
+    /// A new id of `instance`, from the operating system's random source.
+    pub(crate) fn new(instance: u64) -> Result<Self, getrandom::Error> {
+        let mut bytes = [0u8; 16];
+        getrandom::fill(&mut bytes)?;
+        Ok(JobId {
+            instance,
+            secret: u128::from_le_bytes(bytes),
+        })
+    }
+
+    /// The id written as `{instance:016x}-{secret:032x}`, and nothing else (lower-case hex of
+    /// exactly those lengths).
+    pub fn parse(text: &str) -> Option<Self> {
+        let (instance, secret) = text.split_once('-')?;
+        let hex = |s: &str, n: usize| {
+            s.len() == n
+                && s.bytes()
+                    .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+        };
+        if !(hex(instance, 16) && hex(secret, 32)) {
+            return None;
+        }
+        Some(JobId {
+            instance: u64::from_str_radix(instance, 16).ok()?,
+            secret: u128::from_str_radix(secret, 16).ok()?,
+        })
+    }
+}
+
+impl std::fmt::Display for JobId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:016x}-{:032x}", self.instance, self.secret)
+    }
+}
+
 /// One campaign job.
 pub(crate) struct Job {
-    pub(crate) id: u64,
+    pub(crate) id: JobId,
     pub(crate) runs: usize,
     pub(crate) completed: AtomicUsize,
     pub(crate) cancel: AtomicBool,
@@ -55,7 +106,7 @@ impl Job {
         };
         JobStatus {
             id: self.id.to_string(),
-            url: url(self.id),
+            url: url(&self.id),
             status: status.into(),
             runs: self.runs,
             completed: self.completed.load(Ordering::Relaxed),
@@ -74,8 +125,9 @@ impl Job {
 
 /// The service's campaign jobs.
 pub struct Store {
-    pub(crate) jobs: Mutex<HashMap<u64, Arc<Job>>>,
-    pub(crate) next: AtomicU64,
+    pub(crate) jobs: Mutex<HashMap<JobId, Arc<Job>>>,
+    /// This process's instance: the first half of every id it gives.
+    pub(crate) instance: u64,
     /// One campaign computes at a time (it uses every core).
     pub(crate) runner: Arc<Semaphore>,
 }
@@ -84,7 +136,14 @@ impl Default for Store {
     fn default() -> Self {
         Store {
             jobs: Mutex::new(HashMap::new()),
-            next: AtomicU64::new(1),
+            // Without the random source (never seen), the clock's nanoseconds and the process
+            // id still tell instances apart.
+            instance: getrandom::u64().unwrap_or_else(|_| {
+                let now = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_nanos() as u64);
+                now ^ (u64::from(std::process::id()) << 32)
+            }),
             runner: Arc::new(Semaphore::new(1)),
         }
     }
@@ -109,20 +168,39 @@ impl Store {
             .retain(|_, j| !j.expired(ttl));
     }
 
-    /// The job of an id from a URL, taken out of the store when `remove`; 404 if none.
+    /// The job of an id from a URL, taken out of the store when `remove`: 404 if the id is not
+    /// one or names no job kept, 410 if another instance of the service gave it.
     pub(crate) fn find(&self, id: &str, remove: bool) -> Result<Arc<Job>, Problem> {
+        let Some(key) = JobId::parse(id) else {
+            return Err(Problem::new(
+                StatusCode::NOT_FOUND,
+                "no-such-job",
+                "No such job",
+                format!("`{id}` is not a job id (16 hex digits, a dash and 32 more)"),
+            ));
+        };
+        if key.instance != self.instance {
+            return Err(Problem::new(
+                StatusCode::GONE,
+                "job-of-another-instance",
+                "The job belonged to a service process that has stopped",
+                format!(
+                    "job {id} was accepted by instance {:016x} of the service; this is {:016x}, started since: the job's work is lost, submit the campaign again",
+                    key.instance, self.instance
+                ),
+            ));
+        }
         let mut jobs = self.jobs.lock().unwrap_or_else(|e| e.into_inner());
-        let n: Option<u64> = id.parse().ok();
-        let job = match n {
-            Some(n) if remove => jobs.remove(&n),
-            Some(n) => jobs.get(&n).cloned(),
-            None => None,
+        let job = if remove {
+            jobs.remove(&key)
+        } else {
+            jobs.get(&key).cloned()
         };
         job.ok_or_else(|| unknown(id))
     }
 }
 
-pub(crate) fn url(id: u64) -> String {
+pub(crate) fn url(id: &JobId) -> String {
     format!("/v1/monte-carlo/{id}")
 }
 
@@ -159,4 +237,32 @@ pub(crate) fn unknown(id: &str) -> Problem {
         "No such job",
         format!("there is no job {id}: it never existed, was deleted, or expired"),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An id reads back as itself and in no other spelling.
+    #[test]
+    fn a_job_id_has_one_spelling() {
+        let id = JobId::new(0x0123_4567_89ab_cdef).unwrap();
+        let text = id.to_string();
+        assert_eq!(text.len(), 49);
+        assert_eq!(JobId::parse(&text), Some(id));
+        for bad in [
+            text.to_uppercase(),
+            format!("+{text}"),
+            format!("0{text}"),
+            text.replace('-', ""),
+            text[..48].to_string(),
+            "4".to_string(),
+            "04".to_string(),
+            "+4".to_string(),
+        ] {
+            assert_eq!(JobId::parse(&bad), None, "{bad}");
+        }
+        // 128 random bits: two ids of one instance differ.
+        assert_ne!(JobId::new(1).unwrap().secret, JobId::new(1).unwrap().secret);
+    }
 }

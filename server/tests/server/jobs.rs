@@ -210,3 +210,45 @@ async fn campaign_jobs_are_bounded_in_number_size_time_and_age() {
         assert!(pointers.contains(&pointer), "{pointer}: {problem}");
     }
 }
+
+/// Job ids cannot be guessed or respelt: two jobs get unrelated 128-bit ids of this process's
+/// instance; `+4`, `04` and an id with one digit changed find nothing (404); the id of another
+/// instance of the service — a job accepted before a restart — answers 410 with that reason.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn job_ids_are_unguessable_and_say_when_their_process_is_gone() {
+    let state = state(Limits::default());
+    let mut ids = Vec::new();
+    for _ in 0..2 {
+        let (status, _, job) =
+            call(&state, "POST", "/v1/monte-carlo", Some(&campaign(2, 0.5))).await;
+        assert_eq!(status, StatusCode::ACCEPTED);
+        ids.push(job["id"].as_str().unwrap().to_string());
+    }
+    let (a, b) = (&ids[0], &ids[1]);
+    assert_eq!((a.len(), &a[..17]), (49, &b[..17]), "one instance: {a} {b}");
+    let differing = a[17..]
+        .chars()
+        .zip(b[17..].chars())
+        .filter(|(x, y)| x != y)
+        .count();
+    assert!(differing > 16, "{a} and {b} share too much");
+    for id in ["1", "+4", "04", &a.to_uppercase(), &format!("{a}0")] {
+        let (status, _, _) = call(&state, "GET", &format!("/v1/monte-carlo/{id}"), None).await;
+        assert_eq!(status, StatusCode::NOT_FOUND, "{id}");
+    }
+    let last = if a.ends_with('0') { '1' } else { '0' };
+    let neighbour = format!("{}{last}", &a[..48]);
+    let (status, _, _) = call(&state, "GET", &format!("/v1/monte-carlo/{neighbour}"), None).await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+    let other = if a.starts_with('0') { "1" } else { "0" };
+    let earlier = format!("{other}{}", &a[1..]);
+    for method in ["GET", "DELETE"] {
+        let (status, _, problem) =
+            call(&state, method, &format!("/v1/monte-carlo/{earlier}"), None).await;
+        assert_eq!(status, StatusCode::GONE, "{method}");
+        assert_eq!(problem["type"], "/problems/job-of-another-instance");
+    }
+    for id in &ids {
+        wait(&state, &format!("/v1/monte-carlo/{id}")).await;
+    }
+}

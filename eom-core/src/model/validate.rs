@@ -23,6 +23,9 @@ impl crate::document::parse::Checked for Scenario {
 }
 
 /// Records every problem of a profile; true when it has none (then [`Profile::at`] is defined).
+/// Most knots of one profile table (a campaign clones its scenario into every run in flight).
+pub const MAX_KNOTS: usize = 100_000;
+
 fn check_profile<V: Copy>(
     p: &mut Problems,
     pointer: &str,
@@ -44,6 +47,13 @@ fn check_profile<V: Copy>(
         Profile::Table(table) => {
             if table.t.is_empty() {
                 p.push(format!("{pointer}/t"), "needs at least one knot");
+            }
+            if table.t.len() > MAX_KNOTS {
+                p.push(
+                    format!("{pointer}/t"),
+                    format!("has {} knots, more than {MAX_KNOTS}", table.t.len()),
+                );
+                return false;
             }
             if table.t.len() != table.value.len() {
                 p.push(

@@ -59,6 +59,16 @@ fn check_campaign(doc: &CampaignDocument, state: &AppState) -> Result<(), Proble
             ),
         ));
     }
+    let held = doc.memory_estimate();
+    if held > u128::from(limits.max_result_bytes) {
+        return Err(Problem::limit(
+            "/runs",
+            format!(
+                "the campaign would hold about {held} bytes until its answer (runs × (metrics + inputs listed) + envelopes), over the work budget of {} (--max-result-bytes): fewer runs, \"output\": {{\"runs\": false}}, or shards",
+                limits.max_result_bytes
+            ),
+        ));
+    }
     Ok(())
 }
 

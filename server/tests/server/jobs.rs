@@ -252,3 +252,46 @@ async fn job_ids_are_unguessable_and_say_when_their_process_is_gone() {
         wait(&state, &format!("/v1/monte-carlo/{id}")).await;
     }
 }
+
+/// A campaign's memory is bounded before it is accepted (a 1.9 MB document of 20 000
+/// dispersions and 2000 runs was accepted and grew to 3.4 GB): more than 256 dispersions is
+/// refused at `/dispersions`; 100 000 runs listing 256 inputs each (about 2.5 GB) at `/runs`,
+/// naming the figure; the same runs not listed (`output.runs: false`), which then keep no inputs,
+/// fit the budget and are accepted.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_campaign_that_would_exhaust_memory_is_refused_before_it_starts() {
+    let state = state(Limits::default());
+    let mut doc = campaign(2000, 0.5);
+    let knots: Vec<f64> = (0..300).map(f64::from).collect();
+    doc["scenario"]["thrust"] = json!({"magnitude": {"t": knots, "value": vec![0.0; 300]}});
+    doc["scenario"]["duration"] = json!(0.5);
+    let many: Vec<Value> = (0..20_000)
+        .map(|i| json!({"pointer": format!("/thrust/magnitude/value/{}", i % 300), "normal": {"mean": 0, "sd": 1}}))
+        .collect();
+    doc["dispersions"] = json!(many);
+    let t0 = Instant::now();
+    let (status, _, problem) = call(&state, "POST", "/v1/monte-carlo", Some(&doc)).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(problem["errors"][0]["pointer"], "/dispersions", "{problem}");
+    assert!(t0.elapsed() < Duration::from_secs(2), "{:?}", t0.elapsed());
+    let listed: Vec<Value> = (0..256)
+        .map(|i| json!({"pointer": format!("/thrust/magnitude/value/{i}"), "uniform": {"low": 0, "high": 1}}))
+        .collect();
+    doc["dispersions"] = json!(listed);
+    doc["runs"] = json!(100_000);
+    doc["output"] = json!({"runs": true});
+    let (status, _, problem) = call(&state, "POST", "/v1/monte-carlo", Some(&doc)).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{problem}");
+    assert_eq!(problem["errors"][0]["pointer"], "/runs");
+    let message = problem["errors"][0]["message"].as_str().unwrap();
+    assert!(
+        message.contains("bytes") && message.contains("--max-result-bytes"),
+        "{message}"
+    );
+    doc["output"] = json!({"runs": false});
+    let (status, _, job) = call(&state, "POST", "/v1/monte-carlo", Some(&doc)).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{job}");
+    let url = job["url"].as_str().unwrap().to_string();
+    let (status, _, _) = call(&state, "DELETE", &url, None).await;
+    assert_eq!(status, StatusCode::OK);
+}

@@ -578,3 +578,30 @@ fn an_attitude_is_dispersed_by_a_rotation() {
         );
     }
 }
+
+/// A run keeps its inputs only when the answer lists the runs: with `output.runs: false` a
+/// shard's runs (what a campaign holds until its answer) carry their metrics and no inputs.
+#[test]
+fn runs_not_listed_keep_no_inputs() {
+    let doc = |listed: bool| {
+        json!({
+            "scenario": serde_json::from_str::<Value>(eom_core::bundled::LANDER_PITCHOVER).unwrap(),
+            "runs": 3, "seed": 3,
+            "dispersions": [{"pointer": "/slosh/0/damping", "uniform": {"low": 5, "high": 10}}],
+            "output": {"runs": listed}
+        })
+    };
+    for listed in [true, false] {
+        let campaign = CampaignDocument::from_json(&doc(listed).to_string()).unwrap();
+        let part = campaign.shard(0, 1, &|| {});
+        for run in &part.runs {
+            assert_eq!(
+                run.inputs.is_empty(),
+                !listed,
+                "listed {listed}: {:?}",
+                run.inputs
+            );
+            assert!(!run.metrics.is_empty());
+        }
+    }
+}

@@ -55,6 +55,16 @@ fn every_class_of_bad_field_is_named() {
     // (what, how to break the document, the pointer that must be named, part of the reason)
     let cases: Vec<(&str, Mutation, &str, &str)> = vec![
         (
+            "a profile of more knots than any run needs (each run in flight clones its scenario)",
+            Box::new(|d| {
+                let t: Vec<f64> = (0..100_001).map(f64::from).collect();
+                let value = vec![[0.0, 0.0, 0.0]; 100_001];
+                set(d, "/torque", json!({"t": t, "value": value}));
+            }),
+            "/torque/t",
+            "more than 100000",
+        ),
+        (
             "missing field",
             Box::new(|d| remove(d, "/duration")),
             "/duration",

@@ -50,6 +50,13 @@ use std::sync::atomic::AtomicBool;
 
 /// Most runs in one campaign document.
 pub const MAX_RUNS: usize = 1_000_000;
+/// Most dispersions in one campaign document.
+pub const MAX_DISPERSIONS: usize = 256;
+/// What one named number of a run (a metric, a kept input) costs in memory, about: the map's
+/// node share, the name and the value (bytes).
+pub const BYTES_PER_NAMED_NUMBER: u128 = 96;
+/// What one run costs in memory besides its named numbers (bytes).
+pub const BYTES_PER_RUN: u128 = 160;
 /// Most numbers the envelopes keep over a campaign (runs × analogies × signals × points; 2²⁴,
 /// 128 MiB).
 pub const MAX_ENVELOPE_VALUES: usize = 1 << 24;
@@ -430,6 +437,16 @@ impl CampaignDocument {
         if !(1..=MAX_RUNS).contains(&self.runs) {
             p.push("/runs", format!("must be between 1 and {MAX_RUNS}"));
         }
+        if self.dispersions.len() > MAX_DISPERSIONS {
+            p.push(
+                "/dispersions",
+                format!(
+                    "has {} dispersions, more than {MAX_DISPERSIONS}",
+                    self.dispersions.len()
+                ),
+            );
+            return p.into_result();
+        }
         for (i, d) in self.dispersions.iter().enumerate() {
             let at = |f: &str| format!("/dispersions/{i}{f}");
             let target = self.scenario.pointer(&d.pointer);
@@ -591,6 +608,40 @@ impl CampaignDocument {
                 ),
             );
         }
+    }
+
+    /// Whether the answer lists every run (`output.runs`, default true): only then does a run
+    /// keep its inputs.
+    fn keeps_runs(&self) -> bool {
+        self.output.as_ref().is_none_or(|o| o.runs)
+    }
+
+    /// What the campaign holds in memory until its answer, estimated from the document before
+    /// any run (bytes): per run its metrics (per analogy: the peak rate, two per mode, two with
+    /// control) and, when the runs are listed, its inputs, at [`BYTES_PER_NAMED_NUMBER`] each,
+    /// and [`BYTES_PER_RUN`]; and the envelopes' numbers at 8 bytes.
+    pub fn memory_estimate(&self) -> u128 {
+        let scenario = &self.scenario;
+        let entries = |key: &str| scenario[key].as_array().map_or(0, Vec::len) as u128;
+        let tank_modes: u128 = (scenario["tanks"].as_array().into_iter().flatten())
+            .map(|t| t["modes"].as_u64().unwrap_or(1) as u128)
+            .sum();
+        let modes = entries("slosh") + tank_modes;
+        let control = if scenario.get("control").is_some() {
+            2
+        } else {
+            0
+        };
+        let metrics = self.arms().len() as u128 * (1 + 2 * modes + control);
+        let inputs: u128 = if self.keeps_runs() {
+            (self.dispersions.iter())
+                .map(|d| if d.rotation.is_some() { 3 } else { 1 })
+                .sum()
+        } else {
+            0
+        };
+        let per_run = BYTES_PER_RUN + (metrics + inputs) * BYTES_PER_NAMED_NUMBER;
+        self.runs as u128 * per_run + 8 * self.envelope_values()
     }
 
     /// The numbers the envelopes keep over the campaign: runs × analogies × signals × points.
@@ -809,7 +860,7 @@ impl CampaignDocument {
         for r in &mut runs {
             r.series.clear();
         }
-        let keep = self.output.as_ref().is_none_or(|o| o.runs);
+        let keep = self.keeps_runs();
         let mode_labels = serde_json::from_value::<Scenario>(self.scenario.clone())
             .ok()
             .and_then(|s| s.validate().ok())
@@ -865,6 +916,16 @@ impl CampaignDocument {
     /// Run `index`: its scenario with the draws put in, simulated once per arm; its metrics
     /// and envelope signals on `grid`.
     fn run_one(&self, index: usize, grid: &[f64], cancel: Option<&AtomicBool>) -> RunAnswer {
+        let mut answer = self.run_drawn(index, grid, cancel);
+        if !self.keeps_runs() {
+            // Not returned: not held ([`CampaignDocument::memory_estimate`]).
+            answer.inputs = BTreeMap::new();
+        }
+        answer
+    }
+
+    /// [`CampaignDocument::run_one`], its inputs kept.
+    fn run_drawn(&self, index: usize, grid: &[f64], cancel: Option<&AtomicBool>) -> RunAnswer {
         let mut answer = RunAnswer {
             index,
             status: "ok".into(),

@@ -9,6 +9,9 @@
 //! - **Request ids.** A client's `x-request-id` is echoed and logged; one longer than
 //!   [`MAX_REQUEST_ID`] bytes, or with anything but visible ASCII, is dropped and the service
 //!   gives the request its own (a 60 KB id was logged verbatim).
+//! - **A declared body over the limit** (`Content-Length`) is refused with 413 at once, before
+//!   any of it is read: a client that declares 99 999 999 999 bytes and sends none no longer
+//!   holds its connection waiting.
 //! - **DNS rebinding.** A page on another site can make a browser send requests to a service on
 //!   loopback under its own host name. When the listener is bound to a loopback address, a
 //!   request whose `Host` is not `localhost` or a loopback address is refused with 403 before
@@ -36,6 +39,25 @@ pub(crate) async fn request_id(mut request: Request, next: Next) -> Response {
         request.headers_mut().remove("x-request-id");
     }
     next.run(request).await
+}
+
+/// Refuses at once a request whose declared `Content-Length` is over `limit` bytes (413).
+pub(crate) async fn declared_length(limit: usize, request: Request, next: Next) -> Response {
+    let declared = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    match declared {
+        Some(n) if n > limit as u64 => Problem::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "too-large",
+            "The body is over the size limit",
+            format!("the request declares {n} bytes; at most {limit} are read (--body-limit)"),
+        )
+        .into_response(),
+        _ => next.run(request).await,
+    }
 }
 
 /// Sets `nosniff` and the answer policy where a route did not set its own.

@@ -109,6 +109,9 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))
+        .layer(axum::middleware::from_fn(move |request, next| {
+            guard::declared_length(body_limit, request, next)
+        }))
         .layer(CatchPanicLayer::custom(panic_response))
         .layer(axum::middleware::from_fn(guard::headers))
         .layer(trace)

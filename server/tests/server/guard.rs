@@ -132,3 +132,26 @@ async fn on_loopback_only_a_loopback_host_is_served() {
         assert_eq!(status_for_host(addr, &host).await, 200, "{host}");
     }
 }
+
+/// A request that declares a body over the limit is refused with 413 at once, its body never
+/// awaited (`Content-Length: 99999999999` and nothing sent held the connection before).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_declared_length_over_the_limit_is_refused_before_the_body() {
+    use std::io::{Read, Write};
+    let addr = crate::common::serve_on_loopback().await;
+    let answer = tokio::task::spawn_blocking(move || {
+        let mut socket = std::net::TcpStream::connect(addr).unwrap();
+        socket
+            .set_read_timeout(Some(std::time::Duration::from_secs(2)))
+            .unwrap();
+        let head = "POST /v1/simulate HTTP/1.1\r\nHost: localhost\r\ncontent-type: application/json\r\nContent-Length: 99999999999\r\n\r\n";
+        socket.write_all(head.as_bytes()).unwrap();
+        let mut buf = [0u8; 4096];
+        let n = socket.read(&mut buf).expect("an answer within 2 s, no body sent");
+        String::from_utf8_lossy(&buf[..n]).to_string()
+    })
+    .await
+    .unwrap();
+    assert!(answer.starts_with("HTTP/1.1 413"), "{answer}");
+    assert!(answer.contains("99999999999"), "{answer}");
+}

@@ -122,8 +122,7 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
 }
 
 /// Serves `app` on `listener` until `shutdown` completes, then finishes the requests in flight.
-/// On a loopback listener only requests for a loopback `Host` are answered
-/// ([`guard::loopback_host`]).
+/// On a loopback listener only requests for a loopback `Host` are answered ([`guard`]).
 pub async fn serve(
     listener: tokio::net::TcpListener,
     state: AppState,

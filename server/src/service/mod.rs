@@ -121,7 +121,8 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .with_state(state)
 }
 
-/// Serves `app` on `listener` until `shutdown` completes, then finishes the requests in flight.
+/// Serves `app` on `listener` until `shutdown` completes, then cancels the campaigns queued or
+/// running and finishes the requests in flight.
 /// On a loopback listener only requests for a loopback `Host` are answered ([`guard`]).
 pub async fn serve(
     listener: tokio::net::TcpListener,
@@ -129,6 +130,17 @@ pub async fn serve(
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     let started = Instant::now();
+    // Campaigns are not requests in flight: they stop with the service, whose process would
+    // otherwise compute them on after the listener closed.
+    let jobs = state.clone();
+    let shutdown = async move {
+        shutdown.await;
+        let cancelled = jobs.jobs().cancel_all();
+        tracing::info!(
+            cancelled,
+            "shutdown: the campaigns queued or running are cancelled"
+        );
+    };
     let mut app = app(state);
     if listener.local_addr()?.ip().is_loopback() {
         app = app.layer(axum::middleware::from_fn(guard::loopback_host));

@@ -160,6 +160,41 @@ impl Store {
         self.len() == 0
     }
 
+    /// Whether a campaign's runs are computing now (the one runner's permit is taken).
+    pub fn runner_busy(&self) -> bool {
+        self.runner.available_permits() == 0
+    }
+
+    /// Jobs queued or running now.
+    pub fn unfinished(&self) -> usize {
+        let jobs = self.jobs.lock().unwrap_or_else(|e| e.into_inner());
+        (jobs.values())
+            .filter(|j| {
+                let p = j.phase.lock().unwrap_or_else(|e| e.into_inner());
+                matches!(p.0, Phase::Queued | Phase::Running)
+            })
+            .count()
+    }
+
+    /// Cancels every job queued or running (the service is stopping: its runs stop at their
+    /// next step, the queued never start); how many there were.
+    pub(crate) fn cancel_all(&self) -> usize {
+        let jobs = self.jobs.lock().unwrap_or_else(|e| e.into_inner());
+        let mut cancelled = 0;
+        for job in jobs.values() {
+            job.cancel.store(true, Ordering::SeqCst);
+            let unfinished = {
+                let p = job.phase.lock().unwrap_or_else(|e| e.into_inner());
+                matches!(p.0, Phase::Queued | Phase::Running)
+            };
+            if unfinished {
+                job.set(Phase::Cancelled);
+                cancelled += 1;
+            }
+        }
+        cancelled
+    }
+
     /// Forgets the finished jobs older than `ttl` seconds.
     pub(crate) fn purge(&self, ttl: f64) {
         self.jobs

@@ -210,3 +210,63 @@ async fn graceful_shutdown_finishes_the_request_in_flight() {
     // After shutdown nothing listens.
     assert!(tokio::net::TcpStream::connect(addr).await.is_err());
 }
+
+/// On shutdown the campaigns stop with the service: a campaign of hours running when the
+/// signal comes is cancelled (its runs stop at their next step), and the server returns within
+/// seconds (a 100 000-run campaign computed on for 17 minutes after the listener closed).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_cancels_the_campaigns_running() {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let state = AppState::new(Config {
+        workers: 1,
+        queue: 4,
+        limits: limits(),
+    });
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let handle = tokio::spawn(serve(listener, state.clone(), async move {
+        let _ = stopped.await;
+    }));
+    let scenario: Value = serde_json::from_str(&slow(4.0)).unwrap();
+    let campaign = json!({
+        "scenario": scenario, "runs": 100_000, "seed": 1, "output": {"runs": false},
+        "dispersions": [{"pointer": "/initial/rates/0", "uniform": {"low": 0.0, "high": 0.01}}]
+    });
+    let c = client();
+    let (status, _, job) = send(
+        &c,
+        addr,
+        "POST",
+        "/v1/monte-carlo",
+        Some(campaign.to_string()),
+    )
+    .await;
+    assert_eq!(status, 202, "{job}");
+    let url = job["url"].as_str().unwrap().to_string();
+    let t0 = Instant::now();
+    loop {
+        let (_, _, now) = send(&c, addr, "GET", &url, None).await;
+        if now["status"] == "running" {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(10), "{now}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    assert_eq!(state.jobs().unfinished(), 1);
+    stop.send(()).unwrap();
+    tokio::time::timeout(Duration::from_secs(5), handle)
+        .await
+        .expect("the server stops")
+        .unwrap()
+        .unwrap();
+    assert_eq!(state.jobs().unfinished(), 0);
+    // The runs in flight stopped: the one campaign runner is free again within a second.
+    let t0 = Instant::now();
+    while state.jobs().runner_busy() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(2),
+            "the campaign's runs go on"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+}

@@ -208,13 +208,6 @@ pub async fn cancel(
 ) -> Result<Json<JobStatus>, Problem> {
     let ttl = state.config().limits.job_ttl_seconds;
     let job = state.jobs().find(&id, true)?;
-    job.cancel.store(true, Ordering::SeqCst);
-    let unfinished = {
-        let p = job.phase.lock().unwrap_or_else(|e| e.into_inner());
-        matches!(p.0, Phase::Queued | Phase::Running)
-    };
-    if unfinished {
-        job.set(Phase::Cancelled);
-    }
+    job.cancel_now();
     Ok(Json(job.status(ttl)))
 }

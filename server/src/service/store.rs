@@ -117,6 +117,23 @@ impl Job {
         }
     }
 
+    /// Whether it is queued or running.
+    pub(crate) fn unfinished(&self) -> bool {
+        let p = self.phase.lock().unwrap_or_else(|e| e.into_inner());
+        matches!(p.0, Phase::Queued | Phase::Running)
+    }
+
+    /// Raises its cancellation flag (its runs stop at their next step) and, if it had not
+    /// finished, marks it cancelled; whether it had not.
+    pub(crate) fn cancel_now(&self) -> bool {
+        self.cancel.store(true, Ordering::SeqCst);
+        let unfinished = self.unfinished();
+        if unfinished {
+            self.set(Phase::Cancelled);
+        }
+        unfinished
+    }
+
     pub(crate) fn expired(&self, ttl: f64) -> bool {
         let p = self.phase.lock().unwrap_or_else(|e| e.into_inner());
         p.1.is_some_and(|f| f.elapsed().as_secs_f64() > ttl)
@@ -168,31 +185,14 @@ impl Store {
     /// Jobs queued or running now.
     pub fn unfinished(&self) -> usize {
         let jobs = self.jobs.lock().unwrap_or_else(|e| e.into_inner());
-        (jobs.values())
-            .filter(|j| {
-                let p = j.phase.lock().unwrap_or_else(|e| e.into_inner());
-                matches!(p.0, Phase::Queued | Phase::Running)
-            })
-            .count()
+        jobs.values().filter(|j| j.unfinished()).count()
     }
 
     /// Cancels every job queued or running (the service is stopping: its runs stop at their
     /// next step, the queued never start); how many there were.
     pub(crate) fn cancel_all(&self) -> usize {
         let jobs = self.jobs.lock().unwrap_or_else(|e| e.into_inner());
-        let mut cancelled = 0;
-        for job in jobs.values() {
-            job.cancel.store(true, Ordering::SeqCst);
-            let unfinished = {
-                let p = job.phase.lock().unwrap_or_else(|e| e.into_inner());
-                matches!(p.0, Phase::Queued | Phase::Running)
-            };
-            if unfinished {
-                job.set(Phase::Cancelled);
-                cancelled += 1;
-            }
-        }
-        cancelled
+        jobs.values().filter(|j| j.cancel_now()).count()
     }
 
     /// Forgets the finished jobs older than `ttl` seconds.

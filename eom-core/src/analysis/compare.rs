@@ -20,6 +20,7 @@ use crate::document::parse::parse_document;
 use crate::document::problems::{FieldError, InvalidDocument, Problems};
 use crate::document::scenario::{AnalogyMap, Formulation, ModelOptions, Scenario};
 use crate::model::system::System;
+use crate::model::validate::NotBuilt;
 use crate::solve::simulate::{SimulationError, SimulationResult, simulate};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
@@ -219,6 +220,9 @@ pub enum CompareError {
     /// The document is invalid.
     #[error("{0}")]
     Invalid(#[from] InvalidDocument),
+    /// The caller's cancellation flag was raised while the variants' tanks were built.
+    #[error("cancelled")]
+    Cancelled,
     /// A variant's simulation failed.
     #[error("variant `{label}`: {error}")]
     Simulation {
@@ -227,6 +231,15 @@ pub enum CompareError {
         /// What went wrong.
         error: SimulationError,
     },
+}
+
+impl From<NotBuilt> for CompareError {
+    fn from(e: NotBuilt) -> Self {
+        match e {
+            NotBuilt::Invalid(e) => CompareError::Invalid(e),
+            NotBuilt::Cancelled => CompareError::Cancelled,
+        }
+    }
 }
 
 impl CompareDocument {
@@ -297,9 +310,21 @@ impl CompareDocument {
 
     /// Checks the document; every problem is reported, each with its pointer.
     pub fn validate(&self) -> Result<(), InvalidDocument> {
+        match self.validate_until(None) {
+            Ok(()) => Ok(()),
+            Err(NotBuilt::Invalid(e)) => Err(e),
+            Err(NotBuilt::Cancelled) => unreachable!("no flag to raise, no cancellation"),
+        }
+    }
+
+    /// As [`CompareDocument::validate`], stopping when `cancel` is raised (between the tanks'
+    /// tables of its scenario and variants).
+    pub fn validate_until(&self, cancel: Option<&AtomicBool>) -> Result<(), NotBuilt> {
         let mut p = Problems::default();
-        if let Err(e) = self.scenario.validate_at("/scenario") {
-            p.0.extend(e.errors);
+        match self.scenario.validate_until("/scenario", cancel) {
+            Ok(_) => {}
+            Err(NotBuilt::Invalid(e)) => p.0.extend(e.errors),
+            Err(NotBuilt::Cancelled) => return Err(NotBuilt::Cancelled),
         }
         if self.variants.is_empty() {
             p.push("/variants", "must list at least one variant");
@@ -345,11 +370,15 @@ impl CompareDocument {
         if p.0.is_empty() {
             // Only the variant's own changes can be wrong now: name them under the variant.
             for i in 0..self.variants.len() {
-                if let Err(e) = self.variant_scenario(i).validate() {
-                    p.0.extend(e.errors.into_iter().map(|f| FieldError {
-                        pointer: variant_pointer(i, &f.pointer),
-                        message: f.message,
-                    }));
+                match self.variant_scenario(i).validate_until("", cancel) {
+                    Ok(_) => {}
+                    Err(NotBuilt::Invalid(e)) => {
+                        p.0.extend(e.errors.into_iter().map(|f| FieldError {
+                            pointer: variant_pointer(i, &f.pointer),
+                            message: f.message,
+                        }))
+                    }
+                    Err(NotBuilt::Cancelled) => return Err(NotBuilt::Cancelled),
                 }
             }
         }
@@ -388,7 +417,7 @@ impl CompareDocument {
                 );
             }
         }
-        p.into_result()
+        Ok(p.into_result()?)
     }
 
     /// Index of the baseline variant.
@@ -658,11 +687,14 @@ pub fn compare(
     doc: &CompareDocument,
     cancel: Option<&AtomicBool>,
 ) -> Result<CompareAnswer, CompareError> {
-    doc.validate()?;
+    doc.validate_until(cancel)?;
     let base = doc.baseline();
     let (results, every) = doc.output_choice();
-    let run = |i: usize| -> Result<(System, SimulationResult), CompareError> {
-        let system = doc.variant_scenario(i).validate()?;
+    // Each variant's notes, gathered in the variants' order once all have run.
+    let mut notes_of: Vec<Vec<String>> = vec![Vec::new(); doc.variants.len()];
+    let mut run = |i: usize| -> Result<(System, SimulationResult), CompareError> {
+        let system = doc.variant_scenario(i).validate_until("", cancel)?;
+        notes_of[i] = system.notes();
         let result = simulate(&system, cancel).map_err(|error| CompareError::Simulation {
             label: doc.variants[i].label.clone(),
             error,
@@ -718,11 +750,9 @@ pub fn compare(
     ranking.sort_by(|a, b| b.score.total_cmp(&a.score));
     let ranking = ranking.iter().map(|v| v.label.clone()).collect();
     let mut notes: Vec<String> = Vec::new();
-    for i in 0..doc.variants.len() {
-        for note in doc.variant_scenario(i).validate()?.notes() {
-            if !notes.contains(&note) {
-                notes.push(note);
-            }
+    for note in notes_of.into_iter().flatten() {
+        if !notes.contains(&note) {
+            notes.push(note);
         }
     }
     Ok(CompareAnswer {

@@ -22,6 +22,17 @@ impl crate::document::parse::Checked for Scenario {
     }
 }
 
+/// Why a scenario gave no [`System`].
+#[derive(Debug, thiserror::Error)]
+pub enum NotBuilt {
+    /// The document is not valid: every problem, named.
+    #[error("{0}")]
+    Invalid(#[from] InvalidDocument),
+    /// The caller's cancellation flag was raised while the tanks' tables were built.
+    #[error("cancelled while the tanks' tables were built")]
+    Cancelled,
+}
+
 /// Records every problem of a profile; true when it has none (then [`Profile::at`] is defined).
 /// Most knots of one profile table (a campaign clones its scenario into every run in flight).
 pub const MAX_KNOTS: usize = 100_000;
@@ -314,6 +325,21 @@ impl Scenario {
 
     /// As [`Scenario::validate`], with every pointer under `prefix` (e.g. `/scenario`).
     pub fn validate_at(&self, prefix: &str) -> Result<System, InvalidDocument> {
+        match self.validate_until(prefix, None) {
+            Ok(system) => Ok(system),
+            Err(NotBuilt::Invalid(e)) => Err(e),
+            Err(NotBuilt::Cancelled) => unreachable!("no flag to raise, no cancellation"),
+        }
+    }
+
+    /// As [`Scenario::validate_at`], stopping when `cancel` is raised (checked before each
+    /// tank's table: the costly part of a scenario with tanks) — what a service that has given
+    /// up on a request calls, so that its worker is free again within milliseconds.
+    pub fn validate_until(
+        &self,
+        prefix: &str,
+        cancel: Option<&std::sync::atomic::AtomicBool>,
+    ) -> Result<System, NotBuilt> {
         let mut p = Problems::default();
         let at = |s: &str| format!("{prefix}{s}");
         p.finite(&at("/gravity"), &self.gravity);
@@ -559,8 +585,10 @@ impl Scenario {
             nominal_acceleration: reference,
             first_mode: first_tank_mode,
             laws,
+            cancel,
         };
-        let tanks = crate::model::tank::flight::build_tanks(&self.tanks, &run, &at, &mut p);
+        let tanks = crate::model::tank::flight::build_tanks(&self.tanks, &run, &at, &mut p)
+            .map_err(|_| NotBuilt::Cancelled)?;
         if modes.len() + tanks.iter().map(|(_, m)| m.len()).sum::<usize>() > MAX_MODES {
             p.push(
                 at("/tanks"),

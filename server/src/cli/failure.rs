@@ -56,7 +56,7 @@ impl From<CompareError> for Failure {
     fn from(e: CompareError) -> Self {
         match e {
             CompareError::Invalid(e) => e.into(),
-            CompareError::Simulation { .. } => Failure {
+            CompareError::Simulation { .. } | CompareError::Cancelled => Failure {
                 code: 1,
                 message: format!("comparison failed: {e}"),
             },

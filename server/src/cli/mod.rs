@@ -229,6 +229,24 @@ pub struct ServeArgs {
     /// Seconds a finished campaign job is kept before it is forgotten.
     #[arg(long, default_value_t = Limits::default().job_ttl_seconds)]
     pub job_ttl: f64,
+    /// Connections open at once; one more is answered 503 and closed (default: 1024, or the
+    /// descriptor limit less 64 when that is lower; never more than that).
+    #[arg(long)]
+    pub max_connections: Option<usize>,
+    /// Seconds for a request's head to arrive, from the connection's opening or the end of the
+    /// previous answer (silent sockets, slow heads and idle keep-alives close then).
+    #[arg(long, default_value_t = Limits::default().header_timeout_seconds)]
+    pub header_timeout: f64,
+    /// Seconds for a request's body to arrive after its head (408 past them).
+    #[arg(long, default_value_t = Limits::default().body_timeout_seconds)]
+    pub body_timeout: f64,
+    /// Seconds an answer's bytes may go untaken by the client before its connection ends.
+    #[arg(long, default_value_t = Limits::default().send_timeout_seconds)]
+    pub send_timeout: f64,
+    /// Bytes of the answers rendered and not yet taken by their clients, all together; one more
+    /// is answered 503.
+    #[arg(long, default_value_t = Limits::default().max_unsent_bytes)]
+    pub max_unsent_bytes: u64,
 }
 
 impl ServeArgs {
@@ -295,6 +313,17 @@ impl ServeArgs {
         )?;
         range("campaign-deadline", self.campaign_deadline, 1e-3, 604_800.0)?;
         range("job-ttl", self.job_ttl, 1.0, 604_800.0)?;
+        range("header-timeout", self.header_timeout, 0.01, 3_600.0)?;
+        range("body-timeout", self.body_timeout, 0.01, 3_600.0)?;
+        range("send-timeout", self.send_timeout, 0.01, 3_600.0)?;
+        range(
+            "max-unsent-bytes",
+            self.max_unsent_bytes as f64,
+            (1u64 << 20) as f64,
+            (1u64 << 36) as f64,
+        )?;
+        let max_connections =
+            self.max_connections(crate::service::connections::descriptor_limit())?;
         let defaults = Config::default();
         let workers = self.workers.unwrap_or(defaults.workers);
         Ok(Config {
@@ -313,8 +342,37 @@ impl ServeArgs {
                 max_campaign_runs: self.max_campaign_runs,
                 campaign_deadline_seconds: self.campaign_deadline,
                 job_ttl_seconds: self.job_ttl,
+                max_connections,
+                header_timeout_seconds: self.header_timeout,
+                body_timeout_seconds: self.body_timeout,
+                send_timeout_seconds: self.send_timeout,
+                max_unsent_bytes: self.max_unsent_bytes,
             },
         })
+    }
+
+    /// `--max-connections`, or its default, below the process's descriptor limit
+    /// (`descriptors`, when known) less [`crate::service::connections::RESERVED_DESCRIPTORS`]:
+    /// a service out of descriptors cannot even answer `/healthz`.
+    pub fn max_connections(&self, descriptors: Option<u64>) -> Result<usize, Failure> {
+        use crate::service::connections::RESERVED_DESCRIPTORS;
+        let most = descriptors.map_or(65_536, |d| {
+            d.saturating_sub(RESERVED_DESCRIPTORS).min(65_536)
+        });
+        let fail = |message: String| Failure { code: 2, message };
+        if most == 0 {
+            return Err(fail(format!(
+                "--max-connections: the descriptor limit ({}) leaves no room for connections beside the {RESERVED_DESCRIPTORS} the service keeps; raise it (ulimit -n)",
+                descriptors.unwrap_or(0)
+            )));
+        }
+        match self.max_connections {
+            None => Ok(Limits::default().max_connections.min(most as usize)),
+            Some(n) if (1..=most as usize).contains(&n) => Ok(n),
+            Some(n) => Err(fail(format!(
+                "--max-connections must be between 1 and {most} (the descriptor limit less {RESERVED_DESCRIPTORS}), found {n}"
+            ))),
+        }
     }
 }
 

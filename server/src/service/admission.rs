@@ -9,16 +9,17 @@ use axum::extract::rejection::BytesRejection;
 use axum::http::{HeaderMap, StatusCode, header};
 use eom_core::document::parse::parse_document;
 use eom_core::document::scenario::Scenario;
+use eom_core::model::validate::NotBuilt;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// Reads a JSON document body: 415 unless `application/json`, 413 over the limit, 400 unless
-/// UTF-8 JSON, 422 unless a valid `T` (every field error named).
-pub(crate) fn document<T: serde::de::DeserializeOwned + eom_core::document::parse::Checked>(
+/// A JSON request body: 415 unless `application/json`, 413 over the limit. Cheap: what the async
+/// handler checks before the body's document is read in a worker ([`parse`]).
+pub(crate) fn json_body(
     headers: &HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<T, Problem> {
+) -> Result<Bytes, Problem> {
     let json = headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
@@ -33,7 +34,7 @@ pub(crate) fn document<T: serde::de::DeserializeOwned + eom_core::document::pars
             "send the document with content-type: application/json",
         ));
     }
-    let body = body.map_err(|rejection| {
+    body.map_err(|rejection| {
         let status = rejection.status();
         if status == StatusCode::PAYLOAD_TOO_LARGE {
             Problem::new(
@@ -50,8 +51,16 @@ pub(crate) fn document<T: serde::de::DeserializeOwned + eom_core::document::pars
                 rejection.body_text(),
             )
         }
-    })?;
-    let text = std::str::from_utf8(&body).map_err(|e| {
+    })
+}
+
+/// The document of a JSON body: 400 unless UTF-8 JSON, 422 unless a valid `T` (every field
+/// error named). Costly for a document with errors (reading on past each one checks the rest,
+/// which may build tank tables): it runs in a worker, under the deadline ([`run_job`]).
+pub(crate) fn parse<T: serde::de::DeserializeOwned + eom_core::document::parse::Checked>(
+    body: &[u8],
+) -> Result<T, Problem> {
+    let text = std::str::from_utf8(body).map_err(|e| {
         Problem::new(
             StatusCode::BAD_REQUEST,
             "malformed-json",
@@ -68,6 +77,15 @@ pub(crate) fn document<T: serde::de::DeserializeOwned + eom_core::document::pars
         ));
     }
     parse_document(text).map_err(Problem::invalid)
+}
+
+/// A validation that did not give its model: invalid (422), or stopped because the request's
+/// deadline passed (504).
+pub(crate) fn not_built(e: NotBuilt, seconds: f64) -> Problem {
+    match e {
+        NotBuilt::Invalid(e) => Problem::invalid(e),
+        NotBuilt::Cancelled => Problem::deadline(seconds),
+    }
 }
 
 /// Decrements the admission count when a job is done (or abandoned before it started, or its

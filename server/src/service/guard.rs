@@ -18,10 +18,12 @@
 //!   any work.
 
 use super::problem::Problem;
+use axum::body::Body;
 use axum::extract::Request;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
+use std::time::Duration;
 
 /// The policy of every answer but the page's: nothing to run, nothing to load, no framing.
 pub(crate) const ANSWER_POLICY: &str = "default-src 'none'; frame-ancestors 'none'";
@@ -57,6 +59,60 @@ pub(crate) async fn declared_length(limit: usize, request: Request, next: Next) 
         )
         .into_response(),
         _ => next.run(request).await,
+    }
+}
+
+/// Reads a request's body within `timeout` of its head (408 past it, and the connection
+/// closes), at most `limit` bytes (413): a client that sends its head and then its body a byte
+/// a minute no longer holds its connection for ever. The body is then whole for the handler.
+pub(crate) async fn body_within(
+    timeout: Duration,
+    limit: usize,
+    request: Request,
+    next: Next,
+) -> Response {
+    let (parts, body) = request.into_parts();
+    match tokio::time::timeout(timeout, axum::body::to_bytes(body, limit)).await {
+        Ok(Ok(bytes)) => {
+            next.run(Request::from_parts(parts, Body::from(bytes)))
+                .await
+        }
+        Ok(Err(e)) => {
+            let over = std::error::Error::source(&e)
+                .is_some_and(|s| s.is::<http_body_util::LengthLimitError>());
+            if over {
+                Problem::new(
+                    StatusCode::PAYLOAD_TOO_LARGE,
+                    "too-large",
+                    "The body is over the size limit",
+                    format!("at most {limit} bytes are read (--body-limit)"),
+                )
+            } else {
+                Problem::new(
+                    StatusCode::BAD_REQUEST,
+                    "bad-body",
+                    "The body could not be read",
+                    e.to_string(),
+                )
+            }
+            .into_response()
+        }
+        Err(_) => {
+            let mut response = Problem::new(
+                StatusCode::REQUEST_TIMEOUT,
+                "body-timeout",
+                "The body did not arrive in time",
+                format!(
+                    "the body was not whole {} s after the request's head (--body-timeout)",
+                    timeout.as_secs_f64()
+                ),
+            )
+            .into_response();
+            response
+                .headers_mut()
+                .insert(header::CONNECTION, HeaderValue::from_static("close"));
+            response
+        }
     }
 }
 

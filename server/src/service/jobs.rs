@@ -9,7 +9,7 @@
 //! `campaign_deadline_seconds` is cancelled and reported failed; a finished job is forgotten
 //! `job_ttl_seconds` after it finished. Every limit is in `/healthz`.
 
-use super::admission::{check_budget, check_scenario_limits, document};
+use super::admission::{check_budget, check_scenario_limits, json_body, not_built, parse, run_job};
 use super::problem::{HandlerError, Problem};
 use super::state::AppState;
 use super::store::*;
@@ -86,16 +86,19 @@ pub async fn start(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, HandlerError> {
-    // Validation builds a scenario's tank tables: off the async threads.
-    let doc = tokio::task::spawn_blocking(move || {
-        let doc = document::<CampaignDocument>(&headers, body)?;
-        doc.validate().map_err(Problem::invalid)?;
+    let body = json_body(&headers, body)?;
+    let limits = state.config().limits;
+    // Reading the document and validating it (which builds a scenario's tank tables) are a
+    // request's work like any other: in a worker, under the deadline.
+    let checked = state.clone();
+    let doc = run_job(&state, move |cancel| {
+        let doc: CampaignDocument = parse(&body)?;
+        doc.validate_until(Some(cancel))
+            .map_err(|e| not_built(e, limits.deadline_seconds))?;
+        check_campaign(&doc, &checked)?;
         Ok::<_, Problem>(doc)
     })
-    .await
-    .map_err(|_| Problem::internal())??;
-    check_campaign(&doc, &state)?;
-    let limits = state.config().limits;
+    .await??;
     let store = state.jobs();
     store.purge(limits.job_ttl_seconds);
     let job = {
@@ -143,7 +146,8 @@ pub async fn start(
             if job.cancel.load(Ordering::SeqCst) {
                 job.set(Phase::Cancelled);
             } else {
-                job.set(Phase::Done(Arc::new(doc.answer(runs))));
+                let answer = serde_json::to_vec(&doc.answer(runs)).unwrap_or_default();
+                job.set(Phase::Done(Bytes::from(answer)));
             }
         });
         let deadline = Duration::from_secs_f64(limits.campaign_deadline_seconds);
@@ -185,11 +189,11 @@ pub async fn start(
 pub async fn status(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<JobStatus>, Problem> {
+) -> Result<Response, Problem> {
     let ttl = state.config().limits.job_ttl_seconds;
     state.jobs().purge(ttl);
     let job = state.jobs().find(&id, false)?;
-    Ok(Json(job.status(ttl)))
+    Ok(job.answer(ttl))
 }
 
 /// Cancel a campaign job (its runs stop) and forget it.
@@ -205,9 +209,9 @@ pub async fn status(
 pub async fn cancel(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<JobStatus>, Problem> {
+) -> Result<Response, Problem> {
     let ttl = state.config().limits.job_ttl_seconds;
     let job = state.jobs().find(&id, true)?;
     job.cancel_now();
-    Ok(Json(job.status(ttl)))
+    Ok(job.answer(ttl))
 }

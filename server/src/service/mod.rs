@@ -3,7 +3,8 @@
 //! `GET`/`DELETE /v1/monte-carlo/{id}`: [`jobs`]).
 //!
 //! Requests and answers are the CLI's documents (docs/model.md), parsed by the same `eom-core`
-//! functions. CPU work never runs on the async runtime: each job goes to tokio's blocking pool,
+//! functions. CPU work never runs on the async runtime — reading a document included: each
+//! request's work goes to tokio's blocking pool,
 //! at most `workers` at a time, with at most `queue` more waiting for a worker; beyond that the
 //! service answers 503 with `Retry-After`. Every job has a deadline (queueing included); when
 //! it passes the client gets 504 and the job's cancellation flag is raised, so the integrator
@@ -17,6 +18,7 @@
 //! panic in a handler (logged, never shown).
 
 mod admission;
+pub mod connections;
 pub mod formats;
 pub mod guard;
 pub mod jobs;
@@ -25,6 +27,7 @@ mod problem;
 mod routes;
 mod state;
 pub mod store;
+pub mod unsent;
 pub mod web;
 
 pub use openapi::ApiDoc;
@@ -77,6 +80,8 @@ pub fn app(state: AppState) -> Router {
 #[doc(hidden)]
 pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
     let body_limit = state.0.config.limits.body_bytes;
+    let body_timeout = Duration::from_secs_f64(state.0.config.limits.body_timeout_seconds);
+    let unsent = state.0.unsent.clone();
     let trace = TraceLayer::new_for_http()
         .make_span_with(|request: &axum::http::Request<_>| {
             let id = request
@@ -108,7 +113,13 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .merge(extra)
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
+        .layer(axum::middleware::from_fn(move |request, next| {
+            unsent::bounded(unsent.clone(), request, next)
+        }))
         .layer(DefaultBodyLimit::max(body_limit))
+        .layer(axum::middleware::from_fn(move |request, next| {
+            guard::body_within(body_timeout, body_limit, request, next)
+        }))
         .layer(axum::middleware::from_fn(move |request, next| {
             guard::declared_length(body_limit, request, next)
         }))
@@ -122,7 +133,8 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
 }
 
 /// Serves `app` on `listener` until `shutdown` completes, then cancels the campaigns queued or
-/// running and finishes the requests in flight.
+/// running and finishes the requests in flight (for at most the deadline and
+/// [`connections::SHUTDOWN_GRACE`]); every connection under the bounds of [`connections`].
 /// On a loopback listener only requests for a loopback `Host` are answered ([`guard`]).
 pub async fn serve(
     listener: tokio::net::TcpListener,
@@ -141,13 +153,12 @@ pub async fn serve(
             "shutdown: the campaigns queued or running are cancelled"
         );
     };
+    let limits = state.config().limits;
     let mut app = app(state);
     if listener.local_addr()?.ip().is_loopback() {
         app = app.layer(axum::middleware::from_fn(guard::loopback_host));
     }
-    axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown)
-        .await?;
+    connections::serve_connections(listener, app, limits, shutdown).await;
     tracing::info!(uptime_s = started.elapsed().as_secs_f64(), "stopped");
     Ok(())
 }

@@ -44,41 +44,42 @@ pub(crate) async fn simulate_handler(
 ) -> Result<Response, HandlerError> {
     let format = format_query(format, "json, csv or svg")?;
     let limits = state.0.config.limits;
-    let scenario: Scenario = document(&headers, body)?;
-    check_scenario_limits(&scenario, &limits, "")?;
-    check_budget(&scenario, 1.0, 1.0, &limits, "/output_interval")?;
-    let name = scenario.name.clone();
+    let body = json_body(&headers, body)?;
     let seconds = limits.deadline_seconds;
-    // Validation (which builds a scenario's tank tables) and rendering run inside the job:
+    // Everything the document costs — reading it (on past its errors), the limits, validation
+    // (which builds a scenario's tank tables), the run and the rendering — runs in the job:
     // under the same worker, permit and deadline, off the async threads.
-    let rendered = run_job(&state, move |cancel| {
-        let mut system = scenario.validate()?;
+    let (body, content_type) = run_job(&state, move |cancel| {
+        let scenario: Scenario = parse(&body)?;
+        check_scenario_limits(&scenario, &limits, "")?;
+        check_budget(&scenario, 1.0, 1.0, &limits, "/output_interval")?;
+        let mut system = scenario
+            .validate_until("", Some(cancel))
+            .map_err(|e| not_built(e, seconds))?;
         cap_steps(&mut system, &limits);
-        let mut result = simulate(&system, Some(cancel))?;
-        result.name = name;
-        Ok::<_, SimulationError>(match format.format {
-            OutputFormat::Json => Ok((
+        let mut result = simulate(&system, Some(cancel)).map_err(|e| match e {
+            SimulationError::Invalid(e) => Problem::invalid(e),
+            SimulationError::Solve(e) => Problem::solve(&e, seconds),
+        })?;
+        result.name = scenario.name;
+        Ok::<_, Problem>(match format.format {
+            OutputFormat::Json => (
                 serde_json::to_vec(&result).unwrap_or_default(),
                 "application/json",
-            )),
-            OutputFormat::Csv => Ok((result.to_csv().into_bytes(), "text/csv; charset=utf-8")),
+            ),
+            OutputFormat::Csv => (result.to_csv().into_bytes(), "text/csv; charset=utf-8"),
             OutputFormat::Svg => {
                 let label = result.name.clone().unwrap_or_else(|| "result".into());
-                crate::render::history::history_svg(
+                let svg = crate::render::history::history_svg(
                     &[(label.as_str(), &result)],
                     crate::render::history::Style::Magnitudes,
                 )
-                .map(|s| (s.into_bytes(), SVG))
+                .map_err(Problem::plot_failed)?;
+                (svg.into_bytes(), SVG)
             }
         })
     })
-    .await?;
-    let (body, content_type) = rendered
-        .map_err(|e| match e {
-            SimulationError::Invalid(e) => Problem::invalid(e),
-            SimulationError::Solve(e) => Problem::solve(&e, seconds),
-        })?
-        .map_err(Problem::plot_failed)?;
+    .await??;
     Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
@@ -101,7 +102,39 @@ pub(crate) async fn compare_handler(
 ) -> Result<Response, HandlerError> {
     let format = format_query(format, "json or svg")?.format;
     let limits = state.0.config.limits;
-    let mut doc: CompareDocument = document(&headers, body)?;
+    let body = json_body(&headers, body)?;
+    let seconds = limits.deadline_seconds;
+    let (body, content_type) = run_job(&state, move |cancel| {
+        let mut doc: CompareDocument = parse(&body)?;
+        check_compare(&mut doc, format, &limits)?;
+        let answer = compare::compare(&doc, Some(cancel)).map_err(|e| match e {
+            CompareError::Invalid(e) => Problem::invalid(e),
+            CompareError::Cancelled => Problem::deadline(seconds),
+            CompareError::Simulation { label, error } => match error {
+                SimulationError::Invalid(e) => Problem::invalid(e),
+                SimulationError::Solve(e) => {
+                    let mut p = Problem::solve(&e, seconds);
+                    p.detail = format!("variant `{label}`: {}", p.detail);
+                    p
+                }
+            },
+        })?;
+        rendered(format, &answer, |a| {
+            crate::render::history::compare_svg(a, crate::render::history::Style::Magnitudes)
+        })
+        .map_err(Problem::plot_failed)
+    })
+    .await??;
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+}
+
+/// A compare document within the service's limits, every variant's step budget capped at the
+/// service's (validation is [`compare::compare`]'s, under the job's cancellation flag).
+fn check_compare(
+    doc: &mut CompareDocument,
+    format: AnswerFormat,
+    limits: &Limits,
+) -> Result<(), Problem> {
     if format == AnswerFormat::Svg {
         // The picture is drawn from the variants' results (not returned: only the SVG is).
         doc.output
@@ -115,10 +148,9 @@ pub(crate) async fn compare_handler(
         return Err(Problem::limit(
             "/variants",
             format!("at most {} variants per request", limits.max_variants),
-        )
-        .into());
+        ));
     }
-    check_scenario_limits(&doc.scenario, &limits, "/scenario")?;
+    check_scenario_limits(&doc.scenario, limits, "/scenario")?;
     let returned = match format {
         AnswerFormat::Json => doc.results_held() - 2.0,
         AnswerFormat::Svg => 0.0,
@@ -127,11 +159,9 @@ pub(crate) async fn compare_handler(
         &doc.scenario,
         doc.results_held(),
         returned,
-        &limits,
+        limits,
         "/scenario/output_interval",
     )?;
-    doc.validate().map_err(Problem::invalid)?;
-    // Cap every variant's step budget: the service's limit applies to each run.
     let integrator = doc.scenario.integrator.get_or_insert_with(Default::default);
     integrator.max_steps = Some(
         integrator
@@ -139,29 +169,7 @@ pub(crate) async fn compare_handler(
             .unwrap_or(limits.max_steps)
             .min(limits.max_steps),
     );
-    let seconds = limits.deadline_seconds;
-    let answer = run_job(&state, move |cancel| {
-        compare::compare(&doc, Some(cancel)).map(|a| {
-            rendered(format, &a, |a| {
-                crate::render::history::compare_svg(a, crate::render::history::Style::Magnitudes)
-            })
-        })
-    })
-    .await?;
-    let (body, content_type) = answer
-        .map_err(|e| match e {
-            CompareError::Invalid(e) => Problem::invalid(e),
-            CompareError::Simulation { label, error } => match error {
-                SimulationError::Invalid(e) => Problem::invalid(e),
-                SimulationError::Solve(e) => {
-                    let mut p = Problem::solve(&e, seconds);
-                    p.detail = format!("variant `{label}`: {}", p.detail);
-                    p
-                }
-            },
-        })?
-        .map_err(Problem::plot_failed)?;
-    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+    Ok(())
 }
 
 /// The slosh danger zone, required damping and the numerical sweep.
@@ -183,33 +191,30 @@ pub(crate) async fn danger_zone_handler(
 ) -> Result<Response, HandlerError> {
     let format = format_query(format, "json or svg")?.format;
     let limits = state.0.config.limits;
-    let doc: DangerZoneDocument = document(&headers, body)?;
-    if let Some(points) = doc.sweep.and_then(|s| s.points)
-        && points > limits.max_sweep_points
-    {
-        return Err(Problem::limit(
-            "/sweep/points",
-            format!(
-                "at most {} sweep points per request",
-                limits.max_sweep_points
-            ),
-        )
-        .into());
-    }
+    let body = json_body(&headers, body)?;
     let seconds = limits.deadline_seconds;
-    // Validation (a scenario's tank tables) runs inside the job, off the async threads.
-    let answer = run_job(&state, move |cancel| {
-        let a = danger::run(&doc, Some(cancel))?;
-        Ok(rendered(format, &a, crate::render::danger::danger_zone_svg))
-    })
-    .await?;
-    let (body, content_type) = answer
-        .map_err(|e| match e {
+    let (body, content_type) = run_job(&state, move |cancel| {
+        let doc: DangerZoneDocument = parse(&body)?;
+        if let Some(points) = doc.sweep.and_then(|s| s.points)
+            && points > limits.max_sweep_points
+        {
+            return Err(Problem::limit(
+                "/sweep/points",
+                format!(
+                    "at most {} sweep points per request",
+                    limits.max_sweep_points
+                ),
+            ));
+        }
+        let answer = danger::run(&doc, Some(cancel)).map_err(|e| match e {
             DangerZoneError::Invalid(e) => Problem::invalid(e),
             DangerZoneError::Cancelled => Problem::deadline(seconds),
             other => Problem::analysis_failed(other),
-        })?
-        .map_err(Problem::plot_failed)?;
+        })?;
+        rendered(format, &answer, crate::render::danger::danger_zone_svg)
+            .map_err(Problem::plot_failed)
+    })
+    .await??;
     Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
@@ -231,23 +236,21 @@ pub(crate) async fn tank_handler(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, HandlerError> {
     let format = format_query(format, "json or svg")?.format;
-    let doc: TankDocument = document(&headers, body)?;
+    let body = json_body(&headers, body)?;
     let seconds = state.0.config.limits.deadline_seconds;
-    let answer = run_job(&state, move |cancel| {
-        doc.run(Some(cancel)).map(|a| {
-            rendered(format, &a, |a| {
-                crate::render::tank::tank_svg(a, "slosh parameters against fill")
-            })
-        })
-    })
-    .await?;
-    let (body, content_type) = answer
-        .map_err(|e| match e {
+    let (body, content_type) = run_job(&state, move |cancel| {
+        let doc: TankDocument = parse(&body)?;
+        let answer = doc.run(Some(cancel)).map_err(|e| match e {
             TankError::Invalid(e) => Problem::invalid(e),
             TankError::Cancelled => Problem::deadline(seconds),
             other => Problem::analysis_failed(other),
-        })?
-        .map_err(Problem::plot_failed)?;
+        })?;
+        rendered(format, &answer, |a| {
+            crate::render::tank::tank_svg(a, "slosh parameters against fill")
+        })
+        .map_err(Problem::plot_failed)
+    })
+    .await??;
     Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 

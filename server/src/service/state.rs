@@ -35,6 +35,19 @@ pub struct Limits {
     pub campaign_deadline_seconds: f64,
     /// A finished job is forgotten this long after it finished (s).
     pub job_ttl_seconds: f64,
+    /// Connections open at once; one more is answered 503 and closed
+    /// ([`super::connections`]).
+    pub max_connections: usize,
+    /// A request's head must arrive within this of the connection's opening or of the end of
+    /// the previous answer (s): silent sockets, slow heads and idle keep-alives close then.
+    pub header_timeout_seconds: f64,
+    /// A request's body must arrive within this of its head (s): 408 otherwise.
+    pub body_timeout_seconds: f64,
+    /// An answer's bytes not taken by the client for this long end its connection (s).
+    pub send_timeout_seconds: f64,
+    /// The answers rendered and not yet taken by their clients, all together (bytes): one
+    /// more is answered 503 ([`super::unsent`]).
+    pub max_unsent_bytes: u64,
 }
 
 impl Default for Limits {
@@ -52,6 +65,11 @@ impl Default for Limits {
             max_campaign_runs: 100_000,
             campaign_deadline_seconds: 3_600.0,
             job_ttl_seconds: 900.0,
+            max_connections: 1024,
+            header_timeout_seconds: 10.0,
+            body_timeout_seconds: 20.0,
+            send_timeout_seconds: 30.0,
+            max_unsent_bytes: 512 << 20,
         }
     }
 }
@@ -86,6 +104,7 @@ pub(crate) struct Inner {
     pub(crate) admitted: AtomicUsize,
     pub(crate) busy: AtomicUsize,
     pub(crate) jobs: super::store::Store,
+    pub(crate) unsent: Arc<super::unsent::Unsent>,
 }
 
 /// Shared service state: the configuration and the work pool's counters.
@@ -101,6 +120,7 @@ impl AppState {
             admitted: AtomicUsize::new(0),
             busy: AtomicUsize::new(0),
             jobs: super::store::Store::default(),
+            unsent: super::unsent::Unsent::new(config.limits.max_unsent_bytes),
         }))
     }
 
@@ -112,6 +132,11 @@ impl AppState {
     /// Jobs computing now.
     pub fn busy(&self) -> usize {
         self.0.busy.load(Ordering::SeqCst)
+    }
+
+    /// The bytes of the answers rendered and not yet sent.
+    pub fn unsent_bytes(&self) -> u64 {
+        self.0.unsent.held()
     }
 
     /// The campaign jobs.

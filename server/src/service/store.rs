@@ -8,7 +8,10 @@
 //! accepted by a process that has since stopped — answers 410 with that reason, not a plain 404.
 
 use super::problem::Problem;
-use axum::http::StatusCode;
+use super::unsent::{Chunked, Shared};
+use axum::body::Bytes;
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
 use eom_core::analysis::campaign::CampaignAnswer;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -23,7 +26,8 @@ use utoipa::ToSchema;
 pub(crate) enum Phase {
     Queued,
     Running,
-    Done(Arc<CampaignAnswer>),
+    /// The answer, rendered once as JSON: every `GET` shares these bytes.
+    Done(Bytes),
     Failed(String),
     Cancelled,
 }
@@ -100,7 +104,7 @@ impl Job {
         let (status, answer, error) = match phase {
             Phase::Queued => ("queued", None, None),
             Phase::Running => ("running", None, None),
-            Phase::Done(a) => ("done", Some((*a).clone()), None),
+            Phase::Done(_) => ("done", None, None),
             Phase::Failed(e) => ("failed", None, Some(e)),
             Phase::Cancelled => ("cancelled", None, None),
         };
@@ -115,6 +119,33 @@ impl Job {
             error,
             answer,
         }
+    }
+
+    /// Its status as a JSON answer, with the answer once done: the status's few hundred bytes
+    /// rendered now, the answer's shared from when it was rendered (40 `GET`s of a 50 MB answer
+    /// rendered it 40 times over, 2.2 GB).
+    pub(crate) fn answer(&self, ttl: f64) -> Response {
+        let status = self.status(ttl);
+        let rendered = match &self.phase.lock().unwrap_or_else(|e| e.into_inner()).0 {
+            Phase::Done(answer) => Some(answer.clone()),
+            _ => None,
+        };
+        let mut head = serde_json::to_vec(&status).unwrap_or_default();
+        let parts = match rendered {
+            Some(answer) if head.last() == Some(&b'}') => {
+                head.pop();
+                head.extend_from_slice(b",\"answer\":");
+                vec![Bytes::from(head), answer, Bytes::from_static(b"}")]
+            }
+            _ => vec![Bytes::from(head)],
+        };
+        let mut response = (
+            [(header::CONTENT_TYPE, "application/json")],
+            Chunked::shared(parts),
+        )
+            .into_response();
+        response.extensions_mut().insert(Shared);
+        response
     }
 
     /// Whether it is queued or running.

@@ -7,6 +7,7 @@ mod budget;
 mod cli;
 mod client;
 mod common;
+mod connections;
 mod fmu;
 mod guard;
 mod http;

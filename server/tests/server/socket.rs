@@ -12,6 +12,8 @@ use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 use tests::load_reference;
 
+use crate::common;
+
 type HttpClient = Client<hyper_util::client::legacy::connect::HttpConnector, Full<Bytes>>;
 
 fn client() -> HttpClient {
@@ -269,4 +271,155 @@ async fn shutdown_cancels_the_campaigns_running() {
         );
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
+}
+
+/// A scenario whose validation takes about a second: 16 tanks of 200-point profiles, drained
+/// from nearly full to dry (each tank's table is a few hundred fills solved).
+fn heavy_tanks() -> Value {
+    let mut doc: Value = serde_json::from_str(
+        &std::fs::read_to_string(common::root().join("eom-core/scenarios/lander-tanks.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    let points: Vec<[f64; 2]> = (0..200)
+        .map(|i| {
+            let z = 2.0 * i as f64 / 199.0;
+            let r = 0.5 + 0.2 * (7.0 * z).sin() + 0.05 * (37.0 * z).sin();
+            [z, if i == 0 { 0.0 } else { r }]
+        })
+        .collect();
+    let tank = json!({
+        "shape": {"kind": "profile", "points": points}, "position": [0.0, 0.0, 0.0],
+        "density": 1000.0, "liquid_mass": 1500.0, "outflow": 1.0 / 16.0, "modes": 4
+    });
+    doc["tanks"] = json!(vec![tank; 16]);
+    doc["thrust"]["isp"] = json!(50.0);
+    doc["duration"] = json!(120.0);
+    doc["output_interval"] = json!(1.0);
+    doc
+}
+
+/// A request whose validation outlasts its deadline gets its 504 and frees its worker within a
+/// second: the tank tables stop at the next tank (they ran on for seconds after the 504).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_validation_past_its_deadline_frees_its_worker() {
+    let (addr, stop, handle) = start(Config {
+        workers: 1,
+        queue: 4,
+        limits: Limits {
+            deadline_seconds: 0.5,
+            ..limits()
+        },
+    })
+    .await;
+    let c = client();
+    // The scenario and four variants validated, then each again to run: about six seconds.
+    let variants: Vec<Value> = ["full", "coriolis", "euler", "centrifugal"]
+        .iter()
+        .map(|term| match *term {
+            "full" => json!({"label": "full"}),
+            off => json!({"label": format!("no {off}"), "model": {"terms": {off: false}}}),
+        })
+        .collect();
+    let compare = json!({"scenario": heavy_tanks(), "variants": variants});
+    let (status, _, problem) =
+        send(&c, addr, "POST", "/v1/compare", Some(compare.to_string())).await;
+    let answered = Instant::now();
+    assert_eq!(status, 504, "{problem}");
+    wait_for_busy(&c, addr, 0, Duration::from_secs(1)).await;
+    eprintln!("busy 0 {:?} after the 504", answered.elapsed());
+    stop.send(()).unwrap();
+    handle.await.unwrap().unwrap();
+}
+
+/// Reading and validating documents runs in the workers, not on the async threads: while two
+/// costly documents with a type error are read (each checked on past its error, which builds
+/// the tanks' tables), `/healthz` answers within 100 ms (it stalled for 40 s).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn costly_documents_are_read_in_the_workers() {
+    let (addr, stop, handle) = start(Config {
+        workers: 2,
+        queue: 4,
+        limits: limits(),
+    })
+    .await;
+    let c = client();
+    let mut bad = heavy_tanks();
+    bad["gravity"] = json!("down");
+    let posts: Vec<_> = (0..2)
+        .map(|_| {
+            let (c, body) = (c.clone(), bad.to_string());
+            tokio::spawn(async move { send(&c, addr, "POST", "/v1/simulate", Some(body)).await })
+        })
+        .collect();
+    wait_for_busy(&c, addr, 2, Duration::from_secs(5)).await;
+    let mut slowest = Duration::ZERO;
+    while posts.iter().any(|p| !p.is_finished()) {
+        let t = Instant::now();
+        let (status, _, _) = send(&c, addr, "GET", "/healthz", None).await;
+        assert_eq!(status, 200);
+        slowest = slowest.max(t.elapsed());
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    assert!(
+        slowest < Duration::from_millis(100),
+        "healthz took {slowest:?}"
+    );
+    for p in posts {
+        let (status, _, problem) = p.await.unwrap();
+        assert_eq!(status, 422, "{problem}");
+        assert_eq!(problem["errors"][0]["pointer"], "/gravity", "{problem}");
+    }
+    stop.send(()).unwrap();
+    handle.await.unwrap().unwrap();
+}
+
+/// A cancelled campaign whose runs build costly tank tables stops within a second of its
+/// DELETE: each run's validation stops at its next tank (a DELETE left 16 s of work).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_deleted_campaign_stops_within_a_second() {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let state = AppState::new(Config {
+        workers: 1,
+        queue: 4,
+        limits: limits(),
+    });
+    let handle = tokio::spawn(serve(listener, state.clone(), std::future::pending()));
+    let campaign = json!({
+        "scenario": heavy_tanks(), "runs": 64, "seed": 1, "output": {"runs": false},
+        "dispersions": [{"pointer": "/initial/rates/0", "uniform": {"low": 0.0, "high": 0.01}}]
+    });
+    let c = client();
+    let (status, _, job) = send(
+        &c,
+        addr,
+        "POST",
+        "/v1/monte-carlo",
+        Some(campaign.to_string()),
+    )
+    .await;
+    assert_eq!(status, 202, "{job}");
+    let url = job["url"].as_str().unwrap().to_string();
+    while !state.jobs().runner_busy() {
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    // Into the runs' validation.
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let (status, _, last) = send(&c, addr, "DELETE", &url, None).await;
+    let deleted = Instant::now();
+    assert_eq!(
+        (status, last["status"].as_str()),
+        (200, Some("cancelled")),
+        "{last}"
+    );
+    while state.jobs().runner_busy() {
+        assert!(
+            deleted.elapsed() < Duration::from_secs(1),
+            "the campaign's runs go on after its DELETE"
+        );
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    eprintln!("runner free {:?} after the DELETE", deleted.elapsed());
+    handle.abort();
 }

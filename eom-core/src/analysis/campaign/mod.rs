@@ -39,6 +39,7 @@ pub use statistics::{Envelope, Histogram, Statistics};
 
 use crate::document::problems::{FieldError, InvalidDocument, Problems};
 use crate::document::scenario::{AnalogyMap, Scenario};
+use crate::model::validate::NotBuilt;
 use crate::solve::simulate::simulate;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -413,14 +414,25 @@ impl CampaignDocument {
     /// Checks the document: the scenario as it stands, every pointer naming a number of it,
     /// each dispersion one well-formed distribution, the run count.
     pub fn validate(&self) -> Result<(), InvalidDocument> {
+        match self.validate_until(None) {
+            Ok(()) => Ok(()),
+            Err(NotBuilt::Invalid(e)) => Err(e),
+            Err(NotBuilt::Cancelled) => unreachable!("no flag to raise, no cancellation"),
+        }
+    }
+
+    /// As [`CampaignDocument::validate`], stopping when `cancel` is raised (between the
+    /// scenario's tank tables).
+    pub fn validate_until(&self, cancel: Option<&AtomicBool>) -> Result<(), NotBuilt> {
         let mut p = Problems::default();
         let mut system = None;
         for arm in self.arms() {
             let doc = self.arm_scenario(self.scenario.clone(), arm);
             match serde_json::from_value::<Scenario>(doc) {
-                Ok(s) => match s.validate_at("/scenario") {
+                Ok(s) => match s.validate_until("/scenario", cancel) {
                     Ok(sys) => system = system.or(Some(sys)),
-                    Err(e) => p.0.extend(e.errors),
+                    Err(NotBuilt::Invalid(e)) => p.0.extend(e.errors),
+                    Err(NotBuilt::Cancelled) => return Err(NotBuilt::Cancelled),
                 },
                 Err(e) => p.push("/scenario", format!("not a scenario: {e}")),
             }
@@ -445,7 +457,7 @@ impl CampaignDocument {
                     self.dispersions.len()
                 ),
             );
-            return p.into_result();
+            return Ok(p.into_result()?);
         }
         for (i, d) in self.dispersions.iter().enumerate() {
             let at = |f: &str| format!("/dispersions/{i}{f}");
@@ -523,7 +535,7 @@ impl CampaignDocument {
                 }
             }
         }
-        p.into_result()
+        Ok(p.into_result()?)
     }
 
     /// The `output` section's envelope settings: every signal known and available in the
@@ -998,7 +1010,11 @@ impl CampaignDocument {
                     serde_json::from_value(self.arm_scenario(doc.clone(), arm)).map_err(|e| {
                         InvalidDocument::single("/scenario", format!("not a scenario: {e}"))
                     })?;
-                let system = scenario.validate()?;
+                let system = match scenario.validate_until("", cancel) {
+                    Ok(system) => system,
+                    Err(NotBuilt::Invalid(e)) => return Err(e.into()),
+                    Err(NotBuilt::Cancelled) => return Err(RunFailure::Cancelled),
+                };
                 let result = simulate(&system, cancel)?;
                 Ok((system.duration, result))
             })();

@@ -28,7 +28,7 @@ pub fn burn(
             return Err(DangerZoneError::Cancelled);
         }
         let mut p = Problems::default();
-        let planar = planar_from_scenario(scenario, t, plane, &mut p);
+        let planar = planar_from_scenario(scenario, t, plane, cancel, &mut p)?;
         let gains = planar
             .as_ref()
             .and_then(|(pl, law)| gains_of(doc.control.as_ref(), law.as_ref(), pl, &mut p));

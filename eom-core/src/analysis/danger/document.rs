@@ -1,13 +1,16 @@
 //! The danger-zone document (planar parameters, or a scenario at a time and plane), its checks,
 //! and the planar problem, gains and sweep it asks for.
 
+use super::answer::DangerZoneError;
 use super::planar::*;
 use crate::document::parse::parse_document;
 use crate::document::problems::{InvalidDocument, Problems};
 use crate::document::scenario::{Scenario, SloshMode};
 use crate::eom::slosh::Analogy;
 use crate::model::control::Control;
+use crate::model::validate::NotBuilt;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
 
 /// Most sweep points in one request.
 pub const MAX_SWEEP_POINTS: usize = 20_000;
@@ -109,15 +112,23 @@ impl DangerZoneDocument {
     /// A scenario's control law enters as its gimbal gains; what the linear analysis leaves out of
     /// it (an actuator lag, limits, sampling, reaction control) is named.
     pub fn notes(&self) -> Vec<String> {
+        self.notes_until(None).unwrap_or_default()
+    }
+
+    /// As [`DangerZoneDocument::notes`], stopping with [`DangerZoneError::Cancelled`] when
+    /// `cancel` is raised.
+    pub fn notes_until(&self, cancel: Option<&AtomicBool>) -> Result<Vec<String>, DangerZoneError> {
         let Some(s) = &self.scenario else {
-            return Vec::new();
+            return Ok(Vec::new());
         };
-        let Ok(system) = s.validate() else {
-            return Vec::new();
+        let system = match s.validate_until("", cancel) {
+            Ok(system) => system,
+            Err(NotBuilt::Invalid(_)) => return Ok(Vec::new()),
+            Err(NotBuilt::Cancelled) => return Err(DangerZoneError::Cancelled),
         };
         let mut notes = law_notes(system.control.as_ref());
         let Some(t) = self.time else {
-            return notes;
+            return Ok(notes);
         };
         // The one nominal acceleration: the thrust over the mass then, the tanks' drained.
         let (now, start) = (
@@ -138,13 +149,13 @@ impl DangerZoneDocument {
             .map(|(i, _)| i.to_string())
             .collect();
         if msd.is_empty() || (now - start).abs() <= 1e-9 * start.abs().max(now.abs()) {
-            return notes;
+            return Ok(notes);
         }
         notes.push(format!(
             "at t = {t} s the axial acceleration is {now:.6} m/s², {start:.6} at t = 0: MSD mode(s) {} keep the frequency of their fixed stiffness, while a pendulum's follows the acceleration, so the same tank described both ways gets different required damping; describe it in `tanks` to have its parameters follow the fill and the acceleration",
             msd.join(", ")
         ));
-        notes
+        Ok(notes)
     }
 
     /// Parses a danger-zone document strictly.
@@ -154,15 +165,30 @@ impl DangerZoneDocument {
 
     /// Validates the document into planar parameters, gains and the sweep; every problem named.
     pub fn validate(&self) -> Result<(Planar, Gains, SweepPlan), InvalidDocument> {
+        match self.validate_until(None) {
+            Ok(v) => Ok(v),
+            Err(DangerZoneError::Invalid(e)) => Err(e),
+            Err(_) => unreachable!("validation fails only as invalid, or cancelled by a flag"),
+        }
+    }
+
+    /// As [`DangerZoneDocument::validate`], stopping with [`DangerZoneError::Cancelled`] when
+    /// `cancel` is raised (between the scenario's tank tables).
+    pub fn validate_until(
+        &self,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<(Planar, Gains, SweepPlan), DangerZoneError> {
         let mut p = Problems::default();
         let plane = self.plane.unwrap_or_default();
         let mut law = None;
         let planar = match (&self.scenario, &self.vehicle, &self.modes) {
             (Some(s), None, None) => {
-                planar_from_scenario(s, self.time.unwrap_or(0.0), plane, &mut p).map(|(pl, c)| {
-                    law = c;
-                    pl
-                })
+                planar_from_scenario(s, self.time.unwrap_or(0.0), plane, cancel, &mut p)?.map(
+                    |(pl, c)| {
+                        law = c;
+                        pl
+                    },
+                )
             }
             (None, Some(v), Some(m)) => {
                 if self.time.is_some() {
@@ -200,7 +226,7 @@ impl DangerZoneDocument {
         p.into_result()?;
         match (planar, gains, plan) {
             (Some(a), Some(b), Some(c)) => Ok((a, b, c)),
-            _ => Err(InvalidDocument::single("", "invalid document")),
+            _ => Err(InvalidDocument::single("", "invalid document").into()),
         }
     }
 }
@@ -341,34 +367,39 @@ pub(super) fn planar_direct(
 
 /// The planar parameters of a scenario at time `t` in `plane`, and the scenario's control law
 /// (its gimbal gains are the analysis's when it has them).
+///
+/// Only [`DangerZoneError::Cancelled`] is an error (`cancel` raised while the tanks' tables are
+/// built); every problem of the scenario goes to `p`.
 pub(super) fn planar_from_scenario(
     s: &Scenario,
     t: f64,
     plane: Plane,
+    cancel: Option<&AtomicBool>,
     p: &mut Problems,
-) -> Option<(Planar, Option<Control>)> {
+) -> Result<Option<(Planar, Option<Control>)>, DangerZoneError> {
     if !(t.is_finite() && t >= 0.0) {
         p.push("/time", "must be a finite number ≥ 0");
-        return None;
+        return Ok(None);
     }
     if s.duration.is_finite() && t > s.duration {
         p.push(
             "/time",
             format!("is after the scenario's end ({} s)", s.duration),
         );
-        return None;
+        return Ok(None);
     }
-    let (system, labels) = match s.validate_at("/scenario") {
+    let (system, labels) = match s.validate_until("/scenario", cancel) {
         // With tanks: their parameters and the rigid body as they are at `t`.
         Ok(sys) => sys.frozen_labelled(t),
-        Err(e) => {
+        Err(NotBuilt::Invalid(e)) => {
             p.0.extend(e.errors);
-            return None;
+            return Ok(None);
         }
+        Err(NotBuilt::Cancelled) => return Err(DangerZoneError::Cancelled),
     };
     if system.modes.is_empty() {
         p.push("/scenario/slosh", "must list at least one mode");
-        return None;
+        return Ok(None);
     }
     let composite = system.composite();
     let (total, cg) = (composite.mass, composite.cg);
@@ -383,7 +414,7 @@ pub(super) fn planar_from_scenario(
             "/scenario/thrust/magnitude",
             format!("the danger zone needs thrust: it is {thrust} N at t = {t} s"),
         );
-        return None;
+        return Ok(None);
     }
     let l_g = cg[0] - system.thrust_point[0];
     if !(l_g.is_finite() && l_g > 0.0) {
@@ -394,7 +425,7 @@ pub(super) fn planar_from_scenario(
                 cg[0]
             ),
         );
-        return None;
+        return Ok(None);
     }
     let modes = system
         .modes
@@ -432,7 +463,7 @@ pub(super) fn planar_from_scenario(
                 format!("/scenario/slosh/{i}/{kind}"),
                 "gives a zero slosh frequency",
             );
-            return None;
+            return Ok(None);
         }
     }
     let planar = Planar {
@@ -444,7 +475,7 @@ pub(super) fn planar_from_scenario(
         labels,
         plane,
     };
-    Some((planar, system.control))
+    Ok(Some((planar, system.control)))
 }
 
 /// The gains of the analysis: the scenario's gimbal law when it has one (the law the run flies),

@@ -15,8 +15,8 @@ pub fn run(
     doc: &DangerZoneDocument,
     cancel: Option<&AtomicBool>,
 ) -> Result<DangerZoneAnswer, DangerZoneError> {
-    let (planar, gains, plan) = doc.validate()?;
-    let notes = doc.notes();
+    let (planar, gains, plan) = doc.validate_until(cancel)?;
+    let notes = doc.notes_until(cancel)?;
     let mut answer = analyse(&planar, gains, plan, cancel)?;
     answer.notes.extend(notes);
     answer.burn = burn::burn(doc, cancel)?;

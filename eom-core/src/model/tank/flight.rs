@@ -448,7 +448,14 @@ pub(crate) struct TankRun<'a> {
     /// Whether damping laws grow with the amplitude (`model.nonlinear_damping`, default true):
     /// false keeps every tank's linear part.
     pub laws: bool,
+    /// Raised when the work is no longer wanted: checked before each tank's table (a table of
+    /// a 200-point profile drained from full takes some tens of milliseconds).
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
 }
+
+/// The tanks' tables were not built: the run's cancellation flag was raised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Cancelled;
 
 /// Checks the scenario's tanks and builds their models (their modes are appended to `modes`,
 /// the first one at `modes.len()`): the flow `flow`, `burnt_at_end` kg burnt by the end of the
@@ -458,7 +465,7 @@ pub(crate) fn build_tanks(
     run: &TankRun<'_>,
     at: &dyn Fn(&str) -> String,
     p: &mut Problems,
-) -> Vec<(TankModel, Vec<Mode>)> {
+) -> Result<Vec<(TankModel, Vec<Mode>)>, Cancelled> {
     let TankRun {
         analogy,
         flow,
@@ -466,13 +473,14 @@ pub(crate) fn build_tanks(
         nominal_acceleration,
         first_mode,
         laws,
+        cancel,
     } = *run;
     if entries.len() > MAX_TANKS {
         p.push(
             at("/tanks"),
             format!("at most {MAX_TANKS} tanks, found {}", entries.len()),
         );
-        return Vec::new();
+        return Ok(Vec::new());
     }
     let mut checked = Vec::new();
     let shares: f64 = entries.iter().map(|e| e.outflow).sum();
@@ -545,7 +553,7 @@ pub(crate) fn build_tanks(
         }
     }
     if p.0.iter().any(|e| e.pointer.starts_with(&at("/tanks"))) {
-        return Vec::new();
+        return Ok(Vec::new());
     }
     // The tables are built one tank after the other, on the caller's thread: a second thread
     // for every other tank (tried) no longer pays for its start now that a table costs a few
@@ -563,19 +571,17 @@ pub(crate) fn build_tanks(
         }
         (*i, model)
     };
-    let built: Vec<_> = checked
-        .iter()
-        .zip(&firsts)
-        .map(|(c, &f)| build(c, f))
-        .collect();
     let mut out = Vec::new();
-    for (i, model) in built {
-        match model {
-            Ok(m) => out.push(m),
-            Err(error) => p.push(at(&format!("/tanks/{i}/shape")), error),
+    for (c, &f) in checked.iter().zip(&firsts) {
+        if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+            return Err(Cancelled);
+        }
+        match build(c, f) {
+            (_, Ok(m)) => out.push(m),
+            (i, Err(error)) => p.push(at(&format!("/tanks/{i}/shape")), error),
         }
     }
-    out
+    Ok(out)
 }
 
 fn build_one(

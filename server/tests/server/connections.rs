@@ -290,7 +290,7 @@ async fn shutdown_does_not_wait_on_idle_or_half_sent_connections() {
 /// start, naming the flag.
 #[test]
 fn under_a_descriptor_limit_idle_sockets_do_not_take_the_service_down() {
-    use std::process::{Command, Stdio};
+    use std::process::Command;
     let slosh = env!("CARGO_BIN_EXE_slosh");
     let too_many = Command::new("sh")
         .args([
@@ -305,39 +305,7 @@ fn under_a_descriptor_limit_idle_sockets_do_not_take_the_service_down() {
         message.contains("--max-connections must be between 1 and 136"),
         "{message}"
     );
-    /// The service, killed however the test ends.
-    struct Service(std::process::Child);
-    impl Drop for Service {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-    let mut service = Service(
-        Command::new("sh")
-            .args([
-                "-c",
-                &format!("ulimit -n 200; exec {slosh} serve --addr 127.0.0.1:0 --header-timeout 3"),
-            ])
-            .env("RUST_LOG", "info")
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    let mut log = std::io::BufReader::new(service.0.stderr.take().unwrap());
-    let addr: SocketAddr = loop {
-        let mut line = String::new();
-        assert!(
-            std::io::BufRead::read_line(&mut log, &mut line).unwrap() > 0,
-            "no address"
-        );
-        if let Some(at) = line.find("listening on http://") {
-            let rest = &line[at + "listening on http://".len()..];
-            break rest.split_whitespace().next().unwrap().parse().unwrap();
-        }
-    };
-    // Keep reading the log, or the service would block on a full pipe.
-    std::thread::spawn(move || std::io::copy(&mut log, &mut std::io::sink()));
+    let (mut service, addr) = spawn_service("ulimit -n 200", "--header-timeout 3", "info");
     let t0 = Instant::now();
     let sockets: Vec<_> = (0..250)
         .filter_map(|_| TcpStream::connect(addr).ok())
@@ -354,7 +322,7 @@ fn under_a_descriptor_limit_idle_sockets_do_not_take_the_service_down() {
     );
     std::thread::sleep(Duration::from_secs(3));
     let after = health(addr);
-    let alive = service.0.try_wait().unwrap().is_none();
+    let alive = service.running();
     drop(service);
     drop(sockets);
     assert!(alive, "the service died");
@@ -376,41 +344,11 @@ fn under_a_descriptor_limit_idle_sockets_do_not_take_the_service_down() {
 /// here; one more is 503), and a client that takes nothing loses its connection.
 #[test]
 fn clients_that_never_read_do_not_exhaust_memory() {
-    use std::process::{Command, Stdio};
-    let slosh = env!("CARGO_BIN_EXE_slosh");
-    struct Service(std::process::Child);
-    impl Drop for Service {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-    let mut service = Service(
-        Command::new("sh")
-            .args([
-                "-c",
-                &format!(
-                    "ulimit -v 2097152; exec {slosh} serve --addr 127.0.0.1:0 --workers 2 --queue 32 --max-unsent-bytes 268435456 --send-timeout 5"
-                ),
-            ])
-            .env("RUST_LOG", "warn,server::cli=info")
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
+    let (mut service, addr) = spawn_service(
+        "ulimit -v 2097152",
+        "--workers 2 --queue 32 --max-unsent-bytes 268435456 --send-timeout 5",
+        "warn,server::cli=info",
     );
-    let mut log = std::io::BufReader::new(service.0.stderr.take().unwrap());
-    let addr: SocketAddr = loop {
-        let mut line = String::new();
-        assert!(
-            std::io::BufRead::read_line(&mut log, &mut line).unwrap() > 0,
-            "no address"
-        );
-        if let Some(at) = line.find("listening on http://") {
-            let rest = &line[at + "listening on http://".len()..];
-            break rest.split_whitespace().next().unwrap().parse().unwrap();
-        }
-    };
-    std::thread::spawn(move || std::io::copy(&mut log, &mut std::io::sink()));
     let mut doc: serde_json::Value =
         serde_json::from_str(&tests::load_reference("pub-three-tanks-mixed").0).unwrap();
     let mode = doc["slosh"][0].clone();
@@ -447,7 +385,7 @@ fn clients_that_never_read_do_not_exhaust_memory() {
         slowest = slowest.max(t.elapsed());
         std::thread::sleep(Duration::from_millis(200));
     }
-    let alive = service.0.try_wait().unwrap().is_none();
+    let alive = service.running();
     let peak = peak();
     drop(readers);
     drop(service);
@@ -455,4 +393,53 @@ fn clients_that_never_read_do_not_exhaust_memory() {
     assert!(slowest < Duration::from_secs(1), "healthz took {slowest:?}");
     assert!(peak < 1 << 30, "peak RSS {} MiB", peak >> 20);
     eprintln!("peak RSS {} MiB, slowest healthz {slowest:?}", peak >> 20);
+}
+
+/// `slosh serve` on a free loopback port under the shell's `limit` (`ulimit …`), with `flags`
+/// and `RUST_LOG=log`: the service (killed however the test ends) and its address.
+fn spawn_service(limit: &str, flags: &str, log: &str) -> (Service, SocketAddr) {
+    use std::process::{Command, Stdio};
+    let slosh = env!("CARGO_BIN_EXE_slosh");
+    let mut service = Service(
+        Command::new("sh")
+            .args([
+                "-c",
+                &format!("{limit}; exec {slosh} serve --addr 127.0.0.1:0 {flags}"),
+            ])
+            .env("RUST_LOG", log)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut log = std::io::BufReader::new(service.0.stderr.take().unwrap());
+    let addr = loop {
+        let mut line = String::new();
+        assert!(
+            std::io::BufRead::read_line(&mut log, &mut line).unwrap() > 0,
+            "no address"
+        );
+        if let Some(at) = line.find("listening on http://") {
+            let rest = &line[at + "listening on http://".len()..];
+            break rest.split_whitespace().next().unwrap().parse().unwrap();
+        }
+    };
+    // Keep reading the log, or the service would block on a full pipe.
+    std::thread::spawn(move || std::io::copy(&mut log, &mut std::io::sink()));
+    (service, addr)
+}
+
+/// A `slosh serve` process, killed however the test ends.
+struct Service(std::process::Child);
+
+impl Service {
+    fn running(&mut self) -> bool {
+        self.0.try_wait().unwrap().is_none()
+    }
+}
+
+impl Drop for Service {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }

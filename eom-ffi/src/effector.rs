@@ -201,7 +201,9 @@ pub unsafe extern "C" fn slosh_effector_loads(
         length(len, 6 * e.loads.len(), "the loads array")?;
         // SAFETY: forwarded.
         let out = unsafe { output(out, len, "the loads array") }?;
-        e.effector.loads(&u, &mut e.loads);
+        e.effector
+            .loads(&u, &mut e.loads)
+            .map_err(|err| CallError::error(err.to_string()))?;
         write_loads(&e.loads, out);
         Ok(())
     })
@@ -228,8 +230,9 @@ pub unsafe extern "C" fn slosh_effector_derivative(
         length(len, e.effector.state_len(), "the derivative array")?;
         // SAFETY: forwarded.
         let out = unsafe { output(out, len, "the derivative array") }?;
-        e.effector.derivative(&u, out);
-        Ok(())
+        e.effector
+            .derivative(&u, out)
+            .map_err(|err| CallError::error(err.to_string()))
     })
 }
 

@@ -154,7 +154,9 @@ impl EffectorRun {
         self.effector
             .condense(&kin, &self.state, &mut s, &mut f)
             .map_err(|e| e.to_string())?;
-        self.effector.loads(&u, &mut self.loads);
+        self.effector
+            .loads(&u, &mut self.loads)
+            .map_err(|e| e.to_string())?;
         Ok(&self.loads)
     }
 }
@@ -174,8 +176,7 @@ fn derivative(
     effector
         .condense(&kin, state, &mut s, &mut f)
         .map_err(|e| e.to_string())?;
-    effector.derivative(&u, out);
-    Ok(())
+    effector.derivative(&u, out).map_err(|e| e.to_string())
 }
 
 /// Logs through the host's logger, if it gave one.

@@ -309,4 +309,77 @@ mod tests {
             slosh_effector_free(e);
         }
     }
+
+    /// Calls out of order and answers that would not be finite are errors with their reason,
+    /// never `SLOSH_OK` with zeros or infinities: loads and derivative before any condense; a
+    /// condense at a rate of 1e200 rad/s (its share overflows) leaves the host's `s` and `f`
+    /// as they were, and the loads after it are refused too; loads at u = 1e308.
+    #[test]
+    fn calls_out_of_order_and_non_finite_answers_are_errors() {
+        // SAFETY: as in `both_objects_through_their_pointers`.
+        unsafe {
+            let e = slosh_effector_new(LANDER.as_ptr());
+            assert!(!e.is_null(), "{}", last_error());
+            let n = slosh_effector_state_len(e);
+            let mut state = vec![0.0; n];
+            assert_eq!(
+                slosh_effector_initial_state(e, state.as_mut_ptr(), n),
+                SLOSH_OK
+            );
+            let u = [1.7, 0.0, 0.0, 0.0, 0.0, 0.0];
+            let (mut loads, mut dx) = (vec![0.0; 12], vec![0.0; n]);
+            assert_eq!(
+                slosh_effector_loads(e, u.as_ptr(), loads.as_mut_ptr(), 12),
+                SLOSH_ERROR
+            );
+            assert!(
+                last_error().contains("call condense first"),
+                "{}",
+                last_error()
+            );
+            assert_eq!(
+                slosh_effector_derivative(e, u.as_ptr(), dx.as_mut_ptr(), n),
+                SLOSH_ERROR
+            );
+            let condense = |omega: [f64; 3], s6: &mut [f64; 36], f6: &mut [f64; 6]| {
+                let (gravity, cg) = ([-1.625, 0.0, 0.0], [0.0; 3]);
+                slosh_effector_condense(
+                    e,
+                    omega.as_ptr(),
+                    gravity.as_ptr(),
+                    cg.as_ptr(),
+                    state.as_ptr(),
+                    n,
+                    s6.as_mut_ptr(),
+                    f6.as_mut_ptr(),
+                )
+            };
+            let (mut s6, mut f6) = ([7.0; 36], [7.0; 6]);
+            assert_eq!(condense([0.0, 1e200, 0.0], &mut s6, &mut f6), SLOSH_ERROR);
+            assert!(last_error().contains("not finite"), "{}", last_error());
+            assert_eq!((s6, f6), ([7.0; 36], [7.0; 6]), "the host's sums untouched");
+            assert_eq!(
+                slosh_effector_loads(e, u.as_ptr(), loads.as_mut_ptr(), 12),
+                SLOSH_ERROR,
+                "no loads of a condense that failed"
+            );
+            let (mut s6, mut f6) = ([0.0; 36], [0.0; 6]);
+            assert_eq!(condense([0.0, 0.01, 0.0], &mut s6, &mut f6), SLOSH_OK);
+            let huge = [1e308, 1e308, 0.0, 0.0, 0.0, 0.0];
+            assert_eq!(
+                slosh_effector_loads(e, huge.as_ptr(), loads.as_mut_ptr(), 12),
+                SLOSH_ERROR
+            );
+            assert!(
+                last_error().contains("load is not finite"),
+                "{}",
+                last_error()
+            );
+            assert_eq!(
+                slosh_effector_loads(e, u.as_ptr(), loads.as_mut_ptr(), 12),
+                SLOSH_OK
+            );
+            slosh_effector_free(e);
+        }
+    }
 }

@@ -101,10 +101,10 @@ fn a_c_host_gets_the_numbers_of_the_rust_api() {
     assert_eq!(printed["share"], share);
     let u = SVector::<f64, 6>::from([1.5, 0.01, -0.02, 0.001, 0.002, -0.001]);
     let mut dx = vec![0.0; effector.state_len()];
-    effector.derivative(&u, &mut dx);
+    effector.derivative(&u, &mut dx).unwrap();
     assert_eq!(printed["derivative"], dx);
     let mut out = vec![eom_core::model::dynamics::SloshLoad::ZERO; system.modes.len()];
-    effector.loads(&u, &mut out);
+    effector.loads(&u, &mut out).unwrap();
     assert_eq!(printed["effload"], flat(&out));
     // The model moved: the numbers are not the initial ones.
     assert!(printed["state"][2] != eom_core::model::dynamics::initial_state(&system)[2]);

@@ -292,7 +292,7 @@ impl Effector {
         u: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let u = SVector::<f64, 6>::from_column_slice(&vector(u, 6, "u")?);
-        self.inner.loads(&u, &mut self.loads);
+        self.inner.loads(&u, &mut self.loads).map_err(failed)?;
         loads_array(py, &self.loads)
     }
 
@@ -304,7 +304,7 @@ impl Effector {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let u = SVector::<f64, 6>::from_column_slice(&vector(u, 6, "u")?);
         let mut dx = vec![0.0; self.inner.state_len()];
-        self.inner.derivative(&u, &mut dx);
+        self.inner.derivative(&u, &mut dx).map_err(failed)?;
         Ok(PyArray1::from_vec(py, dx))
     }
 }

@@ -66,7 +66,13 @@ impl TankDocument {
     pub fn heights(&self) -> Result<Vec<f64>, InvalidDocument> {
         let mut p = Problems::default();
         let shape_ok = self.shape.check(&mut p, "/shape");
-        let density_ok = p.positive("/density", self.density);
+        let density_ok = p.positive_within(
+            "/density",
+            self.density,
+            0.0,
+            crate::document::problems::bounds::DENSITY,
+            "kg/m³",
+        );
         if p.positive("/acceleration", self.acceleration) && self.acceleration > 1e4 {
             p.push("/acceleration", "must be at most 1e4 m/s²");
         }

@@ -96,6 +96,49 @@ impl Problems {
         }
     }
 
+    /// Every component finite and at most `most` in magnitude (`unit`): beyond, a range error —
+    /// no lander has such a value, and a run of it would overflow (see [`bounds`]).
+    pub fn bounded(&mut self, pointer: &str, values: &[f64], most: f64, unit: &str) -> bool {
+        if !self.finite(pointer, values) {
+            return false;
+        }
+        match values.iter().find(|v| v.abs() > most) {
+            None => true,
+            Some(&v) => {
+                let (v, most) = (Number(v), Number(most));
+                self.push(
+                    pointer,
+                    format!("is out of range: at most {most} {unit} in magnitude, found {v}"),
+                );
+                false
+            }
+        }
+    }
+
+    /// Finite and in `(0, most]`, or `[least, most]` when `least` > 0 (`unit`): beyond, a range
+    /// error (see [`bounds`]).
+    pub fn positive_within(
+        &mut self,
+        pointer: &str,
+        v: f64,
+        least: f64,
+        most: f64,
+        unit: &str,
+    ) -> bool {
+        if !self.positive(pointer, v) {
+            return false;
+        }
+        if v < least || v > most {
+            let (v, least, most) = (Number(v), Number(least), Number(most));
+            self.push(
+                pointer,
+                format!("is out of range: from {least} to {most} {unit}, found {v}"),
+            );
+            return false;
+        }
+        true
+    }
+
     /// Ok when no problem was recorded.
     pub fn into_result(self) -> Result<(), InvalidDocument> {
         if self.0.is_empty() {
@@ -121,4 +164,30 @@ impl std::fmt::Display for Number {
             write!(f, "{v:e}")
         }
     }
+}
+
+/// The magnitudes no lander has. A document beyond them is refused at its field with a range
+/// error, instead of a run whose numbers overflow (`density: 1e308` gave a tank of infinite
+/// stiffness; `initial.position: [1.7e308, 0, 0]` infinite angular momenta) or a misleading
+/// "the mass matrix is singular" (a vehicle of 1e-300 kg). Generous by orders of magnitude: a
+/// test's "heavy vehicle" of 1e9 kg and 1e12 kg·m² is inside.
+pub mod bounds {
+    /// Masses: the vehicle, a slosh mass, a tank's liquid (kg).
+    pub const MASS: (f64, f64) = (1e-6, 1e10);
+    /// Positions in the body frame, pendulum lengths, slosh displacements (m).
+    pub const LENGTH: f64 = 1e4;
+    /// The vehicle's initial position (m).
+    pub const POSITION: f64 = 1e12;
+    /// Velocities (m/s).
+    pub const SPEED: f64 = 1e6;
+    /// Angular rates (rad/s).
+    pub const RATE: f64 = 1e3;
+    /// Inertia entries (kg·m²).
+    pub const INERTIA: f64 = 1e15;
+    /// Spring stiffness (N/m).
+    pub const STIFFNESS: f64 = 1e13;
+    /// Slosh natural frequencies (rad/s).
+    pub const FREQUENCY: f64 = 1e5;
+    /// Liquid densities (kg/m³).
+    pub const DENSITY: f64 = 1e5;
 }

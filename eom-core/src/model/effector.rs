@@ -61,6 +61,31 @@ pub struct SloshEffector {
     /// the proper acceleration a pendulum's damping law reads its frequency `√(k3/L)` at (the
     /// host's own is not among its kinematics).
     axial: f64,
+    /// Whether the shares are of a [`SloshEffector::condense`] that succeeded: the loads and
+    /// the derivative read them.
+    condensed: bool,
+}
+
+/// Why an effector call gave no answer.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EffectorError {
+    /// The model could not be evaluated at the host's state.
+    #[error("{0}")]
+    Dynamics(#[from] DynamicsError),
+    /// The loads or the derivative were asked for before a condense succeeded (they are those
+    /// of the last condense's state).
+    #[error(
+        "call condense first: the loads and the derivative are those of its state, and it has not succeeded yet"
+    )]
+    NotCondensed,
+    /// A number of the answer is not finite, though every input was.
+    #[error("mode {mode}'s {what} is not finite: the host's inputs are out of any lander's range")]
+    NonFinite {
+        /// The mode.
+        mode: usize,
+        /// What of it (`share`, `load`, `derivative`).
+        what: &'static str,
+    },
 }
 
 impl SloshEffector {
@@ -83,6 +108,7 @@ impl SloshEffector {
                 n
             ],
             axial: system.nominal_acceleration(0.0),
+            condensed: false,
         }
     }
 
@@ -118,15 +144,18 @@ impl SloshEffector {
 
     /// Each mode's share of the condensed vehicle equations at `kinematics` and slosh state
     /// `slosh`, added to the host's `s` and `f` (the implicit form) and kept for
-    /// [`SloshEffector::loads`] and [`SloshEffector::derivative`].
+    /// [`SloshEffector::loads`] and [`SloshEffector::derivative`]. On an error `s` and `f` are
+    /// as they were.
     pub fn condense(
         &mut self,
         kinematics: &Kinematics,
         slosh: &[f64],
         s: &mut SMatrix<f64, 6, 6>,
         f: &mut SVector<f64, 6>,
-    ) -> Result<(), DynamicsError> {
+    ) -> Result<(), EffectorError> {
+        self.condensed = false;
         self.x[VEHICLE_STATE..].copy_from_slice(slosh);
+        let (mut s_sum, mut f_sum) = (SMatrix::<f64, 6, 6>::zeros(), SVector::<f64, 6>::zeros());
         let v = VehicleInputs {
             omega: kinematics.omega,
             g: kinematics.gravity,
@@ -161,9 +190,18 @@ impl SloshEffector {
                 e,
             );
             check_regular(e)?;
-            *s += share.s;
-            *f += share.f;
+            if !(share.s.iter().chain(share.f.iter()).all(|v| v.is_finite())) {
+                return Err(EffectorError::NonFinite {
+                    mode: j,
+                    what: "share",
+                });
+            }
+            s_sum += share.s;
+            f_sum += share.f;
         }
+        *s += s_sum;
+        *f += f_sum;
+        self.condensed = true;
         Ok(())
     }
 
@@ -174,15 +212,29 @@ impl SloshEffector {
 
     /// The loads of the modes on the vehicle at vehicle accelerations `u` (`a_O`, `ω̇`, B), from
     /// the last [`SloshEffector::condense`]: `F_j − S_j u`, force and moment about O in B.
-    pub fn loads(&self, u: &SVector<f64, 6>, out: &mut [SloshLoad]) {
-        for (share, load) in self.shares.iter().zip(out) {
-            *load = SloshLoad::from_rows(&(share.f - share.s * u));
+    pub fn loads(&self, u: &SVector<f64, 6>, out: &mut [SloshLoad]) -> Result<(), EffectorError> {
+        if !self.condensed {
+            return Err(EffectorError::NotCondensed);
         }
+        for (j, (share, load)) in self.shares.iter().zip(out).enumerate() {
+            let rows = share.f - share.s * u;
+            if !rows.iter().all(|v| v.is_finite()) {
+                return Err(EffectorError::NonFinite {
+                    mode: j,
+                    what: "load",
+                });
+            }
+            *load = SloshLoad::from_rows(&rows);
+        }
+        Ok(())
     }
 
     /// The slosh state derivative at vehicle accelerations `u`, from the last
     /// [`SloshEffector::condense`]: `(ẏ, ż, ÿ, z̈)` per mode, zero for the charts.
-    pub fn derivative(&self, u: &SVector<f64, 6>, dx: &mut [f64]) {
+    pub fn derivative(&self, u: &SVector<f64, 6>, dx: &mut [f64]) -> Result<(), EffectorError> {
+        if !self.condensed {
+            return Err(EffectorError::NotCondensed);
+        }
         let n = self.system.modes.len();
         for (j, scratch) in self.scratch.iter().enumerate() {
             let o = mode_offset(j) - VEHICLE_STATE;
@@ -195,8 +247,15 @@ impl SloshEffector {
             dx[o + 1] = self.x[VEHICLE_STATE + o + 3];
             dx[o + 2] = qdd[0];
             dx[o + 3] = qdd[1];
+            if !dx[o..o + 4].iter().all(|v| v.is_finite()) {
+                return Err(EffectorError::NonFinite {
+                    mode: j,
+                    what: "derivative",
+                });
+            }
         }
         dx[dynamic_len(n) - VEHICLE_STATE..].fill(0.0);
+        Ok(())
     }
 
     /// Re-centres the pendulum charts of a slosh state after a host step (see

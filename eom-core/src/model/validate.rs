@@ -11,6 +11,7 @@ use crate::model::mode::MassProperties;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 use crate::document::damping::ModeDamping;
+use crate::document::problems::bounds::*;
 use crate::document::problems::{FieldError, Problems};
 use crate::document::scenario::*;
 use crate::model::mode::{AmplitudeLaw, Mode};
@@ -216,7 +217,7 @@ fn initial_rod(
 }
 
 fn check_inertia(p: &mut Problems, pointer: &str, j: &[[f64; 3]; 3]) -> bool {
-    if !p.finite(pointer, &j.concat()) {
+    if !p.bounded(pointer, &j.concat(), INERTIA, "kg·m²") {
         return false;
     }
     let m = Matrix3::from_fn(|r, c| j[r][c]);
@@ -343,14 +344,20 @@ impl Scenario {
         let mut p = Problems::default();
         let at = |s: &str| format!("{prefix}{s}");
         p.finite(&at("/gravity"), &self.gravity);
-        p.positive(&at("/vehicle/mass"), self.vehicle.mass);
-        p.finite(&at("/vehicle/cg"), &self.vehicle.cg);
+        p.positive_within(
+            &at("/vehicle/mass"),
+            self.vehicle.mass,
+            MASS.0,
+            MASS.1,
+            "kg",
+        );
+        p.bounded(&at("/vehicle/cg"), &self.vehicle.cg, LENGTH, "m");
         check_inertia(&mut p, &at("/vehicle/inertia"), &self.vehicle.inertia);
 
         let mut direction = Vector3::x();
         let mut thrust_ok = true;
         if let Some(thrust) = &self.thrust {
-            p.finite(&at("/thrust/point"), &thrust.point);
+            p.bounded(&at("/thrust/point"), &thrust.point, LENGTH, "m");
             let d = Vector3::from(thrust.direction);
             if p.finite(&at("/thrust/direction"), &thrust.direction) {
                 if d.norm() > 1e-12 {
@@ -413,10 +420,13 @@ impl Scenario {
                         damping,
                         initial,
                     } => {
-                        p.finite(&format!("{base}/position"), position);
+                        p.bounded(&format!("{base}/position"), position, LENGTH, "m");
                         let k = match (stiffness, frequency_parameter) {
                             (Some(k), None) => {
-                                p.non_negative(&format!("{base}/stiffness"), *k);
+                                let at = format!("{base}/stiffness");
+                                if p.non_negative(&at, *k) {
+                                    p.bounded(&at, &[*k], STIFFNESS, "N/m");
+                                }
                                 *k
                             }
                             (None, Some(lambda)) => {
@@ -463,8 +473,8 @@ impl Scenario {
                         damping,
                         initial,
                     } => {
-                        p.finite(&format!("{base}/hinge"), hinge);
-                        p.positive(&format!("{base}/length"), *length);
+                        p.bounded(&format!("{base}/hinge"), hinge, LENGTH, "m");
+                        p.positive_within(&format!("{base}/length"), *length, 0.0, LENGTH, "m");
                         let omega = (nominal.unwrap_or(0.0).max(0.0) / length).sqrt();
                         let omega = if omega.is_finite() { omega } else { 0.0 };
                         let at = format!("{base}/damping");
@@ -487,8 +497,14 @@ impl Scenario {
                         position,
                         initial,
                     } => {
-                        p.finite(&format!("{base}/position"), position);
-                        let w_ok = p.positive(&format!("{base}/frequency"), *frequency);
+                        p.bounded(&format!("{base}/position"), position, LENGTH, "m");
+                        let w_ok = p.positive_within(
+                            &format!("{base}/frequency"),
+                            *frequency,
+                            0.0,
+                            FREQUENCY,
+                            "rad/s",
+                        );
                         let (ratio, law) = ratio_and_law(
                             &mut p,
                             &format!("{base}/damping_ratio"),
@@ -516,13 +532,18 @@ impl Scenario {
                         )
                     }
                 };
-            p.positive(&format!("{base}/mass"), mass);
+            p.positive_within(&format!("{base}/mass"), mass, MASS.0, MASS.1, "kg");
             let (displacement, velocity, direction) = initial
                 .as_ref()
                 .map(|i| (i.displacement, i.velocity, i.direction))
                 .unwrap_or(([0.0; 2], [0.0; 2], None));
-            let d_ok = p.finite(&format!("{base}/initial/displacement"), &displacement);
-            let v_ok = p.finite(&format!("{base}/initial/velocity"), &velocity);
+            let d_ok = p.bounded(
+                &format!("{base}/initial/displacement"),
+                &displacement,
+                LENGTH,
+                "m",
+            );
+            let v_ok = p.bounded(&format!("{base}/initial/velocity"), &velocity, SPEED, "m/s");
             let mut rod = None;
             if analogy != Analogy::Pendulum {
                 if direction.is_some() {
@@ -618,9 +639,19 @@ impl Scenario {
             tank_models.push(model);
         }
 
-        p.finite(&at("/initial/position"), &self.initial.position);
-        p.finite(&at("/initial/velocity"), &self.initial.velocity);
-        p.finite(&at("/initial/rates"), &self.initial.rates);
+        p.bounded(
+            &at("/initial/position"),
+            &self.initial.position,
+            POSITION,
+            "m",
+        );
+        p.bounded(
+            &at("/initial/velocity"),
+            &self.initial.velocity,
+            SPEED,
+            "m/s",
+        );
+        p.bounded(&at("/initial/rates"), &self.initial.rates, RATE, "rad/s");
         let mut attitude = UnitQuaternion::identity();
         if p.finite(&at("/initial/attitude"), &self.initial.attitude) {
             let [w, x, y, z] = self.initial.attitude;

@@ -223,11 +223,71 @@ pub(crate) fn run_plant<P: Plant>(
             .map_err(|error| SolveError::Dynamics { t: *t, error })?;
         record(system, &*dynamics, &mut own, *t, x, &loads, &mut out);
     }
+    if let Some((signal, t)) = out.first_non_finite() {
+        return Err(SolveError::NonFiniteOutput { signal, t }.into());
+    }
     out.summary = Some(summary(system, &out, stats, &*dynamics));
     Ok(out)
 }
 
 impl SimulationResult {
+    /// The first sample at which a recorded number is not finite: its signal's name and the
+    /// time. `None` for a result whose every number is finite — what every answer must be.
+    pub fn first_non_finite(&self) -> Option<(String, f64)> {
+        fn first<const N: usize>(series: &[[f64; N]]) -> Option<usize> {
+            series.iter().position(|x| x.iter().any(|v| !v.is_finite()))
+        }
+        fn first_scalar(series: &[f64]) -> Option<usize> {
+            series.iter().position(|v| !v.is_finite())
+        }
+        let mut found: Vec<(usize, String)> = Vec::new();
+        let mut note = |at: Option<usize>, name: &dyn Fn() -> String| {
+            if let Some(i) = at {
+                found.push((i, name()));
+            }
+        };
+        note(first_scalar(&self.t), &|| "t".into());
+        note(first(&self.position), &|| "position".into());
+        note(first(&self.velocity), &|| "velocity".into());
+        note(first(&self.attitude), &|| "attitude".into());
+        note(first(&self.rates), &|| "rates".into());
+        note(first_scalar(&self.energy), &|| "energy".into());
+        note(first(&self.angular_momentum), &|| "angular_momentum".into());
+        note(first(&self.linear_momentum), &|| "linear_momentum".into());
+        note(first_scalar(&self.damping_power), &|| {
+            "damping_power".into()
+        });
+        note(first(&self.gimbal), &|| "gimbal".into());
+        note(first(&self.attitude_error), &|| "attitude_error".into());
+        for (j, s) in self.slosh.iter().enumerate() {
+            note(first(&s.displacement), &|| {
+                format!("slosh {j} displacement")
+            });
+            note(first(&s.velocity), &|| format!("slosh {j} velocity"));
+            note(first(&s.force), &|| format!("slosh {j} force"));
+            note(first(&s.moment), &|| format!("slosh {j} moment"));
+            note(first(&s.point), &|| format!("slosh {j} point"));
+        }
+        for tank in &self.tanks {
+            note(first_scalar(&tank.liquid_mass), &|| {
+                format!("tank {} liquid_mass", tank.name)
+            });
+            note(first_scalar(&tank.height), &|| {
+                format!("tank {} height", tank.name)
+            });
+            for (n, m) in tank.modes.iter().enumerate() {
+                note(first_scalar(&m.mass), &|| {
+                    format!("tank {} mode {n} mass", tank.name)
+                });
+                note(first_scalar(&m.frequency), &|| {
+                    format!("tank {} mode {n} frequency", tank.name)
+                });
+            }
+        }
+        let (i, signal) = found.into_iter().min_by_key(|(i, _)| *i)?;
+        Some((signal, self.t.get(i).copied().unwrap_or(f64::NAN)))
+    }
+
     /// A result of `system` with no sample yet, every series sized for the run.
     fn empty(system: &System) -> SimulationResult {
         let samples = system.sample_count();

@@ -107,6 +107,17 @@ class Hosts(unittest.TestCase):
         with self.assertRaises(ValueError):
             e.loads(np.zeros(5))
 
+    def test_effector_calls_out_of_order_or_overflowing_are_errors(self):
+        e = sloshgen.Effector(scenario("pub-three-tanks-mixed"))
+        u = np.zeros(6)
+        with self.assertRaisesRegex(sloshgen.SimulationError, "call condense first"):
+            e.loads(u)
+        with self.assertRaisesRegex(sloshgen.SimulationError, "call condense first"):
+            e.derivative(u)
+        with self.assertRaisesRegex(sloshgen.SimulationError, "not finite"):
+            e.condense(np.array([0.0, 1e200, 0.0]), np.array([0.2, 0.0, -1.6]),
+                       np.zeros(3), e.initial_state())
+
 
     def test_an_effector_with_tanks_follows_the_burn(self):
         doc = json.loads((ROOT / "eom-core" / "scenarios" / "lander-tanks.json").read_text())

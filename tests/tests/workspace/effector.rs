@@ -88,7 +88,7 @@ impl Host<'_> {
                 f += f_sum;
             }
             Coupling::LaggedLoads => {
-                self.effector.loads(&self.last_u, &mut self.loads);
+                self.effector.loads(&self.last_u, &mut self.loads).unwrap();
                 for load in &self.loads {
                     f.fixed_rows_mut::<3>(0).add_assign(&load.force);
                     f.fixed_rows_mut::<3>(3).add_assign(&load.moment);
@@ -110,7 +110,7 @@ impl Host<'_> {
         dx[8] = 0.5 * (qw * w[1] + qz * w[0] - qx * w[2]);
         dx[9] = 0.5 * (qw * w[2] + qx * w[1] - qy * w[0]);
         dx[10..13].copy_from_slice(&u.as_slice()[3..]);
-        self.effector.derivative(&u, &mut dx[13..]);
+        self.effector.derivative(&u, &mut dx[13..]).unwrap();
     }
 }
 

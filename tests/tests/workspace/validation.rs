@@ -417,7 +417,7 @@ proptest! {
     fn random_mutations_never_panic_and_never_yield_a_non_finite_result(
         path in proptest::collection::vec(0usize..16, 1..5),
         action in 0u8..6,
-        number in prop_oneof![Just(0.0), Just(1e-300), Just(-1.0), Just(1e12), -1e4..1e4f64],
+        number in prop_oneof![Just(0.0), Just(1e-300), Just(-1.0), Just(1e12), Just(1e308), Just(-1.7e308), -1e4..1e4f64],
     ) {
         let mut doc = base();
         set(&mut doc, "/duration", json!(1.0));
@@ -431,6 +431,8 @@ proptest! {
                     prop_assert!(s.displacement.iter().flatten().all(|v| v.is_finite()));
                 }
                 prop_assert!(result.rates.iter().flatten().all(|v| v.is_finite()));
+                // Every number of the answer, not just these.
+                prop_assert_eq!(result.first_non_finite(), None);
             }
             Err(e) => prop_assert!(!e.to_string().is_empty()),
         }
@@ -629,5 +631,79 @@ fn what_was_quietly_accepted_is_refused_or_noted() {
         !plain.notes().iter().any(|n| n.contains(" Hz")),
         "{:?}",
         plain.notes()
+    );
+}
+
+/// Magnitudes no lander has are range errors at their field (`bounds`), not a run whose
+/// numbers overflow: `density: 1e308` gave 100 × `"stiffness": null`, `initial.position:
+/// [1.7e308, 0, 0]` null angular momenta, a vehicle of 1e-300 kg "the mass matrix is singular".
+#[test]
+fn magnitudes_no_lander_has_are_range_errors_at_their_field() {
+    let cases: [(&str, Value); 10] = [
+        ("/vehicle/mass", json!(1e300)),
+        ("/vehicle/mass", json!(1e-300)),
+        ("/vehicle/cg", json!([1e30, 0.0, 0.0])),
+        (
+            "/vehicle/inertia",
+            json!([[1e300, 0, 0], [0, 1e300, 0], [0, 0, 1e300]]),
+        ),
+        ("/initial/position", json!([1.7e308, 0.0, 0.0])),
+        ("/initial/velocity", json!([0.0, 1e200, 0.0])),
+        ("/initial/rates", json!([0.0, 0.0, 1e10])),
+        ("/slosh/0/stiffness", json!(1e308)),
+        ("/slosh/1/length", json!(1e300)),
+        ("/slosh/0/initial/displacement", json!([1e100, 0.0])),
+    ];
+    for (pointer, value) in cases {
+        let mut doc = base();
+        set(&mut doc, pointer, value);
+        rejects(&doc, pointer, "out of range");
+    }
+    let mut tanks: Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            tests::reference_dir().join("../../eom-core/scenarios/lander-tanks.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    set(&mut tanks, "/tanks/0/density", json!(1e308));
+    rejects(&tanks, "/tanks/0/density", "out of range");
+    // The tank document's own density too.
+    let tank = r#"{"shape": {"kind": "sphere", "radius": 0.5}, "density": 1e308, "acceleration": 1.6, "fills": {"height": [0.5]}}"#;
+    let e = eom_core::document::tank::TankDocument::from_json(tank)
+        .and_then(|d| {
+            d.run(None)
+                .map_err(|e| match e {
+                    eom_core::analysis::tank::TankError::Invalid(e) => e,
+                    other => panic!("{other}"),
+                })
+                .map(|_| ())
+        })
+        .expect_err("refused");
+    assert!(
+        e.errors
+            .iter()
+            .any(|f| f.pointer == "/density" && f.message.contains("out of range")),
+        "{e}"
+    );
+}
+
+/// A result whose state stayed finite but one of whose recorded numbers did not is refused,
+/// naming the signal and the time: found at its first sample, whichever signal it is in.
+#[test]
+fn a_non_finite_number_in_a_result_is_found_with_its_signal_and_time() {
+    let mut result = eom_core::solve::simulate::simulate_json(&base().to_string(), None).unwrap();
+    assert_eq!(result.first_non_finite(), None);
+    let (i, j) = (7, 3);
+    result.slosh[1].moment[j][2] = f64::NAN;
+    result.angular_momentum[i][0] = f64::INFINITY;
+    assert_eq!(
+        result.first_non_finite(),
+        Some(("slosh 1 moment".to_string(), result.t[j]))
+    );
+    result.slosh[1].moment[j][2] = 0.0;
+    assert_eq!(
+        result.first_non_finite(),
+        Some(("angular_momentum".to_string(), result.t[i]))
     );
 }

@@ -35,6 +35,7 @@ use super::geometry::Wall;
 use super::solver::{Solver, discretisation_for};
 use super::table::FillTable;
 use crate::document::problems::Problems;
+use crate::document::problems::bounds;
 use crate::document::profile::Profile;
 use crate::document::tank::{MAX_TANKS, TankAnalogy, TankEntry};
 use crate::eom::slosh::Analogy;
@@ -494,7 +495,12 @@ pub(crate) fn build_tanks(
         let base = at(&format!("/tanks/{i}"));
         let before = p.0.len();
         let shape_ok = e.shape.check(p, &format!("{base}/shape"));
-        p.finite(&format!("{base}/position"), &e.position);
+        p.bounded(
+            &format!("{base}/position"),
+            &e.position,
+            bounds::LENGTH,
+            "m",
+        );
         if p.finite(&format!("{base}/axis"), &e.axis)
             && (Vector3::from(e.axis).normalize() - Vector3::x()).norm() > 1e-12
         {
@@ -503,8 +509,20 @@ pub(crate) fn build_tanks(
                 "only tanks along the thrust axis, [1, 0, 0], are built: the slosh modes are lateral to x_b",
             );
         }
-        let rho_ok = p.positive(&format!("{base}/density"), e.density);
-        let mass_ok = p.positive(&format!("{base}/liquid_mass"), e.liquid_mass);
+        let rho_ok = p.positive_within(
+            &format!("{base}/density"),
+            e.density,
+            0.0,
+            bounds::DENSITY,
+            "kg/m³",
+        );
+        let mass_ok = p.positive_within(
+            &format!("{base}/liquid_mass"),
+            e.liquid_mass,
+            0.0,
+            bounds::MASS.1,
+            "kg",
+        );
         if !(1..=crate::document::tank::MAX_MODES).contains(&e.modes) {
             p.push(
                 format!("{base}/modes"),

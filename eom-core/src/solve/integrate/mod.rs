@@ -47,6 +47,17 @@ pub enum SolveError {
     /// The state became non-finite.
     #[error("the state became non-finite at t = {0} s")]
     NonFinite(f64),
+    /// The state stayed finite, but a number recorded from it did not (an energy or momentum
+    /// that overflows): the signal and the time.
+    #[error(
+        "the result's {signal} is not finite at t = {t} s: some input is out of any lander's range"
+    )]
+    NonFiniteOutput {
+        /// The signal, as the result names it (`angular_momentum`, `slosh 0 force`, …).
+        signal: String,
+        /// When (s).
+        t: f64,
+    },
     /// A host asked for a step that is not a finite time > 0 (s).
     #[error("a step must be a finite time > 0 s, found {0}")]
     InvalidStep(f64),

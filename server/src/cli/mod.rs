@@ -247,6 +247,13 @@ pub struct ServeArgs {
     /// is answered 503.
     #[arg(long, default_value_t = Limits::default().max_unsent_bytes)]
     pub max_unsent_bytes: u64,
+    /// A file of bearer tokens, one a line: every /v1 route then needs `Authorization: Bearer
+    /// <token>`, and a campaign job is visible only to the token that made it.
+    #[arg(long)]
+    pub token_file: Option<std::path::PathBuf>,
+    /// Campaign jobs kept at once for one token (with --token-file).
+    #[arg(long, default_value_t = Limits::default().max_jobs_per_token)]
+    pub max_jobs_per_token: usize,
 }
 
 impl ServeArgs {
@@ -322,6 +329,12 @@ impl ServeArgs {
             (1u64 << 20) as f64,
             (1u64 << 36) as f64,
         )?;
+        range(
+            "max-jobs-per-token",
+            self.max_jobs_per_token as f64,
+            1.0,
+            self.max_jobs as f64,
+        )?;
         let max_connections =
             self.max_connections(crate::service::connections::descriptor_limit())?;
         let defaults = Config::default();
@@ -347,8 +360,24 @@ impl ServeArgs {
                 body_timeout_seconds: self.body_timeout,
                 send_timeout_seconds: self.send_timeout,
                 max_unsent_bytes: self.max_unsent_bytes,
+                max_jobs_per_token: self.max_jobs_per_token,
             },
         })
+    }
+
+    /// The tokens of `--token-file`, if given: exit 2 naming the flag and the file's fault.
+    pub fn tokens(&self) -> Result<Option<crate::service::tokens::Tokens>, Failure> {
+        let Some(path) = &self.token_file else {
+            return Ok(None);
+        };
+        let fail = |why: String| Failure {
+            code: 2,
+            message: format!("--token-file {}: {why}", path.display()),
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+        crate::service::tokens::Tokens::parse(&text)
+            .map(Some)
+            .map_err(fail)
     }
 
     /// `--max-connections`, or its default, below the process's descriptor limit
@@ -891,6 +920,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         }
         Command::Serve(args) => {
             let config = args.config()?;
+            let tokens = args.tokens()?;
             tracing_subscriber::fmt()
                 .with_env_filter(
                     tracing_subscriber::EnvFilter::try_from_default_env()
@@ -909,7 +939,11 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                     .with_context(|| format!("binding {}", args.addr))?;
                 let addr = listener.local_addr().context("reading the bound address")?;
                 tracing::info!(%addr, workers = config.workers, queue = config.queue, "listening on http://{addr}");
-                crate::service::serve(listener, AppState::new(config), crate::service::shutdown_signal())
+                let state = match tokens {
+                    Some(tokens) => AppState::with_tokens(config, tokens),
+                    None => AppState::new(config),
+                };
+                crate::service::serve(listener, state, crate::service::shutdown_signal())
                     .await
                     .context("serving")?;
                 Ok::<(), anyhow::Error>(())

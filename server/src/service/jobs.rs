@@ -13,12 +13,13 @@ use super::admission::{check_budget, check_scenario_limits, json_body, not_built
 use super::problem::{HandlerError, Problem};
 use super::state::AppState;
 use super::store::*;
-use axum::Json;
+use super::tokens::Owner;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use axum::{Extension, Json};
 use eom_core::analysis::campaign::CampaignDocument;
 use eom_core::document::scenario::Scenario;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -83,6 +84,7 @@ fn check_campaign(doc: &CampaignDocument, state: &AppState) -> Result<(), Proble
 )]
 pub async fn start(
     State(state): State<AppState>,
+    owner: Option<Extension<Owner>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, HandlerError> {
@@ -106,12 +108,31 @@ pub async fn start(
         if jobs.len() >= limits.max_jobs {
             return Err(HandlerError::Response(Problem::busy_jobs(limits.max_jobs)));
         }
+        let owner = owner.map(|Extension(o)| o);
+        if owner.is_some()
+            && jobs.values().filter(|j| j.owner == owner).count() >= limits.max_jobs_per_token
+        {
+            let mut busy = Problem::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "busy",
+                "This token keeps as many campaign jobs as it may",
+                format!(
+                    "this token has {} campaign jobs kept, its most (--max-jobs-per-token): wait for one to finish and expire, or DELETE one",
+                    limits.max_jobs_per_token
+                ),
+            )
+            .into_response();
+            busy.headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(30u64));
+            return Err(HandlerError::Response(busy));
+        }
         let id = JobId::new(store.instance).map_err(|e| {
             tracing::error!(error = %e, "no random source for a job id");
             Problem::internal()
         })?;
         let job = Arc::new(Job {
             id,
+            owner,
             runs: doc.runs,
             completed: AtomicUsize::new(0),
             cancel: AtomicBool::new(false),
@@ -188,11 +209,12 @@ pub async fn start(
 )]
 pub async fn status(
     State(state): State<AppState>,
+    owner: Option<Extension<Owner>>,
     Path(id): Path<String>,
 ) -> Result<Response, Problem> {
     let ttl = state.config().limits.job_ttl_seconds;
     state.jobs().purge(ttl);
-    let job = state.jobs().find(&id, false)?;
+    let job = state.jobs().find(&id, owner.map(|Extension(o)| o), false)?;
     Ok(job.answer(ttl))
 }
 
@@ -208,10 +230,11 @@ pub async fn status(
 )]
 pub async fn cancel(
     State(state): State<AppState>,
+    owner: Option<Extension<Owner>>,
     Path(id): Path<String>,
 ) -> Result<Response, Problem> {
     let ttl = state.config().limits.job_ttl_seconds;
-    let job = state.jobs().find(&id, true)?;
+    let job = state.jobs().find(&id, owner.map(|Extension(o)| o), true)?;
     job.cancel_now();
     Ok(job.answer(ttl))
 }

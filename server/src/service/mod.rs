@@ -27,6 +27,7 @@ mod problem;
 mod routes;
 mod state;
 pub mod store;
+pub mod tokens;
 pub mod unsent;
 pub mod web;
 
@@ -95,7 +96,7 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .on_response(|response: &Response, latency: Duration, _span: &tracing::Span| {
             tracing::info!(status = response.status().as_u16(), latency_ms = latency.as_secs_f64() * 1e3, "answered");
         });
-    Router::new()
+    let router = Router::new()
         .route("/v1/simulate", post(simulate_handler))
         .route("/v1/compare", post(compare_handler))
         .route("/v1/danger-zone", post(danger_zone_handler))
@@ -122,7 +123,15 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         }))
         .layer(axum::middleware::from_fn(move |request, next| {
             guard::declared_length(body_limit, request, next)
-        }))
+        }));
+    // With tokens, a request without one is refused before its body is read.
+    let router = match state.0.tokens.clone() {
+        Some(tokens) => router.layer(axum::middleware::from_fn(move |request, next| {
+            tokens::required(tokens.clone(), request, next)
+        })),
+        None => router,
+    };
+    router
         .layer(CatchPanicLayer::custom(panic_response))
         .layer(axum::middleware::from_fn(guard::headers))
         .layer(trace)

@@ -48,6 +48,8 @@ pub struct Limits {
     /// The answers rendered and not yet taken by their clients, all together (bytes): one
     /// more is answered 503 ([`super::unsent`]).
     pub max_unsent_bytes: u64,
+    /// Campaign jobs kept at once for one bearer token (with `--token-file`).
+    pub max_jobs_per_token: usize,
 }
 
 impl Default for Limits {
@@ -70,6 +72,7 @@ impl Default for Limits {
             body_timeout_seconds: 20.0,
             send_timeout_seconds: 30.0,
             max_unsent_bytes: 512 << 20,
+            max_jobs_per_token: 4,
         }
     }
 }
@@ -105,6 +108,8 @@ pub(crate) struct Inner {
     pub(crate) busy: AtomicUsize,
     pub(crate) jobs: super::store::Store,
     pub(crate) unsent: Arc<super::unsent::Unsent>,
+    /// With `--token-file`: the tokens every `/v1` route needs ([`super::tokens`]).
+    pub(crate) tokens: Option<Arc<super::tokens::Tokens>>,
 }
 
 /// Shared service state: the configuration and the work pool's counters.
@@ -114,6 +119,15 @@ pub struct AppState(pub(crate) Arc<Inner>);
 impl AppState {
     /// A state with this configuration.
     pub fn new(config: Config) -> Self {
+        Self::build(config, None)
+    }
+
+    /// A state with this configuration whose `/v1` routes need one of `tokens`.
+    pub fn with_tokens(config: Config, tokens: super::tokens::Tokens) -> Self {
+        Self::build(config, Some(Arc::new(tokens)))
+    }
+
+    fn build(config: Config, tokens: Option<Arc<super::tokens::Tokens>>) -> Self {
         AppState(Arc::new(Inner {
             config,
             workers: Arc::new(Semaphore::new(config.workers.max(1))),
@@ -121,6 +135,7 @@ impl AppState {
             busy: AtomicUsize::new(0),
             jobs: super::store::Store::default(),
             unsent: super::unsent::Unsent::new(config.limits.max_unsent_bytes),
+            tokens,
         }))
     }
 

@@ -8,6 +8,7 @@
 //! accepted by a process that has since stopped — answers 410 with that reason, not a plain 404.
 
 use super::problem::Problem;
+use super::tokens::Owner;
 use super::unsent::{Chunked, Shared};
 use axum::body::Bytes;
 use axum::http::{StatusCode, header};
@@ -80,6 +81,8 @@ impl std::fmt::Display for JobId {
 /// One campaign job.
 pub(crate) struct Job {
     pub(crate) id: JobId,
+    /// The token that made it (with `--token-file`): only it sees the job.
+    pub(crate) owner: Option<Owner>,
     pub(crate) runs: usize,
     pub(crate) completed: AtomicUsize,
     pub(crate) cancel: AtomicBool,
@@ -234,9 +237,15 @@ impl Store {
             .retain(|_, j| !j.expired(ttl));
     }
 
-    /// The job of an id from a URL, taken out of the store when `remove`: 404 if the id is not
-    /// one or names no job kept, 410 if another instance of the service gave it.
-    pub(crate) fn find(&self, id: &str, remove: bool) -> Result<Arc<Job>, Problem> {
+    /// `owner`'s job of an id from a URL, taken out of the store when `remove`: 404 if the id
+    /// is not one or names no job kept for `owner` (another token's job is not said to exist),
+    /// 410 if another instance of the service gave it.
+    pub(crate) fn find(
+        &self,
+        id: &str,
+        owner: Option<Owner>,
+        remove: bool,
+    ) -> Result<Arc<Job>, Problem> {
         let Some(key) = JobId::parse(id) else {
             return Err(Problem::new(
                 StatusCode::NOT_FOUND,
@@ -257,6 +266,9 @@ impl Store {
             ));
         }
         let mut jobs = self.jobs.lock().unwrap_or_else(|e| e.into_inner());
+        if jobs.get(&key).is_none_or(|j| j.owner != owner) {
+            return Err(unknown(id));
+        }
         let job = if remove {
             jobs.remove(&key)
         } else {

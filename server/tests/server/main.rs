@@ -15,4 +15,5 @@ mod jobs;
 mod python;
 mod readme;
 mod socket;
+mod tokens;
 mod web;

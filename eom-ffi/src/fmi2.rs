@@ -65,6 +65,9 @@ struct EffectorRun {
     loads: Vec<eom_core::model::dynamics::SloshLoad>,
     /// RK4's start, stages and argument, sized once.
     scratch: [Vec<f64>; 6],
+    /// The scenario's step budget (`integrator.max_steps`): a communication step needing more
+    /// RK4 steps is refused before it starts.
+    max_steps: u64,
 }
 
 /// Longest internal RK4 step of an effector FMU (s): a communication step is cut into steps
@@ -81,6 +84,7 @@ impl EffectorRun {
             loads: vec![eom_core::model::dynamics::SloshLoad::ZERO; system.modes.len()],
             effector,
             t: 0.0,
+            max_steps: system.settings.max_steps,
         }
     }
 
@@ -103,7 +107,14 @@ impl EffectorRun {
 
     /// Integrates by `h` with RK4 in steps of at most [`EFFECTOR_STEP`], the kinematics held.
     fn step(&mut self, k: &[f64; 15], h: f64) -> Result<(), String> {
-        let steps = (h / EFFECTOR_STEP).ceil().max(1.0) as usize;
+        let needed = (h / EFFECTOR_STEP).ceil().max(1.0);
+        if needed > self.max_steps as f64 {
+            return Err(format!(
+                "a communication step of {h} s takes {needed} RK4 steps of {EFFECTOR_STEP} s, over the scenario's budget of {} (integrator.max_steps): refused before it starts",
+                self.max_steps
+            ));
+        }
+        let steps = needed as usize;
         let dt = h / steps as f64;
         let n = self.state.len();
         let t0 = self.t;
@@ -923,6 +934,23 @@ refused! {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An effector FMU's communication step that needs more RK4 steps than the scenario's
+    /// budget is refused before it starts (`doStep(0, 1e6)` ran for about 20 minutes), and the
+    /// effector's time and state are as they were; one within the budget runs.
+    #[test]
+    fn an_effector_step_over_the_budget_is_refused_before_it_starts() {
+        let system = system_of(eom_core::bundled::LANDER_PITCHOVER).expect("the bundled lander");
+        let mut run = EffectorRun::new(&system);
+        let before = run.state.clone();
+        let mut k = [0.0; 15];
+        k[9] = -1.625;
+        let error = run.step(&k, 1e6).expect_err("a billion RK4 steps");
+        assert!(error.contains("integrator.max_steps"), "{error}");
+        assert_eq!((run.t, &run.state), (0.0, &before));
+        run.step(&k, 0.01).expect("ten steps");
+        assert!((run.t - 0.01).abs() < 1e-15);
+    }
 
     /// A component of the bundled lander, as fmi2Instantiate makes one.
     fn component() -> *mut c_void {

@@ -102,6 +102,18 @@ impl Stepper {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(SolveError::InvalidStep(dt));
         }
+        // What can be known before the work: no run is longer than the longest scenario, and
+        // RK4's steps are counted in advance.
+        let most = crate::document::scenario::MAX_DURATION;
+        if dt > most {
+            return Err(SolveError::StepTooLong { step: dt, most });
+        }
+        let settings = &self.system.settings;
+        if settings.method == crate::document::integrator::Method::Rk4
+            && (dt / settings.step).ceil() > settings.max_steps as f64
+        {
+            return Err(SolveError::StepBudget(settings.max_steps, self.t));
+        }
         let t1 = self.t + dt;
         let mut dynamics = Dynamics::new(&self.system, self.system.terms);
         if let Some(s) = self.sampler.take() {

@@ -115,3 +115,35 @@ fn host_inputs_add_to_the_scenarios_profiles() {
     assert!(stepper.step(0.0, None).is_err());
     assert!(stepper.step(f64::NAN, None).is_err());
 }
+
+/// A host's step that cannot finish within the budget is refused before it starts, the
+/// stepper's time and state as they were: one longer than any run (`slosh_model_step(1e7)` and
+/// the lander FMU's `doStep(1e9)` erred only after half a minute), and, under RK4, one of more
+/// fixed steps than `integrator.max_steps`.
+#[test]
+fn a_step_that_cannot_finish_is_refused_before_it_starts() {
+    use eom_core::solve::integrate::SolveError;
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&tests::load_reference("pub-roll-yaw-single-msd").0).unwrap();
+    let system = |doc: &serde_json::Value| {
+        Scenario::from_json(&doc.to_string())
+            .unwrap()
+            .validate()
+            .unwrap()
+    };
+    let mut stepper = Stepper::new(system(&doc)).unwrap();
+    let before = stepper.state().to_vec();
+    assert!(matches!(
+        stepper.step(1e7, None),
+        Err(SolveError::StepTooLong { step, .. }) if step == 1e7
+    ));
+    assert_eq!((stepper.time(), stepper.state()), (0.0, &before[..]));
+    doc["integrator"] = serde_json::json!({"method": "rk4", "step": 1e-3, "max_steps": 1000});
+    let mut stepper = Stepper::new(system(&doc)).unwrap();
+    assert!(matches!(
+        stepper.step(1.5, None),
+        Err(SolveError::StepBudget(1000, t)) if t == 0.0
+    ));
+    assert_eq!(stepper.time(), 0.0);
+    stepper.step(0.5, None).expect("500 steps fit");
+}

@@ -58,6 +58,16 @@ pub enum SolveError {
         /// When (s).
         t: f64,
     },
+    /// A host asked for a step longer than any run may be: refused before it starts.
+    #[error(
+        "a step of {step} s is longer than any run may be ({most} s): refused before it starts"
+    )]
+    StepTooLong {
+        /// The step asked for (s).
+        step: f64,
+        /// The longest run (s).
+        most: f64,
+    },
     /// A host asked for a step that is not a finite time > 0 (s).
     #[error("a step must be a finite time > 0 s, found {0}")]
     InvalidStep(f64),

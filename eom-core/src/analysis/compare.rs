@@ -310,11 +310,7 @@ impl CompareDocument {
 
     /// Checks the document; every problem is reported, each with its pointer.
     pub fn validate(&self) -> Result<(), InvalidDocument> {
-        match self.validate_until(None) {
-            Ok(()) => Ok(()),
-            Err(NotBuilt::Invalid(e)) => Err(e),
-            Err(NotBuilt::Cancelled) => unreachable!("no flag to raise, no cancellation"),
-        }
+        NotBuilt::without_flag(self.validate_until(None))
     }
 
     /// As [`CompareDocument::validate`], stopping when `cancel` is raised (between the tanks'

@@ -34,6 +34,17 @@ pub enum NotBuilt {
     Cancelled,
 }
 
+impl NotBuilt {
+    /// The invalid document of a validation run without a cancellation flag (which cannot be
+    /// cancelled): what the flagless `validate` of each document returns.
+    pub fn without_flag<T>(result: Result<T, NotBuilt>) -> Result<T, InvalidDocument> {
+        result.map_err(|e| match e {
+            NotBuilt::Invalid(e) => e,
+            NotBuilt::Cancelled => unreachable!("no flag to raise, no cancellation"),
+        })
+    }
+}
+
 /// Records every problem of a profile; true when it has none (then [`Profile::at`] is defined).
 /// Most knots of one profile table (a campaign clones its scenario into every run in flight).
 pub const MAX_KNOTS: usize = 100_000;
@@ -326,11 +337,7 @@ impl Scenario {
 
     /// As [`Scenario::validate`], with every pointer under `prefix` (e.g. `/scenario`).
     pub fn validate_at(&self, prefix: &str) -> Result<System, InvalidDocument> {
-        match self.validate_until(prefix, None) {
-            Ok(system) => Ok(system),
-            Err(NotBuilt::Invalid(e)) => Err(e),
-            Err(NotBuilt::Cancelled) => unreachable!("no flag to raise, no cancellation"),
-        }
+        NotBuilt::without_flag(self.validate_until(prefix, None))
     }
 
     /// As [`Scenario::validate_at`], stopping when `cancel` is raised (checked before each

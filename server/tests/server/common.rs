@@ -60,3 +60,25 @@ pub async fn serve_on_loopback() -> SocketAddr {
     ));
     addr
 }
+
+/// Starts the service with `config` on a free loopback port: its address, a trigger that stops
+/// it, and the handle its `serve` returns through.
+pub async fn start(
+    config: server::service::Config,
+) -> (
+    SocketAddr,
+    tokio::sync::oneshot::Sender<()>,
+    tokio::task::JoinHandle<std::io::Result<()>>,
+) {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    let handle = tokio::spawn(server::service::serve(
+        listener,
+        server::service::AppState::new(config),
+        async move {
+            let _ = rx.await;
+        },
+    ));
+    (addr, tx, handle)
+}

@@ -4,7 +4,7 @@
 //! the idle ones have closed — also under `ulimit -n 200`; a client that never reads loses its
 //! connection; the shutdown ends idle and half-sent connections instead of waiting on them.
 
-use server::service::{AppState, Config, Limits, serve};
+use server::service::{Config, Limits};
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::time::{Duration, Instant};
@@ -28,18 +28,12 @@ async fn start(
     tokio::sync::oneshot::Sender<()>,
     tokio::task::JoinHandle<std::io::Result<()>>,
 ) {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    let config = Config {
+    crate::common::start(Config {
         workers: 2,
         queue: 4,
         limits,
-    };
-    let handle = tokio::spawn(serve(listener, AppState::new(config), async move {
-        let _ = rx.await;
-    }));
-    (addr, tx, handle)
+    })
+    .await
 }
 
 /// Runs blocking socket work off the test's runtime.

@@ -63,22 +63,7 @@ async fn wait_for_busy(c: &HttpClient, addr: SocketAddr, busy: u64, within: Dura
     }
 }
 
-/// Starts a server; returns its address, a shutdown trigger and its join handle.
-async fn start(
-    config: Config,
-) -> (
-    SocketAddr,
-    tokio::sync::oneshot::Sender<()>,
-    tokio::task::JoinHandle<std::io::Result<()>>,
-) {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    let handle = tokio::spawn(serve(listener, AppState::new(config), async move {
-        let _ = rx.await;
-    }));
-    (addr, tx, handle)
-}
+use common::start;
 
 /// A scenario that takes seconds: RK4 at 0.1 ms over `duration` s, sampled every second.
 fn slow(duration: f64) -> String {

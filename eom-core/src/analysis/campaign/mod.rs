@@ -414,11 +414,7 @@ impl CampaignDocument {
     /// Checks the document: the scenario as it stands, every pointer naming a number of it,
     /// each dispersion one well-formed distribution, the run count.
     pub fn validate(&self) -> Result<(), InvalidDocument> {
-        match self.validate_until(None) {
-            Ok(()) => Ok(()),
-            Err(NotBuilt::Invalid(e)) => Err(e),
-            Err(NotBuilt::Cancelled) => unreachable!("no flag to raise, no cancellation"),
-        }
+        NotBuilt::without_flag(self.validate_until(None))
     }
 
     /// As [`CampaignDocument::validate`], stopping when `cancel` is raised (between the

@@ -23,12 +23,14 @@ typedef enum SloshStatus {
   SLOSH_LENGTH = -3,
   // A panic inside the library (a bug), caught at the boundary.
   SLOSH_PANIC = -4,
+  // A step stopped by `slosh_model_cancel`; the model is as it was before the step.
+  SLOSH_CANCELLED = -5,
 } SloshStatus;
 
 // The slosh of a vehicle (opaque), with its scratch: no allocation per call.
 typedef struct SloshEffector SloshEffector;
 
-// The whole lander of a scenario (opaque).
+// The whole lander of a scenario, stepped by the host (opaque).
 typedef struct SloshModel SloshModel;
 
 #ifdef __cplusplus
@@ -180,11 +182,23 @@ enum SloshStatus slosh_model_set_inputs(struct SloshModel *model,
                                         const double *torque);
 
 // Integrates the model by `dt` seconds (> 0) with the scenario's method, stopping at every
-// profile knot and controller sample inside the step.
+// profile knot and controller sample inside the step. A step that does not finish (refused
+// before it starts, over its budget, cancelled) leaves the model as it was: `SLOSH_CANCELLED`
+// after `slosh_model_cancel`, `SLOSH_ERROR` otherwise.
 //
 // # Safety
-// `model` is null or a live pointer from `slosh_model_new`.
+// `model` is null or a live pointer from `slosh_model_new`, used by no other call meanwhile
+// but `slosh_model_cancel`.
 enum SloshStatus slosh_model_step(struct SloshModel *model, double dt);
+
+// Stops the `slosh_model_step` running now on another thread within one integration step
+// (it returns `SLOSH_CANCELLED`, the model as it was before the step). With no step running,
+// nothing happens: the next step starts afresh. The one call that may be made while another
+// runs on the same model: a host's watchdog.
+//
+// # Safety
+// `model` is null or a live pointer from `slosh_model_new`, not freed during the call.
+enum SloshStatus slosh_model_cancel(const struct SloshModel *model);
 
 // Writes each mode's load on the vehicle now into `out` (`len` = 6 × modes): force (N, B) then
 // moment about O (N·m, B).

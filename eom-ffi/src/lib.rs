@@ -47,9 +47,13 @@ pub enum SloshStatus {
     SLOSH_LENGTH = -3,
     /// A panic inside the library (a bug), caught at the boundary.
     SLOSH_PANIC = -4,
+    /// A step stopped by `slosh_model_cancel`; the model is as it was before the step.
+    SLOSH_CANCELLED = -5,
 }
 
-pub use SloshStatus::{SLOSH_ERROR, SLOSH_LENGTH, SLOSH_NULL, SLOSH_OK, SLOSH_PANIC};
+pub use SloshStatus::{
+    SLOSH_CANCELLED, SLOSH_ERROR, SLOSH_LENGTH, SLOSH_NULL, SLOSH_OK, SLOSH_PANIC,
+};
 
 thread_local! {
     static LAST_ERROR: RefCell<Option<CString>> = const { RefCell::new(None) };
@@ -380,6 +384,51 @@ mod tests {
                 SLOSH_OK
             );
             slosh_effector_free(e);
+        }
+    }
+
+    /// `slosh_model_cancel` from another thread stops a `slosh_model_step` of seconds within
+    /// a fraction of one: `SLOSH_CANCELLED`, its reason, the time and state as they were, and
+    /// the model steps on afterwards. A cancel with no step running does not stop the next.
+    #[test]
+    fn a_step_is_cancelled_from_another_thread() {
+        let mut doc: serde_json::Value =
+            serde_json::from_str(eom_core::bundled::LANDER_PITCHOVER).unwrap();
+        doc["integrator"] = serde_json::json!({"method": "rk4", "step": 1e-5});
+        let text = CString::new(doc.to_string()).unwrap();
+        // SAFETY: as in `both_objects_through_their_pointers`; the other thread calls only
+        // `slosh_model_cancel`, and is joined before the model is freed.
+        unsafe {
+            let m = slosh_model_new(text.as_ptr());
+            assert!(!m.is_null(), "{}", last_error());
+            assert_eq!(slosh_model_cancel(m), SLOSH_OK);
+            assert_eq!(
+                slosh_model_step(m, 0.01),
+                SLOSH_OK,
+                "an old cancel is not kept"
+            );
+            let n = slosh_model_state_len(m);
+            let (mut before, mut after) = (vec![0.0; n], vec![0.0; n]);
+            assert_eq!(slosh_model_state(m, before.as_mut_ptr(), n), SLOSH_OK);
+            let address = m as usize;
+            let started = std::time::Instant::now();
+            let watchdog = std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+                slosh_model_cancel(address as *const model::SloshModel)
+            });
+            // 10⁶ RK4 steps: many seconds.
+            let status = slosh_model_step(m, 10.0);
+            let took = started.elapsed();
+            assert_eq!(watchdog.join().unwrap(), SLOSH_OK);
+            assert_eq!(status, SLOSH_CANCELLED, "{}", last_error());
+            assert!(took < std::time::Duration::from_secs(1), "{took:?}");
+            assert!(last_error().contains("cancelled"), "{}", last_error());
+            assert_eq!(slosh_model_time(m), 0.01);
+            assert_eq!(slosh_model_state(m, after.as_mut_ptr(), n), SLOSH_OK);
+            assert_eq!(before, after);
+            assert_eq!(slosh_model_step(m, 0.01), SLOSH_OK);
+            assert_eq!(slosh_model_cancel(std::ptr::null()), SLOSH_NULL);
+            slosh_model_free(m);
         }
     }
 }

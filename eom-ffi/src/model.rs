@@ -3,11 +3,19 @@
 use crate::{
     CallError, SloshStatus, guard, input, length, output, status, system, text, write_loads,
 };
+use eom_core::solve::integrate::SolveError;
 use eom_core::solve::stepper::{HostInputs, Stepper};
+use std::cell::UnsafeCell;
 use std::ffi::c_char;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The whole lander of a scenario (opaque).
-pub struct SloshModel(Stepper);
+/// The whole lander of a scenario, stepped by the host (opaque).
+pub struct SloshModel {
+    /// The model, which one call at a time uses.
+    stepper: UnsafeCell<Stepper>,
+    /// Raised by `slosh_model_cancel` (from any thread); lowered as a step starts.
+    cancel: AtomicBool,
+}
 
 /// The model of a scenario document (JSON text), at its initial state, `t = 0`; null on failure
 /// (`slosh_last_error` says why, naming the document's fields). Free it with
@@ -21,7 +29,10 @@ pub unsafe extern "C" fn slosh_model_new(scenario_json: *const c_char) -> *mut S
         // SAFETY: forwarded from the caller's promise.
         let json = unsafe { text(scenario_json) }?;
         let stepper = Stepper::new(system(json)?).map_err(|e| CallError::error(e.to_string()))?;
-        Ok(Box::into_raw(Box::new(SloshModel(stepper))))
+        Ok(Box::into_raw(Box::new(SloshModel {
+            stepper: UnsafeCell::new(stepper),
+            cancel: AtomicBool::new(false),
+        })))
     })
     .0
 }
@@ -47,8 +58,9 @@ unsafe fn model<'a>(model: *mut SloshModel) -> Result<&'a mut Stepper, CallError
             "the model is a null pointer".into(),
         ));
     }
-    // SAFETY: live and not aliased during the call (the caller's promise).
-    Ok(&mut unsafe { &mut *model }.0)
+    // SAFETY: live, and its stepper used by no other call meanwhile (the caller's promise);
+    // `slosh_model_cancel` touches only the flag, outside the cell.
+    Ok(unsafe { &mut *(*model).stepper.get() })
 }
 
 /// # Safety
@@ -56,7 +68,8 @@ unsafe fn model<'a>(model: *mut SloshModel) -> Result<&'a mut Stepper, CallError
 unsafe fn model_ref<'a>(model: *const SloshModel) -> Result<&'a Stepper, CallError> {
     // SAFETY: live and not written during the call (the caller's promise); null is refused.
     match unsafe { model.as_ref() } {
-        Some(m) => Ok(&m.0),
+        // SAFETY: not written during the call (the caller's promise).
+        Some(m) => Ok(unsafe { &*m.stepper.get() }),
         None => Err(CallError(
             crate::SLOSH_NULL,
             "the model is a null pointer".into(),
@@ -150,18 +163,57 @@ pub unsafe extern "C" fn slosh_model_set_inputs(
 }
 
 /// Integrates the model by `dt` seconds (> 0) with the scenario's method, stopping at every
-/// profile knot and controller sample inside the step.
+/// profile knot and controller sample inside the step. A step that does not finish (refused
+/// before it starts, over its budget, cancelled) leaves the model as it was: `SLOSH_CANCELLED`
+/// after `slosh_model_cancel`, `SLOSH_ERROR` otherwise.
 ///
 /// # Safety
-/// `model` is null or a live pointer from `slosh_model_new`.
+/// `model` is null or a live pointer from `slosh_model_new`, used by no other call meanwhile
+/// but `slosh_model_cancel`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn slosh_model_step(model: *mut SloshModel, dt: f64) -> SloshStatus {
     status(|| {
         // SAFETY: forwarded.
         let m = unsafe { self::model(model) }?;
-        m.step(dt, None)
-            .map_err(|e| CallError::error(e.to_string()))?;
-        Ok(())
+        // SAFETY: live (checked non-null above, the caller's promise); the flag is atomic.
+        let cancel = unsafe { &(*model).cancel };
+        cancel.store(false, Ordering::SeqCst);
+        match m.step(dt, Some(cancel)) {
+            Ok(_) => Ok(()),
+            Err(SolveError::Cancelled(t)) => Err(CallError(
+                crate::SLOSH_CANCELLED,
+                format!(
+                    "cancelled by slosh_model_cancel at t = {t} s; the model is as it was at t = {} s",
+                    m.time()
+                ),
+            )),
+            Err(e) => Err(CallError::error(e.to_string())),
+        }
+    })
+}
+
+/// Stops the `slosh_model_step` running now on another thread within one integration step
+/// (it returns `SLOSH_CANCELLED`, the model as it was before the step). With no step running,
+/// nothing happens: the next step starts afresh. The one call that may be made while another
+/// runs on the same model: a host's watchdog.
+///
+/// # Safety
+/// `model` is null or a live pointer from `slosh_model_new`, not freed during the call.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn slosh_model_cancel(model: *const SloshModel) -> SloshStatus {
+    status(|| {
+        // SAFETY: live or null (the caller's promise); only the atomic flag is read, never the
+        // stepper a running step uses.
+        match unsafe { model.as_ref() } {
+            Some(m) => {
+                m.cancel.store(true, Ordering::SeqCst);
+                Ok(())
+            }
+            None => Err(CallError(
+                crate::SLOSH_NULL,
+                "the model is a null pointer".into(),
+            )),
+        }
     })
 }
 

@@ -92,7 +92,7 @@ impl Variable {
 /// The FMU's variables for a system, in value-reference order.
 pub fn variables(system: &System, fmu: FmuKind) -> Vec<Variable> {
     let mut list = List(Vec::new());
-    outputs(system, &mut list);
+    outputs(system, fmu, &mut list);
     inputs(system, fmu, &mut list);
     parameters(system, &mut list);
     list.0
@@ -114,8 +114,9 @@ impl List {
     }
 }
 
-/// The outputs: the vehicle's state, and per mode its lateral motion and its load.
-fn outputs(system: &System, list: &mut List) {
+/// The outputs: the lander's vehicle state (an effector FMU has none: the host integrates the
+/// vehicle), and per mode its lateral motion and its load.
+fn outputs(system: &System, fmu: FmuKind, list: &mut List) {
     let vehicle = [
         ("position", 0, 3, "position of O, inertial (m)"),
         ("velocity", 3, 3, "velocity of O, inertial (m/s)"),
@@ -127,7 +128,12 @@ fn outputs(system: &System, list: &mut List) {
         ),
         ("rates", 10, 3, "body rates (rad/s, B)"),
     ];
-    for (name, first, count, what) in vehicle {
+    let vehicle = if fmu == FmuKind::Lander {
+        &vehicle[..]
+    } else {
+        &[]
+    };
+    for &(name, first, count, what) in vehicle {
         for i in 0..count {
             list.push(
                 format!("{name}[{i}]"),

@@ -115,6 +115,11 @@ impl Stepper {
             return Err(SolveError::StepBudget(settings.max_steps, self.t));
         }
         let t1 = self.t + dt;
+        // A step that fails (cancelled, over its budget, a singular model) leaves the model as
+        // it was, so that the host may read it, change its inputs and step again: `advance`
+        // writes the state only at the end, and the controller's samples taken on the way are
+        // put back.
+        let sampler0 = self.sampler.clone();
         let mut dynamics = Dynamics::new(&self.system, self.system.terms);
         if let Some(s) = self.sampler.take() {
             dynamics.set_sampler(s);
@@ -133,9 +138,16 @@ impl Stepper {
             control,
         );
         self.sampler = dynamics.take_sampler();
-        let stats = outcome?;
-        self.t = t1;
-        Ok(stats)
+        match outcome {
+            Ok(stats) => {
+                self.t = t1;
+                Ok(stats)
+            }
+            Err(e) => {
+                self.sampler = sampler0;
+                Err(e)
+            }
+        }
     }
 
     /// Each mode's force and moment (about O, B) on the vehicle now.

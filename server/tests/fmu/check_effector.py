@@ -14,6 +14,10 @@ assert not validate_fmu(fmu)
 md = fmpy.read_model_description(fmu)
 inputs = sorted(v.name for v in md.modelVariables if v.causality == "input")
 assert "omega[0]" in inputs and "acceleration[2]" in inputs and "thrust" not in inputs, inputs
+# The host integrates the vehicle: the effector declares only the modes' motion and loads, never a
+# vehicle state it would hold constant.
+declared = [v.name for v in md.modelVariables if v.causality == "output"]
+assert declared and all(n.startswith("slosh[") for n in declared), declared
 outputs = ["slosh[0].displacement[0]", "slosh[0].displacement[1]", "slosh[0].force[1]", "slosh[0].force[2]"]
 r = fmpy.simulate_fmu(fmu, stop_time=5, output_interval=0.01, step_size=0.01, output=outputs,
                       start_values={"acceleration[0]": 2.0, "gravity[0]": -1.625})

@@ -147,3 +147,56 @@ fn a_step_that_cannot_finish_is_refused_before_it_starts() {
     assert_eq!(stepper.time(), 0.0);
     stepper.step(0.5, None).expect("500 steps fit");
 }
+
+/// A step that fails as it goes leaves the model as it was, so that the host can change its
+/// inputs and step again: one cancelled from another thread (what `slosh_model_cancel`,
+/// `fmi2CancelStep` and Python's Ctrl-C raise), the sampled controller's samples taken on the
+/// way put back, so that the next step gives the bits of a model never failed; and an adaptive
+/// one that runs out of its step budget.
+#[test]
+fn a_failed_step_leaves_the_model_as_it_was() {
+    use eom_core::solve::integrate::SolveError;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let system = |integrator: serde_json::Value| {
+        let mut doc: serde_json::Value =
+            serde_json::from_str(eom_core::bundled::LANDER_CLOSED_LOOP).unwrap();
+        doc["integrator"] = integrator;
+        Scenario::from_json(&doc.to_string())
+            .unwrap()
+            .validate()
+            .unwrap()
+    };
+    let fine = system(serde_json::json!({"method": "rk4", "step": 1e-4}));
+    let mut never_failed = Stepper::new(fine.clone()).unwrap();
+    never_failed.step(0.5, None).unwrap();
+    never_failed.step(0.25, None).unwrap();
+
+    let mut stepper = Stepper::new(fine).unwrap();
+    stepper.step(0.5, None).unwrap();
+    let before = stepper.state().to_vec();
+    let cancel = AtomicBool::new(false);
+    let outcome = std::thread::scope(|s| {
+        s.spawn(|| {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            cancel.store(true, Ordering::Relaxed);
+        });
+        // 10⁵ RK4 steps of the lander with tanks (seconds of work), cancelled after 50 ms,
+        // past the controller's first samples.
+        stepper.step(10.0, Some(&cancel))
+    });
+    assert!(
+        matches!(outcome, Err(SolveError::Cancelled(t)) if t > 0.5),
+        "{outcome:?}"
+    );
+    assert_eq!((stepper.time(), stepper.state()), (0.5, &before[..]));
+    stepper.step(0.25, None).unwrap();
+    assert_eq!(stepper.state(), never_failed.state());
+
+    let mut stepper = Stepper::new(system(serde_json::json!({"max_steps": 20}))).unwrap();
+    let before = stepper.state().to_vec();
+    assert!(matches!(
+        stepper.step(30.0, None),
+        Err(SolveError::StepBudget(20, _))
+    ));
+    assert_eq!((stepper.time(), stepper.state()), (0.0, &before[..]));
+}

@@ -9,20 +9,35 @@
 //! `fmi2DoStep` integrates by the communication step with the scenario's method (the stepper's
 //! `step`). Model Exchange, FMU state get/set and directional derivatives are not offered (their
 //! calls answer `fmi2Error`).
+//!
+//! **The order of calls** is FMI 2.0's ([`state`]): a call out of order answers `fmi2Error`
+//! naming the call and the state; a call that fails leaves the instance in the error state,
+//! from which only reading, `fmi2Reset` and `fmi2FreeInstance` are allowed.
+//!
+//! **Cancelling a step.** `fmi2CancelStep`, called from another thread while `fmi2DoStep` runs,
+//! stops the step within one internal step: `fmi2DoStep` answers `fmi2Error`, the model as it
+//! was before the step, and the instance is in `StepCanceled` (read, reset or free). FMI 2.0
+//! defines the call for asynchronous steps, which this FMU does not make; a host's watchdog is
+//! what it serves here.
 
-use eom_core::eom::slosh::{Analogy, TERMS, Term};
-use eom_core::model::dynamics::lateral;
-use eom_core::model::system::System;
+mod effector_run;
+mod instance;
+pub mod state;
+
+pub use effector_run::EFFECTOR_STEP;
+use effector_run::StepError;
 pub use eom_core::solve::fmu::{
     FmuKind, Kind, Variable, guid, model_description, system_of, variables,
 };
-use eom_core::solve::stepper::{HostInputs, Stepper};
-use std::ffi::{CStr, c_char, c_int, c_uint, c_void};
+use instance::Instance;
+use state::{Call, State};
+use std::cell::UnsafeCell;
+use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 type Status = c_int;
 const OK: Status = 0;
-const WARNING: Status = 1;
 const ERROR: Status = 3;
 const FATAL: Status = 4;
 
@@ -38,156 +53,6 @@ pub struct Callbacks {
     free: Option<unsafe extern "C" fn(*mut c_void)>,
     step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
     environment: *mut c_void,
-}
-
-/// One FMU instance.
-pub struct Instance {
-    name: std::ffi::CString,
-    logger: Option<Logger>,
-    environment: *mut c_void,
-    /// The scenario's system, its parameters as set so far.
-    system: System,
-    variables: Vec<Variable>,
-    stepper: Option<Stepper>,
-    inputs: HostInputs,
-    fmu: FmuKind,
-    /// An effector FMU's slosh, made when initialization ends.
-    effector: Option<EffectorRun>,
-    /// An effector FMU's inputs `(a_O, ω̇, ω, g, c0)`.
-    kinematics: [f64; 15],
-}
-
-/// The slosh an effector FMU integrates.
-struct EffectorRun {
-    effector: eom_core::model::effector::SloshEffector,
-    state: Vec<f64>,
-    t: f64,
-    loads: Vec<eom_core::model::dynamics::SloshLoad>,
-    /// RK4's start, stages and argument, sized once.
-    scratch: [Vec<f64>; 6],
-    /// The scenario's step budget (`integrator.max_steps`): a communication step needing more
-    /// RK4 steps is refused before it starts.
-    max_steps: u64,
-}
-
-/// Longest internal RK4 step of an effector FMU (s): a communication step is cut into steps
-/// no longer than this.
-pub const EFFECTOR_STEP: f64 = 1e-3;
-
-impl EffectorRun {
-    fn new(system: &System) -> Self {
-        let effector = eom_core::model::effector::SloshEffector::new(system);
-        let n = effector.state_len();
-        EffectorRun {
-            scratch: std::array::from_fn(|_| vec![0.0; n]),
-            state: effector.initial_state(),
-            loads: vec![eom_core::model::dynamics::SloshLoad::ZERO; system.modes.len()],
-            effector,
-            t: 0.0,
-            max_steps: system.settings.max_steps,
-        }
-    }
-
-    fn split(
-        k: &[f64; 15],
-    ) -> (
-        eom_core::model::effector::Kinematics,
-        nalgebra::SVector<f64, 6>,
-    ) {
-        let v = |i: usize| nalgebra::Vector3::new(k[i], k[i + 1], k[i + 2]);
-        (
-            eom_core::model::effector::Kinematics {
-                omega: v(6),
-                gravity: v(9),
-                cg: v(12),
-            },
-            nalgebra::SVector::<f64, 6>::from([k[0], k[1], k[2], k[3], k[4], k[5]]),
-        )
-    }
-
-    /// Integrates by `h` with RK4 in steps of at most [`EFFECTOR_STEP`], the kinematics held.
-    fn step(&mut self, k: &[f64; 15], h: f64) -> Result<(), String> {
-        let needed = (h / EFFECTOR_STEP).ceil().max(1.0);
-        if needed > self.max_steps as f64 {
-            return Err(format!(
-                "a communication step of {h} s takes {needed} RK4 steps of {EFFECTOR_STEP} s, over the scenario's budget of {} (integrator.max_steps): refused before it starts",
-                self.max_steps
-            ));
-        }
-        let steps = needed as usize;
-        let dt = h / steps as f64;
-        let n = self.state.len();
-        let t0 = self.t;
-        let EffectorRun {
-            effector,
-            state,
-            scratch,
-            ..
-        } = self;
-        let [x, k1, k2, k3, k4, tmp] = scratch;
-        let f = |effector: &mut eom_core::model::effector::SloshEffector,
-                 at: &[f64],
-                 out: &mut [f64]| { derivative(effector, k, at, out) };
-        for step in 0..steps {
-            // With tanks the modes follow the burn, taken at each step's middle.
-            effector.set_time(t0 + (step as f64 + 0.5) * dt);
-            x.copy_from_slice(state);
-            f(effector, x, k1)?;
-            for i in 0..n {
-                tmp[i] = x[i] + 0.5 * dt * k1[i];
-            }
-            f(effector, tmp, k2)?;
-            for i in 0..n {
-                tmp[i] = x[i] + 0.5 * dt * k2[i];
-            }
-            f(effector, tmp, k3)?;
-            for i in 0..n {
-                tmp[i] = x[i] + dt * k3[i];
-            }
-            f(effector, tmp, k4)?;
-            for i in 0..n {
-                state[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
-            effector.recentre(state);
-        }
-        self.t += h;
-        Ok(())
-    }
-
-    /// The loads now, under the held kinematics.
-    fn loads(&mut self, k: &[f64; 15]) -> Result<&[eom_core::model::dynamics::SloshLoad], String> {
-        self.effector.set_time(self.t);
-        let (kin, u) = Self::split(k);
-        let (mut s, mut f) = (
-            nalgebra::SMatrix::<f64, 6, 6>::zeros(),
-            nalgebra::SVector::<f64, 6>::zeros(),
-        );
-        self.effector
-            .condense(&kin, &self.state, &mut s, &mut f)
-            .map_err(|e| e.to_string())?;
-        self.effector
-            .loads(&u, &mut self.loads)
-            .map_err(|e| e.to_string())?;
-        Ok(&self.loads)
-    }
-}
-
-/// The slosh state derivative at `state` under the held kinematics `k`.
-fn derivative(
-    effector: &mut eom_core::model::effector::SloshEffector,
-    k: &[f64; 15],
-    state: &[f64],
-    out: &mut [f64],
-) -> Result<(), String> {
-    let (kin, u) = EffectorRun::split(k);
-    let (mut s, mut f) = (
-        nalgebra::SMatrix::<f64, 6, 6>::zeros(),
-        nalgebra::SVector::<f64, 6>::zeros(),
-    );
-    effector
-        .condense(&kin, state, &mut s, &mut f)
-        .map_err(|e| e.to_string())?;
-    effector.derivative(&u, out).map_err(|e| e.to_string())
 }
 
 /// Logs through the host's logger, if it gave one.
@@ -215,168 +80,94 @@ fn log_to(
     }
 }
 
-impl Instance {
+/// What a component pointer points to: the instance, which one call at a time uses, and what
+/// another thread may touch while a call runs (the host's logger, and a running step's cancel).
+pub struct Component {
+    name: CString,
+    logger: Option<Logger>,
+    environment: *mut c_void,
+    /// Whether `fmi2DoStep` is running.
+    stepping: AtomicBool,
+    /// Raised by `fmi2CancelStep` while `fmi2DoStep` runs; lowered as a step starts.
+    cancel: AtomicBool,
+    instance: UnsafeCell<Instance>,
+}
+
+impl Component {
+    fn new(name: CString, logger: Option<Logger>, environment: *mut c_void, i: Instance) -> Self {
+        Component {
+            name,
+            logger,
+            environment,
+            stepping: AtomicBool::new(false),
+            cancel: AtomicBool::new(false),
+            instance: UnsafeCell::new(i),
+        }
+    }
+
     fn log(&self, status: Status, message: &str) {
         log_to(self.logger, self.environment, &self.name, status, message);
     }
+}
 
-    fn effector(&mut self) -> Result<&mut EffectorRun, String> {
-        if self.effector.is_none() {
-            self.effector = Some(EffectorRun::new(&self.system));
-        }
-        Ok(self.effector.as_mut().expect("just made"))
-    }
+/// Why a call failed, and the state it leaves the instance in.
+struct Failure {
+    message: String,
+    to: State,
+}
 
-    /// Whether initialization has ended (the model made).
-    fn started(&self) -> bool {
-        self.stepper.is_some() || self.effector.is_some()
-    }
-
-    fn stepper(&mut self) -> Result<&mut Stepper, String> {
-        if self.stepper.is_none() {
-            let mut s = Stepper::new(self.system.clone()).map_err(|e| e.to_string())?;
-            s.set_inputs(self.inputs);
-            self.stepper = Some(s);
+impl From<String> for Failure {
+    fn from(message: String) -> Self {
+        Failure {
+            message,
+            to: State::Error,
         }
-        Ok(self.stepper.as_mut().expect("just made"))
-    }
-
-    fn get(&mut self, vr: u32) -> Result<f64, String> {
-        let kind = self
-            .variables
-            .get(vr as usize)
-            .ok_or_else(|| format!("no variable has value reference {vr}"))?
-            .kind;
-        Ok(match kind {
-            Kind::Thrust => self.inputs.thrust,
-            Kind::Torque(i) => self.inputs.torque[i],
-            Kind::Parameter(j, p) => {
-                let m = &self.system.modes[j];
-                match (p, m.analogy) {
-                    (0, _) => m.mass,
-                    (1, Analogy::Msd) => m.stiffness,
-                    (1, Analogy::Pendulum) => m.length,
-                    _ => m.damping,
-                }
-            }
-            Kind::Term(k) => f64::from(u8::from(
-                Term::from_name(TERMS[k].name).is_some_and(|t| self.system.terms.contains(t)),
-            )),
-            Kind::Kinematic(i) => self.kinematics[i],
-            Kind::Vehicle(i) => self.stepper()?.state()[i],
-            Kind::Motion(j, i) => {
-                let mode = self.system.modes[j];
-                let (d, v) = match self.fmu {
-                    FmuKind::Lander => lateral(&mode, self.stepper()?.state(), j),
-                    FmuKind::Effector => {
-                        let mut full = eom_core::model::dynamics::rest_state::<f64>(0);
-                        full.extend_from_slice(&self.effector()?.state);
-                        lateral(&mode, &full, j)
-                    }
-                };
-                if i < 2 { d[i] } else { v[i - 2] }
-            }
-            Kind::Load(j, i) => {
-                let load = match self.fmu {
-                    FmuKind::Lander => self.stepper()?.loads().map_err(|e| e.to_string())?[j],
-                    FmuKind::Effector => {
-                        let k = self.kinematics;
-                        self.effector()?.loads(&k)?[j]
-                    }
-                };
-                if i < 3 {
-                    load.force[i]
-                } else {
-                    load.moment[i - 3]
-                }
-            }
-        })
-    }
-
-    fn set(&mut self, vr: u32, value: f64) -> Result<(), String> {
-        let v = self
-            .variables
-            .get(vr as usize)
-            .ok_or_else(|| format!("no variable has value reference {vr}"))?
-            .clone();
-        if !value.is_finite() {
-            return Err(format!("{}: not finite ({value})", v.name));
-        }
-        match v.kind {
-            Kind::Thrust => self.inputs.thrust = value,
-            Kind::Torque(i) => self.inputs.torque[i] = value,
-            Kind::Kinematic(i) => self.kinematics[i] = value,
-            Kind::Parameter(..) | Kind::Term(_) if self.started() => {
-                return Err(format!(
-                    "{}: a parameter is set before initialization ends",
-                    v.name
-                ));
-            }
-            Kind::Parameter(j, p) => {
-                let m = &mut self.system.modes[j];
-                let field = match (p, m.analogy) {
-                    (0, _) => &mut m.mass,
-                    (1, Analogy::Msd) => &mut m.stiffness,
-                    (1, Analogy::Pendulum) => &mut m.length,
-                    _ => &mut m.damping,
-                };
-                if value < 0.0 || (p != 2 && value == 0.0) {
-                    return Err(format!(
-                        "{}: must be > 0 (≥ 0 for a damping), found {value}",
-                        v.name
-                    ));
-                }
-                *field = value;
-            }
-            Kind::Term(k) => {
-                let term = Term::from_name(TERMS[k].name)
-                    .ok_or_else(|| format!("{}: no such term", v.name))?;
-                self.system.terms = if value != 0.0 {
-                    self.system.terms.with(term)
-                } else {
-                    self.system.terms.without(term)
-                };
-            }
-            _ => return Err(format!("{} is an output: it cannot be set", v.name)),
-        }
-        if let Some(s) = self.stepper.as_mut() {
-            s.set_inputs(self.inputs);
-        }
-        Ok(())
     }
 }
 
-/// The instance behind a component pointer.
-///
-/// # Safety
-/// `c` is null or a live pointer from `fmi2Instantiate`.
-unsafe fn instance<'a>(c: *mut c_void) -> Option<&'a mut Instance> {
-    // SAFETY: the caller's promise; null is None.
-    unsafe { c.cast::<Instance>().as_mut() }
-}
-
-/// Runs `f` on the instance, turning an error into `fmi2Error` (logged) and a panic into
-/// `fmi2Fatal`.
+/// Runs `f` on the instance if `call` is allowed in its state: a call out of order is
+/// `fmi2Error` (logged, the state kept), a failure `fmi2Error` (logged, the state `f` names,
+/// the error state unless it says otherwise), a panic `fmi2Fatal`.
 ///
 /// # Safety
 /// `c` is null or a live component from `fmi2Instantiate` (not yet freed), used by no other
-/// call while this one runs (FMI 2.0: a component is not used from two threads at once).
-unsafe fn with(c: *mut c_void, f: impl FnOnce(&mut Instance) -> Result<Status, String>) -> Status {
-    // SAFETY: the caller's promise.
-    let Some(inst) = (unsafe { instance(c) }) else {
+/// call but `fmi2CancelStep` while this one runs (FMI 2.0: a component is not used from two
+/// threads at once).
+unsafe fn with(
+    c: *mut c_void,
+    name: &str,
+    call: Call,
+    f: impl FnOnce(&mut Instance, &Component) -> Result<Status, Failure>,
+) -> Status {
+    // SAFETY: the caller's promise; null is None.
+    let Some(component) = (unsafe { c.cast::<Component>().as_ref() }) else {
         return ERROR;
     };
-    match catch_unwind(AssertUnwindSafe(|| f(inst))) {
+    // SAFETY: no other call uses the instance while this one runs (the caller's promise);
+    // `fmi2CancelStep` touches only the component's atomics, outside the cell.
+    let inst = unsafe { &mut *component.instance.get() };
+    if !call.allowed_in(inst.state) {
+        let state = inst.state;
+        component.log(
+            ERROR,
+            &format!(
+                "{name} is not allowed in state {state:?} (FMI 2.0 §4.2.4): {}",
+                call.hint(state)
+            ),
+        );
+        return ERROR;
+    }
+    match catch_unwind(AssertUnwindSafe(|| f(&mut *inst, component))) {
         Ok(Ok(s)) => s,
-        Ok(Err(message)) => {
-            // SAFETY: the same live component, derived again from the caller's pointer: the
-            // closure's borrow of it has ended.
-            if let Some(inst) = unsafe { instance(c) } {
-                inst.log(ERROR, &message);
-            }
+        Ok(Err(Failure { message, to })) => {
+            inst.state = to;
+            component.log(ERROR, &format!("{name}: {message}"));
             ERROR
         }
-        Err(_) => FATAL,
+        Err(_) => {
+            inst.state = State::Fatal;
+            FATAL
+        }
     }
 }
 
@@ -479,23 +270,12 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Ok((system_of(&text)?, fmu))
         })();
         match system {
-            Ok((system, fmu)) => Box::into_raw(Box::new(Instance {
+            Ok((system, fmu)) => Box::into_raw(Box::new(Component::new(
                 name,
                 logger,
                 environment,
-                variables: variables(&system, fmu),
-                kinematics: {
-                    let mut k = [0.0; 15];
-                    k[9..12].copy_from_slice(system.gravity.as_slice());
-                    k[12..15].copy_from_slice(system.cg.as_slice());
-                    k
-                },
-                system,
-                stepper: None,
-                inputs: HostInputs::default(),
-                fmu,
-                effector: None,
-            }))
+                Instance::new(system, fmu),
+            )))
             .cast::<c_void>(),
             Err(message) => {
                 log_to(logger, environment, &name, ERROR, &message);
@@ -514,7 +294,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
 pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
     if !c.is_null() {
         // SAFETY: from `Box::into_raw` in `fmi2Instantiate`, freed once.
-        drop(unsafe { Box::from_raw(c.cast::<Instance>()) });
+        drop(unsafe { Box::from_raw(c.cast::<Component>()) });
     }
 }
 
@@ -524,12 +304,13 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
 /// every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SetDebugLogging(
-    _c: *mut c_void,
+    c: *mut c_void,
     _on: c_int,
     _n: usize,
     _categories: *const *const c_char,
 ) -> Status {
-    OK
+    // SAFETY: the caller's promise (this function's).
+    unsafe { with(c, "fmi2SetDebugLogging", Call::Other, |_, _| Ok(OK)) }
 }
 
 /// `fmi2SetupExperiment`: a start time other than 0 is refused.
@@ -547,9 +328,9 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |_| {
+        with(c, "fmi2SetupExperiment", Call::SetupExperiment, |_, _| {
             if start != 0.0 {
-                return Err(format!("the scenario starts at t = 0, not {start}"));
+                return Err(format!("the scenario starts at t = 0, not {start}").into());
             }
             Ok(OK)
         })
@@ -563,7 +344,17 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
     // SAFETY: the caller's promise (this function's).
-    unsafe { with(c, |_| Ok(OK)) }
+    unsafe {
+        with(
+            c,
+            "fmi2EnterInitializationMode",
+            Call::EnterInitializationMode,
+            |inst, _| {
+                inst.state = State::Initialization;
+                Ok(OK)
+            },
+        )
+    }
 }
 
 /// `fmi2ExitInitializationMode`: the parameters are fixed from here.
@@ -574,10 +365,16 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |inst| match inst.fmu {
-            FmuKind::Lander => inst.stepper().map(|_| OK),
-            FmuKind::Effector => inst.effector().map(|_| OK),
-        })
+        with(
+            c,
+            "fmi2ExitInitializationMode",
+            Call::ExitInitializationMode,
+            |inst, _| {
+                inst.initialize()?;
+                inst.state = State::StepComplete;
+                Ok(OK)
+            },
+        )
     }
 }
 
@@ -588,10 +385,15 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
     // SAFETY: the caller's promise (this function's).
-    unsafe { with(c, |_| Ok(OK)) }
+    unsafe {
+        with(c, "fmi2Terminate", Call::Terminate, |inst, _| {
+            inst.state = State::Terminated;
+            Ok(OK)
+        })
+    }
 }
 
-/// `fmi2Reset`: back to the scenario's initial state, parameters kept.
+/// `fmi2Reset`: as `fmi2Instantiate` made it, every variable at its start value.
 /// # Safety
 /// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
 /// every other pointer is null or holds what FMI 2.0 says it holds.
@@ -599,10 +401,8 @@ pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
 pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |inst| {
-            inst.stepper = None;
-            inst.effector = None;
-            inst.inputs = HostInputs::default();
+        with(c, "fmi2Reset", Call::Reset, |inst, _| {
+            inst.reset();
             Ok(OK)
         })
     }
@@ -670,7 +470,7 @@ pub unsafe extern "C" fn fmi2GetReal(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |inst| {
+        with(c, "fmi2GetReal", Call::Get, |inst, _| {
             // SAFETY: `n` entries each (FMI 2.0).
             let (vr, value) = written(vr, n, value)?;
             for (r, v) in vr.iter().zip(value) {
@@ -695,7 +495,7 @@ pub unsafe extern "C" fn fmi2SetReal(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |inst| {
+        with(c, "fmi2SetReal", Call::Set, |inst, _| {
             // SAFETY: `n` entries each (FMI 2.0).
             let (vr, value) = read(vr, n, value)?;
             for (r, v) in vr.iter().zip(value) {
@@ -720,7 +520,7 @@ pub unsafe extern "C" fn fmi2GetBoolean(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |inst| {
+        with(c, "fmi2GetBoolean", Call::Get, |inst, _| {
             // SAFETY: `n` entries each (FMI 2.0).
             let (vr, value) = written(vr, n, value)?;
             for (r, v) in vr.iter().zip(value) {
@@ -745,7 +545,7 @@ pub unsafe extern "C" fn fmi2SetBoolean(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |inst| {
+        with(c, "fmi2SetBoolean", Call::Set, |inst, _| {
             // SAFETY: `n` entries each (FMI 2.0).
             let (vr, value) = read(vr, n, value)?;
             for (r, v) in vr.iter().zip(value) {
@@ -770,11 +570,11 @@ pub unsafe extern "C" fn fmi2GetInteger(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |_| {
+        with(c, "fmi2GetInteger", Call::Get, |_, _| {
             if n == 0 {
                 Ok(OK)
             } else {
-                Err("this FMU has no Integer variables".into())
+                Err(String::from("this FMU has no Integer variables").into())
             }
         })
     }
@@ -793,11 +593,11 @@ pub unsafe extern "C" fn fmi2SetInteger(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |_| {
+        with(c, "fmi2SetInteger", Call::Set, |_, _| {
             if n == 0 {
                 Ok(OK)
             } else {
-                Err("this FMU has no Integer variables".into())
+                Err(String::from("this FMU has no Integer variables").into())
             }
         })
     }
@@ -816,11 +616,11 @@ pub unsafe extern "C" fn fmi2GetString(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |_| {
+        with(c, "fmi2GetString", Call::Get, |_, _| {
             if n == 0 {
                 Ok(OK)
             } else {
-                Err("this FMU has no String variables".into())
+                Err(String::from("this FMU has no String variables").into())
             }
         })
     }
@@ -839,20 +639,21 @@ pub unsafe extern "C" fn fmi2SetString(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |_| {
+        with(c, "fmi2SetString", Call::Set, |_, _| {
             if n == 0 {
                 Ok(OK)
             } else {
-                Err("this FMU has no String variables".into())
+                Err(String::from("this FMU has no String variables").into())
             }
         })
     }
 }
 
-/// `fmi2DoStep`: integrates from `t` (the model's time) by `h`.
+/// `fmi2DoStep`: integrates from `t` (the model's time) by `h`. A step that does not finish
+/// (refused, cancelled, failed) leaves the model as it was.
 /// # Safety
-/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
-/// every other pointer is null or holds what FMI 2.0 says it holds.
+/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile
+/// but `fmi2CancelStep`; every other pointer is null or holds what FMI 2.0 says it holds.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2DoStep(
     c: *mut c_void,
@@ -862,41 +663,57 @@ pub unsafe extern "C" fn fmi2DoStep(
 ) -> Status {
     // SAFETY: the caller's promise (this function's).
     unsafe {
-        with(c, |inst| {
+        with(c, "fmi2DoStep", Call::DoStep, |inst, component| {
             if !(h.is_finite() && h > 0.0) {
-                return Err(format!("a communication step must be > 0 s, found {h}"));
+                return Err(format!("a communication step must be > 0 s, found {h}").into());
             }
-            let now = match inst.fmu {
-                FmuKind::Lander => inst.stepper()?.time(),
-                FmuKind::Effector => inst.effector()?.t,
-            };
+            let now = inst.time()?;
             if (now - t).abs() > 1e-9 * t.abs().max(1.0) {
-                return Err(format!(
-                    "the model is at t = {now} s, asked to step from {t} s"
-                ));
+                return Err(
+                    format!("the model is at t = {now} s, asked to step from {t} s").into(),
+                );
             }
-            match inst.fmu {
-                FmuKind::Lander => {
-                    inst.stepper()?.step(h, None).map_err(|e| e.to_string())?;
-                }
-                FmuKind::Effector => {
-                    let k = inst.kinematics;
-                    inst.effector()?.step(&k, h)?;
-                }
+            component.cancel.store(false, Ordering::SeqCst);
+            component.stepping.store(true, Ordering::SeqCst);
+            inst.state = State::StepInProgress;
+            let outcome = inst.step(h, &component.cancel);
+            component.stepping.store(false, Ordering::SeqCst);
+            inst.state = State::StepComplete;
+            match outcome {
+                Ok(()) => Ok(OK),
+                Err(StepError::Cancelled(at)) => Err(Failure {
+                    message: format!(
+                        "cancelled by fmi2CancelStep at t = {at} s; the model is as it was at t = {now} s"
+                    ),
+                    to: State::StepCanceled,
+                }),
+                Err(StepError::Failed(message)) => Err(message.into()),
             }
-            Ok(OK)
         })
     }
 }
 
-/// `fmi2CancelStep`: steps are synchronous; nothing to cancel.
+/// `fmi2CancelStep`: from another thread while `fmi2DoStep` runs, stops the step (the module's
+/// documentation); with no step running, `fmi2Error`.
 /// # Safety
-/// `c` is null or a live component from `fmi2Instantiate`, used by no other call meanwhile;
-/// every other pointer is null or holds what FMI 2.0 says it holds.
+/// `c` is null or a live component from `fmi2Instantiate`, not freed during the call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> Status {
-    // SAFETY: the caller's promise (this function's).
-    unsafe { with(c, |_| Ok(WARNING)) }
+    // SAFETY: the caller's promise; only the component's atomics and its logger are touched,
+    // never the instance a running step uses.
+    let Some(component) = (unsafe { c.cast::<Component>().as_ref() }) else {
+        return ERROR;
+    };
+    if component.stepping.load(Ordering::SeqCst) {
+        component.cancel.store(true, Ordering::SeqCst);
+        OK
+    } else {
+        component.log(
+            ERROR,
+            "fmi2CancelStep is not allowed with no step in progress (FMI 2.0 §4.2.4)",
+        );
+        ERROR
+    }
 }
 
 macro_rules! refused {
@@ -909,7 +726,11 @@ macro_rules! refused {
         pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $ty),*) -> Status {
             $(let _ = $arg;)*
             // SAFETY: the caller's promise.
-            unsafe { with(c, |_| Err(concat!(stringify!($name), " is not offered by this FMU").into())) }
+            unsafe {
+                with(c, stringify!($name), Call::Other, |_, _| {
+                    Err(String::from("not offered by this FMU").into())
+                })
+            }
         }
     )*};
 }
@@ -935,53 +756,182 @@ refused! {
 mod tests {
     use super::*;
 
-    /// An effector FMU's communication step that needs more RK4 steps than the scenario's
-    /// budget is refused before it starts (`doStep(0, 1e6)` ran for about 20 minutes), and the
-    /// effector's time and state are as they were; one within the budget runs.
-    #[test]
-    fn an_effector_step_over_the_budget_is_refused_before_it_starts() {
-        let system = system_of(eom_core::bundled::LANDER_PITCHOVER).expect("the bundled lander");
-        let mut run = EffectorRun::new(&system);
-        let before = run.state.clone();
-        let mut k = [0.0; 15];
-        k[9] = -1.625;
-        let error = run.step(&k, 1e6).expect_err("a billion RK4 steps");
-        assert!(error.contains("integrator.max_steps"), "{error}");
-        assert_eq!((run.t, &run.state), (0.0, &before));
-        run.step(&k, 0.01).expect("ten steps");
-        assert!((run.t - 0.01).abs() < 1e-15);
-    }
-
-    /// A component of the bundled lander, as fmi2Instantiate makes one.
-    fn component() -> *mut c_void {
-        let system = system_of(eom_core::bundled::LANDER_PITCHOVER).expect("the bundled lander");
-        Box::into_raw(Box::new(Instance {
-            name: std::ffi::CString::new("test").unwrap(),
-            logger: None,
-            environment: std::ptr::null_mut(),
-            variables: variables(&system, FmuKind::Lander),
-            kinematics: [0.0; 15],
-            system,
-            stepper: None,
-            inputs: HostInputs::default(),
-            fmu: FmuKind::Lander,
-            effector: None,
-        }))
+    /// A component of the bundled lander (its integrator replaced by `integrator`, if given),
+    /// as fmi2Instantiate makes one.
+    fn component(integrator: Option<&str>) -> *mut c_void {
+        let mut doc: serde_json::Value =
+            serde_json::from_str(eom_core::bundled::LANDER_PITCHOVER).unwrap();
+        if let Some(i) = integrator {
+            doc["integrator"] = serde_json::from_str(i).unwrap();
+        }
+        let system = system_of(&doc.to_string()).expect("the bundled lander");
+        let instance = Instance::new(system, FmuKind::Lander);
+        Box::into_raw(Box::new(Component::new(
+            CString::new("test").unwrap(),
+            None,
+            std::ptr::null_mut(),
+            instance,
+        )))
         .cast()
     }
 
+    /// The value reference of the variable named `name` in the bundled lander's FMU.
+    fn reference(name: &str) -> c_uint {
+        let system = system_of(eom_core::bundled::LANDER_PITCHOVER).unwrap();
+        variables(&system, FmuKind::Lander)
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap_or_else(|| panic!("no variable {name}"))
+            .reference
+    }
+
+    /// # Safety
+    /// `c` is a live component.
+    unsafe fn get(c: *mut c_void, name: &str) -> Result<f64, Status> {
+        let (vr, mut v) = (reference(name), 0.0);
+        // SAFETY: one reference, one value (and the caller's promise).
+        match unsafe { fmi2GetReal(c, &vr, 1, &mut v) } {
+            OK => Ok(v),
+            s => Err(s),
+        }
+    }
+
+    /// # Safety
+    /// `c` is a live component.
+    unsafe fn set(c: *mut c_void, name: &str, v: f64) -> Status {
+        let vr = reference(name);
+        // SAFETY: one reference, one value (and the caller's promise).
+        unsafe { fmi2SetReal(c, &vr, 1, &v) }
+    }
+
+    /// # Safety
+    /// `c` is a live component.
+    unsafe fn state(c: *mut c_void) -> State {
+        // SAFETY: no call runs on `c` meanwhile (the caller's promise).
+        unsafe { (*(*c.cast::<Component>()).instance.get()).state }
+    }
+
     /// Every entry point runs through `with`: a panic inside is `fmi2Fatal` (never an unwind
-    /// into the host), an error `fmi2Error`, a null component `fmi2Error`; the component
-    /// outlives a fatal call so that the host can still free it.
+    /// into the host) and leaves only `fmi2FreeInstance`, an error `fmi2Error`, a null
+    /// component `fmi2Error`; the component outlives a fatal call so that the host can free it.
     #[test]
     fn a_panic_inside_a_call_is_fmi2_fatal_and_an_error_fmi2_error() {
-        let c = component();
+        let c = component(None);
         // SAFETY: `c` is a live component made above, used by this thread alone.
         unsafe {
-            assert_eq!(with(c, |_| panic!("a bug inside the FMU")), FATAL);
-            assert_eq!(with(c, |_| Err("a bad value".into())), ERROR);
-            assert_eq!(with(c, |_| Ok(OK)), OK);
-            assert_eq!(with(std::ptr::null_mut(), |_| Ok(OK)), ERROR);
+            assert_eq!(with(c, "t", Call::Other, |_, _| Ok(OK)), OK);
+            let bad = with(c, "t", Call::Other, |_, _| Err(String::from("bad").into()));
+            assert_eq!((bad, state(c)), (ERROR, State::Error));
+            assert_eq!(fmi2Reset(c), OK);
+            assert_eq!(state(c), State::Instantiated);
+            assert_eq!(with(c, "t", Call::Other, |_, _| panic!("a bug")), FATAL);
+            assert_eq!((fmi2Reset(c), state(c)), (ERROR, State::Fatal));
+            assert_eq!(
+                with(std::ptr::null_mut(), "t", Call::Other, |_, _| Ok(OK)),
+                ERROR
+            );
+            fmi2FreeInstance(c);
+        }
+    }
+
+    /// FMI 2.0's order of calls: no step before initialization or after termination; no read
+    /// before initialization mode; a parameter set during initialization acts although an
+    /// output was read before it (reading froze the parameters, and the later set failed with
+    /// a message that read backwards); after initialization a parameter is refused, and the
+    /// failed call leaves the error state, from which `fmi2Reset` starts again at the start
+    /// values.
+    #[test]
+    fn calls_follow_the_fmi_state_machine() {
+        let [c, fresh, plain] = [(); 3].map(|_| component(None));
+        let motion = "slosh[0].displacement[1]";
+        // SAFETY: live components made above, used by this thread alone.
+        unsafe {
+            assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), ERROR);
+            assert_eq!(get(c, motion), Err(ERROR));
+            assert_eq!(state(c), State::Instantiated);
+            for x in [c, fresh, plain] {
+                assert_eq!(set(x, "torque[1]", 3000.0), OK);
+            }
+            assert_eq!(fmi2EnterInitializationMode(c), OK);
+            get(c, motion).expect("outputs are read in initialization mode");
+            assert_eq!(set(c, "slosh[0].mass", 900.0), OK);
+            assert_eq!(fmi2ExitInitializationMode(c), OK);
+            assert_eq!(get(c, "slosh[0].mass"), Ok(900.0));
+            // The run is the heavier mode's: that of a component given 900 kg at once, not
+            // that of the scenario's mass.
+            assert_eq!(set(fresh, "slosh[0].mass", 900.0), OK);
+            for x in [fresh, plain] {
+                assert_eq!(fmi2EnterInitializationMode(x), OK);
+                assert_eq!(fmi2ExitInitializationMode(x), OK);
+            }
+            for x in [c, fresh, plain] {
+                assert_eq!(fmi2DoStep(x, 0.0, 0.1, 1), OK);
+            }
+            assert_eq!(get(c, motion), get(fresh, motion));
+            assert_ne!(get(c, motion), get(plain, motion));
+            fmi2FreeInstance(plain);
+
+            assert_eq!(
+                set(c, "torque[1]", 50.0),
+                OK,
+                "inputs are set between steps"
+            );
+            assert_eq!(fmi2Terminate(c), OK);
+            assert_eq!(fmi2DoStep(c, 0.1, 0.1, 1), ERROR);
+            assert_eq!(set(c, "torque[1]", 0.0), ERROR);
+            assert!(get(c, "rates[1]").is_ok(), "the final values are read");
+            assert_eq!(state(c), State::Terminated);
+
+            assert_eq!(fmi2Reset(c), OK);
+            assert_eq!(fmi2EnterInitializationMode(c), OK);
+            assert_eq!(fmi2ExitInitializationMode(c), OK);
+            let start = component(None);
+            assert_eq!(fmi2EnterInitializationMode(start), OK);
+            let mass = get(c, "slosh[0].mass").unwrap();
+            assert_eq!(Ok(mass), get(start, "slosh[0].mass"));
+            assert_ne!(
+                mass, 900.0,
+                "fmi2Reset sets the parameters back to their start values"
+            );
+            fmi2FreeInstance(start);
+            assert_eq!(set(c, "slosh[0].mass", 800.0), ERROR);
+            assert_eq!(state(c), State::Error);
+            assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), ERROR);
+            fmi2FreeInstance(c);
+            fmi2FreeInstance(fresh);
+        }
+    }
+
+    /// `fmi2CancelStep` from another thread stops a running `fmi2DoStep` of seconds within a
+    /// fraction of one, the model as it was (outputs unchanged) and the instance cancelled;
+    /// with no step running it is refused.
+    #[test]
+    fn a_step_is_cancelled_from_another_thread() {
+        let c = component(Some(r#"{"method": "rk4", "step": 1e-5}"#));
+        // SAFETY: a live component made above; the other thread calls only fmi2CancelStep.
+        unsafe {
+            assert_eq!(fmi2CancelStep(c), ERROR);
+            assert_eq!(fmi2EnterInitializationMode(c), OK);
+            assert_eq!(fmi2ExitInitializationMode(c), OK);
+            assert_eq!(fmi2DoStep(c, 0.0, 0.01, 1), OK);
+            let before = get(c, "rates[1]").unwrap();
+            let address = c as usize;
+            let started = std::time::Instant::now();
+            let watchdog = std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+                // The component lives until the step has returned and this thread has been
+                // joined; fmi2CancelStep touches only its atomics.
+                fmi2CancelStep(address as *mut c_void)
+            });
+            // 10⁶ RK4 steps: many seconds.
+            let status = fmi2DoStep(c, 0.01, 10.0, 1);
+            let took = started.elapsed();
+            assert_eq!(watchdog.join().unwrap(), OK);
+            assert_eq!((status, state(c)), (ERROR, State::StepCanceled));
+            assert!(took < std::time::Duration::from_secs(1), "{took:?}");
+            assert_eq!(get(c, "rates[1]"), Ok(before));
+            assert_eq!(fmi2DoStep(c, 0.01, 0.01, 1), ERROR);
+            assert_eq!(fmi2Reset(c), OK);
             fmi2FreeInstance(c);
         }
     }

@@ -2,29 +2,36 @@
 //!
 //! `import sloshgen; r = sloshgen.simulate(doc)`: each document function takes the document as a
 //! dict (or its JSON text) and gives back the answer document as a dict, whose series are numpy
-//! arrays (`r["rates"]` is `(samples, 3)`, `r["slosh"][0]["force"]` too). The same validation as
-//! the CLI and the service: a bad document raises `sloshgen.InvalidDocument` (a `ValueError`)
-//! whose `errors` are `(pointer, message)` pairs naming the fields; a valid document whose run
-//! fails raises `sloshgen.SimulationError` (a `RuntimeError`). Every run releases the GIL, so
-//! Python threads can run simulations side by side.
+//! arrays (`r["rates"]` is `(samples, 3)`, `r["slosh"][0]["force"]` too); numpy arrays and
+//! scalars may go back into a document ([`convert`]). The same validation as the CLI and the
+//! service: a bad document raises `sloshgen.InvalidDocument` (a `ValueError`) whose `errors` are
+//! `(pointer, message)` pairs naming the fields (a NaN too); a valid document whose run fails
+//! raises `sloshgen.SimulationError` (a `RuntimeError`).
+//!
+//! Every run releases the GIL, so Python threads can run simulations side by side, and Ctrl-C
+//! stops it within a step, raising `KeyboardInterrupt` ([`interrupt`]).
 //!
 //! Besides the documents: `terms()` (the term catalogue), `Effector` (the slosh for a host that
-//! integrates the vehicle: the implicit form) and `Model` (the whole lander stepped in time).
+//! integrates the vehicle: the implicit form) and `Model` (the whole lander stepped in time),
+//! in [`hosts`].
 
-use eom_core::document::problems::InvalidDocument;
+mod convert;
+mod hosts;
+mod interrupt;
+
+use eom_core::analysis::campaign::CampaignDocument;
 use eom_core::document::scenario::Scenario;
-use eom_core::model::dynamics::SloshLoad;
 use eom_core::model::system::System;
-use nalgebra::{SMatrix, SVector, Vector3};
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
+use eom_core::model::validate::NotBuilt;
+use interrupt::interruptible;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString};
-use serde_json::Value;
+use pyo3::types::PyList;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 pyo3::create_exception!(
     sloshgen,
-    InvalidDocument_,
+    InvalidDocument,
     PyValueError,
     "A document that is not valid; `errors` lists `(pointer, message)` for each field."
 );
@@ -35,18 +42,9 @@ pyo3::create_exception!(
     "A valid document whose run failed (an integration that stopped, a singular model)."
 );
 
-/// The document's JSON text: a `str` as it is, anything else through `json.dumps`.
-fn json_text(doc: &Bound<'_, PyAny>) -> PyResult<String> {
-    if doc.is_instance_of::<PyString>() {
-        return doc.extract();
-    }
-    let json = doc.py().import("json")?;
-    json.call_method1("dumps", (doc,))?.extract()
-}
-
 /// `InvalidDocument` with its field errors.
-fn invalid(py: Python<'_>, e: InvalidDocument) -> PyErr {
-    let err = InvalidDocument_::new_err(e.to_string());
+fn invalid(py: Python<'_>, e: eom_core::document::problems::InvalidDocument) -> PyErr {
+    let err = InvalidDocument::new_err(e.to_string());
     let pairs: Vec<(String, String)> = e
         .errors
         .iter()
@@ -62,61 +60,29 @@ fn failed(e: impl std::fmt::Display) -> PyErr {
     SimulationError::new_err(e.to_string())
 }
 
-/// A JSON value as Python: arrays of numbers (and of equal-length rows of numbers) as numpy
-/// arrays, objects as dicts.
-fn to_python<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
-    Ok(match v {
-        Value::Null => py.None().into_bound(py),
-        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
-        Value::Number(n) => match n.as_i64() {
-            Some(i) if !n.is_f64() => i.into_pyobject(py)?.into_any(),
-            _ => n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any(),
-        },
-        Value::String(s) => s.into_pyobject(py)?.into_any(),
-        Value::Array(items) => {
-            if !items.is_empty() && items.iter().all(Value::is_number) {
-                let v: Vec<f64> = items.iter().filter_map(Value::as_f64).collect();
-                return Ok(PyArray1::from_vec(py, v).into_any());
-            }
-            let rows: Option<Vec<Vec<f64>>> = items
-                .iter()
-                .map(|r| {
-                    r.as_array()
-                        .filter(|r| !r.is_empty() && r.iter().all(Value::is_number))
-                        .map(|r| r.iter().filter_map(Value::as_f64).collect())
-                })
-                .collect();
-            if let Some(rows) = rows.filter(|r| !r.is_empty())
-                && let Ok(array) = PyArray2::from_vec2(py, &rows)
-            {
-                return Ok(array.into_any());
-            }
-            let list = PyList::empty(py);
-            for item in items {
-                list.append(to_python(py, item)?)?;
-            }
-            list.into_any()
-        }
-        Value::Object(map) => {
-            let dict = PyDict::new(py);
-            for (k, item) in map {
-                dict.set_item(k, to_python(py, item)?)?;
-            }
-            dict.into_any()
-        }
-    })
+/// The document's JSON text, its values read field by field.
+fn text_of(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<String> {
+    convert::document_text(doc).map_err(|e| e.into_err(py))
 }
 
 fn answer<'py, T: serde::Serialize>(py: Python<'py>, a: &T) -> PyResult<Bound<'py, PyAny>> {
-    to_python(py, &serde_json::to_value(a).map_err(failed)?)
+    convert::to_python(py, &serde_json::to_value(a).map_err(failed)?)
+}
+
+/// A validation's failure as Python's exception (a cancelled one is the interrupt's, raised by
+/// [`interruptible`] before this is reached).
+fn not_built(py: Python<'_>, e: NotBuilt) -> PyErr {
+    match e {
+        NotBuilt::Invalid(e) => invalid(py, e),
+        NotBuilt::Cancelled => failed(e),
+    }
 }
 
 fn system_of(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<(Scenario, System)> {
-    let text = json_text(doc)?;
+    let text = text_of(py, doc)?;
     let scenario = Scenario::from_json(&text).map_err(|e| invalid(py, e))?;
-    let system = py
-        .detach(|| scenario.validate())
-        .map_err(|e| invalid(py, e))?;
+    let system = interruptible(py, |cancel| scenario.validate_until("", Some(cancel)))?
+        .map_err(|e| not_built(py, e))?;
     Ok((scenario, system))
 }
 
@@ -124,9 +90,10 @@ fn system_of(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<(Scenario, Syst
 #[pyfunction]
 fn simulate<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let (scenario, system) = system_of(py, doc)?;
-    let mut result = py
-        .detach(|| eom_core::solve::simulate::simulate(&system, None))
-        .map_err(failed)?;
+    let mut result = interruptible(py, |cancel| {
+        eom_core::solve::simulate::simulate(&system, Some(cancel))
+    })?
+    .map_err(failed)?;
     result.name = scenario.name;
     answer(py, &result)
 }
@@ -134,11 +101,11 @@ fn simulate<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py
 /// Runs a compare document; its answer.
 #[pyfunction]
 fn compare<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    let text = json_text(doc)?;
-    let a = py.detach(|| eom_core::analysis::compare::compare_json(&text, None));
-    match a {
+    use eom_core::analysis::compare::{CompareError, compare_json};
+    let text = text_of(py, doc)?;
+    match interruptible(py, |cancel| compare_json(&text, Some(cancel)))? {
         Ok(a) => answer(py, &a),
-        Err(eom_core::analysis::compare::CompareError::Invalid(e)) => Err(invalid(py, e)),
+        Err(CompareError::Invalid(e)) => Err(invalid(py, e)),
         Err(e) => Err(failed(e)),
     }
 }
@@ -146,12 +113,12 @@ fn compare<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py,
 /// Runs a danger-zone document; its answer.
 #[pyfunction]
 fn danger_zone<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    let text = json_text(doc)?;
-    let doc = eom_core::analysis::danger::DangerZoneDocument::from_json(&text)
-        .map_err(|e| invalid(py, e))?;
-    match py.detach(|| eom_core::analysis::danger::run(&doc, None)) {
+    use eom_core::analysis::danger::{DangerZoneDocument, DangerZoneError, run};
+    let text = text_of(py, doc)?;
+    let doc = DangerZoneDocument::from_json(&text).map_err(|e| invalid(py, e))?;
+    match interruptible(py, |cancel| run(&doc, Some(cancel)))? {
         Ok(a) => answer(py, &a),
-        Err(eom_core::analysis::danger::DangerZoneError::Invalid(e)) => Err(invalid(py, e)),
+        Err(DangerZoneError::Invalid(e)) => Err(invalid(py, e)),
         Err(e) => Err(failed(e)),
     }
 }
@@ -159,212 +126,145 @@ fn danger_zone<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<
 /// Tabulates a tank document (docs/tanks.md); its answer.
 #[pyfunction]
 fn tank<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    let text = json_text(doc)?;
-    match py.detach(|| eom_core::analysis::tank::tank_json(&text, None)) {
+    use eom_core::analysis::tank::{TankError, tank_json};
+    let text = text_of(py, doc)?;
+    match interruptible(py, |cancel| tank_json(&text, Some(cancel)))? {
         Ok(a) => answer(py, &a),
-        Err(eom_core::analysis::tank::TankError::Invalid(e)) => Err(invalid(py, e)),
+        Err(TankError::Invalid(e)) => Err(invalid(py, e)),
         Err(e) => Err(failed(e)),
     }
 }
 
-/// Runs a Monte Carlo campaign (docs/campaigns.md) on every core; its answer.
+/// The most worker threads `monte_carlo` takes.
+const MAX_THREADS: usize = 1024;
+
+/// Runs a Monte Carlo campaign (docs/campaigns.md); its answer. `threads`: how many worker
+/// threads (1 to 1024; every core if not given). `progress`: called as `progress(done, total)`
+/// on the calling thread about ten times a second while runs finish, and once at the end; if it
+/// raises, the campaign stops and the exception propagates.
 #[pyfunction]
-fn monte_carlo<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    let text = json_text(doc)?;
-    let doc = eom_core::analysis::campaign::CampaignDocument::from_json(&text)
-        .map_err(|e| invalid(py, e))?;
-    py.detach(|| doc.validate()).map_err(|e| invalid(py, e))?;
-    let a = py.detach(|| doc.run());
+#[pyo3(signature = (doc, *, threads = None, progress = None))]
+fn monte_carlo<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    threads: Option<usize>,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pool = match threads {
+        Some(n) if !(1..=MAX_THREADS).contains(&n) => {
+            return Err(PyValueError::new_err(format!(
+                "threads must be from 1 to {MAX_THREADS}, not {n}"
+            )));
+        }
+        Some(n) => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(failed)?,
+        ),
+        None => None,
+    };
+    if let Some(p) = &progress
+        && !p.is_callable()
+    {
+        return Err(pyo3::exceptions::PyTypeError::new_err(
+            "progress must be callable as progress(done, total)",
+        ));
+    }
+    let text = text_of(py, doc)?;
+    let doc = CampaignDocument::from_json(&text).map_err(|e| invalid(py, e))?;
+    interruptible(py, |cancel| doc.validate_until(Some(cancel)))?.map_err(|e| not_built(py, e))?;
+    let done = AtomicUsize::new(0);
+    let run = |cancel: &AtomicBool| {
+        let all = || {
+            doc.run_range_until(
+                0..doc.runs,
+                &|| {
+                    done.fetch_add(1, Ordering::Relaxed);
+                },
+                Some(cancel),
+            )
+        };
+        match &pool {
+            Some(p) => p.install(all),
+            None => all(),
+        }
+    };
+    let runs = match progress {
+        None => interruptible(py, run)?,
+        Some(callback) => with_progress(py, run, &done, doc.runs, &callback)?,
+    };
+    let a = py.detach(|| doc.answer(runs));
     answer(py, &a)
+}
+
+/// Runs `work` on a thread of its own while this one calls `callback(done, total)` about ten
+/// times a second (and once at the end); a SIGINT or an exception from the callback stops the
+/// work.
+fn with_progress<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&AtomicBool) -> T + Send,
+    done: &AtomicUsize,
+    total: usize,
+    callback: &Bound<'_, PyAny>,
+) -> PyResult<T> {
+    let cancel = std::sync::Arc::new(AtomicBool::new(false));
+    let over = AtomicBool::new(false);
+    let out = interrupt::watched(py, &cancel, || {
+        std::thread::scope(|s| {
+            let (cancel, over) = (&*cancel, &over);
+            let worker = s.spawn(move || {
+                let out = work(cancel);
+                over.store(true, Ordering::Release);
+                out
+            });
+            // Until the work is over or cancelled (polled every 10 ms), about ten times a
+            // second.
+            let wait = || {
+                for _ in 0..10 {
+                    if over.load(Ordering::Acquire) || cancel.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(10));
+                }
+                over.load(Ordering::Acquire)
+            };
+            let mut reported = None;
+            let reports = loop {
+                let ended = py.detach(wait);
+                if cancel.load(Ordering::Relaxed) {
+                    break Ok(());
+                }
+                let n = done.load(Ordering::Relaxed);
+                if reported != Some(n) {
+                    reported = Some(n);
+                    if let Err(e) = callback.call1((n, total)) {
+                        break Err(e);
+                    }
+                }
+                if ended {
+                    break Ok(());
+                }
+            };
+            if reports.is_err() {
+                cancel.store(true, Ordering::Relaxed);
+            }
+            let out = py
+                .detach(|| worker.join())
+                .map_err(|_| failed("the campaign's thread panicked"))?;
+            reports.map(|()| out)
+        })
+    });
+    // The callback's exception first: it raised the flag too.
+    let out = out?;
+    interrupt::raise_if_interrupted(py, &cancel)?;
+    Ok(out)
 }
 
 /// The term catalogue: each term's name, equation and what switching it off means.
 #[pyfunction]
 fn terms<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
     answer(py, &eom_core::eom::slosh::TERMS.to_vec())
-}
-
-fn vector(v: PyReadonlyArray1<'_, f64>, n: usize, what: &str) -> PyResult<Vec<f64>> {
-    let s = v
-        .as_slice()
-        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))?;
-    if s.len() != n {
-        return Err(PyValueError::new_err(format!(
-            "{what} has {} entries; {n} are needed",
-            s.len()
-        )));
-    }
-    if let Some(i) = s.iter().position(|x| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!("{what}[{i}] is not finite")));
-    }
-    Ok(s.to_vec())
-}
-
-fn loads_array<'py>(py: Python<'py>, loads: &[SloshLoad]) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows: Vec<Vec<f64>> = loads
-        .iter()
-        .map(|l| l.force.iter().chain(l.moment.iter()).copied().collect())
-        .collect();
-    if rows.is_empty() {
-        return Ok(PyArray2::zeros(py, [0, 6], false));
-    }
-    PyArray2::from_vec2(py, &rows).map_err(failed)
-}
-
-/// `(S, F)` as numpy arrays.
-type Share<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
-
-/// The slosh of a scenario's modes, for a host that integrates the vehicle itself (the
-/// implicit form: `condense` gives the modes' share `S, F` of the vehicle's 6×6 system; the host
-/// solves `(M + S) u = f + F` for `u = (a_O, ω̇)`, then `loads(u)` and `derivative(u)`).
-#[pyclass]
-struct Effector {
-    inner: eom_core::model::effector::SloshEffector,
-    loads: Vec<SloshLoad>,
-}
-
-#[pymethods]
-impl Effector {
-    /// The effector of a scenario document's modes and term set.
-    #[new]
-    fn new(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let (_, system) = system_of(py, doc)?;
-        Ok(Effector {
-            loads: vec![SloshLoad::ZERO; system.modes.len()],
-            inner: eom_core::model::effector::SloshEffector::new(&system),
-        })
-    }
-
-    /// Length of the slosh state (8 per mode).
-    #[getter]
-    fn state_len(&self) -> usize {
-        self.inner.state_len()
-    }
-
-    /// With tanks: takes the modes as the tanks are at time `t` (s) of the scenario's burn.
-    fn set_time(&mut self, t: f64) -> PyResult<()> {
-        if !t.is_finite() {
-            return Err(PyValueError::new_err("t is not finite"));
-        }
-        self.inner.set_time(t);
-        Ok(())
-    }
-
-    /// The modes' initial slosh state.
-    fn initial_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.inner.initial_state())
-    }
-
-    /// `(S, F)`: the modes' share of the vehicle's equations (6×6 and 6) at `omega`, `gravity`,
-    /// `cg` (B) and the slosh `state`.
-    fn condense<'py>(
-        &mut self,
-        py: Python<'py>,
-        omega: PyReadonlyArray1<'py, f64>,
-        gravity: PyReadonlyArray1<'py, f64>,
-        cg: PyReadonlyArray1<'py, f64>,
-        state: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<Share<'py>> {
-        let v3 = |a, w| vector(a, 3, w).map(|v| Vector3::from_column_slice(&v));
-        let kinematics = eom_core::model::effector::Kinematics {
-            omega: v3(omega, "omega")?,
-            gravity: v3(gravity, "gravity")?,
-            cg: v3(cg, "cg")?,
-        };
-        let state = vector(state, self.inner.state_len(), "state")?;
-        let (mut s, mut f) = (SMatrix::<f64, 6, 6>::zeros(), SVector::<f64, 6>::zeros());
-        self.inner
-            .condense(&kinematics, &state, &mut s, &mut f)
-            .map_err(failed)?;
-        let rows: Vec<Vec<f64>> = (0..6)
-            .map(|r| (0..6).map(|c| s[(r, c)]).collect())
-            .collect();
-        Ok((
-            PyArray2::from_vec2(py, &rows).map_err(failed)?,
-            PyArray1::from_vec(py, f.as_slice().to_vec()),
-        ))
-    }
-
-    /// After `condense`: each mode's force and moment about O on the vehicle at `u`, `(modes, 6)`.
-    fn loads<'py>(
-        &mut self,
-        py: Python<'py>,
-        u: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let u = SVector::<f64, 6>::from_column_slice(&vector(u, 6, "u")?);
-        self.inner.loads(&u, &mut self.loads).map_err(failed)?;
-        loads_array(py, &self.loads)
-    }
-
-    /// After `condense`: the slosh state derivative at `u`.
-    fn derivative<'py>(
-        &self,
-        py: Python<'py>,
-        u: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let u = SVector::<f64, 6>::from_column_slice(&vector(u, 6, "u")?);
-        let mut dx = vec![0.0; self.inner.state_len()];
-        self.inner.derivative(&u, &mut dx).map_err(failed)?;
-        Ok(PyArray1::from_vec(py, dx))
-    }
-}
-
-/// The whole lander of a scenario, stepped in time (`step(dt)`), its state and loads read.
-#[pyclass]
-struct Model {
-    inner: eom_core::solve::stepper::Stepper,
-}
-
-#[pymethods]
-impl Model {
-    /// The model of a scenario document, at its initial state.
-    #[new]
-    fn new(py: Python<'_>, doc: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let (_, system) = system_of(py, doc)?;
-        Ok(Model {
-            inner: eom_core::solve::stepper::Stepper::new(system)
-                .map_err(|e| PyValueError::new_err(e.to_string()))?,
-        })
-    }
-
-    /// The current time (s).
-    #[getter]
-    fn time(&self) -> f64 {
-        self.inner.time()
-    }
-
-    /// The state: position, velocity, attitude `[w, x, y, z]`, rates, per mode `y, z, ẏ, ż`,
-    /// per mode its chart.
-    #[getter]
-    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.inner.state())
-    }
-
-    /// Adds `thrust` (N) and `torque` (B, N·m) to the scenario's profiles from now on.
-    fn set_inputs(&mut self, thrust: f64, torque: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
-        let t = vector(torque, 3, "torque")?;
-        if !thrust.is_finite() {
-            return Err(PyValueError::new_err("thrust is not finite"));
-        }
-        self.inner.set_inputs(eom_core::solve::stepper::HostInputs {
-            thrust,
-            torque: [t[0], t[1], t[2]],
-        });
-        Ok(())
-    }
-
-    /// Integrates by `dt` seconds (the GIL released).
-    fn step(&mut self, py: Python<'_>, dt: f64) -> PyResult<()> {
-        let inner = &mut self.inner;
-        py.detach(|| inner.step(dt, None)).map_err(failed)?;
-        Ok(())
-    }
-
-    /// Each mode's force and moment about O on the vehicle now, `(modes, 6)`.
-    fn loads<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let loads = self.inner.loads().map_err(failed)?.to_vec();
-        loads_array(py, &loads)
-    }
 }
 
 /// The module.
@@ -376,9 +276,9 @@ fn sloshgen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tank, m)?)?;
     m.add_function(wrap_pyfunction!(monte_carlo, m)?)?;
     m.add_function(wrap_pyfunction!(terms, m)?)?;
-    m.add_class::<Effector>()?;
-    m.add_class::<Model>()?;
-    m.add("InvalidDocument", m.py().get_type::<InvalidDocument_>())?;
+    m.add_class::<hosts::Effector>()?;
+    m.add_class::<hosts::Model>()?;
+    m.add("InvalidDocument", m.py().get_type::<InvalidDocument>())?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     Ok(())
 }

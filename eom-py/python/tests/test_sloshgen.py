@@ -5,7 +5,10 @@ with the GIL released. Run by tests/tests/python.rs (the venv that .ci/run makes
 import json
 import os
 import pathlib
+import signal
 import subprocess
+import sys
+import textwrap
 import threading
 import time
 import unittest
@@ -82,7 +85,82 @@ class Documents(unittest.TestCase):
         self.assertIn("coriolis", names)
 
 
+class Values(unittest.TestCase):
+    """What a document may hold: numpy values and sequences as JSON; anything else named at its
+    pointer."""
+
+    def test_numpy_values_and_tuples_go_into_documents(self):
+        doc = scenario("pub-three-tanks-mixed")
+        plain = sloshgen.simulate(doc)
+        doc["vehicle"]["inertia"] = np.array(doc["vehicle"]["inertia"])
+        doc["vehicle"]["mass"] = np.float64(doc["vehicle"]["mass"])
+        doc["vehicle"]["cg"] = tuple(np.array(doc["vehicle"]["cg"]))
+        single = np.array(doc["initial"]["position"], dtype=np.float32)
+        self.assertTrue(np.all(single == np.array(doc["initial"]["position"])), "exact in float32")
+        doc["initial"]["position"] = single
+        doc["output_interval"] = np.float64(doc["output_interval"])
+        doc["duration"] = np.int64(doc["duration"])
+        r = sloshgen.simulate(doc)
+        np.testing.assert_array_equal(r["rates"], plain["rates"])
+        # An answer's arrays go back in as they came out.
+        doc["initial"]["rates"] = plain["rates"][0]
+        sloshgen.simulate(doc)
+
+    def test_a_nan_or_an_infinity_is_named_at_its_pointer(self):
+        doc = scenario("pub-three-tanks-mixed")
+        doc["vehicle"]["mass"] = float("nan")
+        with self.assertRaises(sloshgen.InvalidDocument) as caught:
+            sloshgen.simulate(doc)
+        self.assertEqual([p for p, _ in caught.exception.errors], ["/vehicle/mass"])
+        doc = scenario("pub-three-tanks-mixed")
+        doc["initial"]["rates"] = np.array([0.0, np.inf, 0.0])
+        with self.assertRaises(sloshgen.InvalidDocument) as caught:
+            sloshgen.simulate(doc)
+        self.assertEqual([p for p, _ in caught.exception.errors], ["/initial/rates/1"])
+
+    def test_a_value_json_has_no_form_for_is_a_type_error_at_its_pointer(self):
+        doc = scenario("pub-three-tanks-mixed")
+        doc["vehicle"]["mass"] = {1, 2}
+        with self.assertRaisesRegex(TypeError, "/vehicle/mass: a set"):
+            sloshgen.simulate(doc)
+        doc = scenario("pub-three-tanks-mixed")
+        doc["slosh"][0]["a/b"] = b"bytes"
+        with self.assertRaisesRegex(TypeError, "/slosh/0/a~1b: a bytes"):
+            sloshgen.simulate(doc)
+        loop = {}
+        loop["self"] = loop
+        with self.assertRaises(sloshgen.InvalidDocument) as caught:
+            sloshgen.simulate(loop)
+        self.assertIn("nests deeper", str(caught.exception))
+
+    def test_the_exception_classes_have_their_names(self):
+        self.assertEqual(sloshgen.InvalidDocument.__name__, "InvalidDocument")
+        self.assertEqual(sloshgen.SimulationError.__name__, "SimulationError")
+        self.assertTrue(issubclass(sloshgen.InvalidDocument, ValueError))
+
+
 class Hosts(unittest.TestCase):
+    def test_vector_arguments_are_any_sequences_of_numbers(self):
+        doc = scenario("pub-three-tanks-mixed")
+        model = sloshgen.Model(doc)
+        model.set_inputs(0.0, [0, 100, 0])
+        other = sloshgen.Model(doc)
+        other.set_inputs(0.0, np.array([0.0, 100.0, 0.0]))
+        model.step(0.1)
+        other.step(0.1)
+        np.testing.assert_array_equal(model.state, other.state)
+        e = sloshgen.Effector(doc)
+        s, f = e.condense([0.01, -0.02, 0.03], (0.2, 0.0, -1.6), [0, 0, 0], list(e.initial_state()))
+        s2, f2 = e.condense(np.array([0.01, -0.02, 0.03]), np.array([0.2, 0.0, -1.6]),
+                            np.zeros(3, dtype=np.float32), e.initial_state())
+        np.testing.assert_array_equal(s, s2)
+        np.testing.assert_array_equal(e.loads([1.5, 0, 0, 0, 0, 0]), e.loads(np.array([1.5, 0, 0, 0, 0, 0])))
+        with self.assertRaisesRegex(TypeError, "torque must be a sequence of 3 numbers"):
+            model.set_inputs(0.0, "abc")
+        with self.assertRaisesRegex(ValueError, "torque has 2 entries"):
+            model.set_inputs(0.0, [1, 2])
+
+
     def test_the_stepped_model_follows_the_simulation(self):
         doc = scenario("pub-three-tanks-mixed")
         r = sloshgen.simulate(doc)
@@ -164,6 +242,132 @@ class Threads(unittest.TestCase):
             t.join()
         for r in out:
             np.testing.assert_array_equal(r, alone)
+
+
+    def test_threads_share_a_model_one_call_at_a_time(self):
+        # 16 threads stepping one Model: every step is taken, none refused ("Already borrowed").
+        model = sloshgen.Model(scenario("pub-three-tanks-mixed"))
+        errors = []
+
+        def run():
+            try:
+                for _ in range(5):
+                    model.step(0.01)
+                    model.state
+            except Exception as e:  # noqa: BLE001 - the test reports any
+                errors.append(e)
+
+        threads = [threading.Thread(target=run) for _ in range(16)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        self.assertEqual(errors, [])
+        self.assertAlmostEqual(model.time, 16 * 5 * 0.01, places=9)
+
+
+class Campaigns(unittest.TestCase):
+    def campaign(self, runs):
+        doc = json.loads((ROOT / "eom-core" / "scenarios" / "campaign-closed-loop.json").read_text())
+        doc["runs"] = runs
+        doc["output"]["overlay"] = min(runs, doc["output"].get("overlay", runs))
+        return doc
+
+    def test_threads_and_progress(self):
+        doc = self.campaign(12)
+        calls = []
+        one = sloshgen.monte_carlo(doc, threads=1, progress=lambda done, total: calls.append((done, total)))
+        every = sloshgen.monte_carlo(doc)
+        # The runs' draws depend only on the seed and the index: the same answer on any threads.
+        self.assertEqual(json.dumps(one["statistics"], default=list, sort_keys=True),
+                         json.dumps(every["statistics"], default=list, sort_keys=True))
+        self.assertEqual(calls[-1], (12, 12))
+        self.assertTrue(all(a[0] <= b[0] for a, b in zip(calls, calls[1:])), calls)
+        with self.assertRaisesRegex(ValueError, "threads must be from 1 to 1024"):
+            sloshgen.monte_carlo(doc, threads=0)
+        with self.assertRaisesRegex(TypeError, "progress must be callable"):
+            sloshgen.monte_carlo(doc, progress=3)
+
+    def test_a_progress_callback_that_raises_stops_the_campaign(self):
+        doc = self.campaign(2000)
+
+        def stop(done, total):
+            raise RuntimeError(f"stop at {done} of {total}")
+
+        started = time.perf_counter()
+        with self.assertRaisesRegex(RuntimeError, "stop at"):
+            sloshgen.monte_carlo(doc, progress=stop)
+        # 2000 runs take about half a minute here; stopped at the first report.
+        self.assertLess(time.perf_counter() - started, 5.0)
+
+
+# The child of the Ctrl-C tests: starts a long call, says so, and reports when the interrupt
+# arrived (or that the call finished), then checks that the module works on and that the wakeup
+# fd it borrowed is back.
+CHILD = textwrap.dedent("""
+    import json, pathlib, signal, sys, time
+    import sloshgen
+    root = pathlib.Path(sys.argv[2])
+    doc = json.loads((root / "tests/reference/scenarios/pub-three-tanks-mixed.json").read_text())
+    kind = sys.argv[1]
+    if kind == "simulate":
+        doc["integrator"] = {"method": "rk4", "step": 1e-5}
+        call = lambda: sloshgen.simulate(doc)
+    elif kind == "step":
+        doc["integrator"] = {"method": "rk4", "step": 5e-5}
+        model = sloshgen.Model(doc)
+        call = lambda: model.step(200.0)
+    else:
+        c = json.loads((root / "eom-core/scenarios/campaign-closed-loop.json").read_text())
+        c["runs"] = 2000
+        progress = (lambda done, total: None) if kind == "progress" else None
+        call = lambda: sloshgen.monte_carlo(c, progress=progress)
+    print("ready", flush=True)
+    try:
+        call()
+        print("finished", flush=True)
+    except KeyboardInterrupt:
+        print("interrupted", time.time(), flush=True)
+    if kind == "step":
+        assert model.time == 0.0, model.time
+        model.step(0.01)
+    assert signal.set_wakeup_fd(-1) == -1, "the wakeup fd is put back"
+    sloshgen.simulate(json.loads((root / "tests/reference/scenarios/pub-three-tanks-mixed.json").read_text()))
+    print("ok", flush=True)
+""")
+
+
+class CtrlC(unittest.TestCase):
+    """A real SIGINT a second into a long call raises KeyboardInterrupt within 100 ms."""
+
+    def interrupt(self, kind):
+        child = subprocess.Popen([sys.executable, "-c", CHILD, kind, str(ROOT)],
+                                 stdout=subprocess.PIPE, text=True)
+        try:
+            self.assertEqual(child.stdout.readline().strip(), "ready")
+            time.sleep(1.0)
+            sent = time.time()
+            child.send_signal(signal.SIGINT)
+            line = child.stdout.readline().split()
+            self.assertEqual(line[:1], ["interrupted"], f"{kind}: {line}")
+            self.assertLess(float(line[1]) - sent, 0.1, kind)
+            self.assertEqual(child.stdout.readline().strip(), "ok")
+            self.assertEqual(child.wait(timeout=60), 0)
+        finally:
+            child.kill()
+            child.wait()
+
+    def test_simulate(self):
+        self.interrupt("simulate")
+
+    def test_model_step(self):
+        self.interrupt("step")
+
+    def test_monte_carlo(self):
+        self.interrupt("monte_carlo")
+
+    def test_monte_carlo_with_progress(self):
+        self.interrupt("progress")
 
 
 if __name__ == "__main__":

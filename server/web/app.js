@@ -15,9 +15,37 @@ const ROUTES = {
 let examples = [];
 let blobs = [];
 
+/** Where the tab keeps the service's token (`slosh serve --token-file`) between loads. */
+const TOKEN_KEY = "slosh-token";
+
+/**
+ * A token given in the address as `#token=…` (a fragment: never sent to the service nor
+ * logged), kept for the tab and taken out of the address at once.
+ */
+function takeTokenFromAddress() {
+  const m = /^#token=(.+)$/.exec(location.hash);
+  if (!m) return;
+  sessionStorage.setItem(TOKEN_KEY, decodeURIComponent(m[1]));
+  history.replaceState(null, "", location.pathname + location.search);
+}
+
+/**
+ * `fetch` of one of the service's routes, with the tab's token if it has one; a 401 shows the
+ * token field.
+ */
+async function api(path, init = {}) {
+  const headers = new Headers(init.headers || {});
+  const token = sessionStorage.getItem(TOKEN_KEY);
+  if (token) headers.set("authorization", `Bearer ${token}`);
+  const r = await fetch(path, { ...init, headers });
+  if (r.status === 401) $("token-row").hidden = false;
+  return r;
+}
+
 /** Lists the bundled examples in the chooser. */
 async function loadExamples() {
-  const r = await fetch("/v1/examples");
+  const r = await api("/v1/examples");
+  if (r.status === 401) throw await problemOf(r);
   if (!r.ok) throw new Error(`GET /v1/examples answered ${r.status}`);
   examples = await r.json();
   for (const e of examples) {
@@ -35,7 +63,7 @@ async function choose(name) {
   $("example").value = name;
   $("analysis").value = e.analysis;
   $("description").textContent = e.description;
-  const r = await fetch(`/v1/examples/${encodeURIComponent(name)}`);
+  const r = await api(`/v1/examples/${encodeURIComponent(name)}`);
   if (!r.ok) throw new Error(`GET /v1/examples/${name} answered ${r.status}`);
   $("document").value = pretty(await r.json());
   history.replaceState(null, "", `?example=${encodeURIComponent(name)}`);
@@ -205,7 +233,7 @@ async function run() {
   const route = ROUTES[analysis];
   const body = JSON.stringify(doc);
   const post = (query) =>
-    fetch(route + query, { method: "POST", headers: { "content-type": "application/json" }, body });
+    api(route + query, { method: "POST", headers: { "content-type": "application/json" }, body });
   blobs.forEach((u) => URL.revokeObjectURL(u));
   blobs = [];
   $("run").disabled = true;
@@ -252,7 +280,7 @@ async function run() {
 /** The CSV of a simulation, asked for when the link is clicked (one row per sample). */
 async function downloadCsv(ev) {
   ev.preventDefault();
-  const r = await fetch(`${ROUTES.simulate}?format=csv`, {
+  const r = await api(`${ROUTES.simulate}?format=csv`, {
     method: "POST",
     headers: { "content-type": "application/json" },
     body: $("document").value,
@@ -270,6 +298,12 @@ async function downloadCsv(ev) {
 }
 
 async function start() {
+  takeTokenFromAddress();
+  $("token").addEventListener("change", async (ev) => {
+    sessionStorage.setItem(TOKEN_KEY, ev.target.value.trim());
+    $("problem").hidden = true;
+    if (!examples.length) await boot();
+  });
   $("run").addEventListener("click", run);
   $("download-csv").addEventListener("click", downloadCsv);
   $("document").addEventListener("input", edited);
@@ -277,6 +311,11 @@ async function start() {
     if (ev.target.value) await choose(ev.target.value);
     else history.replaceState(null, "", location.pathname);
   });
+  await boot();
+}
+
+/** Lists the examples and runs the one the address asks for (or shows the first). */
+async function boot() {
   try {
     await loadExamples();
     const asked = new URLSearchParams(location.search).get("example");
@@ -292,7 +331,7 @@ async function start() {
       await choose(examples[0].name);
     }
   } catch (e) {
-    showProblem({ title: "The page could not start", detail: String(e) });
+    showProblem(e instanceof Error ? { title: "The page could not start", detail: String(e) } : e);
     setState("error");
   }
 }

@@ -55,19 +55,56 @@ use utoipa::OpenApi;
 )]
 pub struct ApiDoc;
 
-pub(crate) async fn openapi_handler() -> Response {
+/// `/openapi.json`: the document of this service, its `/v1` operations needing a bearer token
+/// when it was started with `--token-file`.
+pub(crate) async fn openapi_handler(
+    axum::extract::State(state): axum::extract::State<AppState>,
+) -> Response {
+    let mut doc = document();
+    if state.0.tokens.is_some() {
+        require_bearer(&mut doc);
+    }
     (
         [(header::CONTENT_TYPE, "application/json")],
-        crate::service::openapi::document().to_string(),
+        doc.to_string(),
     )
         .into_response()
 }
 
-/// The published OpenAPI document.
+/// The published OpenAPI document: every operation, and the bearer scheme a service started
+/// with `--token-file` requires ([`require_bearer`]).
 pub fn document() -> Value {
     let mut doc = serde_json::to_value(ApiDoc::openapi()).expect("the OpenAPI document");
     tighten(&mut doc["components"]["schemas"]);
+    doc["components"]["securitySchemes"] = json!({
+        "bearer": {
+            "type": "http",
+            "scheme": "bearer",
+            "description": "One of the tokens of `slosh serve --token-file`: needed on every /v1 route of a service started with it (401 `unauthorized` otherwise). A campaign job is visible only to the token that made it."
+        }
+    });
     doc
+}
+
+/// Marks every `/v1` operation as needing the bearer token.
+pub fn require_bearer(doc: &mut Value) {
+    let Some(paths) = doc["paths"].as_object_mut() else {
+        return;
+    };
+    for (path, item) in paths {
+        if !path.starts_with("/v1/") {
+            continue;
+        }
+        for op in item
+            .as_object_mut()
+            .into_iter()
+            .flat_map(|m| m.values_mut())
+        {
+            if let Some(op) = op.as_object_mut() {
+                op.insert("security".into(), json!([{"bearer": []}]));
+            }
+        }
+    }
 }
 
 /// Fixed-length rows: (component, JSON pointer to an array of arrays, the row's length).

@@ -155,6 +155,51 @@ async fn the_page_names_an_unknown_example_and_the_ones_there_are() {
     assert!(attribute(&dom, "problem", "hidden").is_none());
 }
 
+/// A service started with `--token-file`: the page without a token shows the service's 401
+/// and its token field; given one in the address (`#token=…`, a fragment, taken out of the
+/// address at once and kept for the tab), it lists the examples and runs the one asked for with
+/// the token on every request.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_page_sends_the_token_a_service_needs() {
+    let Some(browser) = chromium() else { return };
+    let token = "page-0123456789abcdef";
+    let tokens = server::service::tokens::Tokens::parse(token).unwrap();
+    let state = server::service::AppState::with_tokens(server::service::Config::default(), tokens);
+    let addr = common::serve_state_on_loopback(state).await;
+    let without = browse(
+        browser.clone(),
+        format!("http://{addr}/?example=tank"),
+        vec!["--dump-dom".into()],
+    )
+    .await;
+    assert_eq!(
+        attribute(&without, "plot", "data-state").as_deref(),
+        Some("error")
+    );
+    assert!(
+        without.contains("401 — No valid token"),
+        "the service's problem is shown"
+    );
+    assert!(
+        attribute(&without, "token-row", "hidden").is_none(),
+        "the token field is shown"
+    );
+    let with = browse(
+        browser,
+        format!("http://{addr}/?example=tank#token={token}"),
+        vec!["--dump-dom".into()],
+    )
+    .await;
+    assert_eq!(
+        attribute(&with, "plot", "data-state").as_deref(),
+        Some("done"),
+        "status `{}`",
+        text(&with, "status")
+    );
+    assert!(with.contains("against fill"));
+    assert_eq!(attribute(&with, "token-row", "hidden").as_deref(), Some(""));
+}
+
 /// Writes the README's screenshot when blessed (it is looked at, not compared).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_readme_screenshot_is_the_page() {

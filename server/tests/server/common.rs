@@ -51,11 +51,19 @@ pub fn stdout_of(command: &mut std::process::Command) -> String {
 /// Starts the service (default configuration) on a free loopback port; it serves until the
 /// test's runtime ends.
 pub async fn serve_on_loopback() -> SocketAddr {
+    serve_state_on_loopback(server::service::AppState::new(
+        server::service::Config::default(),
+    ))
+    .await
+}
+
+/// [`serve_on_loopback`] of `state` (a service with tokens, say).
+pub async fn serve_state_on_loopback(state: server::service::AppState) -> SocketAddr {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     tokio::spawn(server::service::serve(
         listener,
-        server::service::AppState::new(server::service::Config::default()),
+        state,
         std::future::pending(),
     ));
     addr

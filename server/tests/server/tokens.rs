@@ -154,3 +154,34 @@ fn a_bad_token_file_is_refused_at_start() {
         "{message}"
     );
 }
+
+/// The OpenAPI document says what the service needs: with tokens, every `/v1` operation
+/// requires the bearer scheme, and nothing else does (`/healthz`, the document itself, the
+/// page); without, no operation requires anything. The scheme is declared either way.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_openapi_document_declares_the_bearer_scheme_the_service_needs() {
+    let tokens = Tokens::parse(&format!("{ALICE}\n")).unwrap();
+    let with = app(AppState::with_tokens(Config::default(), tokens));
+    let without = app(AppState::new(Config::default()));
+    for (router, needed) in [(with, true), (without, false)] {
+        let (status, _, doc) = call(&router, request("GET", "/openapi.json", None, None)).await;
+        assert_eq!(status, StatusCode::OK);
+        assert_eq!(
+            doc["components"]["securitySchemes"]["bearer"]["scheme"],
+            "bearer"
+        );
+        let mut v1 = 0;
+        for (path, item) in doc["paths"].as_object().unwrap() {
+            for (method, op) in item.as_object().unwrap() {
+                let security = op.get("security");
+                if needed && path.starts_with("/v1/") {
+                    v1 += 1;
+                    assert_eq!(security, Some(&json!([{"bearer": []}])), "{method} {path}");
+                } else {
+                    assert_eq!(security, None, "{method} {path} needs nothing");
+                }
+            }
+        }
+        assert!(!needed || v1 >= 9, "{v1} /v1 operations");
+    }
+}

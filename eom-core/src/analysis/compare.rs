@@ -223,6 +223,9 @@ pub enum CompareError {
     /// The caller's cancellation flag was raised while the variants' tanks were built.
     #[error("cancelled")]
     Cancelled,
+    /// A number of the answer is not finite (the simulations' are checked as they end).
+    #[error(transparent)]
+    NonFinite(#[from] crate::document::finite::NonFinite),
     /// A variant's simulation failed.
     #[error("variant `{label}`: {error}")]
     Simulation {
@@ -751,12 +754,12 @@ pub fn compare(
             notes.push(note);
         }
     }
-    Ok(CompareAnswer {
+    Ok(crate::document::finite::checked(CompareAnswer {
         baseline: doc.variants[base].label.clone(),
         variants,
         ranking,
         notes,
-    })
+    })?)
 }
 
 /// Parses, validates and runs a compare document.

@@ -20,6 +20,9 @@ pub enum TankError {
     /// The cancellation flag was raised.
     #[error("cancelled")]
     Cancelled,
+    /// A number of the answer is not finite.
+    #[error(transparent)]
+    NonFinite(#[from] crate::document::finite::NonFinite),
     /// The solver failed on a valid document, at a fill (m).
     #[error("at fill height {height} m: {error}")]
     Solve {
@@ -157,11 +160,11 @@ impl TankDocument {
             .collect();
         let fills: Vec<Analog> = fills?;
         let notes = fills.iter().flat_map(Analog::notes).collect();
-        Ok(TankAnswer {
+        Ok(crate::document::finite::checked(TankAnswer {
             tank_volume,
             fills,
             notes,
-        })
+        })?)
     }
 }
 

@@ -8,6 +8,7 @@
 
 pub mod control;
 pub mod damping;
+pub mod finite;
 pub mod integrator;
 pub mod parse;
 pub mod problems;

@@ -56,7 +56,9 @@ impl From<CompareError> for Failure {
     fn from(e: CompareError) -> Self {
         match e {
             CompareError::Invalid(e) => e.into(),
-            CompareError::Simulation { .. } | CompareError::Cancelled => Failure {
+            CompareError::Simulation { .. }
+            | CompareError::Cancelled
+            | CompareError::NonFinite(_) => Failure {
                 code: 1,
                 message: format!("comparison failed: {e}"),
             },

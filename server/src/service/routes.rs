@@ -110,6 +110,7 @@ pub(crate) async fn compare_handler(
         let answer = compare::compare(&doc, Some(cancel)).map_err(|e| match e {
             CompareError::Invalid(e) => Problem::invalid(e),
             CompareError::Cancelled => Problem::deadline(seconds),
+            e @ CompareError::NonFinite(_) => Problem::analysis_failed(e),
             CompareError::Simulation { label, error } => match error {
                 SimulationError::Invalid(e) => Problem::invalid(e),
                 SimulationError::Solve(e) => {

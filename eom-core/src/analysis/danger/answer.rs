@@ -131,6 +131,9 @@ pub enum DangerZoneError {
     /// The run was cancelled.
     #[error("cancelled")]
     Cancelled,
+    /// A number of the answer is not finite.
+    #[error(transparent)]
+    NonFinite(#[from] crate::document::finite::NonFinite),
 }
 
 /// One mode at one time of the burn.

@@ -59,10 +59,5 @@ pub fn danger_zone_json(
     json: &str,
     cancel: Option<&AtomicBool>,
 ) -> Result<DangerZoneAnswer, DangerZoneError> {
-    let doc = DangerZoneDocument::from_json(json)?;
-    let (planar, gains, plan) = doc.validate_until(cancel)?;
-    let mut answer = analyse(&planar, gains, plan, cancel)?;
-    answer.notes.extend(doc.notes_until(cancel)?);
-    answer.burn = burn::burn(&doc, cancel)?;
-    Ok(answer)
+    run(&DangerZoneDocument::from_json(json)?, cancel)
 }

@@ -20,7 +20,7 @@ pub fn run(
     let mut answer = analyse(&planar, gains, plan, cancel)?;
     answer.notes.extend(notes);
     answer.burn = burn::burn(doc, cancel)?;
-    Ok(answer)
+    Ok(crate::document::finite::checked(answer)?)
 }
 
 /// Runs the danger-zone analysis of a validated document.

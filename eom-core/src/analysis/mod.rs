@@ -8,4 +8,5 @@
 pub mod campaign;
 pub mod compare;
 pub mod danger;
+pub mod stability;
 pub mod tank;

@@ -78,6 +78,18 @@ impl From<eom_core::analysis::tank::TankError> for Failure {
     }
 }
 
+impl From<eom_core::analysis::stability::StabilityError> for Failure {
+    fn from(e: eom_core::analysis::stability::StabilityError) -> Self {
+        match e {
+            eom_core::analysis::stability::StabilityError::Invalid(e) => e.into(),
+            other => Failure {
+                code: 1,
+                message: format!("stability analysis failed: {other}"),
+            },
+        }
+    }
+}
+
 impl From<DangerZoneError> for Failure {
     fn from(e: DangerZoneError) -> Self {
         match e {

@@ -139,6 +139,16 @@ pub enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Frequency-domain stability of the slosh-coupled attitude loop: margins, slosh peaks,
+    /// closed-loop eigenvalues and the linear model (a stability document, docs/stability.md;
+    /// none: the bundled closed-loop lander at t = 12 s, the pitch loop).
+    Stability {
+        /// Stability document (JSON); `-` reads stdin; omitted: the bundled lander.
+        file: Option<String>,
+        /// Write the answer to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// List the term catalogue and the compile-time variants (JSON).
     Terms,
     /// A complete example of a document, ready to run (`slosh example scenario | slosh simulate
@@ -896,6 +906,18 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                 std::fs::write(&path, svg)
                     .with_context(|| format!("writing {}", path.display()))?;
             }
+            write_json(output.as_ref(), &answer)?;
+            Ok(())
+        }
+        Command::Stability { file, output } => {
+            let text = match file.as_deref() {
+                Some(f) => read_input(f)?,
+                None => format!(
+                    r#"{{"scenario": {}, "time": 12, "loop": "pitch"}}"#,
+                    eom_core::bundled::LANDER_CLOSED_LOOP
+                ),
+            };
+            let answer = eom_core::analysis::stability::stability_json(&text, None)?;
             write_json(output.as_ref(), &answer)?;
             Ok(())
         }

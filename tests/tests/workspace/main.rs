@@ -14,6 +14,7 @@ mod effector;
 mod layout;
 mod physics;
 mod references;
+mod stability;
 mod stepper;
 mod tank;
 mod toggles;

@@ -3,17 +3,17 @@
 //! `import sloshgen; r = sloshgen.simulate(doc)`: each document function takes the document as a
 //! dict (or its JSON text) and gives back the answer document as a dict, whose series are numpy
 //! arrays (`r["rates"]` is `(samples, 3)`, `r["slosh"][0]["force"]` too); numpy arrays and
-//! scalars may go back into a document ([`convert`]). The same validation as the CLI and the
+//! scalars may go back into a document (`convert.rs`). The same validation as the CLI and the
 //! service: a bad document raises `sloshgen.InvalidDocument` (a `ValueError`) whose `errors` are
 //! `(pointer, message)` pairs naming the fields (a NaN too); a valid document whose run fails
 //! raises `sloshgen.SimulationError` (a `RuntimeError`).
 //!
 //! Every run releases the GIL, so Python threads can run simulations side by side, and Ctrl-C
-//! stops it within a step, raising `KeyboardInterrupt` ([`interrupt`]).
+//! stops it within a step, raising `KeyboardInterrupt` (`interrupt.rs`).
 //!
 //! Besides the documents: `terms()` (the term catalogue), `Effector` (the slosh for a host that
 //! integrates the vehicle: the implicit form) and `Model` (the whole lander stepped in time),
-//! in [`hosts`].
+//! in `hosts.rs`.
 
 mod convert;
 mod hosts;

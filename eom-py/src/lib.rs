@@ -135,6 +135,36 @@ fn tank<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, Py
     }
 }
 
+/// The frequency-domain stability of a scenario's attitude loop (a stability document,
+/// docs/stability.md); its answer, `L(jω)` and the models' matrices as numpy arrays.
+#[pyfunction]
+fn stability<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    use eom_core::analysis::stability::{StabilityDocument, StabilityError, run};
+    let text = text_of(py, doc)?;
+    let doc = StabilityDocument::from_json(&text).map_err(|e| invalid(py, e))?;
+    match interruptible(py, |cancel| run(&doc, Some(cancel)))? {
+        Ok(a) => answer(py, &a),
+        Err(StabilityError::Invalid(e)) => Err(invalid(py, e)),
+        Err(e) => Err(failed(e)),
+    }
+}
+
+/// The plant of a stability document's scenario at its time, every loop open: a dict of `A`,
+/// `B`, `C`, `D` (numpy) and the names of its `states`, `inputs` and `outputs`.
+#[pyfunction]
+fn linearize<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    use eom_core::analysis::stability::{StabilityDocument, StabilityError, slice::plant};
+    let text = text_of(py, doc)?;
+    let doc = StabilityDocument::from_json(&text).map_err(|e| invalid(py, e))?;
+    let request = interruptible(py, |cancel| doc.validate_until(Some(cancel)))?
+        .map_err(|e| not_built(py, e))?;
+    match py.detach(|| plant(&request.system, request.time)) {
+        Ok(model) => answer(py, &model),
+        Err(StabilityError::Invalid(e)) => Err(invalid(py, e)),
+        Err(e) => Err(failed(e)),
+    }
+}
+
 /// The most worker threads `monte_carlo` takes.
 const MAX_THREADS: usize = 1024;
 
@@ -275,6 +305,8 @@ fn sloshgen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(danger_zone, m)?)?;
     m.add_function(wrap_pyfunction!(tank, m)?)?;
     m.add_function(wrap_pyfunction!(monte_carlo, m)?)?;
+    m.add_function(wrap_pyfunction!(stability, m)?)?;
+    m.add_function(wrap_pyfunction!(linearize, m)?)?;
     m.add_function(wrap_pyfunction!(terms, m)?)?;
     m.add_class::<hosts::Effector>()?;
     m.add_class::<hosts::Model>()?;

@@ -18,6 +18,8 @@ pub enum Kind {
     Tank,
     /// A Monte Carlo campaign (`slosh monte-carlo`, `POST /v1/monte-carlo`).
     Campaign,
+    /// A stability document (`slosh stability`, `POST /v1/stability`).
+    Stability,
 }
 
 impl Kind {
@@ -29,6 +31,7 @@ impl Kind {
             Kind::DangerZone => "DangerZoneDocument",
             Kind::Tank => "TankDocument",
             Kind::Campaign => "CampaignDocument",
+            Kind::Stability => "StabilityDocument",
         }
     }
 
@@ -59,6 +62,13 @@ impl Kind {
             }
             Kind::Campaign => serde_json::from_str(eom_core::bundled::CAMPAIGN_CLOSED_LOOP)
                 .expect("bundled campaign"),
+            Kind::Stability => json!({
+                "scenario": serde_json::from_str::<Value>(eom_core::bundled::LANDER_CLOSED_LOOP)
+                    .expect("bundled scenario"),
+                "time": 12.0,
+                "loop": "pitch",
+                "frequencies": {"from": 0.01, "to": 100.0, "points": 600}
+            }),
         }
     }
 }

@@ -301,6 +301,82 @@ class Campaigns(unittest.TestCase):
         self.assertLess(time.perf_counter() - started, 5.0)
 
 
+def worked_lander(station, zeta):
+    """The planar worked lander of the literature's §2.3 as a scenario (both planes alike): 15 t,
+    40 000 kg m² about the composite CG, the gimbal 2 m aft, 1.625 m/s², one 1503 kg MSD at
+    1.722827 rad/s at `station`, PD for 1 rad/s and ζ = 0.7 on the rigid body."""
+    m_t, m_s, inertia, l_g, a, omega = 15000.0, 1503.0, 40000.0, 2.0, 1.625, 1.722827
+    thrust = m_t * a
+    m_r = m_t - m_s
+    i_r = inertia - m_s * station ** 2 * m_t / m_r
+    return {
+        "gravity": [0, 0, 0],
+        "vehicle": {"mass": m_r, "cg": [-m_s * station / m_r, 0, 0],
+                    "inertia": [[30000, 0, 0], [0, i_r, 0], [0, 0, i_r]]},
+        "thrust": {"magnitude": thrust, "point": [-l_g, 0, 0]},
+        "slosh": [{"type": "msd", "mass": m_s, "stiffness": m_s * omega ** 2,
+                   "damping": 2 * m_s * omega * zeta, "position": [station, 0, 0]}],
+        "control": {"gimbal": {"kp": inertia / (thrust * l_g), "kd": 1.4 * inertia / (thrust * l_g)}},
+        "initial": {"position": [0, 0, 0], "velocity": [0, 0, 0], "attitude": [1, 0, 0, 0],
+                    "rates": [0, 0, 0]},
+        "duration": 10, "output_interval": 0.1,
+    }
+
+
+class Stability(unittest.TestCase):
+    """The loop model the answer exports, in python-control: the same margins, crossing
+    frequencies and L(jω)."""
+
+    def loop(self, answer):
+        import control
+        lm = answer["loop_model"]
+        return control.ss(lm["A"], lm["B"], lm["C"], lm["D"])
+
+    def test_python_control_finds_the_same_margins(self):
+        import control
+        for station, zeta in [(0.5, 0.005), (1.0, 0.01), (-0.6, 0.002)]:
+            a = sloshgen.stability({"scenario": worked_lander(station, zeta)})
+            gm, pm, _, wpc, wgc, _ = control.stability_margins(self.loop(a), returnall=True)
+            ours_gain = a["margins"]["gain"]
+            self.assertEqual(len(ours_gain), len(wpc), (station, ours_gain, wpc))
+            for g, w, m in zip(ours_gain, sorted(wpc), [x for _, x in sorted(zip(wpc, gm))]):
+                np.testing.assert_allclose(g["frequency"], w, rtol=1e-6)
+                np.testing.assert_allclose(g["margin_db"], 20 * np.log10(m), rtol=1e-6)
+            ours_phase = a["margins"]["phase"]
+            self.assertEqual(len(ours_phase), len(wgc), (station, ours_phase, wgc))
+            for p, w, m in zip(ours_phase, sorted(wgc), [x for _, x in sorted(zip(wgc, pm))]):
+                np.testing.assert_allclose(p["frequency"], w, rtol=1e-6)
+                np.testing.assert_allclose(p["margin_deg"], m, rtol=1e-6)
+
+    def test_python_control_gives_the_same_loop_response(self):
+        import control
+        lander = json.loads((ROOT / "eom-core" / "scenarios" / "lander-closed-loop.json").read_text())
+        c = lander["control"]
+        for field in ("sample_rate", "rcs"):
+            c.pop(field)
+        for field in ("time_constant", "rate_limit"):
+            c["gimbal"].pop(field)
+        for doc in ({"scenario": worked_lander(0.5, 0.005)}, {"scenario": lander, "time": 12.0}):
+            a = sloshgen.stability(doc)
+            w = a["response"]["frequency"]
+            expected = control.frequency_response(self.loop(a), w).complex.ravel()
+            ours = 10 ** (a["response"]["magnitude_db"] / 20) * np.exp(1j * np.radians(a["response"]["phase_deg"]))
+            self.assertLess(np.max(np.abs(ours - expected) / np.abs(expected)), 1e-6)
+
+    def test_linearize_gives_the_plant_with_its_names(self):
+        doc = {"scenario": worked_lander(0.5, 0.005)}
+        model = sloshgen.linearize(doc)
+        n = len(model["states"])
+        self.assertEqual(model["A"].shape, (n, n))
+        self.assertEqual(model["B"].shape, (n, len(model["inputs"])))
+        self.assertEqual(model["C"].shape, (len(model["outputs"]), n))
+        self.assertEqual(model["inputs"][:2], ["command.pitch", "command.yaw"])
+        np.testing.assert_array_equal(model["A"], sloshgen.stability(doc)["model"]["A"])
+        with self.assertRaises(sloshgen.InvalidDocument) as caught:
+            sloshgen.linearize({"scenario": worked_lander(0.5, 0.0), "time": 99})
+        self.assertIn("/time", [p for p, _ in caught.exception.errors])
+
+
 # The child of the Ctrl-C tests: starts a long call, says so, and reports when the interrupt
 # arrived (or that the call finished), then checks that the module works on and that the wakeup
 # fd it borrowed is back.

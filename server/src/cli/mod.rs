@@ -220,6 +220,9 @@ pub struct ServeArgs {
     /// Most sweep points in one danger-zone request.
     #[arg(long, default_value_t = Limits::default().max_sweep_points)]
     pub max_sweep_points: usize,
+    /// Most loop evaluations in one stability request (frequencies × times).
+    #[arg(long, default_value_t = Limits::default().max_stability_points)]
+    pub max_stability_points: usize,
     /// Deadline of one request, queueing included (s).
     #[arg(long, default_value_t = Limits::default().deadline_seconds)]
     pub deadline: f64,
@@ -316,6 +319,13 @@ impl ServeArgs {
             eom_core::analysis::danger::MAX_SWEEP_POINTS as f64,
         )?;
         range(
+            "max-stability-points",
+            self.max_stability_points as f64,
+            2.0,
+            (eom_core::analysis::stability::MAX_FREQUENCIES
+                * (eom_core::analysis::stability::MAX_SLICES + 1)) as f64,
+        )?;
+        range(
             "max-result-bytes",
             self.max_result_bytes as f64,
             (1u64 << 20) as f64,
@@ -359,6 +369,7 @@ impl ServeArgs {
                 max_steps: self.max_steps,
                 max_variants: self.max_variants,
                 max_sweep_points: self.max_sweep_points,
+                max_stability_points: self.max_stability_points,
                 deadline_seconds: self.deadline,
                 max_result_bytes: self.max_result_bytes,
                 max_jobs: self.max_jobs,

@@ -25,6 +25,7 @@ pub mod jobs;
 pub mod openapi;
 mod problem;
 mod routes;
+mod stability;
 mod state;
 pub mod store;
 pub mod tokens;
@@ -101,6 +102,7 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .route("/v1/compare", post(compare_handler))
         .route("/v1/danger-zone", post(danger_zone_handler))
         .route("/v1/tank", post(tank_handler))
+        .route("/v1/stability", post(stability::stability_handler))
         .route("/v1/monte-carlo", post(crate::service::jobs::start))
         .route(
             "/v1/monte-carlo/{id}",

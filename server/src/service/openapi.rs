@@ -35,6 +35,7 @@ use utoipa::OpenApi;
         compare_handler,
         danger_zone_handler,
         tank_handler,
+        crate::service::stability::stability_handler,
         crate::service::jobs::start,
         crate::service::jobs::status,
         crate::service::jobs::cancel,
@@ -153,6 +154,7 @@ pub(crate) fn tighten(schemas: &mut Value) {
         schemas[name]["additionalProperties"] = Value::Bool(false);
     }
     danger_zone(&mut schemas["DangerZoneDocument"]);
+    matrices(&mut schemas["StateSpace"]);
     fills(&mut schemas["Fills"]);
     dispersion(&mut schemas["Dispersion"]);
     damping(&mut schemas["Damping"]);
@@ -219,6 +221,29 @@ pub(crate) fn model(schema: &mut Value) {
     schema["properties"]["variant"]["enum"] = Value::Array(variants);
     schema["properties"]["terms"]["propertyNames"] =
         json!({"enum": TERMS.iter().map(|t| t.name).collect::<Vec<_>>()});
+}
+
+/// A state-space model's `A`, `B`, `C`, `D` as the object's other properties rather than named
+/// ones: openapi-python-client names a property `D` `d`, the name its `from_dict` gives the
+/// dictionary it reads, and the generated client then fails on every answer with a model. The
+/// JSON is the same; a generated client reads them as `additional_properties["A"]`.
+pub(crate) fn matrices(schema: &mut Value) {
+    let Some(properties) = schema["properties"].as_object_mut() else {
+        return;
+    };
+    let mut matrix = Value::Null;
+    for name in ["A", "B", "C", "D"] {
+        if let Some(m) = properties.remove(name) {
+            matrix = m;
+        }
+    }
+    if let Some(required) = schema["required"].as_array_mut() {
+        required.retain(|r| !["A", "B", "C", "D"].contains(&r.as_str().unwrap_or("")));
+    }
+    schema["additionalProperties"] = matrix;
+    schema["description"] = json!(
+        "A state-space model with the names of its states, inputs and outputs, and its matrices `A`, `B`, `C`, `D` by rows (properties of their own, each an array of rows)"
+    );
 }
 
 pub(crate) fn fixed_length(array: &mut Value, n: usize) {
@@ -294,6 +319,7 @@ mod tests {
                 &["scenario", "vehicle", "modes", "time", "burn"][..],
             ),
             ("Fills", &["height", "volume_fraction", "liquid_mass"][..]),
+            ("StateSpace", &["A", "B", "C", "D"][..]),
         ] {
             for f in fields {
                 assert!(schemas[name]["properties"][f].is_object(), "{name}.{f}");

@@ -22,6 +22,9 @@ pub struct Limits {
     pub max_variants: usize,
     /// Most sweep points in one danger-zone document.
     pub max_sweep_points: usize,
+    /// Most loop evaluations in one stability document: its frequencies times its times (the
+    /// document's own and each slice).
+    pub max_stability_points: usize,
     /// Deadline of one request, queueing included (s).
     pub deadline_seconds: f64,
     /// Work budget: the bytes of results one request may hold at once, estimated before any
@@ -61,6 +64,7 @@ impl Default for Limits {
             max_steps: 2_000_000,
             max_variants: 16,
             max_sweep_points: 2_001,
+            max_stability_points: 120_600,
             deadline_seconds: 30.0,
             max_result_bytes: 256 << 20,
             max_jobs: 8,

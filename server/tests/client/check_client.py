@@ -1,7 +1,7 @@
 """Every endpoint of the service through the Python client openapi-python-client generated from
 its /openapi.json (server/tests/client.rs generates it, starts the service and runs this).
 
-Usage: check_client.py BASE_URL. Prints one JSON object of what each call answered, which the
+Usage: check_client.py BASE_URL CAMPAIGN STABILITY (the two documents' JSON). Prints one JSON object of what each call answered, which the
 Rust test compares with the same documents run in process; any call that does not answer what
 its operation declares raises, and the script exits non-zero.
 """
@@ -21,6 +21,7 @@ from slosh_client.api.slosh import (
     health,
     models,
     simulate,
+    stability,
     start_campaign,
     tank,
     terms,
@@ -34,6 +35,8 @@ from slosh_client.models import (
     Problem,
     Scenario,
     SimulationResult,
+    StabilityAnswer,
+    StabilityDocument,
     TankAnswer,
     TankDocument,
 )
@@ -84,6 +87,14 @@ report["danger_zone"] = {
 }
 t = answered(TankAnswer, tank.sync(client=client, body=TankDocument.from_dict(document("tank"))))
 report["tank"] = {"fills": len(t.fills), "first_frequency": t.fills[0].modes[0].frequency}
+
+# The stability of the attitude loop.
+s = answered(StabilityAnswer, stability.sync(client=client, body=StabilityDocument.from_dict(json.loads(sys.argv[3]))))
+report["stability"] = {
+    "phase_margins": [p.margin_deg for p in s.margins.phase],
+    "eigenvalues": [[e.re, e.im] for e in s.eigenvalues],
+    "model_shape": [len(s.model.additional_properties["A"]), len(s.model.additional_properties["D"][0])],
+}
 
 # A campaign as a job: start it, poll it to its answer; a second one is cancelled.
 campaign = json.loads(sys.argv[2])

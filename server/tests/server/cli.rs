@@ -361,7 +361,7 @@ fn serve_flags_out_of_range_exit_2_naming_the_flag() {
 /// fields and references are those the example uses.
 #[test]
 fn example_and_schema_describe_every_document() {
-    for kind in ["scenario", "compare", "danger-zone", "tank"] {
+    for kind in ["scenario", "compare", "danger-zone", "tank", "stability"] {
         let out = slosh(&["example", kind], None);
         assert!(out.status.success(), "{kind}");
         let example: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -1038,4 +1038,29 @@ fn a_compare_plot_draws_signed_components_on_request() {
         );
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `slosh stability` with no file analyses the bundled closed-loop lander at 12 s (its slosh
+/// modes all peaked and classed); a document whose scenario has no gimbal is exit 2 and one
+/// line naming the field.
+#[test]
+fn stability_runs_the_bundled_lander_and_names_a_missing_gimbal() {
+    let out = slosh(&["stability"], None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(answer["time"], 12.0);
+    assert_eq!(answer["slosh_peaks"].as_array().unwrap().len(), 4);
+    let mut scenario: serde_json::Value =
+        serde_json::from_str(eom_core::bundled::LANDER_TANKS).unwrap();
+    scenario.as_object_mut().unwrap().remove("control");
+    let doc = serde_json::json!({"scenario": scenario});
+    let out = slosh(&["stability", "-"], Some(&doc.to_string()));
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("/scenario/control/gimbal"), "{stderr}");
 }

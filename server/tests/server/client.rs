@@ -73,6 +73,9 @@ async fn a_generated_python_client_calls_every_endpoint_and_gets_the_in_process_
     let dir = std::env::temp_dir().join(format!("sloshgen-client-{}", std::process::id()));
     let script = root().join("server/tests/client/check_client.py");
     let campaign_text = campaign().to_string();
+    let mut stability = server::documents::Kind::Stability.example();
+    stability["frequencies"]["points"] = json!(100);
+    let stability_text = stability.to_string();
     let printed = tokio::task::spawn_blocking({
         let (bin, dir) = (bin.clone(), dir.clone());
         move || {
@@ -84,6 +87,7 @@ async fn a_generated_python_client_calls_every_endpoint_and_gets_the_in_process_
                     script.to_str().unwrap(),
                     &format!("http://{addr}"),
                     &campaign_text,
+                    &stability_text,
                 ],
             )
         }
@@ -151,6 +155,30 @@ async fn a_generated_python_client_calls_every_endpoint_and_gets_the_in_process_
         json!(t.fills[0].modes[0].frequency)
     );
 
+    let s = eom_core::analysis::stability::stability_json(&stability.to_string(), None).unwrap();
+    assert_eq!(
+        got["stability"]["phase_margins"],
+        json!(
+            s.margins
+                .phase
+                .iter()
+                .map(|p| p.margin_deg)
+                .collect::<Vec<_>>()
+        )
+    );
+    assert_eq!(
+        got["stability"]["eigenvalues"],
+        json!(
+            s.eigenvalues
+                .iter()
+                .map(|e| [e.re, e.im])
+                .collect::<Vec<_>>()
+        )
+    );
+    assert_eq!(
+        got["stability"]["model_shape"],
+        json!([s.model.a.len(), s.model.d[0].len()])
+    );
     let answer = CampaignDocument::from_json(&campaign().to_string())
         .unwrap()
         .run();

@@ -199,6 +199,31 @@ async fn tank_answers_its_document_and_names_bad_fields() {
     assert_eq!(pointers(&p), ["/damping/ratio", "/fills/volume_fraction/1"]);
 }
 
+/// `POST /v1/stability` answers what the analysis gives in process (the bundled example's
+/// margins and eigenvalues, to the bit), names a bad field, and refuses a grid over the work
+/// budget before it starts.
+#[tokio::test]
+async fn stability_answers_its_document_and_bounds_its_work() {
+    let doc = server::documents::Kind::Stability.example();
+    let (status, answer) = post("/v1/stability", &doc.to_string()).await;
+    assert_eq!(status, StatusCode::OK, "{answer}");
+    let in_process = eom_core::analysis::stability::stability_json(&doc.to_string(), None).unwrap();
+    assert_eq!(answer, serde_json::to_value(&in_process).unwrap());
+    assert!(!answer["eigenvalues"].as_array().unwrap().is_empty());
+    let mut bad = doc.clone();
+    bad["frequencies"]["to"] = json!(0.001);
+    let (status, p) = post("/v1/stability", &bad.to_string()).await;
+    assert_problem(&p, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(pointers(&p), ["/frequencies/to"]);
+    let mut big = doc.clone();
+    big["frequencies"]["points"] = json!(20_000);
+    big["times"] = json!({"points": 100});
+    let (status, p) = post("/v1/stability", &big.to_string()).await;
+    assert!(status.is_client_error(), "{status}: {p}");
+    assert_eq!(pointers(&p), ["/times/points"], "{p}");
+}
+
 #[tokio::test]
 async fn catalogue_models_and_health() {
     let (status, terms) = get("/v1/terms").await;

@@ -405,6 +405,19 @@ fn the_docs_examples_are_documents_the_tools_accept() {
                     )
                     .unwrap()
                 }
+                "stability on the closed-loop lander" => {
+                    // A stability document on the bundled closed-loop lander (`"…"` stands for
+                    // its scenario).
+                    let mut doc: Value = serde_json::from_str(&block)
+                        .unwrap_or_else(|e| panic!("{at}: not JSON: {e}"));
+                    doc["scenario"] =
+                        serde_json::from_str(eom_core::bundled::LANDER_CLOSED_LOOP).unwrap();
+                    serde_json::to_value(
+                        eom_core::analysis::stability::stability_json(&doc.to_string(), None)
+                            .unwrap_or_else(|e| panic!("{at}: {e}")),
+                    )
+                    .unwrap()
+                }
                 // Checked against the service by the_http_examples_are_what_the_service_answers.
                 "http answer" => Value::Null,
                 "tanks fragment" | "control fragment" | "scenario fragment" => {

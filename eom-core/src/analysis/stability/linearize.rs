@@ -132,13 +132,15 @@ pub struct OperatingPoint {
     pub lag: Option<f64>,
     /// What the operating point leaves out (a torque at `t`, a slewing command).
     pub notes: Vec<String>,
+    /// The modes' labels (a tank's name and mode, or the slosh entry's index).
+    pub labels: Vec<String>,
 }
 
 impl OperatingPoint {
     /// The operating point of `system` (validated, with `control.gimbal`) at time `t`.
     pub fn new(system: &System, t: f64) -> OperatingPoint {
         let control = system.control.clone();
-        let mut frozen = system.frozen_at(t);
+        let (mut frozen, labels) = system.frozen_labelled(t);
         frozen.control = None;
         for m in &mut frozen.modes {
             m.law = None;
@@ -190,6 +192,7 @@ impl OperatingPoint {
             trim,
             lag,
             notes,
+            labels,
         }
     }
 

@@ -120,6 +120,9 @@ fn eigen(
     kept: &[usize],
     time: f64,
 ) -> Result<Vec<(C64, Vec<f64>)>, StabilityError> {
+    if kept.is_empty() {
+        return Ok(Vec::new());
+    }
     let m = restricted(a, kept);
     let schur = nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, MAX_SCHUR_ITERATIONS)
         .ok_or(StabilityError::Eigenvalues(time))?;
@@ -267,6 +270,56 @@ fn state_space(
     }
 }
 
+/// Points a lightly damped pole's window adds to the grid the crossings are found on.
+const POLE_POINTS: usize = 41;
+
+/// The grid the crossings are looked for on: `grid`, and around each lightly damped pole of the
+/// loop (`ζ < 0.1`) within it, [`POLE_POINTS`] more over `±8ζ` of its frequency (at least
+/// ±0.1 %), where the phase turns by about 180°: between two points of a 600-point grid a mode
+/// damped at ζ = 0.003 turns the phase through −180° and back unseen. With the indices of
+/// `grid`'s own points in it.
+fn refined(grid: &[f64], poles: &[(C64, Vec<f64>)]) -> (Vec<f64>, Vec<usize>) {
+    let (lo, hi) = (grid[0], grid[grid.len() - 1]);
+    let mut points: Vec<(f64, bool)> = grid.iter().map(|&w| (w, true)).collect();
+    for (p, _) in poles.iter().filter(|(p, _)| p.im > 0.0) {
+        let zeta = -p.re / p.norm();
+        if zeta.abs() >= 0.1 {
+            continue;
+        }
+        let half = (8.0 * zeta.abs()).max(1e-3);
+        for k in 0..POLE_POINTS {
+            let w = p.im * (1.0 + half * (2.0 * k as f64 / (POLE_POINTS - 1) as f64 - 1.0));
+            if w > lo && w < hi {
+                points.push((w, false));
+            }
+        }
+    }
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    points.dedup_by(|a, b| {
+        a.0 == b.0 && {
+            b.1 |= a.1;
+            true
+        }
+    });
+    let user = (0..points.len()).filter(|&i| points[i].1).collect();
+    (points.into_iter().map(|p| p.0).collect(), user)
+}
+
+/// The plant of `system` frozen at `time`, every loop open, with its names.
+pub fn plant(system: &System, time: f64) -> Result<StateSpace, StabilityError> {
+    let model = linearize(&OperatingPoint::new(system, time))
+        .map_err(|error| StabilityError::Singular { time, error })?;
+    let layout = model.layout;
+    let names = [
+        layout.state_names(),
+        Layout::input_names(),
+        layout.output_names(),
+    ];
+    Ok(crate::document::finite::checked(state_space(
+        &model.a, &model.b, &model.c, &model.d, names,
+    ))?)
+}
+
 /// The analysis of `system` frozen at `time`, the loop broken at `channel`, on `grid`.
 pub fn analyse_at(
     system: &System,
@@ -280,11 +333,15 @@ pub fn analyse_at(
     let layout = model.layout;
     let period = system.control.as_ref().and_then(|c| c.period);
     let l = open_loop(&model, gains, channel, period);
-    let values: Vec<C64> = grid
+    // The loop's own poles: each mode's peak, and where the crossings need a finer grid.
+    let open_eigen = eigen(&l.a, &(0..l.kept.len()).collect::<Vec<_>>(), time)?;
+    let (fine, user) = refined(grid, &open_eigen);
+    let fine_values: Vec<C64> = fine
         .iter()
         .map(|w| l.at(*w).unwrap_or(C64::new(f64::INFINITY, 0.0)))
         .collect();
-    let (gain, phase) = margins(grid, &values, &|w| l.at(w));
+    let values: Vec<C64> = user.iter().map(|&i| fine_values[i]).collect();
+    let (gain, phase) = margins(&fine, &fine_values, &|w| l.at(w));
     // Every loop closed.
     let mut all = closed(&model, gains, channel.other());
     let b = model.b.column(channel.input()).clone_owned();
@@ -310,8 +367,7 @@ pub fn analyse_at(
         })
         .flatten();
     // The loop's own poles, for each mode's peak.
-    let open_eigen = eigen(&l.a, &(0..l.kept.len()).collect::<Vec<_>>(), time)?;
-    let labels = op.system.mode_labels();
+    let labels = &op.labels;
     let mut notes = op.notes.clone();
     let slosh_peaks = (0..layout.modes)
         .filter_map(|j| {

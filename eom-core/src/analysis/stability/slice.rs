@@ -204,12 +204,12 @@ fn pole_of(
 }
 
 /// Half-width of the window a mode's peak is looked for in, as a factor on its pole's
-/// frequency, and the points it is scanned at (0.1 % apart: a mode damped at ζ = 0.001 has a
-/// peak 0.2 % wide).
-const PEAK_WINDOW: (f64, usize) = (1.1, 201);
+/// frequency, and the points it is scanned at (0.25 % apart; the golden section then refines
+/// between the best one's neighbours, so a peak narrower than that is not missed).
+const PEAK_WINDOW: (f64, usize) = (1.05, 41);
 
 /// The peak of `|L|` near `pole`: the local maximum nearest the pole's frequency `|Im λ|`
-/// within 10 %, refined by golden section; or `L` at the pole's frequency when there is none.
+/// within 5 %, refined by golden section; or `L` at the pole's frequency when there is none.
 fn peak(l: &Loop, pole: C64) -> (f64, Option<C64>) {
     let w0 = pole.im.abs().max(1e-9);
     let (factor, n) = PEAK_WINDOW;
@@ -231,7 +231,7 @@ fn peak(l: &Loop, pole: C64) -> (f64, Option<C64>) {
     let g = (5f64.sqrt() - 1.0) / 2.0;
     let f = |w: f64| l.at(w).map_or(f64::INFINITY, |v| v.norm());
     for _ in 0..100 {
-        if b - a <= 1e-12 * b {
+        if b - a <= 1e-10 * b {
             break;
         }
         let (c, d) = (b - g * (b - a), a + g * (b - a));
@@ -271,7 +271,7 @@ fn state_space(
 }
 
 /// Points a lightly damped pole's window adds to the grid the crossings are found on.
-const POLE_POINTS: usize = 41;
+const POLE_POINTS: usize = 21;
 
 /// The grid the crossings are looked for on: `grid`, and around each lightly damped pole of the
 /// loop (`ζ < 0.1`) within it, [`POLE_POINTS`] more over `±8ζ` of its frequency (at least

@@ -226,6 +226,23 @@ pub const CATALOGUE: [&str; 10] = [
     "damping",
 ];
 
+/// The growth rate (1/s) of an oscillation's envelope: the least-squares slope of `ln|z|` at
+/// its local peaks after time `after` (the other roots' transients gone), and how many peaks.
+pub fn envelope_growth(t: &[f64], z: &[f64], after: f64) -> (f64, usize) {
+    let peaks: Vec<(f64, f64)> = (1..z.len() - 1)
+        .filter(|&k| t[k] > after && z[k].abs() > z[k - 1].abs() && z[k].abs() >= z[k + 1].abs())
+        .map(|k| (t[k], z[k].abs().ln()))
+        .collect();
+    let n = peaks.len() as f64;
+    let (mt, my) = (
+        peaks.iter().map(|p| p.0).sum::<f64>() / n,
+        peaks.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let slope = peaks.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum::<f64>()
+        / peaks.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+    (slope, peaks.len())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -461,20 +461,9 @@ fn a_scenario_under_gimbal_control_grows_and_decays_at_the_predicted_rate() {
         system.duration = 120.0;
         system.output_interval = 0.01;
         let r = eom_core::solve::simulate::simulate(&system, None).unwrap();
-        let z: Vec<f64> = r.slosh[0].displacement.iter().map(|d| d[1].abs()).collect();
-        // Local peaks of |z| after the first 20 s (the other roots' transients gone).
-        let peaks: Vec<(f64, f64)> = (1..z.len() - 1)
-            .filter(|&k| r.t[k] > 20.0 && z[k] > z[k - 1] && z[k] >= z[k + 1])
-            .map(|k| (r.t[k], z[k].ln()))
-            .collect();
-        assert!(peaks.len() > 20, "{} peaks", peaks.len());
-        let n = peaks.len() as f64;
-        let (mt, my) = (
-            peaks.iter().map(|p| p.0).sum::<f64>() / n,
-            peaks.iter().map(|p| p.1).sum::<f64>() / n,
-        );
-        let slope = peaks.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum::<f64>()
-            / peaks.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+        let z: Vec<f64> = r.slosh[0].displacement.iter().map(|d| d[1]).collect();
+        let (slope, peaks) = tests::envelope_growth(&r.t, &z, 20.0);
+        assert!(peaks > 20, "{peaks} peaks");
         (slope, max_real_part(&p, gains).unwrap())
     };
     for station in [0.5, 2.0] {

@@ -224,19 +224,7 @@ fn a_nonlinear_run_grows_at_the_linear_rate() {
     scenario["output_interval"] = json!(0.02);
     let result = eom_core::solve::simulate::simulate_json(&scenario.to_string(), None).unwrap();
     let z: Vec<f64> = result.slosh[0].displacement.iter().map(|d| d[1]).collect();
-    let peaks: Vec<(f64, f64)> = (1..z.len() - 1)
-        .filter(|&i| {
-            z[i].abs() > z[i - 1].abs() && z[i].abs() >= z[i + 1].abs() && result.t[i] > 40.0
-        })
-        .map(|i| (result.t[i], z[i].abs().ln()))
-        .collect();
-    let n = peaks.len() as f64;
-    let (mt, my) = (
-        peaks.iter().map(|p| p.0).sum::<f64>() / n,
-        peaks.iter().map(|p| p.1).sum::<f64>() / n,
-    );
-    let slope = peaks.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum::<f64>()
-        / peaks.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+    let (slope, n) = tests::envelope_growth(&result.t, &z, 40.0);
     assert!(
         (slope - growth).abs() < 0.02 * growth,
         "nonlinear {slope:e} against linear {growth:e} over {n} peaks"

@@ -141,6 +141,15 @@ pub struct Slices {
     pub points: usize,
 }
 
+/// A count of points at `pointer`: from 2 to `most`.
+fn points(p: &mut Problems, pointer: &str, n: usize, most: usize) {
+    if n < 2 {
+        p.push(pointer, format!("must be at least 2, found {n}"));
+    } else if n > most {
+        p.push(pointer, format!("must be at most {most}, found {n}"));
+    }
+}
+
 /// What a valid document asks for.
 #[derive(Clone, Debug)]
 pub struct Request {
@@ -201,30 +210,10 @@ impl StabilityDocument {
                     ),
                 );
             }
-            if g.points < 2 {
-                p.push(
-                    "/frequencies/points",
-                    format!("must be at least 2, found {}", g.points),
-                );
-            } else if g.points > MAX_FREQUENCIES {
-                p.push(
-                    "/frequencies/points",
-                    format!("must be at most {MAX_FREQUENCIES}, found {}", g.points),
-                );
-            }
+            points(p, "/frequencies/points", g.points, MAX_FREQUENCIES);
         }
         if let Some(s) = self.times {
-            if s.points < 2 {
-                p.push(
-                    "/times/points",
-                    format!("must be at least 2, found {}", s.points),
-                );
-            } else if s.points > MAX_SLICES {
-                p.push(
-                    "/times/points",
-                    format!("must be at most {MAX_SLICES}, found {}", s.points),
-                );
-            }
+            points(p, "/times/points", s.points, MAX_SLICES);
         }
         let gimbal = self
             .scenario

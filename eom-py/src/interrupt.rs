@@ -47,6 +47,15 @@ struct Watcher {
     /// Kept open for the process's life.
     _writer: std::io::PipeWriter,
     watched: Arc<Mutex<Watched>>,
+    /// `signal.set_wakeup_fd`, and its `warn_on_full_buffer=False`, looked up once.
+    set_wakeup_fd: Py<PyAny>,
+    quiet: Py<pyo3::types::PyDict>,
+}
+
+std::thread_local! {
+    /// Whether this thread may set the wakeup fd (only the main thread may): learnt on its
+    /// first call, so that a thread that may not is not refused again on every call.
+    static ARMABLE: std::cell::Cell<Option<bool>> = const { std::cell::Cell::new(None) };
 }
 
 static WATCHER: PyOnceLock<Option<Watcher>> = PyOnceLock::new();
@@ -81,10 +90,14 @@ fn start(py: Python<'_>) -> PyResult<Watcher> {
                 w.seen.extend_from_slice(&buf[..n.min(room)]);
             }
         })?;
+    let quiet = pyo3::types::PyDict::new(py);
+    quiet.set_item("warn_on_full_buffer", false)?;
     Ok(Watcher {
         fd: writer.as_raw_fd(),
         _writer: writer,
         watched,
+        set_wakeup_fd: py.import("signal")?.getattr("set_wakeup_fd")?.unbind(),
+        quiet: quiet.unbind(),
     })
 }
 
@@ -103,16 +116,16 @@ struct Armed {
 /// Puts the watcher's pipe in as the wakeup fd for a call raising `cancel`; `None` off the
 /// main thread (`set_wakeup_fd` refuses there) or without a watcher.
 fn arm(py: Python<'_>, cancel: &Arc<AtomicBool>) -> Option<Armed> {
+    if ARMABLE.get() == Some(false) {
+        return None;
+    }
     let w = watcher(py)?;
-    let kwargs = pyo3::types::PyDict::new(py);
-    kwargs.set_item("warn_on_full_buffer", false).ok()?;
-    let old = py
-        .import("signal")
-        .ok()?
-        .call_method("set_wakeup_fd", (w.fd,), Some(&kwargs))
-        .ok()?
-        .extract()
-        .unwrap_or(-1);
+    let set = w
+        .set_wakeup_fd
+        .bind(py)
+        .call((w.fd,), Some(w.quiet.bind(py)));
+    ARMABLE.set(Some(set.is_ok()));
+    let old = set.ok()?.extract().unwrap_or(-1);
     let mut watched = w.watched.lock().unwrap_or_else(|p| p.into_inner());
     let outer = watched.cancel.replace(cancel.clone());
     if outer.is_none() {
@@ -124,9 +137,7 @@ fn arm(py: Python<'_>, cancel: &Arc<AtomicBool>) -> Option<Armed> {
 /// Puts the old wakeup fd back and passes on to it the signal numbers read meanwhile.
 fn disarm(py: Python<'_>, armed: Armed) {
     let Some(w) = watcher(py) else { return };
-    if let Ok(signal) = py.import("signal") {
-        let _ = signal.call_method1("set_wakeup_fd", (armed.old,));
-    }
+    let _ = w.set_wakeup_fd.bind(py).call1((armed.old,));
     let seen = {
         let mut watched = w.watched.lock().unwrap_or_else(|p| p.into_inner());
         watched.cancel = armed.outer;

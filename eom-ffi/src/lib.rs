@@ -391,6 +391,10 @@ mod tests {
     /// a fraction of one: `SLOSH_CANCELLED`, its reason, the time and state as they were, and
     /// the model steps on afterwards. A cancel with no step running does not stop the next.
     #[test]
+    #[cfg_attr(
+        miri,
+        ignore = "seconds of integration and a wall-clock bound: run natively by the test stage"
+    )]
     fn a_step_is_cancelled_from_another_thread() {
         let mut doc: serde_json::Value =
             serde_json::from_str(eom_core::bundled::LANDER_PITCHOVER).unwrap();

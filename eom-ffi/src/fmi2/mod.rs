@@ -841,6 +841,10 @@ mod tests {
     /// failed call leaves the error state, from which `fmi2Reset` starts again at the start
     /// values.
     #[test]
+    #[cfg_attr(
+        miri,
+        ignore = "seconds of integration and a wall-clock bound: run natively by the test stage"
+    )]
     fn calls_follow_the_fmi_state_machine() {
         let [c, fresh, plain] = [(); 3].map(|_| component(None));
         let motion = "slosh[0].displacement[1]";
@@ -906,6 +910,10 @@ mod tests {
     /// fraction of one, the model as it was (outputs unchanged) and the instance cancelled;
     /// with no step running it is refused.
     #[test]
+    #[cfg_attr(
+        miri,
+        ignore = "seconds of integration and a wall-clock bound: run natively by the test stage"
+    )]
     fn a_step_is_cancelled_from_another_thread() {
         let c = component(Some(r#"{"method": "rk4", "step": 1e-5}"#));
         // SAFETY: a live component made above; the other thread calls only fmi2CancelStep.

@@ -273,14 +273,17 @@ proptest! {
             let (mut s_vv, mut f_v) = (M6::zeros(), V6::zeros());
             let mut e = slosh::ModeElimination::zeros();
             slosh::eliminate(analogy, terms, &v, &md, &mut s_vv, &mut f_v, &mut e);
-            // What cancels is as large as the blocks before elimination.
-            let scale = om_vv.abs().max().max(o.m_vq.abs().max()).max(1.0);
+            // Rounding is relative to what cancels: a Schur complement `a - b·x` is exact to a few
+            // ulps of `|a| + |b|·|x|`, element by element (the forcing's product can be a hundred
+            // times the blocks: a stiff spring's pull on a light mode).
+            let cancels = |a: f64, b: f64| a.max(b).max(1.0);
+            let scale = cancels(om_vv.abs().max(), (o.m_vq.abs() * gain.abs()).max());
             let within = |what: &str, err: f64, scale: f64| {
                 prop_assert!(err <= 1e-11 * scale, "{label} {what}: error {err:e} at scale {scale:e}");
                 Ok(())
             };
             within("S", (s_vv - schur).abs().max(), scale)?;
-            within("f", (f_v - forcing).abs().max(), of_v.abs().max().max(scale))?;
+            within("f", (f_v - forcing).abs().max(), cancels(of_v.abs().max(), (o.m_vq.abs() * free.abs()).max()))?;
             within("gain", (e.gain - gain).abs().max(), gain.abs().max().max(1.0))?;
             within("free", (e.free - free).abs().max(), free.abs().max().max(1.0))?;
             within("det", (e.det - o.m_qq.determinant()).abs(), o.m_qq.abs().max().powi(2))?;

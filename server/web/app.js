@@ -10,6 +10,7 @@ const ROUTES = {
   compare: "/v1/compare",
   "danger-zone": "/v1/danger-zone",
   tank: "/v1/tank",
+  stability: "/v1/stability",
 };
 
 let examples = [];
@@ -76,6 +77,7 @@ function analysisOf(doc) {
   if ("variants" in doc) return "compare";
   if ("shape" in doc && "fills" in doc) return "tank";
   if ("runs" in doc && "dispersions" in doc) return null; // a campaign: POST /v1/monte-carlo
+  if ("scenario" in doc && "loop" in doc) return "stability";
   if ("scenario" in doc || "modes" in doc || "sweep" in doc || "burn" in doc) return "danger-zone";
   return "simulate";
 }

@@ -145,6 +145,10 @@ pub enum Command {
     Stability {
         /// Stability document (JSON); `-` reads stdin; omitted: the bundled lander.
         file: Option<String>,
+        /// Also draw Bode, Nichols (margins marked, slosh peaks labelled) and, with `times`,
+        /// the margins against burn time, to this SVG file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
         /// Write the answer to this file instead of stdout.
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -569,10 +573,8 @@ fn write_history(
     path: &std::path::Path,
     results: &[(&str, &SimulationResult)],
 ) -> Result<(), Failure> {
-    let svg =
-        crate::render::history::history_svg(results, crate::render::history::Style::Magnitudes)
-            .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
-    std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+    let style = crate::render::history::Style::Magnitudes;
+    write_plot(path, crate::render::history::history_svg(results, style))?;
     Ok(())
 }
 
@@ -684,6 +686,12 @@ fn campaign_name(doc: &eom_core::analysis::campaign::CampaignDocument) -> String
         .and_then(|n| n.as_str())
         .unwrap_or("campaign")
         .to_string()
+}
+
+/// Writes a drawn answer (`--plot`) to `path`.
+fn write_plot(path: &std::path::Path, svg: Result<String, String>) -> anyhow::Result<()> {
+    let svg = svg.map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+    std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Writes a campaign's picture.
@@ -887,10 +895,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             }
             let mut answer = compare::compare(&doc, None)?;
             if let Some(path) = plot {
-                let svg = crate::render::history::compare_svg(&answer, style(components))
-                    .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
-                std::fs::write(&path, svg)
-                    .with_context(|| format!("writing {}", path.display()))?;
+                let svg = crate::render::history::compare_svg(&answer, style(components));
+                write_plot(&path, svg)?;
             }
             if !asked {
                 answer.variants.iter_mut().for_each(|v| v.result = None);
@@ -912,15 +918,12 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             };
             let answer = danger::danger_zone_json(&text, None)?;
             if let Some(path) = plot {
-                let svg = crate::render::danger::danger_zone_svg(&answer)
-                    .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
-                std::fs::write(&path, svg)
-                    .with_context(|| format!("writing {}", path.display()))?;
+                write_plot(&path, crate::render::danger::danger_zone_svg(&answer))?;
             }
             write_json(output.as_ref(), &answer)?;
             Ok(())
         }
-        Command::Stability { file, output } => {
+        Command::Stability { file, plot, output } => {
             let text = match file.as_deref() {
                 Some(f) => read_input(f)?,
                 None => format!(
@@ -929,6 +932,9 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                 ),
             };
             let answer = eom_core::analysis::stability::stability_json(&text, None)?;
+            if let Some(path) = plot {
+                write_plot(&path, crate::render::stability::stability_svg(&answer))?;
+            }
             write_json(output.as_ref(), &answer)?;
             Ok(())
         }
@@ -943,10 +949,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                     Some(f) if f != "-" => format!("{f}: slosh parameters against fill"),
                     _ => "slosh parameters against fill".to_string(),
                 };
-                let svg = crate::render::tank::tank_svg(&answer, &title)
-                    .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
-                std::fs::write(&path, svg)
-                    .with_context(|| format!("writing {}", path.display()))?;
+                write_plot(&path, crate::render::tank::tank_svg(&answer, &title))?;
             }
             write_json(output.as_ref(), &answer)?;
             Ok(())

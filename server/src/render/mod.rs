@@ -10,6 +10,7 @@
 pub mod campaign;
 pub mod danger;
 pub mod history;
+pub mod stability;
 pub mod tank;
 
 use eom_core::solve::simulate::{SimulationResult, SloshTrack};

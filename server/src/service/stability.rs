@@ -3,11 +3,12 @@
 //! times the times it asks for.
 
 use super::admission::*;
+use super::formats::*;
 use super::problem::*;
 use super::state::*;
 use axum::body::Bytes;
-use axum::extract::State;
 use axum::extract::rejection::BytesRejection;
+use axum::extract::{Query, State};
 use axum::http::{HeaderMap, header};
 use axum::response::{IntoResponse, Response};
 use eom_core::analysis::stability::{self, StabilityAnswer, StabilityDocument, StabilityError};
@@ -16,22 +17,25 @@ use eom_core::analysis::stability::{self, StabilityAnswer, StabilityDocument, St
 /// attitude loop.
 #[utoipa::path(
     post, path = "/v1/stability", tag = "slosh", operation_id = "stability",
+    params(AnswerFormatQuery),
     request_body(content = StabilityDocument, content_type = "application/json", description = "A stability document (docs/stability.md)"),
     responses(
-        (status = 200, description = "The loop's response and margins, each slosh mode's peak, the closed loop's eigenvalues, the linear model",
-         body = StabilityAnswer),
+        (status = 200, description = "The loop's response and margins, each slosh mode's peak, the closed loop's eigenvalues, the linear model (with `?format=svg`: Bode and Nichols with the margins marked, and the margins against burn time)",
+         content((StabilityAnswer = "application/json"), (String = "image/svg+xml"))),
         DocumentProblems,
     )
 )]
 pub(crate) async fn stability_handler(
     State(state): State<AppState>,
+    format: Result<Query<AnswerFormatQuery>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, HandlerError> {
+    let format = format_query(format, "json or svg")?.format;
     let limits = state.0.config.limits;
     let body = json_body(&headers, body)?;
     let seconds = limits.deadline_seconds;
-    let body = run_job(&state, move |cancel| {
+    let (body, content_type) = run_job(&state, move |cancel| {
         let doc: StabilityDocument = parse(&body)?;
         let points = doc.frequencies.unwrap_or_default().points;
         let times = 1 + doc.times.map_or(0, |t| t.points);
@@ -55,8 +59,9 @@ pub(crate) async fn stability_handler(
             StabilityError::Cancelled => Problem::deadline(seconds),
             other => Problem::analysis_failed(other),
         })?;
-        serde_json::to_vec(&answer).map_err(Problem::analysis_failed)
+        rendered(format, &answer, crate::render::stability::stability_svg)
+            .map_err(Problem::plot_failed)
     })
     .await??;
-    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }

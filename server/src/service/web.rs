@@ -33,6 +33,8 @@ pub enum Analysis {
     DangerZone,
     /// `POST /v1/tank`.
     Tank,
+    /// `POST /v1/stability`.
+    Stability,
 }
 
 /// One bundled example, as `GET /v1/examples` lists it.
@@ -92,6 +94,12 @@ pub const EXAMPLES: &[Example] = &[
         document: documents::burn,
     },
     Example {
+        name: "stability",
+        analysis: Analysis::Stability,
+        description: "The closed-loop lander's pitch loop broken at its gimbal command at t = 12 s: Bode and Nichols with the margins and slosh peaks, and the margins at 16 times through the burn",
+        document: documents::stability,
+    },
+    Example {
         name: "tank",
         analysis: Analysis::Tank,
         description: "The bundled sphere (what `slosh tank` runs): frequencies, slosh masses and heights against fill",
@@ -124,6 +132,11 @@ mod documents {
     }
     pub fn burn() -> Value {
         json!({"scenario": lander(), "burn": {"points": 31}})
+    }
+    pub fn stability() -> Value {
+        let mut doc = Kind::Stability.example();
+        doc["times"] = json!({"points": 16});
+        doc
     }
     pub fn tank() -> Value {
         Kind::Tank.example()

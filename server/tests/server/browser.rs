@@ -97,12 +97,13 @@ async fn the_page_runs_each_kind_of_example_from_its_link_and_draws_it() {
     let Some(browser) = chromium() else { return };
     let addr = start().await;
     // (example, a text its figure must carry, the fewest lines, the points of its longest: the
-    // samples of a run, at most 1000 a line, the burn's 31 times, the tank's 19 fills)
+    // samples of a run, at most 1000 a line, the burn's 31 times, the tank's 19 fills, the loop's 600 frequencies)
     let cases = [
         ("lander", "lander-braking-pitchover-tanks", 40, 751),
         ("compare", "launch-vehicle", 20, 751),
         ("burn", "danger zone", 5, 31),
         ("tank", "against fill", 5, 19),
+        ("stability", "Nichols", 8, 600),
     ];
     for (name, mark, lines, samples) in cases {
         let url = format!("http://{addr}/?example={name}");

@@ -1064,3 +1064,47 @@ fn stability_runs_the_bundled_lander_and_names_a_missing_gimbal() {
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
     assert!(stderr.contains("/scenario/control/gimbal"), "{stderr}");
 }
+
+/// `slosh stability --plot` draws Bode, Nichols and, with `times`, the margins over the burn:
+/// every margin of the answer and every slosh peak is named on the figure.
+#[test]
+fn stability_draws_bode_nichols_and_the_margins_over_the_burn() {
+    let dir = std::env::temp_dir().join(format!("slosh-cli-stability-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("stability.svg");
+    let scenario: serde_json::Value =
+        serde_json::from_str(eom_core::bundled::LANDER_CLOSED_LOOP).unwrap();
+    let doc = serde_json::json!({"scenario": scenario, "time": 12, "loop": "pitch", "times": {"points": 6}});
+    let out = slosh(
+        &["stability", "-", "--plot", svg.to_str().unwrap()],
+        Some(&doc.to_string()),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    assert!(picture.starts_with("<svg") && picture.trim_end().ends_with("</svg>"));
+    for mark in ["Bode of L", "Nichols", "over the burn", "delay margin"] {
+        assert!(picture.contains(mark), "the figure lacks `{mark}`");
+    }
+    let margins = &answer["margins"];
+    assert!(!margins["gain"].as_array().unwrap().is_empty());
+    for g in margins["gain"].as_array().unwrap() {
+        let text = format!("gain margin {:+.2} dB", g["margin_db"].as_f64().unwrap());
+        assert!(picture.contains(&text), "the figure lacks `{text}`");
+    }
+    for m in margins["phase"].as_array().unwrap() {
+        let text = format!("phase margin {:+.2}°", m["margin_deg"].as_f64().unwrap());
+        assert!(picture.contains(&text), "the figure lacks `{text}`");
+    }
+    for p in answer["slosh_peaks"].as_array().unwrap() {
+        let label = p["label"].as_str().unwrap();
+        assert!(picture.contains(label), "the figure lacks `{label}`");
+    }
+    // One point a time slice on the margins' lines, one a frequency on the curves.
+    assert!(picture.matches("<polyline").count() >= 8);
+    std::fs::remove_dir_all(&dir).ok();
+}

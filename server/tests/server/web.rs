@@ -156,6 +156,7 @@ async fn the_formats_are_checked_and_a_compare_is_drawn_without_asking_for_resul
         ("/v1/compare", "json or svg"),
         ("/v1/danger-zone", "json or svg"),
         ("/v1/tank", "json or svg"),
+        ("/v1/stability", "json or svg"),
     ] {
         let a = call("POST", &format!("{route}?format=png"), Some("{}".into())).await;
         assert_eq!(a.status, StatusCode::BAD_REQUEST, "{route}");

@@ -150,6 +150,38 @@ fn points(p: &mut Problems, pointer: &str, n: usize, most: usize) {
     }
 }
 
+/// A time to freeze a scenario at, at `pointer`: finite, from 0 to the scenario's end.
+pub(crate) fn check_time(p: &mut Problems, pointer: &str, t: f64, duration: f64) {
+    if !(t.is_finite() && t >= 0.0) {
+        p.push(pointer, format!("must be a finite number ≥ 0, found {t}"));
+    } else if duration.is_finite() && t > duration {
+        p.push(
+            pointer,
+            format!("is after the scenario's end ({duration} s)"),
+        );
+    }
+}
+
+/// A frequency grid at `at`: its ends in [`FREQUENCY_RANGE`] and in order, its points counted.
+pub(crate) fn check_grid(p: &mut Problems, at: &str, g: &FrequencyGrid) {
+    let [lo, hi] = FREQUENCY_RANGE;
+    for (field, v) in [("from", g.from), ("to", g.to)] {
+        if !(v.is_finite() && (lo..=hi).contains(&v)) {
+            p.push(
+                format!("{at}/{field}"),
+                format!("must be from {lo:e} to {hi:e} rad/s, found {v}"),
+            );
+        }
+    }
+    if g.from.is_finite() && g.to.is_finite() && g.to <= g.from {
+        p.push(
+            format!("{at}/to"),
+            format!("must be above {at}/from ({}): the range is empty", g.from),
+        );
+    }
+    points(p, &format!("{at}/points"), g.points, MAX_FREQUENCIES);
+}
+
 /// What a valid document asks for.
 #[derive(Clone, Debug)]
 pub struct Request {
@@ -182,35 +214,10 @@ impl StabilityDocument {
     /// The checks of the document's own fields (the scenario's are its validation's).
     fn check_fields(&self, p: &mut Problems) {
         if let Some(t) = self.time {
-            if !(t.is_finite() && t >= 0.0) {
-                p.push("/time", format!("must be a finite number ≥ 0, found {t}"));
-            } else if self.scenario.duration.is_finite() && t > self.scenario.duration {
-                p.push(
-                    "/time",
-                    format!("is after the scenario's end ({} s)", self.scenario.duration),
-                );
-            }
+            check_time(p, "/time", t, self.scenario.duration);
         }
         if let Some(g) = self.frequencies {
-            let [lo, hi] = FREQUENCY_RANGE;
-            for (field, v) in [("from", g.from), ("to", g.to)] {
-                if !(v.is_finite() && (lo..=hi).contains(&v)) {
-                    p.push(
-                        format!("/frequencies/{field}"),
-                        format!("must be from {lo:e} to {hi:e} rad/s, found {v}"),
-                    );
-                }
-            }
-            if g.from.is_finite() && g.to.is_finite() && g.to <= g.from {
-                p.push(
-                    "/frequencies/to",
-                    format!(
-                        "must be above /frequencies/from ({}): the range is empty",
-                        g.from
-                    ),
-                );
-            }
-            points(p, "/frequencies/points", g.points, MAX_FREQUENCIES);
+            check_grid(p, "/frequencies", &g);
         }
         if let Some(s) = self.times {
             points(p, "/times/points", s.points, MAX_SLICES);

@@ -3,19 +3,19 @@
 //! A gain crossing is where `|L| = 1`: its phase margin is `180° + ∠L`, wrapped to
 //! (−180°, 180°]. A phase crossing is where the unwrapped `∠L` passes −180° (mod 360°): its gain
 //! margin is `−20 log₁₀|L|`. Each crossing bracketed between two grid points is refined by
-//! bisection in `log ω` until the bracket is 1e-13 of its frequency wide, so the margins do not
+//! Brent's method in `log ω` until the bracket is 1e-13 of its frequency wide, so the margins do not
 //! depend on the grid (python-control finds the same crossings as roots). Where the phase jumps
 //! through −180° because an undamped pole sends `|L|` through infinity, there is no crossing to
 //! have a margin at; those are dropped.
 
 use super::answer::{GainMargin, PhaseMargin, Response};
-use super::hessenberg::C64;
+use super::schur::C64;
 
 /// Relative width a crossing's bracket is refined to.
 const TOLERANCE: f64 = 1e-13;
 
-/// Most bisection steps for one crossing (a bracket of 12 decades reaches the tolerance in
-/// about 70).
+/// Most steps for one crossing (bisection from a bracket of 12 decades reaches the tolerance
+/// in about 70).
 const MAX_BISECTIONS: usize = 200;
 
 /// `|L|` beyond which a phase crossing is an undamped pole's jump, not a crossing.
@@ -35,13 +35,15 @@ pub fn wrap(x: f64) -> f64 {
 
 /// `L` on `grid`: the magnitudes (dB) and the phases unwrapped from the lowest frequency's.
 pub fn response(grid: &[f64], values: &[C64]) -> Response {
-    let mut phase = Vec::with_capacity(values.len());
-    for (i, v) in values.iter().enumerate() {
+    let mut phase: Vec<f64> = Vec::with_capacity(values.len());
+    let mut last = 0.0;
+    for v in values {
         let p = degrees(*v);
-        phase.push(match i {
-            0 => p,
-            _ => phase[i - 1] + wrap(p - degrees(values[i - 1])),
+        phase.push(match phase.last() {
+            None => p,
+            Some(q) => q + wrap(p - last),
         });
+        last = p;
     }
     Response {
         frequency: grid.to_vec(),
@@ -50,22 +52,66 @@ pub fn response(grid: &[f64], values: &[C64]) -> Response {
     }
 }
 
-/// Bisection in `log ω` on `[a, b]` for the root of `f` (signs differ at the ends).
-fn bisect(mut a: f64, mut b: f64, f: impl Fn(f64) -> Option<f64>) -> Option<f64> {
-    let mut fa = f(a)?;
+/// The root of `f` on `[a, b]` (signs differ at the ends) by Brent's method in `log ω`
+/// (Brent, *Algorithms for minimization without derivatives*, 1973, ch. 4): inverse quadratic
+/// interpolation or the secant where they fall well inside the bracket, bisection where they
+/// do not (so a kink or a jump of `f` only slows it to bisection's pace); on a smooth `f` it
+/// converges superlinearly, in about eight evaluations from a grid bracket to [`TOLERANCE`]
+/// where bisection takes forty.
+fn root(a: f64, b: f64, f: impl Fn(f64) -> Option<f64>) -> Option<f64> {
+    let g = |x: f64| f(x.exp());
+    let (mut a, mut b) = (a.ln(), b.ln());
+    let (mut fa, mut fb) = (g(a)?, g(b)?);
+    let (mut c, mut fc) = (a, fa);
+    let (mut d, mut e) = (b - a, b - a);
+    // A zero counts as positive, as in bisection: where `f` is exactly 0 over a stretch (a
+    // phase of exactly −180° beyond an undamped pole's jump) the bracket closes on the stretch's
+    // end, not on any point of it.
+    let positive = |v: f64| v >= 0.0;
     for _ in 0..MAX_BISECTIONS {
-        if (b - a) <= TOLERANCE * b {
+        if positive(fb) == positive(fc) {
+            (c, fc) = (a, fa);
+            (d, e) = (b - a, b - a);
+        }
+        if fc.abs() < fb.abs() {
+            (a, b, c) = (b, c, b);
+            (fa, fb, fc) = (fb, fc, fb);
+        }
+        // The bracket [b, c] in log ω: TOLERANCE of the frequency is TOLERANCE in its log.
+        let tol = 0.5 * TOLERANCE;
+        let m = 0.5 * (c - b);
+        if m.abs() <= tol {
             break;
         }
-        let m = (a * b).sqrt();
-        let fm = f(m)?;
-        if (fa < 0.0) == (fm < 0.0) {
-            (a, fa) = (m, fm);
+        if e.abs() >= tol && fa.abs() > fb.abs() && fb != 0.0 {
+            let s = fb / fa;
+            let (mut p, mut q) = if a == c {
+                (2.0 * m * s, 1.0 - s)
+            } else {
+                let (q, r) = (fa / fc, fb / fc);
+                (
+                    s * (2.0 * m * q * (q - r) - (b - a) * (r - 1.0)),
+                    (q - 1.0) * (r - 1.0) * (s - 1.0),
+                )
+            };
+            if p > 0.0 {
+                q = -q;
+            } else {
+                p = -p;
+            }
+            if 2.0 * p < (3.0 * m * q - (tol * q).abs()).min((e * q).abs()) {
+                (e, d) = (d, p / q);
+            } else {
+                (d, e) = (m, m);
+            }
         } else {
-            b = m;
+            (d, e) = (m, m);
         }
+        (a, fa) = (b, fb);
+        b += if d.abs() > tol { d } else { tol.copysign(m) };
+        fb = g(b)?;
     }
-    Some((a * b).sqrt())
+    Some(b.exp())
 }
 
 /// The gain and phase margins of `l` (`L(jω)`, `None` at a pole) from its values on `grid`.
@@ -78,11 +124,11 @@ pub fn margins(
     let (mut gain, mut phase) = (Vec::new(), Vec::new());
     for i in 1..grid.len() {
         let (w0, w1) = (grid[i - 1], grid[i]);
-        // Gain crossings: log|L| changes sign.
-        let (m0, m1) = (values[i - 1].norm().ln(), values[i].norm().ln());
+        // Gain crossings: log|L| (here in dB) changes sign.
+        let (m0, m1) = (response.magnitude_db[i - 1], response.magnitude_db[i]);
         if m0.is_finite() && m1.is_finite() && (m0 < 0.0) != (m1 < 0.0) {
-            let root = bisect(w0, w1, |w| l(w).map(|v| v.norm().ln()));
-            if let Some(w) = root
+            let found = root(w0, w1, |w| l(w).map(|v| v.norm().ln()));
+            if let Some(w) = found
                 && let Some(v) = l(w)
             {
                 phase.push(PhaseMargin {
@@ -102,10 +148,10 @@ pub fn margins(
                 continue; // touched, not crossed (a phase that stays at −180°)
             }
             let start = values[i - 1];
-            let root = bisect(w0, w1, |w| {
+            let found = root(w0, w1, |w| {
                 l(w).map(|v| p0 + wrap(degrees(v) - degrees(start)) - target)
             });
-            let Some(w) = root else { continue };
+            let Some(w) = found else { continue };
             let Some(v) = l(w) else { continue };
             let near = values[i - 1].norm().max(values[i].norm());
             if !(v.norm().is_finite() && v.norm() < POLE * near.max(1.0)) {

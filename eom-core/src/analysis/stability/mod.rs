@@ -18,16 +18,17 @@
 //! gives (`loop_model`) for python-control or MATLAB. A sampled controller adds its zero-order
 //! hold `(1 − e^{−sT})/(sT)` to `L`; an actuator's lag is a state.
 //!
-//! **The numbers.** `L(jω)` on the grid by Hessenberg solves ([`hessenberg`]), the crossings
-//! refined on the exact `L` ([`margins`]), the closed loop's eigenvalues by a Schur
-//! decomposition with each attributed by its participation factors ([`mod@slice`]). The largest real
+//! **The numbers.** One real Schur form of the loop ([`schur`]) gives its poles and `L(jω)` on
+//! the grid by a back substitution a frequency; the crossings are refined on the exact `L`
+//! ([`margins`]); the closed loop's eigenvalues come from its own Schur form, each attributed
+//! by its participation factors ([`mod@slice`]). The largest real
 //! part in the pitch plane is the danger-zone sweep's at the same station.
 
 pub mod answer;
 pub mod document;
-pub mod hessenberg;
 pub mod linearize;
 pub mod margins;
+pub mod schur;
 pub mod slice;
 
 pub use answer::*;
@@ -66,12 +67,28 @@ pub fn run(
             if cancelled() {
                 return Err(StabilityError::Cancelled);
             }
-            let a = slice::analyse_at(&request.system, t, request.channel, &request.frequencies)?;
-            out.push(summary(&request.system, &a));
+            out.push(summary_at(
+                &request.system,
+                t,
+                request.channel,
+                &request.frequencies,
+            )?);
         }
         answer.slices = Some(out);
     }
     Ok(crate::document::finite::checked(answer)?)
+}
+
+/// The loop's margins, growth and slosh peaks at `time`, with the fills and thrust then: one
+/// slice of the burn, or one run's stability metrics in a campaign.
+pub fn summary_at(
+    system: &crate::model::system::System,
+    time: f64,
+    channel: Channel,
+    frequencies: &[f64],
+) -> Result<SliceSummary, StabilityError> {
+    let a = slice::analyse_at(system, time, channel, frequencies)?;
+    Ok(summary(system, &a))
 }
 
 /// The slice's summary: its margins, growth and peaks, with the fills and thrust then.

@@ -4,15 +4,15 @@
 
 use super::answer::*;
 use super::document::Channel;
-use super::hessenberg::{C64, Hessenberg};
 use super::linearize::{Layout, LinearModel, OMEGA, OperatingPoint, THETA, linearize};
 use super::margins::{degrees, margins, response, wrap};
+use super::schur::{C64, SchurForm};
 use crate::analysis::danger::{MAX_SCHUR_ITERATIONS, NEUTRAL};
 use crate::model::system::System;
 use nalgebra::{DMatrix, DVector};
 
 /// The loop `L(s) = K(s) P(s)` as a state-space model (the other loop closed), its states
-/// reduced to those the output depends on, in Hessenberg form.
+/// reduced to those the output depends on, in real Schur form.
 pub struct Loop {
     /// The kept states' indices in the plant's state.
     pub kept: Vec<usize>,
@@ -22,9 +22,11 @@ pub struct Loop {
     pub b: DVector<f64>,
     /// `k_p θ + k_d ω` about the loop's axis.
     pub c: DVector<f64>,
-    hessenberg: Hessenberg,
+    schur: SchurForm,
     qt_b: Vec<C64>,
     c_q: Vec<f64>,
+    /// Where a solve works (one loop is evaluated on one thread).
+    scratch: std::cell::RefCell<Vec<C64>>,
     /// The controller's sample period (s): a zero-order hold in `L`.
     period: Option<f64>,
 }
@@ -33,7 +35,9 @@ impl Loop {
     /// `L(jω)` with the hold, `None` at a pole.
     pub fn at(&self, w: f64) -> Option<C64> {
         let z = C64::new(0.0, w);
-        let l = self.hessenberg.transfer(z, &self.qt_b, &self.c_q)?;
+        let l = self
+            .schur
+            .transfer(z, &self.qt_b, &self.c_q, &mut self.scratch.borrow_mut())?;
         Some(match self.period {
             Some(t) if w > 0.0 => l * (C64::new(1.0, 0.0) - (-z * t).exp()) / (z * t),
             _ => l,
@@ -85,8 +89,13 @@ fn closed(model: &LinearModel, gains: Gains, channel: Channel) -> DMatrix<f64> {
     a
 }
 
-/// The loop broken at `channel` (the other closed).
-pub fn open_loop(model: &LinearModel, gains: Gains, channel: Channel, period: Option<f64>) -> Loop {
+/// The loop broken at `channel` (the other closed); `None` if its Schur form does not converge.
+pub fn open_loop(
+    model: &LinearModel,
+    gains: Gains,
+    channel: Channel,
+    period: Option<f64>,
+) -> Option<Loop> {
     let a = closed(model, gains, channel.other());
     let n = a.nrows();
     let mut c = DVector::zeros(n);
@@ -99,18 +108,20 @@ pub fn open_loop(model: &LinearModel, gains: Gains, channel: Channel, period: Op
         kept.iter().map(|&k| model.b[(k, channel.input())]),
     );
     let c = DVector::from_iterator(kept.len(), kept.iter().map(|&k| c[k]));
-    let hessenberg = Hessenberg::new(a.clone());
-    let (qt_b, c_q) = (hessenberg.qt(&b), hessenberg.cq(&c));
-    Loop {
+    let schur = SchurForm::new(a.clone(), MAX_SCHUR_ITERATIONS)?;
+    let (qt_b, c_q) = (schur.qt(&b), schur.cq(&c));
+    let scratch = std::cell::RefCell::new(qt_b.clone());
+    Some(Loop {
+        scratch,
         kept,
         a,
         b,
         c,
-        hessenberg,
+        schur,
         qt_b,
         c_q,
         period,
-    }
+    })
 }
 
 /// The eigenvalues of `a` (restricted to `kept`) with each one's participation factors over
@@ -123,27 +134,35 @@ fn eigen(
     if kept.is_empty() {
         return Ok(Vec::new());
     }
-    let m = restricted(a, kept);
-    let schur = nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, MAX_SCHUR_ITERATIONS)
+    let schur = SchurForm::new(restricted(a, kept), MAX_SCHUR_ITERATIONS)
         .ok_or(StabilityError::Eigenvalues(time))?;
-    let hessenberg = Hessenberg::new(m);
-    let mut out: Vec<(C64, Vec<f64>)> = schur
-        .complex_eigenvalues()
-        .iter()
-        .map(|&l| {
-            let p = hessenberg
-                .eigenvectors(l)
-                .map(|(v, w)| {
-                    let p: Vec<f64> = v.iter().zip(&w).map(|(v, w)| (v * w).norm()).collect();
-                    let sum: f64 = p.iter().sum();
-                    p.iter().map(|x| x / sum).collect()
-                })
-                .unwrap_or_else(|| vec![0.0; kept.len()]);
-            (l, p)
-        })
-        .collect();
+    Ok(participation(&schur))
+}
+
+/// [`eigen`] of a matrix in Schur form.
+fn participation(schur: &SchurForm) -> Vec<(C64, Vec<f64>)> {
+    let n = schur.order();
+    let factors = |l: C64| -> Vec<f64> {
+        schur
+            .eigenvectors(l)
+            .map(|(v, w)| {
+                let p: Vec<f64> = v.iter().zip(&w).map(|(v, w)| (v * w).norm()).collect();
+                let sum: f64 = p.iter().sum();
+                p.iter().map(|x| x / sum).collect()
+            })
+            .unwrap_or_else(|| vec![0.0; n])
+    };
+    // A complex pair's eigenvectors are conjugate: the lower one has the upper one's factors.
+    let mut out: Vec<(C64, Vec<f64>)> = Vec::with_capacity(n);
+    for &l in schur.eigenvalues() {
+        let p = match out.last() {
+            Some((upper, p)) if l.im < 0.0 && *upper == l.conj() => p.clone(),
+            _ => factors(l),
+        };
+        out.push((l, p));
+    }
     out.sort_by(|a, b| b.0.re.total_cmp(&a.0.re).then(b.0.im.total_cmp(&a.0.im)));
-    Ok(out)
+    out
 }
 
 /// What a state belongs to.
@@ -204,12 +223,12 @@ fn pole_of(
 }
 
 /// Half-width of the window a mode's peak is looked for in, as a factor on its pole's
-/// frequency, and the points it is scanned at (0.25 % apart; the golden section then refines
+/// frequency, and the points it is scanned at (0.25 % apart; Brent's method then refines
 /// between the best one's neighbours, so a peak narrower than that is not missed).
 const PEAK_WINDOW: (f64, usize) = (1.05, 41);
 
 /// The peak of `|L|` near `pole`: the local maximum nearest the pole's frequency `|Im λ|`
-/// within 5 %, refined by golden section; or `L` at the pole's frequency when there is none.
+/// within 5 %, refined by Brent's method; or `L` at the pole's frequency when there is none.
 fn peak(l: &Loop, pole: C64) -> (f64, Option<C64>) {
     let w0 = pole.im.abs().max(1e-9);
     let (factor, n) = PEAK_WINDOW;
@@ -227,22 +246,82 @@ fn peak(l: &Loop, pole: C64) -> (f64, Option<C64>) {
     let Some(best) = best.filter(|&i| mags[i].is_finite()) else {
         return (w0, l.at(w0));
     };
-    let (mut a, mut b) = (grid[best - 1], grid[best + 1]);
-    let g = (5f64.sqrt() - 1.0) / 2.0;
     let f = |w: f64| l.at(w).map_or(f64::INFINITY, |v| v.norm());
+    let w = maximum(&f, grid[best - 1], grid[best + 1], grid[best], mags[best]);
+    (w, l.at(w))
+}
+
+/// The maximum of `f` on `[a, b]` from `x` inside it (`f(x) = fx` above both ends) by Brent's
+/// method (Brent 1973, ch. 5): a parabola through the best three points where it falls well
+/// inside the bracket, golden section where not, to 1e-10 of the frequency — about ten
+/// evaluations from a scan's bracket where golden section alone takes forty.
+fn maximum(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64, x: f64, fx: f64) -> f64 {
+    const GOLD: f64 = 0.381_966_011_250_105_1;
+    // Brent minimises: the negated magnitude.
+    let (mut x, mut w, mut v) = (x, x, x);
+    let (mut fx, mut fw, mut fv) = (-fx, -fx, -fx);
+    let (mut d, mut e) = (0.0_f64, 0.0_f64);
     for _ in 0..100 {
-        if b - a <= 1e-10 * b {
+        let m = 0.5 * (a + b);
+        let tol = 1e-10 * x.abs() + 1e-300;
+        if (x - m).abs() <= 2.0 * tol - 0.5 * (b - a) {
             break;
         }
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if f(c) > f(d) {
-            b = d;
+        let golden = |x: f64| if x >= m { a - x } else { b - x };
+        if e.abs() > tol {
+            let r = (x - w) * (fx - fv);
+            let q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            let mut q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let previous = e;
+            e = d;
+            if p.abs() >= (0.5 * q * previous).abs() || p <= q * (a - x) || p >= q * (b - x) {
+                e = golden(x);
+                d = GOLD * e;
+            } else {
+                d = p / q;
+                let u = x + d;
+                if u - a < 2.0 * tol || b - u < 2.0 * tol {
+                    d = tol.copysign(m - x);
+                }
+            }
         } else {
-            a = c;
+            e = golden(x);
+            d = GOLD * e;
+        }
+        let u = if d.abs() >= tol {
+            x + d
+        } else {
+            x + tol.copysign(d)
+        };
+        let fu = -f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, w, x) = (w, x, u);
+            (fv, fw, fx) = (fw, fx, fu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, w) = (w, u);
+                (fv, fw) = (fw, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
         }
     }
-    let w = 0.5 * (a + b);
-    (w, l.at(w))
+    x
 }
 
 /// A model's matrices and names for other tools.
@@ -332,9 +411,9 @@ pub fn analyse_at(
     let gains = gains_of(system);
     let layout = model.layout;
     let period = system.control.as_ref().and_then(|c| c.period);
-    let l = open_loop(&model, gains, channel, period);
+    let l = open_loop(&model, gains, channel, period).ok_or(StabilityError::Eigenvalues(time))?;
     // The loop's own poles: each mode's peak, and where the crossings need a finer grid.
-    let open_eigen = eigen(&l.a, &(0..l.kept.len()).collect::<Vec<_>>(), time)?;
+    let open_eigen = participation(&l.schur);
     let (fine, user) = refined(grid, &open_eigen);
     let fine_values: Vec<C64> = fine
         .iter()
@@ -369,12 +448,21 @@ pub fn analyse_at(
     // The loop's own poles, for each mode's peak.
     let labels = &op.labels;
     let mut notes = op.notes.clone();
+    // Symmetric tanks share a pole: its peak is found once.
+    let mut peaks: Vec<(C64, (f64, Option<C64>))> = Vec::new();
     let slosh_peaks = (0..layout.modes)
         .filter_map(|j| {
             // The loop's kept states are indices into the plant's; the participation is over
             // them in the loop's order.
             let pole = pole_of(&open_eigen, &layout, &l.kept, j, channel)?;
-            let (frequency, value) = peak(&l, pole);
+            let (frequency, value) = match peaks.iter().find(|(p, _)| *p == pole) {
+                Some((_, found)) => *found,
+                None => {
+                    let found = peak(&l, pole);
+                    peaks.push((pole, found));
+                    found
+                }
+            };
             let undamped = value.is_none_or(|v| !v.norm().is_finite() || v.norm() > 1e12);
             if undamped {
                 notes.push(format!(

@@ -50,6 +50,19 @@ fn check_campaign(doc: &CampaignDocument, state: &AppState) -> Result<(), Proble
         &limits,
         "/scenario/output_interval",
     )?;
+    // A run's stability metrics cost one slice: its grid under the route's own bound.
+    let stability = doc.output.as_ref().and_then(|o| o.stability);
+    if let Some(points) = stability.and_then(|s| s.frequencies).map(|g| g.points)
+        && points > limits.max_stability_points
+    {
+        return Err(Problem::limit(
+            "/output/stability/frequencies/points",
+            format!(
+                "at most {} frequencies a run (--max-stability-points)",
+                limits.max_stability_points
+            ),
+        ));
+    }
     let envelope_bytes = doc.envelope_values().saturating_mul(8);
     if envelope_bytes > u128::from(limits.max_result_bytes) {
         return Err(Problem::limit(

@@ -405,6 +405,19 @@ fn the_docs_examples_are_documents_the_tools_accept() {
                     )
                     .unwrap()
                 }
+                "campaign on the closed-loop lander" => {
+                    // A campaign on the bundled closed-loop lander (`"…"` stands for its
+                    // scenario).
+                    let mut doc: Value = serde_json::from_str(&block)
+                        .unwrap_or_else(|e| panic!("{at}: not JSON: {e}"));
+                    doc["scenario"] =
+                        serde_json::from_str(eom_core::bundled::LANDER_CLOSED_LOOP).unwrap();
+                    let campaign =
+                        eom_core::analysis::campaign::CampaignDocument::from_json(&doc.to_string())
+                            .unwrap_or_else(|e| panic!("{at}: {e}"));
+                    campaign.validate().unwrap_or_else(|e| panic!("{at}: {e}"));
+                    serde_json::to_value(campaign.run()).unwrap()
+                }
                 "stability on the closed-loop lander" => {
                     // A stability document on the bundled closed-loop lander (`"…"` stands for
                     // its scenario).

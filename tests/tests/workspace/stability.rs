@@ -339,3 +339,99 @@ fn bad_documents_name_their_fields() {
         );
     }
 }
+
+/// The bundled closed-loop lander with its gain and tank load dispersed, `runs` runs, its
+/// stability measured at `time`.
+fn stability_campaign(runs: usize, time: f64) -> Value {
+    let scenario: Value = serde_json::from_str(eom_core::bundled::LANDER_CLOSED_LOOP).unwrap();
+    json!({
+        "scenario": scenario, "runs": runs, "seed": 11,
+        "dispersions": [
+            {"pointer": "/control/gimbal/kp", "uniform": {"low": 0.2, "high": 0.4}},
+            {"pointer": "/control/gimbal/kd", "uniform": {"low": 0.3, "high": 0.6}},
+            {"pointer": "/tanks/2/liquid_mass", "uniform": {"low": 1800.0, "high": 2200.0}}],
+        "output": {"stability": {"time": time, "loop": "pitch"}}
+    })
+}
+
+/// A campaign's stability metrics are each run's own analysis: run `i`'s drawn inputs put into
+/// the scenario and analysed alone (`POST /v1/stability` of it) give its smallest gain and
+/// phase margins and largest real part to the bit; the draws move them (the runs differ).
+#[test]
+fn a_campaigns_stability_metrics_are_each_runs_own_analysis() {
+    use eom_core::analysis::campaign::CampaignDocument;
+    let doc = stability_campaign(6, 12.0);
+    let campaign = CampaignDocument::from_json(&doc.to_string()).unwrap();
+    campaign.validate().unwrap();
+    let answer = campaign.run();
+    assert_eq!(answer.failures, 0, "{:?}", answer.failure_reasons);
+    let mut seen = Vec::new();
+    for run in &answer.runs {
+        let mut scenario = doc["scenario"].clone();
+        for (pointer, v) in &run.inputs {
+            *scenario.pointer_mut(pointer).unwrap() = json!(v);
+        }
+        let alone = answer_of(json!({"scenario": scenario, "time": 12.0, "loop": "pitch"}));
+        let smallest = |v: Vec<f64>| v.into_iter().min_by(|a, b| a.abs().total_cmp(&b.abs()));
+        let expected = [
+            smallest(alone.margins.gain.iter().map(|g| g.margin_db).collect()),
+            smallest(alone.margins.phase.iter().map(|p| p.margin_deg).collect()),
+            alone.eigenvalues.iter().map(|e| e.re).reduce(f64::max),
+        ];
+        for (name, want) in eom_core::analysis::campaign::stability::METRICS
+            .iter()
+            .zip(expected)
+        {
+            assert_eq!(
+                run.metrics.get(*name).copied(),
+                want,
+                "run {} {name}",
+                run.index
+            );
+        }
+        seen.push(run.metrics["stability/phase_margin_deg"]);
+        assert!(
+            run.metrics.contains_key("peak_rate"),
+            "the simulation's metrics stay"
+        );
+    }
+    seen.sort_by(f64::total_cmp);
+    seen.dedup();
+    assert_eq!(
+        seen.len(),
+        answer.runs.len(),
+        "the draws move the margins: {seen:?}"
+    );
+    let stats = &answer.statistics["stability/gain_margin_db"];
+    assert_eq!(stats.count, 6);
+}
+
+/// A campaign's stability section is checked before any run, naming its field: a time after the
+/// scenario's end, an empty grid, a scenario with no gimbal.
+#[test]
+fn bad_campaign_stability_sections_name_their_fields() {
+    use eom_core::analysis::campaign::CampaignDocument;
+    let late = stability_campaign(2, 1e4);
+    let mut grid = stability_campaign(2, 1.0);
+    grid["output"]["stability"]["frequencies"] = json!({"from": 5, "to": 1, "points": 50});
+    let mut no_gimbal = stability_campaign(2, 1.0);
+    no_gimbal["scenario"]["control"]
+        .as_object_mut()
+        .unwrap()
+        .remove("gimbal");
+    no_gimbal["dispersions"] =
+        json!([{"pointer": "/tanks/2/liquid_mass", "uniform": {"low": 1800.0, "high": 2200.0}}]);
+    for (doc, pointer) in [
+        (late, "/output/stability/time"),
+        (grid, "/output/stability/frequencies/to"),
+        (no_gimbal, "/output/stability"),
+    ] {
+        let e = CampaignDocument::from_json(&doc.to_string())
+            .and_then(|c| c.validate())
+            .expect_err(pointer);
+        assert!(
+            e.errors.iter().any(|f| f.pointer == pointer),
+            "{pointer}: {e}"
+        );
+    }
+}

@@ -32,9 +32,11 @@
 
 pub mod shard;
 pub mod signals;
+pub mod stability;
 pub mod statistics;
 
 pub use shard::{CampaignPart, MergeError, merge};
+pub use stability::StabilityMetrics;
 pub use statistics::{Envelope, Histogram, Statistics};
 
 use crate::document::problems::{FieldError, InvalidDocument, Problems};
@@ -284,6 +286,10 @@ pub struct CampaignOutput {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub settle_window: Option<f64>,
+    /// Each run's smallest gain and phase margins and largest closed-loop real part at a time
+    /// of its burn, as the metrics `stability/…` ([`stability`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stability: Option<StabilityMetrics>,
 }
 
 fn yes() -> bool {
@@ -316,6 +322,9 @@ pub enum RunFailure {
     /// The simulation stopped.
     #[error("simulation failed: {0}")]
     Simulation(#[from] crate::solve::simulate::SimulationError),
+    /// The run's loop could not be analysed (`output.stability`).
+    #[error("stability: {0}")]
+    Stability(crate::analysis::stability::StabilityError),
     /// The campaign was cancelled before the run.
     #[error("cancelled")]
     Cancelled,
@@ -343,6 +352,15 @@ impl RunFailure {
                 SolveError::StepSizeUnderflow(_) => "step size underflow".into(),
                 SolveError::NonFinite(_) => "the state became non-finite".into(),
                 other => format!("simulation failed: {other}"),
+            },
+            RunFailure::Stability(e) => match e {
+                crate::analysis::stability::StabilityError::Singular { .. } => {
+                    "stability: the model cannot be linearised".into()
+                }
+                crate::analysis::stability::StabilityError::Eigenvalues(_) => {
+                    "stability: the eigenvalues did not converge".into()
+                }
+                other => format!("stability: {other}"),
             },
             RunFailure::Cancelled => "cancelled".into(),
         }
@@ -607,6 +625,9 @@ impl CampaignDocument {
                 ),
             );
         }
+        if let Some(st) = &o.stability {
+            st.check(system, p);
+        }
         let values = self.envelope_values();
         if values > MAX_ENVELOPE_VALUES as u128 {
             p.push(
@@ -626,7 +647,7 @@ impl CampaignDocument {
 
     /// What the campaign holds in memory until its answer, estimated from the document before
     /// any run (bytes): per run its metrics (per analogy: the peak rate, two per mode, two with
-    /// control) and, when the runs are listed, its inputs, at [`BYTES_PER_NAMED_NUMBER`] each,
+    /// control, three with `output.stability`) and, when the runs are listed, its inputs, at [`BYTES_PER_NAMED_NUMBER`] each,
     /// and [`BYTES_PER_RUN`]; and the envelopes' numbers at 8 bytes.
     pub fn memory_estimate(&self) -> u128 {
         let scenario = &self.scenario;
@@ -640,7 +661,11 @@ impl CampaignDocument {
         } else {
             0
         };
-        let metrics = self.arms().len() as u128 * (1 + 2 * modes + control);
+        let stability = match self.output.as_ref().and_then(|o| o.stability) {
+            Some(_) => stability::METRICS.len() as u128,
+            None => 0,
+        };
+        let metrics = self.arms().len() as u128 * (1 + 2 * modes + control + stability);
         let inputs: u128 = if self.keeps_runs() {
             (self.dispersions.iter())
                 .map(|d| if d.rotation.is_some() { 3 } else { 1 })
@@ -1012,6 +1037,10 @@ impl CampaignDocument {
                     Err(NotBuilt::Cancelled) => return Err(RunFailure::Cancelled),
                 };
                 let result = simulate(&system, cancel)?;
+                if let Some(st) = self.output.as_ref().and_then(|o| o.stability) {
+                    st.measure(&system, &st.frequencies(), &prefix, &mut answer.metrics)
+                        .map_err(RunFailure::Stability)?;
+                }
                 Ok((system.duration, result))
             })();
             match outcome {

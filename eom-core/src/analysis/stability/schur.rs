@@ -15,6 +15,9 @@ use nalgebra::{Complex, DMatrix, DVector};
 /// A complex number.
 pub type C64 = Complex<f64>;
 
+/// Frequencies [`SchurForm::transfers`] solves for together.
+pub const LANES: usize = 8;
+
 /// `A` in real Schur form.
 #[derive(Clone, Debug)]
 pub struct SchurForm {
@@ -76,31 +79,43 @@ impl SchurForm {
         self.t[i * self.order() + j]
     }
 
-    /// `y` with `(zI − T) y = b` (`transposed`: `(zI − T)ᵀ y = b`) in `y`, which holds `b` on
-    /// entry; `false` if `z` is an eigenvalue to working precision (or the answer overflows).
-    pub fn solve_in_place(&self, z: C64, y: &mut [C64], transposed: bool) -> bool {
-        let n = self.order();
-        // One block's right-hand side `s` (its rows less what the solved unknowns give) solved:
-        // a 1 × 1 block by division, a 2 × 2 block [[z − a, −b], [−c, z − d]] by its determinant.
+    /// One diagonal block's unknowns from its right-hand side `s` (its rows less what the
+    /// solved unknowns give): a 1 × 1 block by division, a 2 × 2 block [[z − a, −b], [−c, z − d]]
+    /// (transposed: b and c swapped) by its determinant; `None` at an eigenvalue.
+    #[inline]
+    fn block(
+        &self,
+        z: C64,
+        i: usize,
+        size: usize,
+        transposed: bool,
+        s0: C64,
+        s1: C64,
+    ) -> Option<(C64, C64)> {
         // One real division a block: `1/w = conj(w)/|w|²`.
         let inverse = |w: C64| {
             let n = w.norm_sqr();
             (n != 0.0).then(|| w.conj() * (1.0 / n))
         };
-        let block = |i: usize, size: usize, s0: C64, s1: C64| -> Option<(C64, C64)> {
-            if size == 1 {
-                let d = inverse(z - self.t(i, i))?;
-                return Some((s0 * d, C64::new(0.0, 0.0)));
-            }
-            let (a, d) = (z - self.t(i, i), z - self.t(i + 1, i + 1));
-            let (b, c) = if transposed {
-                (self.t(i + 1, i), self.t(i, i + 1))
-            } else {
-                (self.t(i, i + 1), self.t(i + 1, i))
-            };
-            let det = inverse(a * d - b * c)?;
-            Some(((d * s0 + s1 * b) * det, (a * s1 + s0 * c) * det))
+        if size == 1 {
+            let d = inverse(z - self.t(i, i))?;
+            return Some((s0 * d, C64::new(0.0, 0.0)));
+        }
+        let (a, d) = (z - self.t(i, i), z - self.t(i + 1, i + 1));
+        let (b, c) = if transposed {
+            (self.t(i + 1, i), self.t(i, i + 1))
+        } else {
+            (self.t(i, i + 1), self.t(i + 1, i))
         };
+        let det = inverse(a * d - b * c)?;
+        Some(((d * s0 + s1 * b) * det, (a * s1 + s0 * c) * det))
+    }
+
+    /// `y` with `(zI − T) y = b` (`transposed`: `(zI − T)ᵀ y = b`) in `y`, which holds `b` on
+    /// entry; `false` if `z` is an eigenvalue to working precision (or the answer overflows).
+    pub fn solve_in_place(&self, z: C64, y: &mut [C64], transposed: bool) -> bool {
+        let n = self.order();
+        let block = |i, size, s0, s1| self.block(z, i, size, transposed, s0, s1);
         let finite = |v: C64| v.re.is_finite() && v.im.is_finite();
         if transposed {
             // Lower quasi-triangular: top to bottom, row i of Tᵀ being column i of T.
@@ -163,6 +178,61 @@ impl SchurForm {
         scratch.copy_from_slice(qt_b);
         self.solve_in_place(z, scratch, false)
             .then(|| scratch.iter().zip(c_q).map(|(y, c)| y * *c).sum())
+    }
+
+    /// [`SchurForm::transfer`] at each of `zs`: the same substitution for [`LANES`] frequencies
+    /// at a time, each row of `T` read once for all of them (the multiply-adds of the lanes are
+    /// independent, so they run side by side in the vector units). Equal to `transfer` at each
+    /// `z` to the last bit but the order of additions.
+    pub fn transfers(&self, zs: &[C64], qt_b: &[C64], c_q: &[f64]) -> Vec<Option<C64>> {
+        let n = self.order();
+        let mut out = Vec::with_capacity(zs.len());
+        let (mut re, mut im) = (vec![[0.0; LANES]; n], vec![[0.0; LANES]; n]);
+        for chunk in zs.chunks(LANES) {
+            let mut ok = [true; LANES];
+            for k in 0..n {
+                re[k] = [qt_b[k].re; LANES];
+                im[k] = [qt_b[k].im; LANES];
+            }
+            for &(i, size) in self.blocks.iter().rev() {
+                // The block's rows less what the solved unknowns give, lane by lane.
+                let mut s = [[C64::new(0.0, 0.0); LANES]; 2];
+                for (r, s) in s.iter_mut().enumerate().take(size) {
+                    let row = &self.t[(i + r) * n + i + size..(i + r + 1) * n];
+                    let (mut sr, mut si) = (re[i + r], im[i + r]);
+                    for ((yr, yi), t) in re[i + size..].iter().zip(&im[i + size..]).zip(row) {
+                        for l in 0..LANES {
+                            sr[l] += yr[l] * t;
+                            si[l] += yi[l] * t;
+                        }
+                    }
+                    for l in 0..LANES {
+                        s[l] = C64::new(sr[l], si[l]);
+                    }
+                }
+                for (l, &z) in chunk.iter().enumerate() {
+                    match self.block(z, i, size, false, s[0][l], s[1][l]) {
+                        Some((u, v)) => {
+                            (re[i][l], im[i][l]) = (u.re, u.im);
+                            if size == 2 {
+                                (re[i + 1][l], im[i + 1][l]) = (v.re, v.im);
+                            }
+                        }
+                        None => ok[l] = false,
+                    }
+                }
+            }
+            for (l, _) in chunk.iter().enumerate() {
+                let (mut lr, mut li) = (0.0, 0.0);
+                for k in 0..n {
+                    lr += re[k][l] * c_q[k];
+                    li += im[k][l] * c_q[k];
+                }
+                let v = C64::new(lr, li);
+                out.push((ok[l] && v.re.is_finite() && v.im.is_finite()).then_some(v));
+            }
+        }
+        out
     }
 
     /// `Qᵀ v` as complex numbers.
@@ -277,6 +347,40 @@ mod tests {
         for (x, y) in ours.iter().zip(&theirs) {
             assert!((x - y).norm() < 1e-12, "{x} {y}");
         }
+    }
+
+    /// The frequencies solved together are each one solved alone, to rounding (the order of
+    /// the additions differs), a chunk short of [`LANES`] and an eigenvalue among them included.
+    #[test]
+    fn transfers_are_each_transfer() {
+        let a = matrix();
+        let s = SchurForm::new(a, 200).unwrap();
+        let (b, c) = (
+            s.qt(&DVector::from_vec(vec![1.0, -2.0, 0.5, 3.0, -1.0])),
+            s.cq(&DVector::from_vec(vec![0.2, 0.0, 1.0, -1.0, 0.4])),
+        );
+        let mut zs: Vec<C64> = (0..11)
+            .map(|k| C64::new(0.01 * k as f64, 0.3 * k as f64))
+            .collect();
+        zs.push(C64::new(-2.0, 0.0));
+        let real = s
+            .eigenvalues()
+            .iter()
+            .find(|l| l.im == 0.0)
+            .copied()
+            .unwrap();
+        zs[5] = real;
+        let together = s.transfers(&zs, &b, &c);
+        assert_eq!(together.len(), zs.len());
+        let mut scratch = b.clone();
+        for (z, t) in zs.iter().zip(&together) {
+            match (s.transfer(*z, &b, &c, &mut scratch), t) {
+                (Some(x), Some(y)) => assert!((x - y).norm() <= 1e-14 * x.norm(), "{z}: {x} {y}"),
+                (None, None) => {}
+                (x, y) => panic!("{z}: {x:?} {y:?}"),
+            }
+        }
+        assert!(together[5].is_none(), "at the eigenvalue {real}");
     }
 
     /// At an eigenvalue the solve says so instead of dividing by zero.

@@ -32,16 +32,32 @@ pub struct Loop {
 }
 
 impl Loop {
+    /// `L(jω)` at each of `ws` (frequencies solved [`super::schur::LANES`] at a time).
+    pub fn at_each(&self, ws: &[f64]) -> Vec<Option<C64>> {
+        let zs: Vec<C64> = ws.iter().map(|&w| C64::new(0.0, w)).collect();
+        let values = self.schur.transfers(&zs, &self.qt_b, &self.c_q);
+        values
+            .into_iter()
+            .zip(&zs)
+            .map(|(l, &z)| l.map(|l| self.held(l, z)))
+            .collect()
+    }
+
+    /// `l` at `z = jω` with the controller's zero-order hold.
+    fn held(&self, l: C64, z: C64) -> C64 {
+        match self.period {
+            Some(t) if z.im > 0.0 => l * (C64::new(1.0, 0.0) - (-z * t).exp()) / (z * t),
+            _ => l,
+        }
+    }
+
     /// `L(jω)` with the hold, `None` at a pole.
     pub fn at(&self, w: f64) -> Option<C64> {
         let z = C64::new(0.0, w);
         let l = self
             .schur
             .transfer(z, &self.qt_b, &self.c_q, &mut self.scratch.borrow_mut())?;
-        Some(match self.period {
-            Some(t) if w > 0.0 => l * (C64::new(1.0, 0.0) - (-z * t).exp()) / (z * t),
-            _ => l,
-        })
+        Some(self.held(l, z))
     }
 }
 
@@ -235,9 +251,10 @@ fn peak(l: &Loop, pole: C64) -> (f64, Option<C64>) {
     let grid: Vec<f64> = (0..n)
         .map(|i| w0 * factor.powf(-1.0 + 2.0 * i as f64 / (n - 1) as f64))
         .collect();
-    let mags: Vec<f64> = grid
-        .iter()
-        .map(|w| l.at(*w).map_or(f64::INFINITY, |v| v.norm()))
+    let mags: Vec<f64> = l
+        .at_each(&grid)
+        .into_iter()
+        .map(|v| v.map_or(f64::INFINITY, |v| v.norm()))
         .collect();
     let centre = (n - 1) / 2;
     let best = (1..n - 1)
@@ -415,9 +432,10 @@ pub fn analyse_at(
     // The loop's own poles: each mode's peak, and where the crossings need a finer grid.
     let open_eigen = participation(&l.schur);
     let (fine, user) = refined(grid, &open_eigen);
-    let fine_values: Vec<C64> = fine
-        .iter()
-        .map(|w| l.at(*w).unwrap_or(C64::new(f64::INFINITY, 0.0)))
+    let fine_values: Vec<C64> = l
+        .at_each(&fine)
+        .into_iter()
+        .map(|v| v.unwrap_or(C64::new(f64::INFINITY, 0.0)))
         .collect();
     let values: Vec<C64> = user.iter().map(|&i| fine_values[i]).collect();
     let (gain, phase) = margins(&fine, &fine_values, &|w| l.at(w));

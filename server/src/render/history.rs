@@ -26,7 +26,7 @@ struct Panel {
 }
 
 /// Colours of components (or variants), in order.
-const COLORS: [RGBColor; 12] = [
+pub(crate) const COLORS: [RGBColor; 12] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),

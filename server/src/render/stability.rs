@@ -3,18 +3,11 @@
 //! the critical points `0 dB, −180° + k·360°`), the margins marked where they are taken and
 //! each slosh mode's peak labelled; with time slices, the margins against burn time below.
 
+use super::history::COLORS;
 use eom_core::analysis::stability::{PeakClass, SliceSummary, SloshPeak, StabilityAnswer};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-const COLORS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-];
 const GAIN_MARGIN: RGBColor = RGBColor(200, 0, 0);
 const PHASE_MARGIN: RGBColor = RGBColor(0, 110, 0);
 

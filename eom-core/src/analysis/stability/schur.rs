@@ -116,41 +116,41 @@ impl SchurForm {
     pub fn solve_in_place(&self, z: C64, y: &mut [C64], transposed: bool) -> bool {
         let n = self.order();
         let block = |i, size, s0, s1| self.block(z, i, size, transposed, s0, s1);
+        // A block's entries of `y` (the second 0 for a 1 × 1 block), and its unknowns put back.
+        let rows = |y: &[C64], i: usize, size: usize| {
+            [
+                y[i],
+                if size == 2 {
+                    y[i + 1]
+                } else {
+                    C64::new(0.0, 0.0)
+                },
+            ]
+        };
+        let put = |y: &mut [C64], i: usize, size: usize, (u, v): (C64, C64)| {
+            y[i] = u;
+            if size == 2 {
+                y[i + 1] = v;
+            }
+        };
         let finite = |v: C64| v.re.is_finite() && v.im.is_finite();
         if transposed {
             // Lower quasi-triangular: top to bottom, row i of Tᵀ being column i of T.
             for &(i, size) in &self.blocks {
-                let mut s = [
-                    y[i],
-                    if size == 2 {
-                        y[i + 1]
-                    } else {
-                        C64::new(0.0, 0.0)
-                    },
-                ];
+                let mut s = rows(y, i, size);
                 for (r, s) in s.iter_mut().enumerate().take(size) {
                     for (j, yj) in y.iter().enumerate().take(i) {
                         *s += yj * self.t(j, i + r);
                     }
                 }
-                let Some((u, v)) = block(i, size, s[0], s[1]) else {
+                let Some(solved) = block(i, size, s[0], s[1]) else {
                     return false;
                 };
-                y[i] = u;
-                if size == 2 {
-                    y[i + 1] = v;
-                }
+                put(y, i, size, solved);
             }
         } else {
             for &(i, size) in self.blocks.iter().rev() {
-                let mut s = [
-                    y[i],
-                    if size == 2 {
-                        y[i + 1]
-                    } else {
-                        C64::new(0.0, 0.0)
-                    },
-                ];
+                let mut s = rows(y, i, size);
                 for (r, s) in s.iter_mut().enumerate().take(size) {
                     let row = &self.t[(i + r) * n + i + size..(i + r + 1) * n];
                     let (mut re, mut im) = (0.0, 0.0);
@@ -160,13 +160,10 @@ impl SchurForm {
                     }
                     *s += C64::new(re, im);
                 }
-                let Some((u, v)) = block(i, size, s[0], s[1]) else {
+                let Some(solved) = block(i, size, s[0], s[1]) else {
                     return false;
                 };
-                y[i] = u;
-                if size == 2 {
-                    y[i + 1] = v;
-                }
+                put(y, i, size, solved);
             }
         }
         y.iter().all(|v| finite(*v))

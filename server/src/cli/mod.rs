@@ -2,6 +2,8 @@
 //! a file; errors are one line on stderr and a non-zero exit code: 2 for an invalid document or
 //! command line, 1 for anything else.
 
+mod campaign;
+pub mod cluster;
 mod failure;
 mod fmu;
 
@@ -85,6 +87,14 @@ pub enum Command {
         /// Also draw the campaign (envelopes and histograms) as SVG to this file.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Also write the per-run table (index, status, failure, every input and metric) to
+        /// this file: Apache Parquet (`.parquet`) or CSV (`.csv`).
+        #[arg(long)]
+        table: Option<PathBuf>,
+        /// Write the runs' time histories (`output.histories`) to this Parquet file, a row
+        /// group at a time as runs finish.
+        #[arg(long)]
+        histories: Option<PathBuf>,
     },
     /// Write an FMI 2.0 Co-Simulation FMU of a scenario's whole lander (its inputs, thrust and
     /// torque, are added to the scenario's profiles).
@@ -191,6 +201,16 @@ pub enum CampaignCommand {
         /// Also draw the campaign (envelopes and histograms) as SVG to this file.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Also write the per-run table of every part's runs, in run order (`.parquet` or
+        /// `.csv`).
+        #[arg(long)]
+        table: Option<PathBuf>,
+    },
+    /// Write the cluster scripts (a Slurm job array, its merge job, a Kubernetes Indexed Job;
+    /// docs/campaign-clusters.md) into a directory.
+    Scripts {
+        /// The directory (made if missing).
+        dir: PathBuf,
     },
 }
 
@@ -742,25 +762,22 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                     parts,
                     output,
                     plot,
+                    table,
                 }),
             ..
-        } => {
-            let mut read = Vec::new();
-            for part in &parts {
-                let part: eom_core::analysis::campaign::CampaignPart =
-                    serde_json::from_str(&read_input(part)?).map_err(|e| {
-                        Failure::invalid(format!("{part}: not a campaign part: {e}"))
-                    })?;
-                read.push(part);
-            }
-            let answer = eom_core::analysis::campaign::merge(read)
-                .map_err(|e| Failure::invalid(e.to_string()))?;
-            write_json(output.as_ref(), &answer)?;
-            match &plot {
-                Some(path) => write_campaign_plot(path, &answer, "campaign"),
-                None => Ok(()),
-            }
-        }
+        } => campaign::merge(
+            &parts,
+            campaign::Outputs {
+                answer: output.as_ref(),
+                table: table.as_deref(),
+                histories: None,
+                plot: plot.as_deref(),
+            },
+        ),
+        Command::MonteCarlo {
+            merge: Some(CampaignCommand::Scripts { dir }),
+            ..
+        } => campaign::scripts(&dir),
         Command::MonteCarlo {
             merge: None,
             file,
@@ -768,67 +785,25 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             shard,
             output,
             plot,
+            table,
+            histories,
         } => {
             let Some(file) = file else {
                 return Err(Failure::invalid(
                     "monte-carlo: give a campaign document, or `merge` and its parts".into(),
                 ));
             };
-            let draw =
-                |answer: &eom_core::analysis::campaign::CampaignAnswer, name: &str| match &plot {
-                    Some(path) => write_campaign_plot(path, answer, name),
-                    None => Ok(()),
-                };
-
-            let doc =
-                eom_core::analysis::campaign::CampaignDocument::from_json(&read_input(&file)?)?;
-            doc.validate()?;
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads.unwrap_or(0))
-                .build()
-                .map_err(|e| Failure::invalid(format!("--threads: {e}")))?;
-            // A progress bar on stderr when it is a terminal, nothing otherwise.
-            let progress = |runs: usize| {
-                use std::io::IsTerminal;
-                if std::io::stderr().is_terminal() {
-                    indicatif::ProgressBar::new(runs as u64)
-                } else {
-                    indicatif::ProgressBar::hidden()
-                }
-            };
-            match shard {
-                Some(_) if plot.is_some() => {
-                    return Err(Failure::invalid(
-                        "--plot draws a whole campaign: plot the merged answer (`slosh monte-carlo merge … --plot`)".into(),
-                    ));
-                }
-                Some(spec) => {
-                    let bad = || {
-                        Failure::invalid(format!(
-                            "--shard must be K/N with 0 ≤ K < N, found `{spec}`"
-                        ))
-                    };
-                    let (k, n) = spec.split_once('/').ok_or_else(bad)?;
-                    let (k, n): (usize, usize) =
-                        (k.parse().map_err(|_| bad())?, n.parse().map_err(|_| bad())?);
-                    if k >= n {
-                        return Err(bad());
-                    }
-                    let bar = progress(doc.shard_range(k, n).len());
-                    let part = pool.install(|| doc.shard(k, n, &|| bar.inc(1)));
-                    bar.finish_and_clear();
-                    write_json(output.as_ref(), &part)?;
-                }
-                None => {
-                    let bar = progress(doc.runs);
-                    let runs = pool.install(|| doc.run_range(0..doc.runs, &|| bar.inc(1)));
-                    bar.finish_and_clear();
-                    let answer = doc.answer(runs);
-                    write_json(output.as_ref(), &answer)?;
-                    draw(&answer, &campaign_name(&doc))?;
-                }
-            }
-            Ok(())
+            campaign::run(
+                &file,
+                threads,
+                shard.as_deref(),
+                campaign::Outputs {
+                    answer: output.as_ref(),
+                    table: table.as_deref(),
+                    histories: histories.as_deref(),
+                    plot: plot.as_deref(),
+                },
+            )
         }
         Command::Fmu {
             file,

@@ -11,6 +11,7 @@ pub mod campaign;
 pub mod danger;
 pub mod history;
 pub mod stability;
+pub mod table;
 pub mod tank;
 
 use eom_core::solve::simulate::{SimulationResult, SloshTrack};

@@ -6,7 +6,7 @@ use std::io::Write;
 use std::process::{Command, Output, Stdio};
 use tests::{compare, load_reference, worst};
 
-fn slosh(args: &[&str], stdin: Option<&str>) -> Output {
+pub(crate) fn slosh(args: &[&str], stdin: Option<&str>) -> Output {
     let mut child = Command::new(env!("CARGO_BIN_EXE_slosh"))
         .args(args)
         .stdin(Stdio::piped())

@@ -15,5 +15,6 @@ mod jobs;
 mod python;
 mod readme;
 mod socket;
+mod tables;
 mod tokens;
 mod web;

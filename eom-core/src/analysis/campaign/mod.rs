@@ -30,12 +30,14 @@
 //! scenario's `model.analogy` set to it (the scenario's tanks or analogy-neutral modes), and each
 //! metric and signal is prefixed by the analogy (`msd/peak_rate`, `pendulum-mass-aligned/rate`).
 
+pub mod histories;
 pub mod shard;
 pub mod signals;
 pub mod stability;
 pub mod statistics;
+pub mod table;
 
-pub use shard::{CampaignPart, MergeError, merge};
+pub use shard::{CampaignPart, MergeError, join, merge, merge_named};
 pub use stability::StabilityMetrics;
 pub use statistics::{Envelope, Histogram, Statistics};
 
@@ -290,6 +292,10 @@ pub struct CampaignOutput {
     /// of its burn, as the metrics `stability/…` ([`stability`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stability: Option<StabilityMetrics>,
+    /// Every run's signals every `interval` seconds, for a table of the runs' time histories
+    /// ([`histories`]; the CLI's `--histories FILE.parquet`), not part of the answer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub histories: Option<histories::HistoriesOutput>,
 }
 
 fn yes() -> bool {
@@ -389,6 +395,11 @@ pub struct RunAnswer {
     /// answer's run list).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub series: BTreeMap<String, Vec<f64>>,
+    /// Its time histories (`output.histories`) on [`CampaignDocument::history_times`], per
+    /// signal (and analogy): handed to the history table and dropped, never serialised.
+    #[serde(skip)]
+    #[cfg_attr(feature = "openapi", schema(ignore))]
+    pub histories: BTreeMap<String, Vec<f64>>,
 }
 
 /// The answer of a campaign.
@@ -564,29 +575,14 @@ impl CampaignDocument {
             match signals::Signal::parse(name) {
                 Err(e) => p.push(at, e),
                 Ok(signal) => {
-                    let Some(system) = system else { continue };
-                    let missing = match signal.needs() {
-                        signals::Needs::Nothing => None,
-                        signals::Needs::Modes(n) if system.modes.len() < n => Some(format!(
-                            "needs mode {} and the scenario has {} modes",
-                            n - 1,
-                            system.modes.len()
-                        )),
-                        signals::Needs::Control if system.control.is_none() => {
-                            Some("needs the scenario's `control`".into())
-                        }
-                        signals::Needs::Gimbal
-                            if system.control.as_ref().is_none_or(|c| c.gimbal.is_none()) =>
-                        {
-                            Some("needs the scenario's `control.gimbal`".into())
-                        }
-                        _ => None,
-                    };
-                    if let Some(m) = missing {
+                    if let Some(m) = system.and_then(|s| signal.missing_in(s)) {
                         p.push(at, m);
                     }
                 }
             }
+        }
+        if let Some(h) = &o.histories {
+            h.check(system, p);
         }
         let points = o.points.unwrap_or(DEFAULT_POINTS);
         if !(2..=MAX_POINTS).contains(&points) {
@@ -643,6 +639,17 @@ impl CampaignDocument {
     /// keep its inputs.
     fn keeps_runs(&self) -> bool {
         self.output.as_ref().is_none_or(|o| o.runs)
+    }
+
+    /// The same campaign, its runs keeping their inputs whatever `output.runs` says: for a
+    /// per-run table, whose rows want the draws though the answer lists no runs. Its runs give
+    /// this campaign's answer ([`CampaignDocument::answer`] of the original drops the list).
+    pub fn with_inputs_kept(&self) -> CampaignDocument {
+        let mut doc = self.clone();
+        if let Some(o) = doc.output.as_mut() {
+            o.runs = true;
+        }
+        doc
     }
 
     /// What the campaign holds in memory until its answer, estimated from the document before
@@ -748,6 +755,33 @@ impl CampaignDocument {
         };
         (0..points)
             .map(|g| (index(g) as f64 * system.output_interval * 1e12).round() / 1e12)
+            .collect()
+    }
+
+    /// The instants of every run's time history (`output.histories`; empty without it or a
+    /// valid scenario).
+    pub fn history_times(&self) -> Vec<f64> {
+        let Some(h) = self.output.as_ref().and_then(|o| o.histories.as_ref()) else {
+            return Vec::new();
+        };
+        serde_json::from_value::<Scenario>(self.scenario.clone())
+            .ok()
+            .and_then(|s| s.validate().ok())
+            .map_or(Vec::new(), |system| h.times(&system))
+    }
+
+    /// The columns of the time histories, in order: each signal of `output.histories` per
+    /// analogy (`msd/rate`, …; the names alone without `analogies`).
+    pub fn history_signals(&self) -> Vec<String> {
+        let Some(h) = self.output.as_ref().and_then(|o| o.histories.as_ref()) else {
+            return Vec::new();
+        };
+        (self.arms().into_iter())
+            .flat_map(|arm| {
+                h.signals
+                    .iter()
+                    .map(move |s| format!("{}{s}", Self::prefix(arm)))
+            })
             .collect()
     }
 
@@ -967,6 +1001,7 @@ impl CampaignDocument {
             inputs: BTreeMap::new(),
             metrics: BTreeMap::new(),
             series: BTreeMap::new(),
+            histories: BTreeMap::new(),
         };
         let failed = |mut answer: RunAnswer, failures: &[(String, RunFailure)]| {
             let joined = |f: &dyn Fn(&RunFailure) -> String| {
@@ -1023,6 +1058,8 @@ impl CampaignDocument {
             .flat_map(|o| &o.envelopes)
             .filter_map(|n| Some((n.clone(), signals::Signal::parse(n).ok()?)))
             .collect();
+        let histories = self.output.as_ref().and_then(|o| o.histories.as_ref());
+        let history = histories.map_or(Vec::new(), |h| h.parsed());
         let mut failures = Vec::new();
         for arm in self.arms() {
             let prefix = Self::prefix(arm);
@@ -1041,10 +1078,11 @@ impl CampaignDocument {
                     st.measure(&system, &st.frequencies(), &prefix, &mut answer.metrics)
                         .map_err(RunFailure::Stability)?;
                 }
-                Ok((system.duration, result))
+                let times = histories.map_or(Vec::new(), |h| h.times(&system));
+                Ok((system.duration, result, times))
             })();
             match outcome {
-                Ok((duration, result)) => {
+                Ok((duration, result, times)) => {
                     let window = self
                         .output
                         .as_ref()
@@ -1055,6 +1093,11 @@ impl CampaignDocument {
                         answer
                             .series
                             .insert(format!("{prefix}{name}"), signal.on_grid(&result, grid));
+                    }
+                    for (name, signal) in &history {
+                        answer
+                            .histories
+                            .insert(format!("{prefix}{name}"), signal.on_grid(&result, &times));
                     }
                 }
                 Err(failure) => failures.push((prefix, failure)),

@@ -91,6 +91,25 @@ impl Signal {
         }
     }
 
+    /// Why the system cannot give the signal (what it lacks), or `None` when it can.
+    pub fn missing_in(self, system: &crate::model::system::System) -> Option<String> {
+        match self.needs() {
+            Needs::Nothing => None,
+            Needs::Modes(n) if system.modes.len() < n => Some(format!(
+                "needs mode {} and the scenario has {} modes",
+                n - 1,
+                system.modes.len()
+            )),
+            Needs::Control if system.control.is_none() => {
+                Some("needs the scenario's `control`".into())
+            }
+            Needs::Gimbal if system.control.as_ref().is_none_or(|c| c.gimbal.is_none()) => {
+                Some("needs the scenario's `control.gimbal`".into())
+            }
+            _ => None,
+        }
+    }
+
     /// Its unit.
     pub fn unit(self) -> &'static str {
         match self {

@@ -14,6 +14,7 @@ mod http;
 mod jobs;
 mod python;
 mod readme;
+mod slurm;
 mod socket;
 mod tables;
 mod tokens;

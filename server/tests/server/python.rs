@@ -60,3 +60,117 @@ fn the_readme_python_section_runs_and_prints_the_runs_numbers() {
     );
     assert_eq!(printed, expected);
 }
+
+/// pandas (with pyarrow) loads the per-run table (Parquet and CSV) and the histories as an
+/// analyst would, and every number equals the JSON answer's to the bit (Python's `json` and
+/// `float` read decimals correctly rounded; pandas' CSV reader needs `float_precision=
+/// "round_trip"` for that, as docs/campaigns.md says).
+#[test]
+fn pandas_reads_the_campaign_tables_to_the_bit() {
+    let Some(python) = python() else { return };
+    let dir = std::env::temp_dir().join(format!("slosh-pandas-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let at = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    std::fs::write(
+        dir.join("campaign.json"),
+        crate::tables::campaign().to_string(),
+    )
+    .unwrap();
+    for table in ["runs.parquet", "runs.csv"] {
+        let out = crate::cli::slosh(
+            &[
+                "monte-carlo",
+                &at("campaign.json"),
+                "-o",
+                &at("answer.json"),
+                "--table",
+                &at(table),
+                "--histories",
+                &at("histories.parquet"),
+            ],
+            None,
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let script = r#"
+import json, math, sys
+import pandas as pd
+d = sys.argv[1]
+answer = json.load(open(f"{d}/answer.json"))
+runs = answer["runs"]
+for table in (pd.read_parquet(f"{d}/runs.parquet"),
+              pd.read_csv(f"{d}/runs.csv", float_precision="round_trip")):
+    assert list(table["index"]) == [r["index"] for r in runs]
+    assert list(table["status"]) == [r["status"] for r in runs]
+    cells = 0
+    for row, run in zip(table.to_dict("records"), runs):
+        for name, value in row.items():
+            if name in ("index", "status", "failure", "reason"):
+                continue
+            group = "inputs" if name.startswith("/") else "metrics"
+            expected = run[group].get(name)
+            if expected is None:
+                assert math.isnan(value), (name, value)
+            else:
+                assert value == expected and value.hex() == float(expected).hex(), (name, value, expected)
+                cells += 1
+    assert cells > 30, cells
+h = pd.read_parquet(f"{d}/histories.parquet")
+envelopes = {e["signal"]: e for e in answer["envelopes"]}
+ran = sorted(r["index"] for r in envelopes["rate"]["runs"])
+assert sorted(set(h["run"])) == ran, (set(h["run"]), ran)
+for run, group in h.groupby("run"):
+    assert list(group["time"]) == envelopes["rate"]["t"]
+    for signal in ("rate", "displacement/1"):
+        overlay = next(r for r in envelopes[signal]["runs"] if r["index"] == run)
+        assert list(group[signal]) == overlay["values"], (run, signal)
+print(len(runs), len(h))
+"#;
+    let out = std::process::Command::new(python)
+        .args(["-c", script, dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stderr}");
+    let answer: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("answer.json")).unwrap()).unwrap();
+    let ok = (answer["runs"].as_array().unwrap().iter())
+        .filter(|r| r["status"] == "ok")
+        .count();
+    assert_eq!(stdout.trim(), format!("9 {}", ok * 201));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// The Kubernetes Indexed Job of docs/cluster is valid against Kubernetes' own schema
+/// (kubernetes-validate, which carries the schemas: offline), strictly: no field it does not
+/// know.
+#[test]
+fn the_kubernetes_job_is_valid_against_the_kubernetes_schema() {
+    let Some(python) = python() else { return };
+    let validate = python.with_file_name("kubernetes-validate");
+    let Some(validate) = required(validate.exists(), &validate, "kubernetes-validate") else {
+        return;
+    };
+    let out = Command::new(validate)
+        .args(["--strict", "docs/cluster/kubernetes-job.yaml"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("passed for resource job/slosh-campaign"),
+        "{stdout}"
+    );
+}

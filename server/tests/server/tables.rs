@@ -331,3 +331,71 @@ fn histories_and_tables_are_asked_for_consistently() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// A campaign whose histories (1000 runs × 14 001 samples × 10 signals: 1.1 × 10⁸ numbers,
+/// 1.3 GB of Parquet) are 4.5 times the 300 MiB this test allows the process and 67 times a
+/// row group's 16 MiB completes with its peak RSS under 300 MiB: the histories are written a
+/// row group at a time and dropped, never held. The file's rows are all there.
+#[test]
+fn histories_larger_than_memory_are_streamed_in_bounded_memory() {
+    let dir = scratch("rss");
+    let (scenario, _) = tests::load_reference("pub-pendulum-over-horizontal-coast");
+    let mut scenario: Value = serde_json::from_str(&scenario).unwrap();
+    scenario["output_interval"] = json!(0.001);
+    let signals = [
+        "rate",
+        "rates/0",
+        "rates/1",
+        "rates/2",
+        "displacement/0",
+        "displacement/0/y",
+        "displacement/0/z",
+        "displacement/1",
+        "displacement/1/y",
+        "displacement/1/z",
+    ];
+    let doc = json!({
+        "scenario": scenario, "runs": 1000, "seed": 3,
+        "dispersions": [{"pointer": "/initial/rates/1", "normal": {"mean": 0.02, "sd": 0.01}}],
+        "output": {"runs": false, "histories": {"signals": signals, "interval": 0.001}}
+    });
+    std::fs::write(dir.join("campaign.json"), doc.to_string()).unwrap();
+    let histories = dir.join("histories.parquet");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .arg("monte-carlo")
+        .arg(dir.join("campaign.json"))
+        .arg("-o")
+        .arg(dir.join("answer.json"))
+        .arg("--histories")
+        .arg(&histories)
+        .spawn()
+        .unwrap();
+    // The child's peak RSS (the kernel's high-water mark), read every 20 ms until it ends:
+    // the last reading misses at most the last 20 ms, and memory that grew with the histories
+    // would have passed the bound long before.
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak_kib = 0u64;
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        let hwm = std::fs::read_to_string(&status_file).ok().and_then(|s| {
+            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?.to_string();
+            line.split_whitespace().nth(1)?.parse::<u64>().ok()
+        });
+        peak_kib = peak_kib.max(hwm.unwrap_or(0));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    assert!(status.success());
+    let peak_mib = peak_kib as f64 / 1024.0;
+    let size = std::fs::metadata(&histories).unwrap().len();
+    let rows = SerializedFileReader::try_from(histories.as_path())
+        .unwrap()
+        .metadata()
+        .file_metadata()
+        .num_rows();
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(rows, 1000 * 14_001);
+    assert!(size > 1_200_000_000, "{size} bytes of histories");
+    assert!(peak_mib < 300.0, "peak RSS {peak_mib:.0} MiB");
+}

@@ -203,6 +203,10 @@ fn monte_carlo<'py>(
     }
     let text = text_of(py, doc)?;
     let doc = CampaignDocument::from_json(&text).map_err(|e| invalid(py, e))?;
+    doc.refuse_histories(
+        "monte_carlo keeps no per-run time histories: run the campaign with `slosh monte-carlo FILE --histories FILE.parquet` and read the file with pandas, or ask for envelopes (output.envelopes)",
+    )
+    .map_err(|e| invalid(py, e))?;
     interruptible(py, |cancel| doc.validate_until(Some(cancel)))?.map_err(|e| not_built(py, e))?;
     let done = AtomicUsize::new(0);
     let run = |cancel: &AtomicBool| {

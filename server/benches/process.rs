@@ -6,6 +6,10 @@
 //! `rk4` at the default fixed 1 ms step, and `bundled-summary` is the newcomer's
 //! `slosh simulate` with no file (the bundled lander, human summary). `process-start` runs
 //! `slosh terms` to show what starting the process alone costs, measured in the same run.
+//!
+//! `campaign-table` runs 40 runs of the bundled closed-loop campaign (`slosh monte-carlo FILE
+//! -o OUT`) alone, then writing its per-run table too (`--table runs.parquet`, `runs.csv`):
+//! what the table adds to a campaign, against the campaign in the same run.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::PathBuf;
@@ -53,5 +57,45 @@ fn process(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-criterion_group!(benches, process);
+fn campaign_table(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join(format!("slosh-bench-table-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut doc: serde_json::Value =
+        serde_json::from_str(eom_core::bundled::CAMPAIGN_CLOSED_LOOP).unwrap();
+    doc["runs"] = 40.into();
+    doc["output"]["overlay"] = 40.into();
+    let file = dir.join("campaign.json");
+    std::fs::write(&file, doc.to_string()).unwrap();
+    let at = |name: &str| dir.join(name).to_str().unwrap().to_owned();
+    let (file, out) = (at("campaign.json"), at("answer.json"));
+    let mut group = c.benchmark_group("campaign-table");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(8));
+    group.bench_function("campaign", |b| {
+        b.iter(|| run(&["monte-carlo", &file, "-o", &out, "--threads", "1"]))
+    });
+    for kind in ["parquet", "csv"] {
+        let table = at(&format!("runs.{kind}"));
+        group.bench_function(format!("campaign+{kind}"), |b| {
+            b.iter(|| {
+                run(&[
+                    "monte-carlo",
+                    &file,
+                    "-o",
+                    &out,
+                    "--threads",
+                    "1",
+                    "--table",
+                    &table,
+                ])
+            })
+        });
+    }
+    group.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(benches, process, campaign_table);
 criterion_main!(benches);

@@ -288,6 +288,15 @@ class Campaigns(unittest.TestCase):
         with self.assertRaisesRegex(TypeError, "progress must be callable"):
             sloshgen.monte_carlo(doc, progress=3)
 
+    def test_histories_are_refused_with_where_to_get_them(self):
+        doc = self.campaign(2)
+        doc["output"]["histories"] = {"signals": ["rate"], "interval": 0.1}
+        with self.assertRaises(sloshgen.InvalidDocument) as caught:
+            sloshgen.monte_carlo(doc)
+        [(pointer, message)] = caught.exception.errors
+        self.assertEqual(pointer, "/output/histories")
+        self.assertIn("--histories", message)
+
     def test_a_progress_callback_that_raises_stops_the_campaign(self):
         doc = self.campaign(2000)
 

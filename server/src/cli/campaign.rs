@@ -111,7 +111,7 @@ pub fn run_runs(
     let mut start = range.start;
     while start < range.end {
         let end = (start + group).min(range.end);
-        let mut done = pool.install(|| doc.run_range(start..end, tick));
+        let mut done = pool.install(|| doc.run_range_with_histories(start..end, tick));
         let held: Vec<_> = (done.iter())
             .filter(|r| !r.histories.is_empty())
             .map(|r| (r.index, &r.histories))

@@ -1,6 +1,6 @@
 //! The scripts that run a campaign's shards on a cluster (`slosh monte-carlo scripts DIR`): a
 //! Slurm job array, its merge job, and a Kubernetes Indexed Job. All three are rendered from
-//! one template, [`shard_task`] and [`merge_task`] — what one shard runs and how the parts are
+//! one template, `shard_task` and `merge_task` — what one shard runs and how the parts are
 //! joined — so that the schedulers cannot drift apart: only how each names the shard's index
 //! and count differs. The files in `docs/cluster/` are this module's output (a test holds them
 //! equal), and the Slurm test submits them as they are.

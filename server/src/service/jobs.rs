@@ -110,6 +110,10 @@ pub async fn start(
         let doc: CampaignDocument = parse(&body)?;
         doc.validate_until(Some(cancel))
             .map_err(|e| not_built(e, limits.deadline_seconds))?;
+        doc.refuse_histories(
+            "the service keeps no per-run time histories: run the campaign with `slosh monte-carlo FILE --histories FILE.parquet`, or ask for envelopes (output.envelopes)",
+        )
+        .map_err(Problem::invalid)?;
         check_campaign(&doc, &checked)?;
         Ok::<_, Problem>(doc)
     })

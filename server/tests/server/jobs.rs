@@ -295,3 +295,19 @@ async fn a_campaign_that_would_exhaust_memory_is_refused_before_it_starts() {
     let (status, _, _) = call(&state, "DELETE", &url, None).await;
     assert_eq!(status, StatusCode::OK);
 }
+
+/// A campaign asking for per-run time histories is refused at `/output/histories`, saying
+/// where they are written instead: the service keeps no histories (they would grow with runs
+/// × samples, past any budget), and running it without them would answer what was not asked.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_campaign_asking_for_histories_is_sent_to_the_cli() {
+    let state = state(Limits::default());
+    let mut doc = campaign(4, 0.5);
+    doc["output"] = json!({"histories": {"signals": ["rate"], "interval": 0.1}});
+    let (status, _, problem) = call(&state, "POST", "/v1/monte-carlo", Some(&doc)).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{problem}");
+    assert_eq!(problem["errors"][0]["pointer"], "/output/histories");
+    let message = problem["errors"][0]["message"].as_str().unwrap();
+    assert!(message.contains("--histories"), "{message}");
+    assert_eq!(state.jobs().len(), 0);
+}

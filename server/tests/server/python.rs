@@ -15,6 +15,16 @@ fn python() -> Option<PathBuf> {
     required(path.exists(), &path, "Python environment")
 }
 
+/// The Python block of `page` between `<!-- marker -->` and `<!-- /marker -->`.
+fn marked_python(page: &str, marker: &str) -> String {
+    let text = std::fs::read_to_string(root().join(page)).unwrap();
+    let start = (text.find(&format!("<!-- {marker} -->")))
+        .unwrap_or_else(|| panic!("{page}'s {marker} section"));
+    let block = &text[start..];
+    let end = block.find(&format!("```\n<!-- /{marker} -->")).unwrap();
+    block[block.find("```python\n").unwrap() + 10..end].to_string()
+}
+
 #[test]
 fn the_python_module_passes_its_tests() {
     let Some(python) = python() else { return };
@@ -43,14 +53,8 @@ fn the_python_module_passes_its_tests() {
 #[test]
 fn the_readme_python_section_runs_and_prints_the_runs_numbers() {
     let Some(python) = python() else { return };
-    let readme = std::fs::read_to_string(root().join("docs/hosts.md")).unwrap();
-    let start = readme
-        .find("<!-- python-host -->")
-        .expect("docs/hosts.md's Python section");
-    let block = &readme[start..];
-    let code = &block[block.find("```python\n").unwrap() + 10
-        ..block.find("```\n<!-- /python-host -->").unwrap()];
-    let printed = stdout_of(Command::new(python).args(["-c", code]).current_dir(root()));
+    let code = marked_python("docs/hosts.md", "python-host");
+    let printed = stdout_of(Command::new(python).args(["-c", &code]).current_dir(root()));
     let (scenario, _) = tests::load_reference("pub-three-tanks-mixed");
     let r = eom_core::solve::simulate::simulate_json(&scenario, None).unwrap();
     let expected = format!(
@@ -145,6 +149,28 @@ print(len(runs), len(h))
         .filter(|r| r["status"] == "ok")
         .count();
     assert_eq!(stdout.trim(), format!("9 {}", ok * 201));
+    // docs/campaigns.md's pandas lines, on these files.
+    let code = marked_python("docs/campaigns.md", "python-tables");
+    let check = format!(
+        "{code}\nassert len(worst) == 5 and len(one) == 201, (worst, one)\nprint(worst['peak_rate'].iloc[0])"
+    );
+    let out = std::process::Command::new(venv_python())
+        .args(["-c", &check])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let worst = (answer["runs"].as_array().unwrap().iter())
+        .filter_map(|r| r["metrics"]["peak_rate"].as_f64())
+        .fold(0.0, f64::max);
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        worst.to_string()
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -870,15 +870,46 @@ impl CampaignDocument {
         done: &(dyn Fn() + Sync),
         cancel: Option<&AtomicBool>,
     ) -> Vec<RunAnswer> {
+        self.run_par(range, done, cancel, false)
+    }
+
+    /// As [`CampaignDocument::run_range`], each run also keeping its time histories
+    /// (`output.histories`, [`RunAnswer::histories`]) for a table that writes and drops them:
+    /// only the runs of a range at a time should be asked for so (the CLI's row groups).
+    pub fn run_range_with_histories(
+        &self,
+        range: std::ops::Range<usize>,
+        done: &(dyn Fn() + Sync),
+    ) -> Vec<RunAnswer> {
+        self.run_par(range, done, None, true)
+    }
+
+    /// The runs of `range` on rayon's pool, in index order.
+    fn run_par(
+        &self,
+        range: std::ops::Range<usize>,
+        done: &(dyn Fn() + Sync),
+        cancel: Option<&AtomicBool>,
+        histories: bool,
+    ) -> Vec<RunAnswer> {
         let grid = self.grid();
         range
             .into_par_iter()
             .map(|i| {
-                let run = self.run_one(i, &grid, cancel);
+                let run = self.run_one(i, &grid, cancel, histories);
                 done();
                 run
             })
             .collect()
+    }
+
+    /// Refuses `output.histories` where nothing writes them (the service, Python): `why` says
+    /// what to do instead.
+    pub fn refuse_histories(&self, why: &str) -> Result<(), InvalidDocument> {
+        match self.output.as_ref().and_then(|o| o.histories.as_ref()) {
+            Some(_) => Err(InvalidDocument::single("/output/histories", why)),
+            None => Ok(()),
+        }
     }
 
     /// The index range of shard `k` of `n` (`k < n`): the `k`-th of `n` contiguous, disjoint
@@ -982,8 +1013,14 @@ impl CampaignDocument {
 
     /// Run `index`: its scenario with the draws put in, simulated once per arm; its metrics
     /// and envelope signals on `grid`.
-    fn run_one(&self, index: usize, grid: &[f64], cancel: Option<&AtomicBool>) -> RunAnswer {
-        let mut answer = self.run_drawn(index, grid, cancel);
+    fn run_one(
+        &self,
+        index: usize,
+        grid: &[f64],
+        cancel: Option<&AtomicBool>,
+        histories: bool,
+    ) -> RunAnswer {
+        let mut answer = self.run_drawn(index, grid, cancel, histories);
         if !self.keeps_runs() {
             // Not returned: not held ([`CampaignDocument::memory_estimate`]).
             answer.inputs = BTreeMap::new();
@@ -992,7 +1029,13 @@ impl CampaignDocument {
     }
 
     /// [`CampaignDocument::run_one`], its inputs kept.
-    fn run_drawn(&self, index: usize, grid: &[f64], cancel: Option<&AtomicBool>) -> RunAnswer {
+    fn run_drawn(
+        &self,
+        index: usize,
+        grid: &[f64],
+        cancel: Option<&AtomicBool>,
+        keep_histories: bool,
+    ) -> RunAnswer {
         let mut answer = RunAnswer {
             index,
             status: "ok".into(),
@@ -1058,7 +1101,9 @@ impl CampaignDocument {
             .flat_map(|o| &o.envelopes)
             .filter_map(|n| Some((n.clone(), signals::Signal::parse(n).ok()?)))
             .collect();
-        let histories = self.output.as_ref().and_then(|o| o.histories.as_ref());
+        let histories = (self.output.as_ref())
+            .and_then(|o| o.histories.as_ref())
+            .filter(|_| keep_histories);
         let history = histories.map_or(Vec::new(), |h| h.parsed());
         let mut failures = Vec::new();
         for arm in self.arms() {

@@ -184,8 +184,17 @@ pub async fn start(
             if job.cancel.load(Ordering::SeqCst) {
                 job.set(Phase::Cancelled);
             } else {
+                let mut table = Vec::new();
+                let columns = eom_core::analysis::campaign::table::runs_table(&runs);
+                if let Err(e) = crate::render::table::write_parquet(&mut table, &columns) {
+                    tracing::error!(error = %e, "a campaign's table could not be written");
+                    table.clear();
+                }
                 let answer = serde_json::to_vec(&doc.answer(runs)).unwrap_or_default();
-                job.set(Phase::Done(Bytes::from(answer)));
+                job.set(Phase::Done {
+                    answer: Bytes::from(answer),
+                    table: Bytes::from(table),
+                });
             }
         });
         let deadline = Duration::from_secs_f64(limits.campaign_deadline_seconds);
@@ -233,6 +242,47 @@ pub async fn status(
     state.jobs().purge(ttl);
     let job = state.jobs().find(&id, owner.map(|Extension(o)| o), false)?;
     Ok(job.answer(ttl))
+}
+
+/// A Parquet file, as the OpenAPI document names its bytes (a binary string).
+#[derive(utoipa::ToSchema)]
+#[schema(value_type = String, format = Binary)]
+#[allow(dead_code)] // only its schema is used
+pub struct ParquetFile(Vec<u8>);
+
+/// A finished campaign job's per-run table as Apache Parquet: a row per run (index, status,
+/// failure, reason, every input the runs keep — all of them when the answer lists the runs —
+/// and every metric), the numbers the answer's to the bit (docs/campaigns.md#tables).
+#[utoipa::path(
+    get, path = "/v1/monte-carlo/{id}/runs.parquet", tag = "slosh", operation_id = "campaign_runs_table",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "The per-run table", body = ParquetFile, content_type = "application/vnd.apache.parquet"),
+        (status = 404, description = "No such job (never, deleted or expired), or not a job id", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job is not done (queued, running, failed or cancelled)", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The job of a service process that has stopped", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn runs_table(
+    State(state): State<AppState>,
+    owner: Option<Extension<Owner>>,
+    Path(id): Path<String>,
+) -> Result<Response, Problem> {
+    let ttl = state.config().limits.job_ttl_seconds;
+    state.jobs().purge(ttl);
+    let job = state.jobs().find(&id, owner.map(|Extension(o)| o), false)?;
+    let table = job.table()?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/vnd.apache.parquet"),
+            (
+                header::CONTENT_DISPOSITION,
+                "attachment; filename=\"runs.parquet\"",
+            ),
+        ],
+        table,
+    )
+        .into_response())
 }
 
 /// Cancel a campaign job (its runs stop) and forget it.

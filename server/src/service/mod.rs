@@ -1,6 +1,6 @@
 //! The HTTP service: `POST /v1/simulate`, `/v1/compare`, `/v1/danger-zone`, `/v1/tank`, `GET /v1/terms`,
 //! `/v1/models`, `/openapi.json`, `/healthz`, and campaigns as jobs (`POST /v1/monte-carlo`,
-//! `GET`/`DELETE /v1/monte-carlo/{id}`: [`jobs`]).
+//! `GET`/`DELETE /v1/monte-carlo/{id}`, `GET /v1/monte-carlo/{id}/runs.parquet`: [`jobs`]).
 //!
 //! Requests and answers are the CLI's documents (docs/model.md), parsed by the same `eom-core`
 //! functions. CPU work never runs on the async runtime — reading a document included: each
@@ -107,6 +107,10 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
         .route(
             "/v1/monte-carlo/{id}",
             get(crate::service::jobs::status).delete(crate::service::jobs::cancel),
+        )
+        .route(
+            "/v1/monte-carlo/{id}/runs.parquet",
+            get(crate::service::jobs::runs_table),
         )
         .route("/v1/terms", get(terms_handler))
         .route("/v1/models", get(models_handler))

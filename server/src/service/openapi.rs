@@ -39,6 +39,7 @@ use utoipa::OpenApi;
         crate::service::jobs::start,
         crate::service::jobs::status,
         crate::service::jobs::cancel,
+        crate::service::jobs::runs_table,
         terms_handler,
         models_handler,
         health_handler,

@@ -27,8 +27,12 @@ use utoipa::ToSchema;
 pub(crate) enum Phase {
     Queued,
     Running,
-    /// The answer, rendered once as JSON: every `GET` shares these bytes.
-    Done(Bytes),
+    /// The answer, rendered once as JSON, and the per-run table as Parquet: every `GET` shares
+    /// these bytes.
+    Done {
+        answer: Bytes,
+        table: Bytes,
+    },
     Failed(String),
     Cancelled,
 }
@@ -107,7 +111,7 @@ impl Job {
         let (status, answer, error) = match phase {
             Phase::Queued => ("queued", None, None),
             Phase::Running => ("running", None, None),
-            Phase::Done(_) => ("done", None, None),
+            Phase::Done { .. } => ("done", None, None),
             Phase::Failed(e) => ("failed", None, Some(e)),
             Phase::Cancelled => ("cancelled", None, None),
         };
@@ -130,7 +134,7 @@ impl Job {
     pub(crate) fn answer(&self, ttl: f64) -> Response {
         let status = self.status(ttl);
         let rendered = match &self.phase.lock().unwrap_or_else(|e| e.into_inner()).0 {
-            Phase::Done(answer) => Some(answer.clone()),
+            Phase::Done { answer, .. } => Some(answer.clone()),
             _ => None,
         };
         let mut head = serde_json::to_vec(&status).unwrap_or_default();
@@ -149,6 +153,42 @@ impl Job {
             .into_response();
         response.extensions_mut().insert(Shared);
         response
+    }
+
+    /// Its per-run table (Parquet) once done; otherwise a 409 saying where it is.
+    pub(crate) fn table(&self) -> Result<Bytes, Problem> {
+        let phase = self
+            .phase
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .0
+            .clone();
+        let (detail, title) = match phase {
+            Phase::Done { table, .. } => return Ok(table),
+            Phase::Queued => (
+                "the job is queued: ask again when its status is `done`".to_string(),
+                "Not done yet",
+            ),
+            Phase::Running => (
+                format!(
+                    "the job is running ({} of {} runs): ask again when its status is `done`",
+                    self.completed.load(Ordering::Relaxed),
+                    self.runs
+                ),
+                "Not done yet",
+            ),
+            Phase::Failed(e) => (format!("the job failed, it has no table: {e}"), "No table"),
+            Phase::Cancelled => (
+                "the job was cancelled, it has no table".to_string(),
+                "No table",
+            ),
+        };
+        Err(Problem::new(
+            StatusCode::CONFLICT,
+            "job-not-done",
+            title,
+            detail,
+        ))
     }
 
     /// Whether it is queued or running.

@@ -12,6 +12,7 @@ import time
 
 from slosh_client import Client
 from slosh_client.api.slosh import (
+    campaign_runs_table,
     cancel_campaign,
     campaign_status,
     compare,
@@ -110,6 +111,9 @@ report["campaign"] = {
     "completed": status.completed,
     "peak_rate_mean": status.answer.statistics.additional_properties["peak_rate"].mean,
 }
+table = campaign_runs_table.sync_detailed(job.id, client=client)
+assert table.status_code == 200, table.status_code
+report["campaign"]["table"] = {"bytes": len(table.content), "magic": table.content[:4].decode()}
 job = start_campaign.sync(client=client, body=CampaignDocument.from_dict(campaign))
 cancelled = cancel_campaign.sync_detailed(job.id, client=client)
 gone = campaign_status.sync_detailed(job.id, client=client)

@@ -29,8 +29,19 @@ fn generate(bin: &Path, addr: SocketAddr, dir: &Path) {
         bin.display(),
         std::env::var("PATH").unwrap_or_default()
     );
+    // The per-run table is Parquet, a media type the generator does not know: it is told to
+    // treat it as the binary it is (its documented `content_type_overrides`).
+    let config = dir.join("generator.yaml");
+    std::fs::write(
+        &config,
+        "content_type_overrides:\n  application/vnd.apache.parquet: application/octet-stream\n",
+    )
+    .unwrap();
     let out = Command::new(bin.join("openapi-python-client"))
-        .args(["generate", "--meta", "none", "--url"])
+        .arg("generate")
+        .arg("--config")
+        .arg(&config)
+        .args(["--meta", "none", "--url"])
         .arg(format!("http://{addr}/openapi.json"))
         .env("PATH", path) // its formatter (ruff) is in the environment
         .current_dir(dir)
@@ -190,6 +201,16 @@ async fn a_generated_python_client_calls_every_endpoint_and_gets_the_in_process_
         json!(answer.statistics["peak_rate"].mean)
     );
     assert_eq!(got["cancel"], json!({"status": 200, "then": 404}));
+    // The per-run table: the runs' own (this campaign lists no runs, so they keep no inputs).
+    let doc = CampaignDocument::from_json(&campaign().to_string()).unwrap();
+    let runs = doc.run_range(0..doc.runs, &|| {});
+    let mut table = Vec::new();
+    let columns = eom_core::analysis::campaign::table::runs_table(&runs);
+    server::render::table::write_parquet(&mut table, &columns).unwrap();
+    assert_eq!(
+        got["campaign"]["table"],
+        json!({"bytes": table.len(), "magic": "PAR1"})
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -311,3 +311,70 @@ async fn a_campaign_asking_for_histories_is_sent_to_the_cli() {
     assert!(message.contains("--histories"), "{message}");
     assert_eq!(state.jobs().len(), 0);
 }
+
+/// A finished job's per-run table (`GET …/runs.parquet`) is, byte for byte, the table
+/// `slosh monte-carlo --table runs.parquet` writes for the same campaign; before the job is
+/// done the table is a 409 saying where the job is, and an unknown job's a 404.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_finished_jobs_table_is_the_clis_table() {
+    let state = state(Limits::default());
+    let long = campaign(5000, 30.0);
+    let (status, _, job) = call(&state, "POST", "/v1/monte-carlo", Some(&long)).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{job}");
+    let long_url = job["url"].as_str().unwrap().to_string();
+    let (status, _, problem) = call(&state, "GET", &format!("{long_url}/runs.parquet"), None).await;
+    assert_eq!(status, StatusCode::CONFLICT, "{problem}");
+    assert_eq!(problem["type"], "/problems/job-not-done");
+    assert!(
+        problem["detail"].as_str().unwrap().contains("`done`"),
+        "{problem}"
+    );
+    call(&state, "DELETE", &long_url, None).await;
+
+    let doc = campaign(24, 2.0);
+    let (_, _, job) = call(&state, "POST", "/v1/monte-carlo", Some(&doc)).await;
+    let url = job["url"].as_str().unwrap().to_string();
+    assert_eq!(wait(&state, &url).await["status"], "done");
+    let response = app(state.clone())
+        .oneshot(
+            Request::get(format!("{url}/runs.parquet"))
+                .body(Body::empty())
+                .unwrap(),
+        )
+        .await
+        .unwrap();
+    assert_eq!(response.status(), StatusCode::OK);
+    assert_eq!(
+        response.headers()[header::CONTENT_TYPE],
+        "application/vnd.apache.parquet"
+    );
+    let served = response.into_body().collect().await.unwrap().to_bytes();
+    let path = std::env::temp_dir().join(format!("slosh-job-table-{}.parquet", std::process::id()));
+    let out = crate::cli::slosh(
+        &["monte-carlo", "-", "--table", path.to_str().unwrap()],
+        Some(&doc.to_string()),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let written = std::fs::read(&path).unwrap();
+    std::fs::remove_file(&path).ok();
+    assert!(
+        served[..] == written[..],
+        "the service's table is the CLI's"
+    );
+    assert!(written.len() > 1000 && written.starts_with(b"PAR1"));
+    let (status, _, _) = call(
+        &state,
+        "GET",
+        "/v1/monte-carlo/0000000000000000-00000000000000000000000000000000/runs.parquet",
+        None,
+    )
+    .await;
+    assert!(
+        matches!(status, StatusCode::NOT_FOUND | StatusCode::GONE),
+        "{status}"
+    );
+}

@@ -11,7 +11,11 @@ const ROUTES = {
   "danger-zone": "/v1/danger-zone",
   tank: "/v1/tank",
   stability: "/v1/stability",
+  "monte-carlo": "/v1/monte-carlo",
 };
+
+/** The campaign job running now, and whether its cancellation was asked for. */
+let campaign = null;
 
 let examples = [];
 let blobs = [];
@@ -76,7 +80,7 @@ function analysisOf(doc) {
   if (!doc || typeof doc !== "object" || Array.isArray(doc)) return null;
   if ("variants" in doc) return "compare";
   if ("shape" in doc && "fills" in doc) return "tank";
-  if ("runs" in doc && "dispersions" in doc) return null; // a campaign: POST /v1/monte-carlo
+  if ("runs" in doc && "seed" in doc) return "monte-carlo";
   if ("scenario" in doc && "loop" in doc) return "stability";
   if ("scenario" in doc || "modes" in doc || "sweep" in doc || "burn" in doc) return "danger-zone";
   return "simulate";
@@ -90,7 +94,6 @@ function edited() {
   try {
     const kind = analysisOf(JSON.parse($("document").value));
     if (kind) $("analysis").value = kind;
-    else $("description").textContent = "A campaign runs as a job: POST it to /v1/monte-carlo (or slosh monte-carlo).";
   } catch {
     // Not JSON (yet): Run says so.
   }
@@ -220,6 +223,72 @@ function zoomable(svg) {
   });
 }
 
+/** A download link for a response's bytes (fetched with the tab's token). */
+async function offerResponse(id, response) {
+  const url = URL.createObjectURL(await response.blob());
+  blobs.push(url);
+  $(id).href = url;
+  $(id).hidden = false;
+}
+
+const pause = (ms) => new Promise((done) => setTimeout(done, ms));
+
+/**
+ * A campaign as a job: POST it, follow its progress (each status request waits up to a second
+ * for the job to finish), then show the answer, draw its bands and histograms, and offer the
+ * JSON and the per-run table (Parquet). Cancel deletes the job: its runs stop.
+ */
+async function runCampaign(body, started) {
+  const r = await api(ROUTES["monte-carlo"], { method: "POST", headers: { "content-type": "application/json" }, body });
+  if (r.status !== 202) {
+    showProblem(await problemOf(r));
+    setState("error");
+    status("monte-carlo: refused");
+    return;
+  }
+  let job = await r.json();
+  campaign = { url: job.url, cancel: false };
+  $("cancel").hidden = false;
+  while (job.status === "queued" || job.status === "running") {
+    status(`monte-carlo: ${job.status}, ${job.completed} of ${job.runs} runs`);
+    $("plot").dataset.progress = `${job.completed}/${job.runs}`;
+    const s = campaign.cancel ? await api(job.url, { method: "DELETE" }) : await api(`${job.url}?wait=1`);
+    if (!s.ok) {
+      showProblem(await problemOf(s));
+      setState("error");
+      status("monte-carlo: the job is gone");
+      return;
+    }
+    job = await s.json();
+    if (campaign.cancel) job.status = job.status === "done" ? "done" : "cancelled";
+    if (job.status === "running") await pause(100);
+  }
+  $("cancel").hidden = true;
+  $("plot").dataset.progress = `${job.completed}/${job.runs}`;
+  if (job.status !== "done") {
+    setState(job.status === "cancelled" ? "cancelled" : "error");
+    if (job.error) showProblem({ title: `The campaign ${job.status}`, detail: job.error });
+    status(`monte-carlo: ${job.status} after ${job.completed} of ${job.runs} runs`);
+    return;
+  }
+  $("answer").textContent = pretty(condensed(job.answer));
+  $("answer").hidden = false;
+  offer("download-json", JSON.stringify(job.answer), "application/json");
+  const [figure, table] = await Promise.all([api(`${job.url}/figure.svg`), api(`${job.url}/runs.parquet`)]);
+  if (table.ok) await offerResponse("download-parquet", table);
+  if (!figure.ok) {
+    showProblem(await problemOf(figure));
+    setState("error");
+  } else {
+    const svg = await figure.text();
+    draw(svg);
+    offer("download-svg", svg, "image/svg+xml");
+    setState("done");
+  }
+  $("downloads").hidden = false;
+  status(`monte-carlo: answered in ${((performance.now() - started) / 1000).toFixed(2)} s, ${job.completed} runs`);
+}
+
 /** Runs the document on its analysis' route: the answer (JSON) and its picture (SVG). */
 async function run() {
   $("problem").hidden = true;
@@ -240,11 +309,17 @@ async function run() {
   blobs = [];
   $("run").disabled = true;
   $("downloads").hidden = true;
+  $("download-parquet").hidden = true;
+  $("download-csv").hidden = true;
   $("answer").hidden = true;
   setState("running");
   status(`running ${analysis}…`);
   const started = performance.now();
   try {
+    if (analysis === "monte-carlo") {
+      await runCampaign(body, started);
+      return;
+    }
     const [answer, picture] = await Promise.all([post(""), post("?format=svg")]);
     if (!answer.ok) {
       showProblem(await problemOf(answer));
@@ -307,6 +382,11 @@ async function start() {
     if (!examples.length) await boot();
   });
   $("run").addEventListener("click", run);
+  $("cancel").addEventListener("click", () => {
+    if (campaign) campaign.cancel = true;
+    $("cancel").hidden = true;
+    status("monte-carlo: cancelling…");
+  });
   $("download-csv").addEventListener("click", downloadCsv);
   $("document").addEventListener("input", edited);
   $("example").addEventListener("change", async (ev) => {

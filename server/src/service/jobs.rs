@@ -223,10 +223,24 @@ pub async fn start(
     Ok(response)
 }
 
+/// How long a status request may wait for its job to finish (`?wait=S`).
+#[derive(Clone, Copy, Debug, Default, serde::Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct StatusQuery {
+    /// Seconds to wait for a queued or running job to finish before answering its status (0 to
+    /// 10; default 0): one request instead of polling.
+    #[serde(default)]
+    #[param(minimum = 0.0, maximum = 10.0)]
+    pub wait: Option<f64>,
+}
+
+/// Most seconds a status request waits (`?wait`).
+pub const MAX_STATUS_WAIT: f64 = 10.0;
+
 /// A campaign job's status and progress, then its answer.
 #[utoipa::path(
     get, path = "/v1/monte-carlo/{id}", tag = "slosh", operation_id = "campaign_status",
-    params(("id" = String, Path, description = "The job's id")),
+    params(("id" = String, Path, description = "The job's id"), StatusQuery),
     responses(
         (status = 200, description = "The job's status (with the answer once done)", body = JobStatus),
         (status = 404, description = "No such job (never, deleted or expired), or not a job id", body = Problem, content_type = "application/problem+json"),
@@ -237,11 +251,75 @@ pub async fn status(
     State(state): State<AppState>,
     owner: Option<Extension<Owner>>,
     Path(id): Path<String>,
+    query: Result<axum::extract::Query<StatusQuery>, axum::extract::rejection::QueryRejection>,
 ) -> Result<Response, Problem> {
+    let bad = |detail: String| {
+        let mut p = Problem::new(
+            StatusCode::BAD_REQUEST,
+            "bad-query",
+            "The query string is not valid",
+            detail,
+        );
+        p.errors.push(eom_core::document::problems::FieldError {
+            pointer: "?wait".into(),
+            message: format!("must be a number of seconds from 0 to {MAX_STATUS_WAIT}"),
+        });
+        p
+    };
+    let wait = match query {
+        Ok(axum::extract::Query(q)) => q.wait.unwrap_or(0.0),
+        Err(e) => return Err(bad(e.body_text())),
+    };
+    if !(0.0..=MAX_STATUS_WAIT).contains(&wait) {
+        return Err(bad(format!("?wait={wait} is out of range")));
+    }
     let ttl = state.config().limits.job_ttl_seconds;
     state.jobs().purge(ttl);
     let job = state.jobs().find(&id, owner.map(|Extension(o)| o), false)?;
+    let until = Instant::now() + Duration::from_secs_f64(wait);
+    while job.unfinished() && Instant::now() < until {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
     Ok(job.answer(ttl))
+}
+
+/// A finished campaign job's answer drawn: each envelope's band over time and each metric's
+/// histogram, what `slosh monte-carlo --plot` draws.
+#[utoipa::path(
+    get, path = "/v1/monte-carlo/{id}/figure.svg", tag = "slosh", operation_id = "campaign_figure",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "The campaign drawn", body = String, content_type = "image/svg+xml"),
+        (status = 404, description = "No such job (never, deleted or expired), or not a job id", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job is not done (queued, running, failed or cancelled)", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The job of a service process that has stopped", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "The campaign has nothing to draw (no envelopes, no metric)", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn figure(
+    State(state): State<AppState>,
+    owner: Option<Extension<Owner>>,
+    Path(id): Path<String>,
+) -> Result<Response, HandlerError> {
+    let ttl = state.config().limits.job_ttl_seconds;
+    state.jobs().purge(ttl);
+    let job = state.jobs().find(&id, owner.map(|Extension(o)| o), false)?;
+    let (answer, _) = job.done()?;
+    // Drawing is a request's work like any other: in a worker, under the deadline.
+    let svg = run_job(&state, move |_| {
+        let answer: eom_core::analysis::campaign::CampaignAnswer =
+            serde_json::from_slice(&answer).map_err(|_| Problem::internal())?;
+        crate::render::campaign::campaign_svg(&answer, "campaign").map_err(|e| {
+            Problem::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "nothing-to-draw",
+                "The campaign has nothing to draw",
+                e,
+            )
+        })
+    })
+    .await??;
+    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
 }
 
 /// A Parquet file, as the OpenAPI document names its bytes (a binary string).
@@ -271,7 +349,7 @@ pub async fn runs_table(
     let ttl = state.config().limits.job_ttl_seconds;
     state.jobs().purge(ttl);
     let job = state.jobs().find(&id, owner.map(|Extension(o)| o), false)?;
-    let table = job.table()?;
+    let (_, table) = job.done()?;
     Ok((
         [
             (header::CONTENT_TYPE, "application/vnd.apache.parquet"),

@@ -112,6 +112,10 @@ pub fn app_with(state: AppState, extra: Router<AppState>) -> Router {
             "/v1/monte-carlo/{id}/runs.parquet",
             get(crate::service::jobs::runs_table),
         )
+        .route(
+            "/v1/monte-carlo/{id}/figure.svg",
+            get(crate::service::jobs::figure),
+        )
         .route("/v1/terms", get(terms_handler))
         .route("/v1/models", get(models_handler))
         .route("/openapi.json", get(openapi_handler))

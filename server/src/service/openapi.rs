@@ -40,6 +40,7 @@ use utoipa::OpenApi;
         crate::service::jobs::status,
         crate::service::jobs::cancel,
         crate::service::jobs::runs_table,
+        crate::service::jobs::figure,
         terms_handler,
         models_handler,
         health_handler,

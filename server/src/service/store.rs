@@ -155,8 +155,9 @@ impl Job {
         response
     }
 
-    /// Its per-run table (Parquet) once done; otherwise a 409 saying where it is.
-    pub(crate) fn table(&self) -> Result<Bytes, Problem> {
+    /// Its answer (JSON) and per-run table (Parquet) once done; otherwise a 409 saying where
+    /// it is.
+    pub(crate) fn done(&self) -> Result<(Bytes, Bytes), Problem> {
         let phase = self
             .phase
             .lock()
@@ -164,7 +165,7 @@ impl Job {
             .0
             .clone();
         let (detail, title) = match phase {
-            Phase::Done { table, .. } => return Ok(table),
+            Phase::Done { answer, table } => return Ok((answer, table)),
             Phase::Queued => (
                 "the job is queued: ask again when its status is `done`".to_string(),
                 "Not done yet",
@@ -177,10 +178,13 @@ impl Job {
                 ),
                 "Not done yet",
             ),
-            Phase::Failed(e) => (format!("the job failed, it has no table: {e}"), "No table"),
+            Phase::Failed(e) => (
+                format!("the job failed, it has no answer: {e}"),
+                "No answer",
+            ),
             Phase::Cancelled => (
-                "the job was cancelled, it has no table".to_string(),
-                "No table",
+                "the job was cancelled, it has no answer".to_string(),
+                "No answer",
             ),
         };
         Err(Problem::new(

@@ -35,6 +35,8 @@ pub enum Analysis {
     Tank,
     /// `POST /v1/stability`.
     Stability,
+    /// `POST /v1/monte-carlo`: a campaign, run as a job.
+    MonteCarlo,
 }
 
 /// One bundled example, as `GET /v1/examples` lists it.
@@ -100,6 +102,12 @@ pub const EXAMPLES: &[Example] = &[
         document: documents::stability,
     },
     Example {
+        name: "campaign",
+        analysis: Analysis::MonteCarlo,
+        description: "The bundled closed-loop campaign cut to 24 runs, MSD and hinge-aligned pendulum side by side: run as a job, its bands over time and its metrics' histograms, the JSON answer and the per-run table (Parquet)",
+        document: documents::campaign,
+    },
+    Example {
         name: "tank",
         analysis: Analysis::Tank,
         description: "The bundled sphere (what `slosh tank` runs): frequencies, slosh masses and heights against fill",
@@ -120,6 +128,12 @@ mod documents {
     }
     pub fn closed_loop() -> Value {
         bundled(eom_core::bundled::LANDER_CLOSED_LOOP)
+    }
+    pub fn campaign() -> Value {
+        let mut doc = bundled(eom_core::bundled::CAMPAIGN_CLOSED_LOOP);
+        doc["runs"] = json!(24);
+        doc["output"]["overlay"] = json!(5);
+        doc
     }
     pub fn fixed_modes() -> Value {
         Kind::Scenario.example()

@@ -12,6 +12,7 @@ import time
 
 from slosh_client import Client
 from slosh_client.api.slosh import (
+    campaign_figure,
     campaign_runs_table,
     cancel_campaign,
     campaign_status,
@@ -114,6 +115,10 @@ report["campaign"] = {
 table = campaign_runs_table.sync_detailed(job.id, client=client)
 assert table.status_code == 200, table.status_code
 report["campaign"]["table"] = {"bytes": len(table.content), "magic": table.content[:4].decode()}
+figure = campaign_figure.sync_detailed(job.id, client=client)
+assert figure.status_code == 200 and figure.content.startswith(b"<svg"), figure.status_code
+waited = campaign_status.sync(job.id, client=client, wait=0.5)
+assert waited.status == "done", waited.status
 job = start_campaign.sync(client=client, body=CampaignDocument.from_dict(campaign))
 cancelled = cancel_campaign.sync_detailed(job.id, client=client)
 gone = campaign_status.sync_detailed(job.id, client=client)

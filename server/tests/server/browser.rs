@@ -104,6 +104,7 @@ async fn the_page_runs_each_kind_of_example_from_its_link_and_draws_it() {
         ("burn", "danger zone", 5, 31),
         ("tank", "against fill", 5, 19),
         ("stability", "Nichols", 8, 600),
+        ("campaign", "histograms: runs per bin", 8, 200),
     ];
     for (name, mark, lines, samples) in cases {
         let url = format!("http://{addr}/?example={name}");
@@ -134,6 +135,17 @@ async fn the_page_runs_each_kind_of_example_from_its_link_and_draws_it() {
             text(&dom, "status")
         );
         assert!(attribute(&dom, "download-json", "href").is_some_and(|h| h.starts_with("blob:")));
+        if name == "campaign" {
+            // A job followed to its end, its runs counted, and its table offered.
+            assert_eq!(
+                attribute(&dom, "plot", "data-progress").as_deref(),
+                Some("24/24")
+            );
+            assert!(
+                attribute(&dom, "download-parquet", "href").is_some_and(|h| h.starts_with("blob:"))
+            );
+            assert_eq!(attribute(&dom, "cancel", "hidden").as_deref(), Some(""));
+        }
         assert_eq!(attribute(&dom, "problem", "hidden").as_deref(), Some(""));
     }
 }

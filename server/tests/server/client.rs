@@ -29,12 +29,13 @@ fn generate(bin: &Path, addr: SocketAddr, dir: &Path) {
         bin.display(),
         std::env::var("PATH").unwrap_or_default()
     );
-    // The per-run table is Parquet, a media type the generator does not know: it is told to
-    // treat it as the binary it is (its documented `content_type_overrides`).
+    // The per-run table (Parquet) and the campaign figure (SVG) are media types the generator
+    // does not know on their own: it is told to treat them as the bytes they are (its
+    // documented `content_type_overrides`).
     let config = dir.join("generator.yaml");
     std::fs::write(
         &config,
-        "content_type_overrides:\n  application/vnd.apache.parquet: application/octet-stream\n",
+        "content_type_overrides:\n  application/vnd.apache.parquet: application/octet-stream\n  image/svg+xml: application/octet-stream\n",
     )
     .unwrap();
     let out = Command::new(bin.join("openapi-python-client"))

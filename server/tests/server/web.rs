@@ -17,11 +17,16 @@ struct Answer {
 }
 
 async fn call(method: &str, uri: &str, body: Option<String>) -> Answer {
+    call_on(&AppState::new(Config::default()), method, uri, body).await
+}
+
+/// [`call`] on a service whose state outlives the request (its jobs).
+async fn call_on(state: &AppState, method: &str, uri: &str, body: Option<String>) -> Answer {
     let mut builder = Request::builder().method(method).uri(uri);
     if body.is_some() {
         builder = builder.header(header::CONTENT_TYPE, "application/json");
     }
-    let response = app(AppState::new(Config::default()))
+    let response = app(state.clone())
         .oneshot(builder.body(Body::from(body.unwrap_or_default())).unwrap())
         .await
         .unwrap();
@@ -42,7 +47,7 @@ async fn call(method: &str, uri: &str, body: Option<String>) -> Answer {
         status,
         content_type,
         csp,
-        body: String::from_utf8(bytes.to_vec()).unwrap(),
+        body: String::from_utf8_lossy(&bytes).into_owned(),
     }
 }
 
@@ -101,6 +106,9 @@ async fn every_example_runs_on_its_route_and_draws() {
     assert_eq!(names[0], "lander", "the bundled lander comes first");
     for e in list.as_array().unwrap() {
         let name = e["name"].as_str().unwrap();
+        if e["analysis"] == "monte-carlo" {
+            continue; // a job: the_campaign_example_runs_as_a_job_and_is_drawn
+        }
         let doc = call("GET", &format!("/v1/examples/{name}"), None).await;
         assert_eq!(doc.status, StatusCode::OK, "{name}");
         let route = format!("/v1/{}", e["analysis"].as_str().unwrap());
@@ -167,4 +175,45 @@ async fn the_formats_are_checked_and_a_compare_is_drawn_without_asking_for_resul
         assert_eq!(refused.status, StatusCode::UNPROCESSABLE_ENTITY, "{route}");
         assert_eq!(refused.content_type, "application/problem+json");
     }
+}
+
+/// The page's campaign example runs as a job: accepted, followed with `?wait` (one request
+/// until it is done), then drawn (`figure.svg`: the bands and histograms the CLI's `--plot`
+/// draws of the same answer) and tabled (`runs.parquet`); a `?wait` out of range is a 400
+/// naming it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_campaign_example_runs_as_a_job_and_is_drawn() {
+    let state = AppState::new(Config::default());
+    let doc = call_on(&state, "GET", "/v1/examples/campaign", None).await;
+    assert_eq!(doc.status, StatusCode::OK);
+    let started = call_on(&state, "POST", "/v1/monte-carlo", Some(doc.body.clone())).await;
+    assert_eq!(started.status, StatusCode::ACCEPTED, "{}", started.body);
+    let url = json(&started)["url"].as_str().unwrap().to_string();
+    let bad = call_on(&state, "GET", &format!("{url}?wait=11"), None).await;
+    assert_eq!(bad.status, StatusCode::BAD_REQUEST);
+    assert_eq!(json(&bad)["errors"][0]["pointer"], "?wait");
+    let early = call_on(&state, "GET", &format!("{url}/figure.svg"), None).await;
+    assert!(
+        early.status == StatusCode::CONFLICT || early.status == StatusCode::OK,
+        "{}",
+        early.status
+    );
+    let done = call_on(&state, "GET", &format!("{url}?wait=10"), None).await;
+    let done = json(&done);
+    assert_eq!(done["status"], "done", "one request waited for it: {done}");
+    assert_eq!(done["completed"], 24);
+    let svg = call_on(&state, "GET", &format!("{url}/figure.svg"), None).await;
+    assert_eq!(svg.status, StatusCode::OK, "{}", svg.body);
+    assert_eq!(svg.content_type, "image/svg+xml");
+    let answer: eom_core::analysis::campaign::CampaignAnswer =
+        serde_json::from_value(done["answer"].clone()).unwrap();
+    let drawn = server::render::campaign::campaign_svg(&answer, "campaign").unwrap();
+    assert!(
+        svg.body == drawn,
+        "the figure is the CLI's of the same answer"
+    );
+    assert!(svg.body.matches("<polyline").count() >= 8);
+    let table = call_on(&state, "GET", &format!("{url}/runs.parquet"), None).await;
+    assert_eq!(table.status, StatusCode::OK);
+    assert!(table.body.starts_with("PAR1"));
 }

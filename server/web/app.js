@@ -252,7 +252,8 @@ async function runCampaign(body, started) {
   while (job.status === "queued" || job.status === "running") {
     status(`monte-carlo: ${job.status}, ${job.completed} of ${job.runs} runs`);
     $("plot").dataset.progress = `${job.completed}/${job.runs}`;
-    const s = campaign.cancel ? await api(job.url, { method: "DELETE" }) : await api(`${job.url}?wait=1`);
+    const deleting = campaign.cancel;
+    const s = deleting ? await api(job.url, { method: "DELETE" }) : await api(`${job.url}?wait=1`);
     if (!s.ok) {
       showProblem(await problemOf(s));
       setState("error");
@@ -260,7 +261,8 @@ async function runCampaign(body, started) {
       return;
     }
     job = await s.json();
-    if (campaign.cancel) job.status = job.status === "done" ? "done" : "cancelled";
+    // DELETE answers the job's last status and forgets it: it is over, done or cancelled.
+    if (deleting && job.status !== "done") job.status = "cancelled";
     if (job.status === "running") await pause(100);
   }
   $("cancel").hidden = true;

@@ -5,6 +5,7 @@
 mod browser;
 mod budget;
 mod cli;
+mod clicks;
 mod client;
 mod common;
 mod connections;

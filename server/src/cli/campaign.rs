@@ -212,11 +212,18 @@ fn parse_shard(spec: &str) -> Result<(usize, usize), Failure> {
     Ok((k, n))
 }
 
-/// `slosh monte-carlo merge PARTS…`: the answer of the whole campaign, and its per-run table
-/// in run order.
-pub fn merge(parts: &[String], out: Outputs<'_>) -> Result<(), Failure> {
+/// `slosh monte-carlo merge PARTS…`: the answer of the whole campaign, its per-run table in
+/// run order, and its shards' histories joined.
+pub fn merge(
+    parts: &[String],
+    part_histories: &[PathBuf],
+    out: Outputs<'_>,
+) -> Result<(), Failure> {
     if let Some(path) = out.table {
         table_format(path, "--table")?;
+    }
+    if let Some(path) = out.histories {
+        table_format(path, "--histories")?;
     }
     let mut read = Vec::new();
     for part in parts {
@@ -224,10 +231,14 @@ pub fn merge(parts: &[String], out: Outputs<'_>) -> Result<(), Failure> {
             .map_err(|e| Failure::invalid(format!("{part}: not a campaign part: {e}")))?;
         read.push((part.clone(), p));
     }
+    let shards = read.first().map_or(1, |(_, p)| p.shard[1]);
     let (campaign, runs) =
         eom_core::analysis::campaign::join(read).map_err(|e| Failure::invalid(e.to_string()))?;
     if let Some(path) = out.table {
         write_table(path, &runs)?;
+    }
+    if let Some(path) = out.histories {
+        join_histories(&campaign, shards, &runs, part_histories, path)?;
     }
     let answer = campaign.answer(runs);
     write_json(out.answer, &answer)?;
@@ -235,6 +246,65 @@ pub fn merge(parts: &[String], out: Outputs<'_>) -> Result<(), Failure> {
         Some(path) => write_campaign_plot(path, &answer, "campaign"),
         None => Ok(()),
     }
+}
+
+/// The shards' history files joined into `path` in run order, each file given to the shard
+/// its runs belong to (of `n`): a file holding runs of two shards, two files of one shard, or
+/// no file for a shard with a run that succeeded are refused, naming them.
+fn join_histories(
+    campaign: &CampaignDocument,
+    n: usize,
+    runs: &[RunAnswer],
+    files: &[PathBuf],
+    path: &Path,
+) -> Result<(), Failure> {
+    use crate::render::table::{HistoryFile, concat_histories};
+    if campaign
+        .output
+        .as_ref()
+        .is_none_or(|o| o.histories.is_none())
+    {
+        return Err(Failure::invalid(
+            "--histories: the campaign has no `output.histories` (its signals and interval)".into(),
+        ));
+    }
+    let shard_of = |run: usize| (0..n).find(|&k| campaign.shard_range(k, n).contains(&run));
+    let mut by_shard: Vec<Option<(String, HistoryFile)>> = (0..n).map(|_| None).collect();
+    for file in files {
+        let name = file.display().to_string();
+        let opened =
+            HistoryFile::open(file).map_err(|e| Failure::invalid(format!("{name}: {e}")))?;
+        let Some((first, last)) = opened.runs else {
+            continue; // no run of its shard succeeded
+        };
+        let Some(k) = shard_of(first).filter(|&k| shard_of(last) == Some(k)) else {
+            return Err(Failure::invalid(format!(
+                "{name} holds runs {first} to {last}, not those of one shard of {n}"
+            )));
+        };
+        if let Some((other, _)) = &by_shard[k] {
+            return Err(Failure::invalid(format!(
+                "{other} and {name} are both the histories of shard {k}/{n}: give each shard's once"
+            )));
+        }
+        by_shard[k] = Some((name, opened));
+    }
+    for (k, given) in by_shard.iter().enumerate() {
+        let range = campaign.shard_range(k, n);
+        if given.is_none() && runs[range.clone()].iter().any(|r| r.status == "ok") {
+            return Err(Failure::invalid(format!(
+                "the histories of shard {k}/{n} (runs {}-{}) are not given: add its --histories file to --part-histories",
+                range.start,
+                range.end - 1
+            )));
+        }
+    }
+    let ordered: Vec<HistoryFile> = by_shard.into_iter().flatten().map(|(_, f)| f).collect();
+    let file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    concat_histories(std::io::BufWriter::new(file), &ordered)
+        .map_err(|e| Failure::invalid(format!("--part-histories: {e}")))?;
+    Ok(())
 }
 
 /// `slosh monte-carlo scripts DIR`: the Slurm and Kubernetes scripts of docs/cluster.

@@ -205,6 +205,13 @@ pub enum CampaignCommand {
         /// `.csv`).
         #[arg(long)]
         table: Option<PathBuf>,
+        /// Also join the shards' history files (`--part-histories`) into this Parquet file, in
+        /// run order.
+        #[arg(long, requires = "part_histories")]
+        histories: Option<PathBuf>,
+        /// The shards' history files (`--shard K/N --histories FILE`), in any order.
+        #[arg(long, num_args = 1.., requires = "histories")]
+        part_histories: Vec<PathBuf>,
     },
     /// Write the cluster scripts (a Slurm job array, its merge job, a Kubernetes Indexed Job;
     /// docs/campaign-clusters.md) into a directory.
@@ -763,14 +770,17 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
                     output,
                     plot,
                     table,
+                    histories,
+                    part_histories,
                 }),
             ..
         } => campaign::merge(
             &parts,
+            &part_histories,
             campaign::Outputs {
                 answer: output.as_ref(),
                 table: table.as_deref(),
-                histories: None,
+                histories: histories.as_deref(),
                 plot: plot.as_deref(),
             },
         ),

@@ -224,3 +224,131 @@ impl<W: Write + Send> HistoryWriter<W> {
         self.file.close().map(|_| ())
     }
 }
+
+/// One row group of a history file, decoded: its columns as [`HistoryWriter`] wrote them.
+fn read_group(
+    group: &dyn parquet::file::reader::RowGroupReader,
+    names: &[String],
+) -> Result<Vec<Column>, ParquetError> {
+    use parquet::column::reader::ColumnReader;
+    let rows = group.metadata().num_rows() as usize;
+    let mut columns = Vec::with_capacity(names.len());
+    for (i, name) in names.iter().enumerate() {
+        let values = match group.get_column_reader(i)? {
+            ColumnReader::Int64ColumnReader(mut r) => {
+                let mut v = Vec::with_capacity(rows);
+                while r.read_records(rows, None, None, &mut v)?.0 > 0 {}
+                Values::Index(v.into_iter().map(|x| x as u64).collect())
+            }
+            ColumnReader::DoubleColumnReader(mut r) => {
+                let (mut def, mut v) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
+                while r.read_records(rows, Some(&mut def), None, &mut v)?.0 > 0 {}
+                let mut present = v.into_iter();
+                Values::Number(
+                    def.iter()
+                        .map(|&d| if d == 1 { present.next() } else { None })
+                        .collect(),
+                )
+            }
+            _ => {
+                return Err(ParquetError::General(format!(
+                    "{name}: not a history column"
+                )));
+            }
+        };
+        columns.push(Column {
+            name: name.clone(),
+            values,
+        });
+    }
+    Ok(columns)
+}
+
+/// A history file opened for [`concat_histories`]: its column names and its runs' span.
+pub struct HistoryFile {
+    reader: parquet::file::serialized_reader::SerializedFileReader<std::fs::File>,
+    /// Its columns: `run`, `time`, the signals.
+    pub names: Vec<String>,
+    /// Its first and last run (none for a file without rows).
+    pub runs: Option<(usize, usize)>,
+}
+
+impl HistoryFile {
+    /// Opens a history file and reads its runs' span (its first and last row groups' `run`).
+    pub fn open(path: &std::path::Path) -> Result<HistoryFile, ParquetError> {
+        use parquet::file::reader::FileReader;
+        let file = std::fs::File::open(path)
+            .map_err(|e| ParquetError::General(format!("{}: {e}", path.display())))?;
+        let reader = parquet::file::serialized_reader::SerializedFileReader::new(file)?;
+        let names: Vec<String> = (reader.metadata().file_metadata().schema_descr().columns())
+            .iter()
+            .map(|c| c.name().to_string())
+            .collect();
+        if names.len() < 3 || names[0] != "run" || names[1] != "time" {
+            return Err(ParquetError::General(format!(
+                "{}: not a campaign's histories (its columns are {names:?})",
+                path.display()
+            )));
+        }
+        let run_at = |g: usize, last: bool| -> Result<Option<usize>, ParquetError> {
+            let group = reader.get_row_group(g)?;
+            let runs = read_group(group.as_ref(), &names[..1])?;
+            Ok(match &runs[0].values {
+                Values::Index(v) => if last { v.last() } else { v.first() }.map(|&r| r as usize),
+                _ => None,
+            })
+        };
+        let groups = reader.num_row_groups();
+        let runs = if groups == 0 {
+            None
+        } else {
+            run_at(0, false)?.zip(run_at(groups - 1, true)?)
+        };
+        Ok(HistoryFile {
+            reader,
+            names,
+            runs,
+        })
+    }
+}
+
+/// The history files, in the order given (each shard's, in run order), as one: every row group
+/// copied in turn, one held at a time. All must have the same columns; the runs must rise
+/// from group to group. The rows written.
+pub fn concat_histories<W: Write + Send>(
+    out: W,
+    files: &[HistoryFile],
+) -> Result<usize, ParquetError> {
+    use parquet::file::reader::FileReader;
+    let Some(first) = files.first() else {
+        return Err(ParquetError::General("no history files".into()));
+    };
+    let signals = first.names[2..].to_vec();
+    let mut writer = HistoryWriter::new(out, signals)?;
+    let mut last: Option<u64> = None;
+    for f in files {
+        if f.names != first.names {
+            return Err(ParquetError::General(format!(
+                "the history files have different columns: {:?} and {:?}",
+                first.names, f.names
+            )));
+        }
+        for g in 0..f.reader.num_row_groups() {
+            let columns = read_group(f.reader.get_row_group(g)?.as_ref(), &f.names)?;
+            if let Values::Index(runs) = &columns[0].values {
+                if runs.first().is_some_and(|&r| last.is_some_and(|l| r <= l)) {
+                    return Err(ParquetError::General(format!(
+                        "the history files' runs are out of order at run {}",
+                        runs[0]
+                    )));
+                }
+                last = runs.last().copied().or(last);
+                writer.rows += runs.len();
+            }
+            write_group(&mut writer.file, &columns)?;
+        }
+    }
+    let rows = writer.rows;
+    writer.finish()?;
+    Ok(rows)
+}

@@ -280,6 +280,37 @@ fn tables_hold_every_number_of_the_answer_to_the_bit() {
         std::fs::read(&merged).unwrap() == std::fs::read(dir.join("runs.parquet")).unwrap(),
         "the merged table is the whole campaign's, byte for byte"
     );
+    // The shards' histories, given in any order, joined: the whole campaign's rows (in three
+    // row groups, one a shard, where the whole campaign wrote one).
+    let merge_histories = |files: &[usize]| {
+        let mut args = vec!["monte-carlo".to_string(), "merge".into()];
+        args.extend(parts.iter().cloned());
+        args.extend([
+            "--histories".into(),
+            at("merged-h.parquet"),
+            "--part-histories".into(),
+        ]);
+        args.extend(files.iter().map(|k| at(&format!("h-{k}.parquet"))));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        slosh(&args, None)
+    };
+    ok(&merge_histories(&[2, 0, 1]));
+    assert!(
+        parquet_rows(&dir.join("merged-h.parquet")) == history,
+        "the joined histories are the whole campaign's, row for row"
+    );
+    for (files, says) in [
+        (
+            &[0, 2][..],
+            "the histories of shard 1/3 (runs 3-5) are not given",
+        ),
+        (&[0, 1, 1, 2][..], "are both the histories of shard 1/3"),
+    ] {
+        let out = merge_histories(files);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(says), "{files:?}: {stderr}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -283,6 +283,18 @@ pub async fn status(
     Ok(job.answer(ttl))
 }
 
+/// `owner`'s finished job `id`: its answer (JSON) and per-run table (Parquet), or the 404,
+/// 409 or 410 saying why not.
+fn finished(
+    state: &AppState,
+    owner: Option<Extension<Owner>>,
+    id: &str,
+) -> Result<(Bytes, Bytes), Problem> {
+    state.jobs().purge(state.config().limits.job_ttl_seconds);
+    let job = state.jobs().find(id, owner.map(|Extension(o)| o), false)?;
+    job.done()
+}
+
 /// A finished campaign job's answer drawn: each envelope's band over time and each metric's
 /// histogram, what `slosh monte-carlo --plot` draws.
 #[utoipa::path(
@@ -301,10 +313,7 @@ pub async fn figure(
     owner: Option<Extension<Owner>>,
     Path(id): Path<String>,
 ) -> Result<Response, HandlerError> {
-    let ttl = state.config().limits.job_ttl_seconds;
-    state.jobs().purge(ttl);
-    let job = state.jobs().find(&id, owner.map(|Extension(o)| o), false)?;
-    let (answer, _) = job.done()?;
+    let (answer, _) = finished(&state, owner, &id)?;
     // Drawing is a request's work like any other: in a worker, under the deadline.
     let svg = run_job(&state, move |_| {
         let answer: eom_core::analysis::campaign::CampaignAnswer =
@@ -346,10 +355,7 @@ pub async fn runs_table(
     owner: Option<Extension<Owner>>,
     Path(id): Path<String>,
 ) -> Result<Response, Problem> {
-    let ttl = state.config().limits.job_ttl_seconds;
-    state.jobs().purge(ttl);
-    let job = state.jobs().find(&id, owner.map(|Extension(o)| o), false)?;
-    let (_, table) = job.done()?;
+    let (_, table) = finished(&state, owner, &id)?;
     Ok((
         [
             (header::CONTENT_TYPE, "application/vnd.apache.parquet"),

@@ -9,7 +9,8 @@
 //!
 //! `campaign-table` runs 40 runs of the bundled closed-loop campaign (`slosh monte-carlo FILE
 //! -o OUT`) alone, then writing its per-run table too (`--table runs.parquet`, `runs.csv`):
-//! what the table adds to a campaign, against the campaign in the same run.
+//! what the table adds to a campaign, against the campaign in the same run; and in process,
+//! the same runs against writing their table alone.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::PathBuf;
@@ -93,6 +94,31 @@ fn campaign_table(c: &mut Criterion) {
             })
         });
     }
+    // In process, where the noise of a whole process is not: the campaign's runs (one thread)
+    // against writing their table, in the same run.
+    let doc = eom_core::CampaignDocument::from_json(&doc.to_string()).unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let runs = one.install(|| doc.run_range(0..doc.runs, &|| {}));
+    group.bench_function("in-process/runs", |b| {
+        b.iter(|| one.install(|| doc.run_range(0..doc.runs, &|| {})))
+    });
+    group.bench_function("in-process/table-parquet", |b| {
+        b.iter(|| {
+            let columns = eom_core::analysis::campaign::table::runs_table(&runs);
+            let mut out = Vec::new();
+            server::render::table::write_parquet(&mut out, &columns).unwrap();
+            out
+        })
+    });
+    group.bench_function("in-process/table-csv", |b| {
+        b.iter(|| {
+            let columns = eom_core::analysis::campaign::table::runs_table(&runs);
+            server::render::table::to_csv(&columns)
+        })
+    });
     group.finish();
     let _ = std::fs::remove_dir_all(&dir);
 }

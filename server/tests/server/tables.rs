@@ -363,10 +363,10 @@ fn histories_and_tables_are_asked_for_consistently() {
     std::fs::remove_dir_all(dir).ok();
 }
 
-/// A campaign whose histories (1000 runs × 14 001 samples × 10 signals: 1.1 × 10⁸ numbers,
-/// 1.3 GB of Parquet) are 4.5 times the 300 MiB this test allows the process and 67 times a
-/// row group's 16 MiB completes with its peak RSS under 300 MiB: the histories are written a
-/// row group at a time and dropped, never held. The file's rows are all there.
+/// A campaign whose histories (2400 runs × 14 001 samples × 10 signals: 3.4 × 10⁸ numbers,
+/// 3.2 GB of Parquet) are more than 10 times the 300 MiB this test allows the process, and 160
+/// times a row group's 16 MiB, completes with its peak RSS under 300 MiB: the histories are
+/// written a row group at a time and dropped, never held. The file's rows are all there.
 #[test]
 fn histories_larger_than_memory_are_streamed_in_bounded_memory() {
     let dir = scratch("rss");
@@ -386,7 +386,7 @@ fn histories_larger_than_memory_are_streamed_in_bounded_memory() {
         "displacement/1/z",
     ];
     let doc = json!({
-        "scenario": scenario, "runs": 1000, "seed": 3,
+        "scenario": scenario, "runs": 2400, "seed": 3,
         "dispersions": [{"pointer": "/initial/rates/1", "normal": {"mean": 0.02, "sd": 0.01}}],
         "output": {"runs": false, "histories": {"signals": signals, "interval": 0.001}}
     });
@@ -426,7 +426,7 @@ fn histories_larger_than_memory_are_streamed_in_bounded_memory() {
         .file_metadata()
         .num_rows();
     std::fs::remove_dir_all(&dir).ok();
-    assert_eq!(rows, 1000 * 14_001);
-    assert!(size > 1_200_000_000, "{size} bytes of histories");
+    assert_eq!(rows, 2400 * 14_001);
+    assert!(size > 10 * 300 * (1 << 20), "{size} bytes of histories");
     assert!(peak_mib < 300.0, "peak RSS {peak_mib:.0} MiB");
 }

@@ -243,6 +243,7 @@ pub const MAX_STATUS_WAIT: f64 = 10.0;
     params(("id" = String, Path, description = "The job's id"), StatusQuery),
     responses(
         (status = 200, description = "The job's status (with the answer once done)", body = JobStatus),
+        (status = 400, description = "`?wait` is not a number of seconds from 0 to 10", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job (never, deleted or expired), or not a job id", body = Problem, content_type = "application/problem+json"),
         (status = 410, description = "The job of a service process that has stopped", body = Problem, content_type = "application/problem+json"),
     )
